@@ -1,0 +1,59 @@
+"""The ``qaccel`` command line (SPEC section 8).
+
+Each command lives in its own module under :mod:`qaccel.commands` with
+``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``. Any
+:class:`~qaccel.errors.UserError` becomes a one-line message and exit status 2.
+"""
+
+import argparse
+import importlib
+import sys
+
+from .errors import UserError
+
+COMMANDS = ("train", "pack", "sim", "verilog", "synth", "flow")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse already exits 2; name the program and the command
+        self.print_usage(sys.stderr)
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser():
+    parser = _Parser(prog="qaccel", description="Q-learning accelerator for robot path planning")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in COMMANDS:
+        try:
+            mod = importlib.import_module(f"qaccel.commands.{name}")
+        except ModuleNotFoundError as err:
+            if err.name != f"qaccel.commands.{name}":
+                raise
+            continue
+        p = sub.add_parser(name, help=mod.HELP, description=mod.HELP)
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def main(argv=None):
+    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv:
+        argv = ["flow"] if "flow" in parser._subparsers._group_actions[0].choices else ["--help"]
+    args = parser.parse_args(argv)
+    if not getattr(args, "_run", None):
+        parser.print_help()
+        return 2
+    try:
+        return args._run(args) or 0
+    except UserError as err:
+        print(f"qaccel {args.command}: error: {err}", file=sys.stderr)
+        return err.exit_status
+    except KeyboardInterrupt:
+        print("qaccel: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,52 @@
+"""Arguments several commands share, and their conversion into checked objects."""
+
+import argparse
+
+from ..maps import load_map, parse_start
+from ..qtable import ORDERS, load_qtable
+from ..runconfig import RunConfig
+
+
+def int_arg(text):
+    """An integer option; decimal or 0x hex. argparse turns the ValueError into an exit-2 message."""
+    try:
+        return int(text, 0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+
+
+def add_map(p):
+    p.add_argument("--map", required=True, metavar="NAME_OR_FILE",
+                   help="built-in map (thesis4x4, frozenlake8x8, warehouse8x8) or a map file")
+    p.add_argument("--start", metavar="A,B", help="start position (row, column); overrides the map's S")
+
+
+def add_qtable(p, required=True):
+    p.add_argument("--qtable", required=required, metavar="Q.npy", help="Q-table (.npy, rows*cols x 4 or 8)")
+    p.add_argument("--qtable-order", choices=ORDERS, default="qaccel",
+                   help="column order of --qtable: qaccel (L,R,U,D / SPEC 8-action) or gymnasium (L,D,R,U)")
+
+
+def add_run(p):
+    p.add_argument("--episodes", type=int_arg, required=True, help="episodes to run")
+    p.add_argument("--max-steps", type=int_arg, required=True, help="step limit per episode")
+    p.add_argument("--epsilon", type=int_arg, default=0,
+                   help="epsilon-greedy threshold 0..65535 (probability E/65536); default 0")
+    p.add_argument("--seed", type=int_arg, default=1, help="xorshift32 seed, non-zero 32-bit; default 1")
+    p.add_argument("--slippery", action="store_true", help="FrozenLake-style 1/3 slip (SPEC section 7)")
+    p.add_argument("--episode-bits", type=int_arg, help="episode counter width (default: 8, or wider to fit)")
+    p.add_argument("--step-bits", type=int_arg, help="step counter width (default: 8, or wider to fit)")
+
+
+def get_map(args):
+    start = parse_start(args.start) if args.start else None
+    return load_map(args.map, start)
+
+
+def get_qtable(args, grid):
+    return load_qtable(args.qtable, grid.n_states, args.qtable_order)
+
+
+def get_run(args):
+    return RunConfig.make(args.episodes, args.max_steps, args.epsilon, args.seed, args.slippery,
+                          args.episode_bits, args.step_bits)

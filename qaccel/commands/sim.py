@@ -1,0 +1,52 @@
+"""``qaccel sim``: run a policy on a backend; hardware backends are checked against the model."""
+
+import json
+import sys
+
+from ..errors import UserError
+from ..report_table import format_records
+from ..simulate import BACKENDS, first_difference, run_model, simulate
+from .common import add_map, add_qtable, add_run, get_map, get_qtable, get_run
+
+HELP = "simulate a trained policy (model, amaranth, iverilog or gate backend)"
+
+
+def add_arguments(p):
+    add_map(p)
+    add_qtable(p)
+    add_run(p)
+    p.add_argument("--backend", choices=tuple(BACKENDS), default="model", help="default: model")
+    p.add_argument("--json", action="store_true", help='print {"episodes": [...], "cycles": ..., "backend": ...}')
+    p.add_argument("--vcd", metavar="FILE", help="write a waveform (amaranth backend)")
+    p.add_argument("--no-check", action="store_true", help="do not compare a hardware backend with the model")
+    p.add_argument("--rows", type=int, default=None, help="table rows to print without --json (default: 20)")
+
+
+def run(args):
+    grid = get_map(args)
+    q = get_qtable(args, grid)
+    cfg = get_run(args)
+    options = {}
+    if args.vcd:
+        if args.backend != "amaranth":
+            raise UserError(f"--vcd: waveforms come from the amaranth backend, not {args.backend}")
+        options["vcd"] = args.vcd
+    if args.backend != "model":
+        options["progress"] = not args.json and sys.stderr.isatty()
+    result = simulate(args.backend, grid, q, cfg, **options)
+    status = 0
+    if args.backend != "model" and not args.no_check:
+        diff = first_difference(result.records, run_model(grid, q, cfg))
+        if diff:
+            print(f"qaccel sim: MISMATCH with the reference model: {diff}", file=sys.stderr)
+            status = 1
+    if args.json:
+        print(json.dumps(result.as_json()))
+    else:
+        print(format_records(result.records, args.rows if args.rows is not None else 20))
+        if result.cycles is not None:
+            print(f"{result.cycles} clock cycles for {sum(r['steps'] for r in result.records)} steps "
+                  f"({args.backend} backend)")
+        if args.backend != "model" and not args.no_check and status == 0:
+            print("records equal the reference model")
+    return status

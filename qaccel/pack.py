@@ -1,0 +1,91 @@
+"""Packing a map and a Q-table into memory images (SPEC section 6).
+
+``env.hex`` holds one 2-bit tile code per line, ``policy.hex`` one
+"action:value" word per line, both in hardware address order and readable by
+Verilog ``$readmemh``; ``image.json`` records the geometry, the word layout and
+the quantisation (V, F, saturation, worst error).
+"""
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .actions import action_set
+from .errors import UserError
+from .memmap import MemMap
+from .tiles import Tile
+from .word import DEFAULT_VALUE_BITS, greedy_actions, pack_word, quantise
+
+
+@dataclass
+class Image:
+    """Packed memories: ``env`` and ``policy`` word lists (length ``memmap.depth``) and ``meta``."""
+
+    memmap: MemMap
+    n_actions: int
+    value_bits: int
+    env: list
+    policy: list
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def word_bits(self):
+        return action_set(self.n_actions).bits + self.value_bits
+
+
+def pack(grid, q, value_bits=DEFAULT_VALUE_BITS, frac_bits=None):
+    """Pack ``grid`` and the Q-table ``q`` (SPEC code order) into an :class:`Image`."""
+    n_actions = q.shape[1]
+    acts = action_set(n_actions)
+    if not 1 <= value_bits <= 32:
+        raise UserError(f"--value-bits {value_bits}: expected 1 to 32")
+    if frac_bits is not None and not 0 <= frac_bits < 64:
+        raise UserError(f"--frac-bits {frac_bits}: expected 0 to 63")
+    mm = MemMap(grid.rows, grid.cols)
+    actions = greedy_actions(q)
+    quant = quantise(q.max(axis=1), value_bits, frac_bits)
+    env = [int(Tile.O)] * mm.depth
+    policy = [0] * mm.depth
+    for a in range(grid.rows):
+        for b in range(grid.cols):
+            s = grid.state(a, b)
+            env[mm.address(a, b)] = int(grid.tiles[a, b])
+            policy[mm.address(a, b)] = pack_word(actions[s], quant.ints[s], value_bits)
+    meta = {
+        "map": grid.name, "letters": grid.letters(), "rows": grid.rows, "cols": grid.cols,
+        "start": list(grid.start), "n_actions": n_actions, "action_bits": acts.bits,
+        "value_bits": value_bits, "frac_bits": quant.frac_bits,
+        "word_bits": acts.bits + value_bits,
+        "saturated_rows": quant.saturated, "max_quant_error": quant.max_error,
+        "address": "(a << col_bits) | b", "row_bits": mm.row_bits, "col_bits": mm.col_bits,
+        "depth": mm.depth, "unused_env_code": int(Tile.O), "unused_policy_word": 0,
+        "tile_codes": {t.name: int(t) for t in Tile},
+        "env_hex": "env.hex", "policy_hex": "policy.hex",
+    }
+    return Image(mm, n_actions, value_bits, env, policy, meta)
+
+
+def _hex_lines(words, bits):
+    digits = max(1, (bits + 3) // 4)
+    return "".join(f"{w:0{digits}x}\n" for w in words)
+
+
+def write_image(image, outdir):
+    """Write ``env.hex``, ``policy.hex`` and ``image.json`` into ``outdir``; return the paths."""
+    out = Path(outdir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        paths = {name: out / name for name in ("env.hex", "policy.hex", "image.json")}
+        paths["env.hex"].write_text(_hex_lines(image.env, 2))
+        paths["policy.hex"].write_text(_hex_lines(image.policy, image.word_bits))
+        paths["image.json"].write_text(json.dumps(image.meta, indent=2) + "\n")
+    except OSError as err:
+        raise UserError(f"output directory {outdir}: cannot write the memory images ({err.strerror})") from None
+    return paths
+
+
+def read_hex(path):
+    """The words of a ``$readmemh`` file written by :func:`write_image`."""
+    return [int(line, 16) for line in Path(path).read_text().split()]

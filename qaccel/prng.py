@@ -1,0 +1,30 @@
+"""The xorshift32 PRNG and the two draws made from it (SPEC section 7).
+
+The generator advances exactly once per step, before the step is taken; ``r``
+is the new state. Both the software model and the gateware follow this.
+"""
+
+MASK32 = 0xFFFF_FFFF
+
+
+def xorshift32(x):
+    """One xorshift32 step (shifts 13, 17, 5) of the 32-bit state ``x``."""
+    x ^= (x << 13) & MASK32
+    x ^= x >> 17
+    x ^= (x << 5) & MASK32
+    return x & MASK32
+
+
+def explores(r, epsilon):
+    """True when the epsilon-greedy block takes a random action: (r & 0xFFFF) < epsilon."""
+    return (r & 0xFFFF) < epsilon
+
+
+def random_action(r, n_actions):
+    """The random action of an exploring step: (r >> 16) & (n_actions - 1)."""
+    return (r >> 16) & (n_actions - 1)
+
+
+def slip_draw(r):
+    """k in {0, 1, 2}: 0 keeps the action, 1 its counter-clockwise, 2 its clockwise neighbour."""
+    return (((r >> 19) & 0x1FFF) * 3) >> 13

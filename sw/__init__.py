@@ -1,0 +1,1 @@
+"""Software half: grid-world environments, trainers, and the reference model (the oracle)."""

@@ -1,0 +1,64 @@
+"""The software reference model: SPEC sections 4-7, written plainly.
+
+It is the oracle every gateware, Verilog and netlist backend is compared
+against, record for record. Keep it simple rather than fast.
+"""
+
+from dataclasses import dataclass
+
+from qaccel.actions import action_set
+from qaccel.prng import explores, random_action, slip_draw, xorshift32
+from qaccel.tiles import Tile
+from qaccel.word import greedy_actions
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of a trace: where the agent is after it and what it did."""
+
+    episode: int
+    step: int       # steps taken in this episode, after this one (1-based)
+    a: int
+    b: int
+    action: int     # the executed action (after epsilon and slip)
+    tile: Tile      # the tile under the agent after the move
+
+
+def run(grid, q, episodes, max_steps, epsilon=0, seed=1, slippery=False, trace=None):
+    """Roll out ``episodes`` episodes of the greedy policy of ``q`` on ``grid``.
+
+    ``q`` is a Q-table (rows*cols, 4 or 8) in SPEC code order; ``epsilon`` a
+    16-bit threshold; ``seed`` the non-zero xorshift32 seed; ``slippery`` the
+    SPEC section 7 slip. Returns the list of SPEC section 5 records. If
+    ``trace`` is a list, one :class:`Step` per step is appended to it.
+    """
+    acts = action_set(len(q[0]))
+    policy = greedy_actions(q)
+    x = seed
+    records = []
+    for episode in range(episodes):
+        a, b = grid.start
+        steps = 0
+        while True:
+            x = xorshift32(x)
+            action = int(policy[grid.state(a, b)])
+            if explores(x, epsilon):
+                action = random_action(x, acts.n)
+            if slippery:
+                k = slip_draw(x)
+                if k == 1:
+                    action = acts.ccw(action)
+                elif k == 2:
+                    action = acts.cw(action)
+            da, db = acts.deltas[action]
+            if 0 <= a + da < grid.rows and 0 <= b + db < grid.cols:
+                a, b = a + da, b + db
+            steps += 1
+            tile = Tile(int(grid.tiles[a, b]))
+            if trace is not None:
+                trace.append(Step(episode, steps, a, b, action, tile))
+            if tile == Tile.O or tile == Tile.E or steps == max_steps:
+                records.append({"episode": episode, "last_tile": tile.name,
+                                "steps": steps, "reward": int(tile == Tile.E)})
+                break
+    return records
