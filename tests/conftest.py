@@ -1,0 +1,27 @@
+"""Shared test settings and helpers."""
+
+import os
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, settings
+
+settings.register_profile("ci", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile("dev", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("ci" if os.environ.get("CI") else "dev")
+
+
+@pytest.fixture
+def thesis_q():
+    """The thesis Fig 3.9 Q-table in SPEC column order."""
+    from qaccel.qtable import from_gymnasium
+    from qaccel.thesis import FIG_3_9_GYM
+    return from_gymnasium(FIG_3_9_GYM)
+
+
+def q_for_actions(grid, n_actions, actions):
+    """A Q-table whose greedy action in every state is ``actions`` (an int or a per-state list)."""
+    q = np.zeros((grid.n_states, n_actions))
+    acts = np.broadcast_to(np.asarray(actions), (grid.n_states,))
+    q[np.arange(grid.n_states), acts] = 1.0
+    return q

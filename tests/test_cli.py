@@ -1,0 +1,124 @@
+"""The qaccel command line: SPEC section 8 output and exit-2 errors without tracebacks."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from qaccel.cli import main
+
+
+@pytest.fixture
+def qfile(tmp_path, thesis_q):
+    p = tmp_path / "q.npy"
+    np.save(p, thesis_q)
+    return str(p)
+
+
+def test_sim_model_json(qfile, capsys):
+    assert main(["sim", "--map", "thesis4x4", "--qtable", qfile, "--episodes", "5",
+                 "--max-steps", "100", "--backend", "model", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out == {"episodes": [{"episode": i, "last_tile": "S", "steps": 100, "reward": 0} for i in range(5)],
+                   "cycles": None, "backend": "model"}
+
+
+def test_sim_table_and_summary(qfile, capsys):
+    assert main(["sim", "--map", "thesis4x4", "--qtable", qfile, "--episodes", "3",
+                 "--max-steps", "100", "--slippery", "--seed", "7"]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[0].split() == ["Episode", "No.", "Last", "tile", "No.", "of", "steps", "Reward"]
+    assert "success rate" in out and "mean steps" in out
+
+
+def test_sim_gymnasium_order(tmp_path, capsys):
+    from qaccel.thesis import FIG_3_9_GYM
+    p = tmp_path / "gym.npy"
+    np.save(p, FIG_3_9_GYM)
+    args = ["sim", "--map", "thesis4x4", "--qtable", str(p), "--episodes", "200", "--max-steps", "100",
+            "--slippery", "--seed", "3", "--json"]
+    assert main(args + ["--qtable-order", "gymnasium"]) == 0
+    remapped = json.loads(capsys.readouterr().out)["episodes"]
+    assert main(args) == 0
+    raw = json.loads(capsys.readouterr().out)["episodes"]
+    assert remapped != raw
+
+
+def test_sim_start_option(tmp_path, capsys):
+    q = np.zeros((16, 4))
+    q[:, 1] = 1  # always right
+    p = tmp_path / "r.npy"
+    np.save(p, q)
+    assert main(["sim", "--map", "thesis4x4", "--qtable", str(p), "--episodes", "1", "--max-steps", "9",
+                 "--start", "3,1", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["episodes"] == [
+        {"episode": 0, "last_tile": "E", "steps": 2, "reward": 1}]
+
+
+def test_pack_command(tmp_path, qfile):
+    assert main(["pack", "--map", "thesis4x4", "--qtable", qfile, "-o", str(tmp_path / "img")]) == 0
+    meta = json.loads((tmp_path / "img" / "image.json").read_text())
+    assert meta["depth"] == 16 and meta["word_bits"] == 16
+    assert len((tmp_path / "img" / "policy.hex").read_text().split()) == 16
+
+
+@pytest.mark.parametrize("extra,needle", [
+    (["--episodes", "0"], "--episodes 0"),
+    (["--max-steps", "0"], "--max-steps 0"),
+    (["--epsilon", "65536"], "--epsilon 65536"),
+    (["--epsilon", "-1"], "--epsilon -1"),
+    (["--seed", "0"], "--seed 0"),
+    (["--seed", "4294967296"], "--seed 4294967296"),
+    (["--start", "1,1"], "obstacle"),
+    (["--start", "x"], "--start"),
+    (["--episodes", "300", "--episode-bits", "8"], "does not fit the 8-bit episode counter"),
+    (["--max-steps", "abc"], "expected an integer"),
+])
+def test_sim_bad_values_exit_2(qfile, capsys, extra, needle):
+    base = {"--episodes": "2", "--max-steps": "10"}
+    args = ["sim", "--map", "thesis4x4", "--qtable", qfile]
+    for k, v in base.items():
+        if k not in extra:
+            args += [k, v]
+    if "abc" in extra:  # argparse's own type errors exit 2 through SystemExit
+        with pytest.raises(SystemExit) as stop:
+            main(args + extra)
+        status = stop.value.code
+    else:
+        status = main(args + extra)
+    assert status == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err
+
+
+def test_bad_qtables_exit_2(tmp_path, capsys):
+    cases = {
+        "missing.npy": None,
+        "shape.npy": np.zeros((15, 4)),
+        "nan.npy": np.full((16, 4), np.nan),
+        "inf.npy": np.full((16, 4), np.inf),
+        "str.npy": np.array([["a"] * 4] * 16),
+        "cols.npy": np.zeros((16, 5)),
+    }
+    for name, arr in cases.items():
+        p = tmp_path / name
+        if arr is not None:
+            np.save(p, arr)
+        status = main(["sim", "--map", "thesis4x4", "--qtable", str(p), "--episodes", "1", "--max-steps", "1"])
+        err = capsys.readouterr().err
+        assert status == 2 and name in err and "Traceback" not in err, (name, err)
+    junk = tmp_path / "junk.npy"
+    junk.write_bytes(b"not numpy at all")
+    assert main(["sim", "--map", "thesis4x4", "--qtable", str(junk), "--episodes", "1", "--max-steps", "1"]) == 2
+    assert "junk.npy" in capsys.readouterr().err
+
+
+def test_console_script_exit_status_without_traceback(tmp_path):
+    bad = tmp_path / "bad.txt"
+    bad.write_text("SX\nTE\n")
+    p = subprocess.run([sys.executable, "-m", "qaccel.cli", "sim", "--map", str(bad), "--qtable", "q.npy",
+                        "--episodes", "1", "--max-steps", "1"], capture_output=True, text=True)
+    assert p.returncode == 2
+    assert "bad.txt: line 1, column 2: unknown tile 'X'" in p.stderr and "Traceback" not in p.stderr
