@@ -126,7 +126,11 @@ def load_map(spec, start=None):
     if spec in BUILTIN:
         return parse_map("\n".join(BUILTIN[spec]), spec, start)
     path = Path(spec)
-    if not path.exists():
+    try:
+        exists = path.exists()
+    except (OSError, ValueError):  # e.g. a NUL byte or an over-long name
+        exists = False
+    if not exists:
         raise UserError(f"--map {spec}: no such built-in map or file "
                         f"(built-in maps: {', '.join(BUILTIN)})")
     try:
