@@ -1,0 +1,77 @@
+"""SRAM2: the policy memory of "action:reward" words (thesis section 3.5.1 (ii), SPEC section 6)."""
+
+from amaranth.hdl import Module, signed
+from amaranth.lib import memory, wiring
+from amaranth.lib.wiring import In, Out
+
+from qaccel.actions import action_set
+from qaccel.memmap import MemMap
+
+
+class ActionSRAM(wiring.Component):
+    """The policy: one ``(action << V) | value`` word per grid cell (SPEC section 6).
+
+    Addressed like :class:`~gateware.env_sram.EnvSRAM` (``(a << col_bits) | b``).
+    Words that belong to no cell are 0.
+
+    Parameters
+    ----------
+    rows, cols : int
+        Grid size (1..32 each); the depth is ``MemMap(rows, cols).depth``.
+    n_actions : int
+        4 or 8; the action field is A = 2 or 3 bits wide.
+    value_bits : int
+        V, the width of the value field (the "reward" of the thesis word).
+    init : list of int, optional
+        Initial contents in address order, e.g. :attr:`qaccel.pack.Image.policy`.
+
+    Members
+    -------
+    rd : ``In(memory.ReadPort.Signature(addr_width=addr_bits, shape=A + V))``
+        Asynchronous (combinational) read port of whole words; ``rd.en`` is ignored.
+    wr : ``Out(memory.WritePort.Signature(addr_width=addr_bits, shape=A + V))``
+        Synchronous write port (stored at the clock edge, read from the next cycle).
+    action : ``Out(A)``
+        The action field (the A most significant bits) of ``rd.data``, combinational.
+    value : ``Out(signed(V))``
+        The value field of ``rd.data`` (two's complement fixed point). The
+        accelerator does not use it; it is there for debugging and for the
+        future learning datapath.
+    """
+
+    def __init__(self, rows, cols, n_actions, value_bits, init=None):
+        self.memmap = MemMap(rows, cols)
+        self.actions = action_set(n_actions)
+        self.value_bits = value_bits
+        self.word_bits = self.actions.bits + value_bits
+        depth = self.memmap.depth
+        words = [0] * depth
+        if init is not None:
+            init = [int(w) for w in init]
+            if len(init) > depth:
+                raise ValueError(f"ActionSRAM: {len(init)} init words for a depth of {depth}")
+            if any(not 0 <= w < (1 << self.word_bits) for w in init):
+                raise ValueError(f"ActionSRAM: init words must fit {self.word_bits} bits")
+            words[:len(init)] = init
+        self.init = words
+        ab = self.memmap.addr_bits
+        super().__init__({
+            "rd": In(memory.ReadPort.Signature(addr_width=ab, shape=self.word_bits)),
+            "wr": Out(memory.WritePort.Signature(addr_width=ab, shape=self.word_bits)),
+            "action": Out(self.actions.bits),
+            "value": Out(signed(value_bits)),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        m.submodules.mem = mem = memory.Memory(shape=self.word_bits, depth=self.memmap.depth, init=self.init)
+        rd = mem.read_port(domain="comb")
+        wr = mem.write_port()
+        v = self.value_bits
+        m.d.comb += [
+            rd.addr.eq(self.rd.addr), self.rd.data.eq(rd.data),
+            wr.addr.eq(self.wr.addr), wr.data.eq(self.wr.data), wr.en.eq(self.wr.en),
+            self.action.eq(rd.data[v:]),
+            self.value.eq(rd.data[:v]),
+        ]
+        return m

@@ -1,0 +1,68 @@
+"""SRAM1: the environment memory (thesis section 3.5.1 (i))."""
+
+from amaranth.hdl import Module
+from amaranth.lib import memory, wiring
+from amaranth.lib.wiring import In, Out
+
+from qaccel.memmap import MemMap
+from qaccel.tiles import Tile
+
+#: Width of a tile code (qaccel.tiles.Tile).
+TILE_BITS = 2
+
+
+class EnvSRAM(wiring.Component):
+    """The environment: one 2-bit tile code (:class:`qaccel.tiles.Tile`) per grid cell.
+
+    The address of cell (a, b) is ``(a << col_bits) | b``
+    (:class:`qaccel.memmap.MemMap`); words that belong to no cell hold an
+    obstacle code unless ``init`` says otherwise.
+
+    Parameters
+    ----------
+    rows, cols : int
+        Grid size (1..32 each); the depth is ``MemMap(rows, cols).depth``.
+    init : list of int, optional
+        Initial contents in address order, e.g. :attr:`qaccel.pack.Image.env`
+        (plain ints or anything ``int()`` accepts; missing words are obstacles).
+
+    Members
+    -------
+    rd : ``In(memory.ReadPort.Signature(addr_width=addr_bits, shape=2))``
+        Asynchronous (combinational) read port: ``rd.data`` is the word at
+        ``rd.addr`` in the same cycle, so the accelerator can read the tile
+        under the target of a move in the cycle it computes the move.
+        ``rd.en`` is ignored (always enabled).
+    wr : ``Out(memory.WritePort.Signature(addr_width=addr_bits, shape=2))``
+        Synchronous write port: with ``wr.en`` set, ``wr.data`` is stored at
+        ``wr.addr`` at the clock edge and seen by ``rd`` from the next cycle on.
+    """
+
+    def __init__(self, rows, cols, init=None):
+        self.memmap = MemMap(rows, cols)
+        depth = self.memmap.depth
+        words = [int(Tile.O)] * depth
+        if init is not None:
+            init = [int(w) for w in init]
+            if len(init) > depth:
+                raise ValueError(f"EnvSRAM: {len(init)} init words for a depth of {depth}")
+            if any(not 0 <= w < 4 for w in init):
+                raise ValueError("EnvSRAM: init words must be 2-bit tile codes 0..3")
+            words[:len(init)] = init
+        self.init = words
+        ab = self.memmap.addr_bits
+        super().__init__({
+            "rd": In(memory.ReadPort.Signature(addr_width=ab, shape=TILE_BITS)),
+            "wr": Out(memory.WritePort.Signature(addr_width=ab, shape=TILE_BITS)),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        m.submodules.mem = mem = memory.Memory(shape=TILE_BITS, depth=self.memmap.depth, init=self.init)
+        rd = mem.read_port(domain="comb")
+        wr = mem.write_port()
+        m.d.comb += [
+            rd.addr.eq(self.rd.addr), self.rd.data.eq(rd.data),
+            wr.addr.eq(self.wr.addr), wr.data.eq(self.wr.data), wr.en.eq(self.wr.en),
+        ]
+        return m

@@ -1,0 +1,62 @@
+"""Slippery dynamics: the stochastic environment of SPEC section 7."""
+
+from amaranth.hdl import Module, Signal
+from amaranth.lib import wiring
+from amaranth.lib.wiring import In, Out
+
+from qaccel.actions import action_set
+
+
+class Slip(wiring.Component):
+    """Replaces the chosen action by a neighbour with probability 1/3 each; combinational.
+
+    ``k = (((r >> 19) & 0x1FFF) * 3) >> 13`` (:func:`qaccel.prng.slip_draw`):
+    k = 0 keeps the action, k = 1 takes its counter-clockwise neighbour and
+    k = 2 its clockwise neighbour (:meth:`qaccel.actions.ActionSet.ccw` /
+    :meth:`~qaccel.actions.ActionSet.cw`). With ``enable`` 0 the action passes
+    through unchanged (SPEC section 4 exactly).
+
+    Parameters
+    ----------
+    n_actions : int
+        4 or 8.
+
+    Members
+    -------
+    r : ``In(32)``
+        This step's PRNG draw (the same ``r`` the epsilon-greedy block uses).
+    enable : ``In(1)``
+        The run's ``slippery`` setting.
+    action_in : ``In(A)``
+        The chosen action.
+    action : ``Out(A)``
+        The executed action.
+    k : ``Out(2)``
+        The slip draw (0, 1 or 2), whether or not ``enable`` is set.
+    """
+
+    def __init__(self, n_actions):
+        self.actions = action_set(n_actions)
+        a = self.actions.bits
+        super().__init__({
+            "r": In(32), "enable": In(1), "action_in": In(a),
+            "action": Out(a), "k": Out(2),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        u = self.r[19:32]                      # (r >> 19) & 0x1FFF, 13 bits
+        m.d.comb += self.k.eq((u + (u << 1))[13:15])  # (u * 3) >> 13, u * 3 < 2**15
+        ccw = Signal.like(self.action)
+        cw = Signal.like(self.action)
+        with m.Switch(self.action_in):
+            for code in range(self.actions.n):
+                with m.Case(code):
+                    m.d.comb += [ccw.eq(self.actions.ccw(code)), cw.eq(self.actions.cw(code))]
+        with m.If(self.enable & (self.k == 1)):
+            m.d.comb += self.action.eq(ccw)
+        with m.Elif(self.enable & (self.k == 2)):
+            m.d.comb += self.action.eq(cw)
+        with m.Else():
+            m.d.comb += self.action.eq(self.action_in)
+        return m

@@ -1,0 +1,339 @@
+"""QAccelerator: the thesis Q-learning inference accelerator (section 3.5.1, Fig 3.13) as one Component."""
+
+from amaranth.hdl import Cat, Module, Mux, Signal, unsigned
+from amaranth.lib import data, memory, stream, wiring
+from amaranth.lib.wiring import In, Out
+
+from qaccel.actions import action_set
+from qaccel.memmap import MemMap
+from qaccel.tiles import Tile
+
+from .action_sram import ActionSRAM
+from .comparator import EqualityComparator
+from .coord_unit import CoordUnit
+from .counters import DEFAULT_COUNTER_BITS, EpisodeCounter, StepCounter
+from .env_sram import TILE_BITS, EnvSRAM
+from .policy import EPSILON_BITS, EpsilonGreedy
+from .prng import PRNG
+from .slip import Slip
+
+
+def record_layout(episode_bits=DEFAULT_COUNTER_BITS, step_bits=DEFAULT_COUNTER_BITS):
+    """The SPEC section 5 record as a :class:`amaranth.lib.data.StructLayout`.
+
+    Fields, least significant first: ``episode`` (episode_bits), ``last_tile``
+    (2, a :class:`qaccel.tiles.Tile` code), ``steps`` (step_bits), ``reward`` (1).
+    """
+    return data.StructLayout({
+        "episode": unsigned(episode_bits),
+        "last_tile": unsigned(TILE_BITS),
+        "steps": unsigned(step_bits),
+        "reward": unsigned(1),
+    })
+
+
+def trace_signature(rows, cols, n_actions, episode_bits=DEFAULT_COUNTER_BITS,
+                    step_bits=DEFAULT_COUNTER_BITS):
+    """The per-step debug outputs (all ``Out``), see :class:`QAccelerator`."""
+    mm = MemMap(rows, cols)
+    return wiring.Signature({
+        "valid": Out(1),
+        "episode": Out(episode_bits),
+        "step": Out(step_bits),
+        "a": Out(mm.row_bits),
+        "b": Out(mm.col_bits),
+        "action": Out(action_set(n_actions).bits),
+        "tile": Out(TILE_BITS),
+    })
+
+
+class QAccelerator(wiring.Component):
+    """Runs the greedy policy stored in the policy SRAM on the grid stored in the
+    environment SRAM, one step per clock cycle, and streams one SPEC section 5
+    record per episode.
+
+    Parameters
+    ----------
+    rows, cols : int
+        Grid size, 1..32 each. Coordinates are ``row_bits`` / ``col_bits``
+        wide and both SRAMs ``MemMap(rows, cols).depth`` words deep
+        (address ``(a << col_bits) | b``, :mod:`qaccel.memmap`).
+    n_actions : int
+        4 or 8; A = 2 or 3 action bits (:mod:`qaccel.actions`).
+    value_bits : int
+        V, the value field of a policy word (SPEC section 6); words are A + V bits.
+    episode_bits, step_bits : int
+        Widths of the episode and step counters (default 8, as in the thesis).
+        ``episodes`` must fit ``episode_bits`` and ``max_steps`` ``step_bits``
+        (:meth:`qaccel.runconfig.RunConfig.make` checks and widens them).
+    env_init, policy_init : list of int, optional
+        Initial SRAM contents in address order (:attr:`qaccel.pack.Image.env`,
+        :attr:`~qaccel.pack.Image.policy`); see :meth:`from_image`.
+    trace : bool
+        Include the ``trace`` debug outputs (default True).
+    src_loc_at : int
+        As for any Amaranth component: how many frames up the source location is.
+
+    Members
+    -------
+    episodes : ``In(episode_bits)``
+        Number of episodes of a run, >= 1.
+    max_steps : ``In(step_bits)``
+        Step limit of an episode, >= 1.
+    start_a, start_b : ``In(row_bits)``, ``In(col_bits)``
+        Start position (row, column) of every episode; must be inside the grid.
+    epsilon : ``In(16)``
+        Epsilon-greedy threshold (probability epsilon / 65536); 0 = greedy only.
+    seed : ``In(32)``
+        xorshift32 seed, non-zero.
+    slippery : ``In(1)``
+        Slippery dynamics on (SPEC section 7).
+    start : ``In(1)``
+        Pulse: starts a run. All configuration inputs are sampled (latched)
+        at the clock edge where ``start`` is seen and may change afterwards.
+        **Ignored while** ``busy``.
+    busy : ``Out(1)``
+        A run is in progress: set from the cycle after an accepted ``start``
+        until the last record has been taken by the consumer.
+    done : ``Out(1)``
+        Level: a run has finished (every record taken) and no other has been
+        started since. 0 after reset and while ``busy``.
+    wr_ignored : ``Out(1)``
+        Sticky status: a write to either SRAM was attempted while ``busy`` (and
+        dropped). Cleared by the next accepted ``start``.
+    env_wr : ``Out(memory.WritePort.Signature(addr_width, shape=2))``
+        Write port of the environment SRAM: ``addr``, ``data`` and ``en`` are
+        inputs (``WritePort.Signature`` is written from the memory's side, so
+        ``Out`` keeps its members' directions).
+    policy_wr : ``Out(memory.WritePort.Signature(addr_width, shape=A + V))``
+        Write port of the policy SRAM. Both write ports store at the clock
+        edge when ``en`` is set and ``busy`` is 0; while ``busy`` the write is
+        dropped and ``wr_ignored`` set (the running policy and map never
+        change under the agent's feet). A write in the cycle of an accepted
+        ``start`` is stored and seen by the run's first step.
+    results : ``Out(stream.Signature(record_layout(episode_bits, step_bits)))``
+        One record per episode, in order: ``episode``, ``last_tile`` (Tile
+        code), ``steps``, ``reward``. ``valid`` and ``payload`` are registers
+        (they do not depend on ``ready``); a record is transferred in a cycle
+        where ``valid`` and ``ready`` are both 1. The output holds one record:
+        while it is full and ``ready`` is 0, a step that would end an episode
+        is not taken (the accelerator waits, PRNG and counters included);
+        steps that end no episode go on. Nothing is lost or repeated.
+    trace : ``Out(trace_signature(...))``, only with ``trace=True``
+        Per-step debug outputs, combinational. ``valid`` is 1 in each cycle
+        in which a step is taken; then ``episode`` is the episode index,
+        ``step`` the step number in the episode (1-based), ``a``/``b`` the
+        position after the move (before any return to the start), ``action``
+        the executed action (after epsilon-greedy and slip) and ``tile`` the
+        tile under the agent: the fields of :class:`sw.model.Step`.
+
+    Timing
+    ------
+    The whole step is combinational between registers: policy SRAM read at
+    the position -> epsilon-greedy -> slip -> CoordUnit (ADD/SUB/BUF, bump)
+    -> next-position mux -> environment SRAM read at it -> comparators
+    (obstacle, goal, step limit, last episode) -> registers. Number the
+    clock edges so that edge 0 samples ``start`` = 1. Then:
+
+    * the first step is taken in the cycle after edge 0 and registered at
+      edge 1 (latency start -> first step: 1 cycle);
+    * consecutive steps, within an episode and across episode boundaries,
+      take consecutive cycles (0 cycles between episodes: the step that ends
+      an episode loads the start position and clears the step counter);
+    * the record of an episode is ``valid`` from the cycle after its last
+      step; a run of N steps in total, with a consumer that is always ready,
+      has ``done`` = 1 after edge N + 1 (``busy`` 1 after edges 0..N):
+      counting the cycle in which ``start`` is 1 as cycle 0, ``done`` is first
+      1 in cycle N + 2 (the ``cycles`` of :mod:`qaccel.sim_amaranth`);
+    * each cycle in which the output is full, ``ready`` is 0 and the next step
+      would end an episode adds one cycle. ``results.ready`` reaches the step
+      enable combinationally (it gates the registers' enables only).
+
+    Unchecked inputs (the callers check them: :class:`qaccel.runconfig.RunConfig`,
+    :mod:`qaccel.maps`): ``episodes`` or ``max_steps`` 0 (the counters would
+    wrap), a start outside the grid, a seed of 0 (the PRNG stays 0).
+    After reset: idle, ``busy`` = ``done`` = 0, PRNG state 1, SRAMs hold
+    their init contents.
+    """
+
+    def __init__(self, rows, cols, n_actions, value_bits, *,
+                 episode_bits=DEFAULT_COUNTER_BITS, step_bits=DEFAULT_COUNTER_BITS,
+                 env_init=None, policy_init=None, trace=True, src_loc_at=0):
+        if not (1 <= rows <= 32 and 1 <= cols <= 32):
+            raise ValueError(f"QAccelerator: grid {rows}x{cols}; expected 1..32 rows and columns")
+        for name, w in (("episode_bits", episode_bits), ("step_bits", step_bits), ("value_bits", value_bits)):
+            if not isinstance(w, int) or not 1 <= w <= 32:
+                raise ValueError(f"QAccelerator {name}: expected 1..32, got {w!r}")
+        self.rows, self.cols = rows, cols
+        self.memmap = mm = MemMap(rows, cols)
+        self.actions = action_set(n_actions)
+        self.n_actions = n_actions
+        self.value_bits = value_bits
+        self.word_bits = self.actions.bits + value_bits
+        self.episode_bits, self.step_bits = episode_bits, step_bits
+        self.env_init = None if env_init is None else [int(w) for w in env_init]
+        self.policy_init = None if policy_init is None else [int(w) for w in policy_init]
+        self.has_trace = bool(trace)
+        self.record_layout = record_layout(episode_bits, step_bits)
+        members = {
+            "episodes": In(episode_bits),
+            "max_steps": In(step_bits),
+            "start_a": In(mm.row_bits),
+            "start_b": In(mm.col_bits),
+            "epsilon": In(EPSILON_BITS),
+            "seed": In(32),
+            "slippery": In(1),
+            "start": In(1),
+            "busy": Out(1),
+            "done": Out(1),
+            "wr_ignored": Out(1),
+            "env_wr": Out(memory.WritePort.Signature(addr_width=mm.addr_bits, shape=TILE_BITS)),
+            "policy_wr": Out(memory.WritePort.Signature(addr_width=mm.addr_bits, shape=self.word_bits)),
+            "results": Out(stream.Signature(self.record_layout)),
+        }
+        if self.has_trace:
+            members["trace"] = Out(trace_signature(rows, cols, n_actions, episode_bits, step_bits))
+        super().__init__(members, src_loc_at=1 + src_loc_at)
+
+    @classmethod
+    def from_image(cls, image, *, episode_bits=DEFAULT_COUNTER_BITS,
+                   step_bits=DEFAULT_COUNTER_BITS, trace=True):
+        """An accelerator sized for the :class:`qaccel.pack.Image` ``image`` with its SRAMs
+        initialised from ``image.env`` and ``image.policy``."""
+        mm = image.memmap
+        return cls(mm.rows, mm.cols, image.n_actions, image.value_bits,
+                   episode_bits=episode_bits, step_bits=step_bits,
+                   env_init=image.env, policy_init=image.policy, trace=trace, src_loc_at=1)
+
+    def elaborate(self, platform):
+        m = Module()
+        mm = self.memmap
+
+        # --- the thesis blocks -------------------------------------------------------
+        m.submodules.env_sram = env = EnvSRAM(self.rows, self.cols, self.env_init)
+        m.submodules.action_sram = act = ActionSRAM(self.rows, self.cols, self.n_actions,
+                                                    self.value_bits, self.policy_init)
+        m.submodules.prng = prng = PRNG()
+        m.submodules.policy = pol = EpsilonGreedy(self.n_actions)
+        m.submodules.slip = slip = Slip(self.n_actions)
+        m.submodules.coord_unit = cu = CoordUnit(self.rows, self.cols, self.n_actions)
+        m.submodules.step_counter = sc = StepCounter(self.step_bits)
+        m.submodules.episode_counter = ec = EpisodeCounter(self.episode_bits)
+        m.submodules.cmp_obstacle = cmp_o = EqualityComparator(TILE_BITS)
+        m.submodules.cmp_goal = cmp_e = EqualityComparator(TILE_BITS)
+        m.submodules.cmp_step_limit = cmp_lim = EqualityComparator(self.step_bits)
+        m.submodules.cmp_last_episode = cmp_last = EqualityComparator(self.episode_bits)
+
+        # --- registers -----------------------------------------------------------------
+        a = Signal(mm.row_bits)          # current position
+        b = Signal(mm.col_bits)
+        running = Signal()               # steps are being taken
+        started = Signal()               # a run was started since reset
+        wr_ignored = Signal()
+        cfg_episodes = Signal(self.episode_bits)
+        cfg_max_steps = Signal(self.step_bits)
+        cfg_start_a = Signal(mm.row_bits)
+        cfg_start_b = Signal(mm.col_bits)
+        cfg_epsilon = Signal(EPSILON_BITS)
+        cfg_slippery = Signal()
+
+        results = self.results
+        busy = Signal()
+        m.d.comb += busy.eq(running | results.valid)
+        accept = Signal()
+        m.d.comb += accept.eq(self.start & ~busy)
+
+        # --- the step datapath (combinational) ------------------------------------------
+        m.d.comb += [
+            act.rd.addr.eq(Cat(b, a)),                  # (a << col_bits) | b
+            pol.r.eq(prng.next),
+            pol.epsilon.eq(cfg_epsilon),
+            pol.policy_action.eq(act.action),
+            slip.r.eq(prng.next),
+            slip.enable.eq(cfg_slippery),
+            slip.action_in.eq(pol.action),
+            cu.a.eq(a), cu.b.eq(b), cu.action.eq(slip.action),
+        ]
+        na = Signal(mm.row_bits)         # position after the move (next-state mux)
+        nb = Signal(mm.col_bits)
+        m.d.comb += [
+            na.eq(Mux(cu.bump, a, cu.ta)),
+            nb.eq(Mux(cu.bump, b, cu.tb)),
+            env.rd.addr.eq(Cat(nb, na)),
+        ]
+        tile = env.rd.data
+        m.d.comb += [
+            cmp_o.a.eq(tile), cmp_o.b.eq(int(Tile.O)),
+            cmp_e.a.eq(tile), cmp_e.b.eq(int(Tile.E)),
+            cmp_lim.a.eq(sc.next), cmp_lim.b.eq(cfg_max_steps),
+            cmp_last.a.eq(ec.next), cmp_last.b.eq(cfg_episodes),
+        ]
+        ends = Signal()                  # the thesis OR gates: the episode reset
+        m.d.comb += ends.eq(cmp_o.eq | cmp_e.eq | cmp_lim.eq)
+        step = Signal()                  # a step is taken this cycle
+        m.d.comb += step.eq(running & (~ends | ~results.valid | results.ready))
+
+        # --- control ---------------------------------------------------------------------
+        m.d.comb += [
+            prng.seed.eq(self.seed),
+            prng.load.eq(accept),
+            prng.advance.eq(step),
+            sc.clr.eq(accept | (step & ends)),
+            sc.inc.eq(step),
+            ec.clr.eq(accept),
+            ec.inc.eq(step & ends),
+        ]
+        with m.If(accept):
+            m.d.sync += [
+                running.eq(1), started.eq(1), wr_ignored.eq(0),
+                a.eq(self.start_a), b.eq(self.start_b),
+                cfg_episodes.eq(self.episodes), cfg_max_steps.eq(self.max_steps),
+                cfg_start_a.eq(self.start_a), cfg_start_b.eq(self.start_b),
+                cfg_epsilon.eq(self.epsilon), cfg_slippery.eq(self.slippery),
+            ]
+        with m.Elif(step):
+            with m.If(ends):             # reset mux: back to the start
+                m.d.sync += [a.eq(cfg_start_a), b.eq(cfg_start_b)]
+                with m.If(cmp_last.eq):
+                    m.d.sync += running.eq(0)
+            with m.Else():
+                m.d.sync += [a.eq(na), b.eq(nb)]
+
+        with m.If(step & ends):
+            m.d.sync += [
+                results.valid.eq(1),
+                results.payload.episode.eq(ec.count),
+                results.payload.last_tile.eq(tile),
+                results.payload.steps.eq(sc.next),
+                results.payload.reward.eq(cmp_e.eq),
+            ]
+        with m.Elif(results.ready):
+            m.d.sync += results.valid.eq(0)
+
+        # --- memory write ports, gated by busy --------------------------------------------
+        for port, sram in ((self.env_wr, env), (self.policy_wr, act)):
+            m.d.comb += [
+                sram.wr.addr.eq(port.addr),
+                sram.wr.data.eq(port.data),
+                sram.wr.en.eq(port.en & ~busy),
+            ]
+        with m.If(busy & (self.env_wr.en | self.policy_wr.en)):
+            m.d.sync += wr_ignored.eq(1)
+
+        # --- status ----------------------------------------------------------------------
+        m.d.comb += [
+            self.busy.eq(busy),
+            self.done.eq(started & ~busy),
+            self.wr_ignored.eq(wr_ignored),
+        ]
+        if self.has_trace:
+            tr = self.trace
+            m.d.comb += [
+                tr.valid.eq(step),
+                tr.episode.eq(ec.count),
+                tr.step.eq(sc.next),
+                tr.a.eq(na), tr.b.eq(nb),
+                tr.action.eq(slip.action),
+                tr.tile.eq(tile),
+            ]
+        return m
