@@ -1,0 +1,64 @@
+"""The ``iverilog`` and ``gate`` backends: the generated Verilog, or the OSU018-mapped
+netlist with the OSU cell models, compiled and run under Icarus Verilog.
+
+Both run the testbench of :mod:`qaccel.verilog` and parse its ``RECORD`` and
+``CYCLES`` lines into SPEC section 5 records and a cycle count defined as in
+:mod:`qaccel.sim_amaranth`.
+"""
+
+import tempfile
+from pathlib import Path
+
+from .tiles import Tile
+from .tools import require, run_tool
+from .verilog import timeout_cycles, write_verilog
+
+
+def plusargs(start, run, ready_pct=100, ready_seed=1, load=False):
+    """The testbench's plusargs for one run."""
+    args = [f"+episodes={run.episodes}", f"+max_steps={run.max_steps}",
+            f"+start_a={start[0]}", f"+start_b={start[1]}", f"+epsilon={run.epsilon}",
+            f"+seed={run.seed}", f"+slippery={int(run.slippery)}",
+            f"+ready_pct={ready_pct}", f"+ready_seed={ready_seed}",
+            f"+timeout={timeout_cycles(run, ready_pct)}"]
+    return args + (["+load"] if load else [])
+
+
+def parse_output(text, run, where):
+    """Records and cycles from the testbench's output; RuntimeError if it is incomplete."""
+    records, cycles = [], None
+    for line in text.splitlines():
+        parts = line.split()
+        if parts[:1] == ["RECORD"]:
+            ep, tile, steps, reward = (int(x) for x in parts[1:5])
+            records.append({"episode": ep, "last_tile": Tile(tile).name, "steps": steps, "reward": reward})
+        elif parts[:1] == ["CYCLES"]:
+            cycles = int(parts[1])
+        elif parts[:1] == ["TIMEOUT"]:
+            raise RuntimeError(f"{where}: no done before the time-out ({len(records)} of {run.episodes} records)")
+    if cycles is None:
+        raise RuntimeError(f"{where}: the testbench did not finish:\n{text[-2000:]}")
+    return records, cycles
+
+
+def run_icarus(sources, workdir, args, name):
+    """Compile ``sources`` with iverilog into ``workdir`` and run the result with ``args``; return its output."""
+    require("vvp")
+    run_tool(["iverilog", "-g2012", "-o", f"{name}.vvp", "-s", "tb_qaccel"] + [str(s) for s in sources],
+             workdir, log_path=Path(workdir) / f"{name}.compile.log")
+    return run_tool(["vvp", "-n", f"{name}.vvp"] + args, workdir,
+                    log_path=Path(workdir) / f"{name}.run.log").output
+
+
+def simulate_iverilog(image, start, run, progress=False, workdir=None, ready_pct=100, ready_seed=1, load=False):
+    """Generate the Verilog for ``image`` and run it under Icarus; return ``(records, cycles)``.
+
+    ``workdir`` keeps the files (default: a temporary folder); ``ready_pct`` makes
+    the consumer stall; ``load`` writes the images through the write ports first.
+    """
+    with tempfile.TemporaryDirectory(prefix="qaccel-iverilog-") as tmp:
+        work = Path(workdir or tmp)
+        paths = write_verilog(image, run, work)
+        out = run_icarus([paths["tb"].name, paths["top"].name], work,
+                         plusargs(start, run, ready_pct, ready_seed, load), "rtl")
+        return parse_output(out, run, "iverilog")
