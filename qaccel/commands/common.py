@@ -15,6 +15,14 @@ def int_arg(text):
         raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
 
 
+def float_arg(text):
+    """A float option; argparse turns the ValueError into an exit-2 message."""
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+
+
 def add_map(p):
     p.add_argument("--map", required=True, metavar="NAME_OR_FILE",
                    help="built-in map (thesis4x4, frozenlake8x8, warehouse8x8) or a map file")
