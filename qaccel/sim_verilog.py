@@ -62,3 +62,27 @@ def simulate_iverilog(image, start, run, progress=False, workdir=None, ready_pct
         out = run_icarus([paths["tb"].name, paths["top"].name], work,
                          plusargs(start, run, ready_pct, ready_seed, load), "rtl")
         return parse_output(out, run, "iverilog")
+
+
+def simulate_gate(image, start, run, progress=False, workdir=None, ready_pct=100, ready_seed=1,
+                  netlist=None, liberty=None):
+    """Run the OSU018-mapped netlist of the accelerator under Icarus with the OSU cell models.
+
+    ``netlist`` is a flat mapped netlist (``asic_flat.v`` from :func:`qaccel.synth.synthesize`)
+    built for ``image``'s geometry and ``run``'s counter widths; by default the design
+    is synthesised here. Standard cells have no initial values, so the testbench
+    resets the design and writes both images through the SRAM write ports (``+load``).
+    Returns ``(records, cycles)``.
+    """
+    from .synth import synthesize
+    cells = require("osu018-verilog")
+    with tempfile.TemporaryDirectory(prefix="qaccel-gate-") as tmp:
+        work = Path(workdir or tmp)
+        paths = write_verilog(image, run, work)  # the testbench and the .hex images
+        if netlist is None:
+            from .verilog import TOP, build_top
+            report = synthesize(build_top(image, run), TOP, work / "synth", liberty=liberty)
+            netlist = Path(report["outdir"]) / report["asic"]["netlist_flat"]
+        out = run_icarus([paths["tb"].name, str(Path(netlist).resolve()), cells], work,
+                         plusargs(start, run, ready_pct, ready_seed, load=True), "gate")
+        return parse_output(out, run, "gate-level simulation")

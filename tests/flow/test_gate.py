@@ -1,0 +1,47 @@
+"""The synthesised OSU018 netlist (gate level, with the OSU cell models) equals the model.
+
+The netlist depends only on the geometry, the action count and the widths:
+memory contents are written through the SRAM write ports by the testbench. So
+one synthesis per configuration serves many random maps and tables.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from qaccel.maps import random_map
+from qaccel.pack import pack
+from qaccel.runconfig import RunConfig
+from qaccel.sim_verilog import simulate_gate
+from qaccel.synth import synthesize
+from qaccel.verilog import TOP, build_top
+from sw.model import run as model
+
+CONFIGS = [(4, 4, 4), (5, 7, 8), (8, 8, 8), (16, 16, 4)]
+
+
+def random_case(rows, cols, n_actions, rng):
+    grid = random_map(rows, cols, rng, obstacle_density=0.15)
+    return grid, rng.normal(size=(grid.n_states, n_actions))
+
+
+@pytest.mark.parametrize("rows,cols,n_actions", CONFIGS)
+def test_gate_level_equals_model(tmp_path, rows, cols, n_actions):
+    rng = np.random.default_rng(rows * 100 + cols * 10 + n_actions)
+    widths = RunConfig.make(15, 200)  # 8-bit counters, as the thesis
+    grid0, q0 = random_case(rows, cols, n_actions, rng)
+    report = synthesize(build_top(pack(grid0, q0), widths), TOP, tmp_path / "synth")
+    netlist = Path(report["outdir"]) / report["asic"]["netlist_flat"]
+    for i in range(4):
+        grid, q = random_case(rows, cols, n_actions, rng)
+        episodes, max_steps = int(rng.integers(1, 16)), int(rng.integers(1, 201))
+        epsilon = int(rng.choice([0, 65535, rng.integers(0, 65536)]))
+        slippery, seed = bool(i % 2), int(rng.integers(1, 2**32))
+        cfg = RunConfig.make(episodes, max_steps, epsilon, seed, slippery, episode_bits=8, step_bits=8)
+        want = model(grid, q, episodes, max_steps, epsilon, seed, slippery)
+        records, cycles = simulate_gate(pack(grid, q), grid.start, cfg, netlist=netlist,
+                                        workdir=tmp_path / f"run{i}", ready_pct=100 if i < 2 else 50)
+        assert records == want, (i, grid.letters())
+        if i < 2:
+            assert cycles == sum(r["steps"] for r in want) + 2
