@@ -152,8 +152,10 @@ class QAccelerator(wiring.Component):
     Unchecked inputs (the callers check them: :class:`qaccel.runconfig.RunConfig`,
     :mod:`qaccel.maps`): ``episodes`` or ``max_steps`` 0 (the counters would
     wrap), a start outside the grid, a seed of 0 (the PRNG stays 0).
-    After reset: idle, ``busy`` = ``done`` = 0, PRNG state 1, SRAMs hold
-    their init contents.
+    After reset: idle, ``busy`` = ``done`` = ``wr_ignored`` = 0, PRNG state 1.
+    The reset does not touch the SRAMs: they hold their init contents after
+    power-up and whatever was last written through the write ports otherwise.
+    A ``start`` in a cycle with ``rst`` = 1 is lost.
     """
 
     def __init__(self, rows, cols, n_actions, value_bits, *,
