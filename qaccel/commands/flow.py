@@ -1,0 +1,64 @@
+"""``qaccel flow``: the whole pipeline; with no arguments, the thesis case into build/thesis4x4/."""
+
+from ..errors import UserError
+from ..maps import parse_start
+from ..qtable import ORDERS
+from ..runconfig import RunConfig
+from ..synth import FPGA_DEVICES
+from .common import int_arg
+
+HELP = "run the whole pipeline (train, pack, simulate, Verilog, synthesis, report); default: thesis4x4"
+
+
+def add_arguments(p):
+    p.add_argument("--map", default="thesis4x4", metavar="NAME_OR_FILE", help="map (default thesis4x4)")
+    p.add_argument("--start", metavar="A,B", help="start position (row, column)")
+    p.add_argument("--qtable", metavar="Q.npy", help="use this Q-table instead of training one")
+    p.add_argument("--qtable-order", choices=ORDERS, default="qaccel")
+    p.add_argument("-o", "--out", metavar="DIR", help="output directory (default build/NAME)")
+    p.add_argument("--fpga", default="ice40-up5k,ecp5-25k",
+                   help=f"comma-separated FPGA targets from {', '.join(FPGA_DEVICES)}, or 'none'")
+    p.add_argument("--liberty", metavar="FILE", help="liberty file (default OSU018 from qflow-tech-osu018)")
+    p.add_argument("--train-episodes", type=int_arg, default=10000, help="training episodes (default 10000)")
+    p.add_argument("--train-seed", type=int_arg, default=0, help="training seed (default 0)")
+    p.add_argument("--episodes", type=int_arg, default=200, help="episodes per backend check (default 200)")
+    p.add_argument("--max-steps", type=int_arg, default=100, help="step limit (default 100, as FrozenLake 4x4)")
+    p.add_argument("--epsilon", type=int_arg, help="also check a run with this epsilon (0..65535) on every backend")
+    p.add_argument("--seed", type=int_arg, help="xorshift32 seed of that run (default 1)")
+    p.add_argument("--slippery", action="store_true", help="that run is slippery")
+    p.add_argument("--sweep", action="store_true",
+                   help="instead: synthesise the eight thesis Table 3.1 configurations and plot area and Fmax")
+
+
+def _fpgas(text):
+    if text.strip().lower() in ("", "none"):
+        return ()
+    names = tuple(x.strip() for x in text.split(","))
+    for n in names:
+        if n not in FPGA_DEVICES:
+            raise UserError(f"--fpga {n}: expected one of {', '.join(FPGA_DEVICES)} or 'none'")
+    return names
+
+
+def run(args):
+    from pathlib import Path
+    fpga = _fpgas(args.fpga)
+    if args.sweep:
+        from ..sweep import run_sweep
+        out = Path(args.out or "build/sweep")
+        print(run_sweep(out, fpga=fpga, liberty=args.liberty))
+        return 0
+    from ..flow import run_flow
+    from ..report import summary
+    if args.train_episodes < 1:
+        raise UserError(f"--train-episodes {args.train_episodes}: expected at least 1")
+    start = parse_start(args.start) if args.start else None
+    user_run = None
+    if args.epsilon is not None or args.seed is not None or args.slippery:
+        user_run = RunConfig.make(args.episodes, args.max_steps, args.epsilon or 0,
+                                  1 if args.seed is None else args.seed, args.slippery)
+    rep = run_flow(args.map, start, args.qtable, args.qtable_order, args.out, fpga, args.liberty,
+                   args.train_episodes, args.train_seed, args.episodes, args.max_steps, user_run)
+    out = Path(args.out) if args.out else Path("build") / (Path(args.map).stem if Path(args.map).suffix else Path(args.map).name)
+    print(summary(rep, out))
+    return 0

@@ -1,0 +1,108 @@
+"""``qaccel flow --sweep``: the eight thesis Table 3.1 configurations side by side.
+
+For 16, 64, 256 and 1024 states (4x4 .. 32x32 grids) with 4 and 8 actions it
+synthesises the accelerator (OSU018 area, OpenSTA Fmax, optionally an FPGA),
+checks a short run of the generated Verilog against the model, and writes
+``sweep.json``, ``sweep.md`` and ``sweep.png`` (area and Fmax against states).
+The netlist does not depend on the map's contents, only on its size, so each
+configuration uses one seeded random map and Q-table.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UserError
+from .maps import random_map
+from .pack import pack
+from .runconfig import RunConfig
+from .simulate import first_difference, run_model, simulate
+from .verilog import TOP, build_top
+
+#: Thesis Table 3.1: (rows, cols, actions).
+TABLE_3_1 = [(side, side, n) for side in (4, 8, 16, 32) for n in (4, 8)]
+
+
+def sweep_point(rows, cols, n_actions, outdir, fpga=None, liberty=None, seed=1):
+    """Synthesise one configuration and check it under Icarus; return its row of the table."""
+    from .synth import synthesize
+    rng = np.random.default_rng(seed)
+    grid = random_map(rows, cols, rng)
+    q = rng.normal(size=(grid.n_states, n_actions))
+    image = pack(grid, q)
+    run = RunConfig.make(20, 100, epsilon=3000, seed=seed, slippery=True)
+    check = simulate("iverilog", grid, q, run, image=image, workdir=outdir / "iverilog")
+    diff = first_difference(check.records, run_model(grid, q, run))
+    if diff:
+        raise UserError(f"sweep {rows}x{cols}/{n_actions}: iverilog disagrees with the model: {diff}")
+    rep = synthesize(build_top(image, RunConfig.make(1, 1)), TOP, outdir / "synth", liberty=liberty, fpga=fpga)
+    asic, timing = rep["asic"], rep["timing"]
+    row = {"rows": rows, "cols": cols, "states": rows * cols, "actions": n_actions,
+           "area_um2": asic["total_um2"], "area_mm2": asic["total_mm2"], "cells": asic["total_cells"],
+           "flip_flops": asic["total_flip_flops"], "transistors": rep["transistors"]["total"],
+           "fmax_mhz": timing["fmax_mhz"], "steps_per_second": timing["fmax_mhz"] * 1e6,
+           "critical_path": f"{timing['startpoint']} -> {timing['endpoint']}",
+           "verilog_equals_model": True}
+    if rep.get("fpga"):
+        f = rep["fpga"]
+        row["fpga"] = {"device": f["device"], "luts": f.get("luts_design", f["luts"]),
+                       "ffs": f.get("ffs_design", f["ffs"]), "fmax_mhz": f["fmax_mhz"]}
+    return row
+
+
+def table_md(rows):
+    head = ("| states | grid | actions | area mm² | cells | flip-flops | Fmax MHz | M steps/s | FPGA LUTs | FPGA Fmax MHz |\n"
+            "|---|---|---|---|---|---|---|---|---|---|")
+    lines = [head]
+    for r in rows:
+        f = r.get("fpga") or {}
+        fmax = f.get("fmax_mhz")
+        lines.append(f"| {r['states']} | {r['rows']}x{r['cols']} | {r['actions']} | {r['area_mm2']:.4f} | {r['cells']} | "
+                     f"{r['flip_flops']} | {r['fmax_mhz']:.1f} | {r['steps_per_second'] / 1e6:.0f} | "
+                     f"{f.get('luts', '-')} | {'-' if fmax is None else f'{fmax:.1f}'} |")
+    return "\n".join(lines)
+
+
+def plot(rows, path):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(9, 3.8))
+    FigureCanvasAgg(fig)
+    ax1, ax2 = fig.subplots(1, 2)
+    for n, marker in ((4, "o"), (8, "s")):
+        pts = sorted((r["states"], r["area_mm2"], r["fmax_mhz"]) for r in rows if r["actions"] == n)
+        if not pts:
+            continue
+        s, area, fmax = zip(*pts)
+        ax1.plot(s, area, marker=marker, label=f"{n} actions")
+        ax2.plot(s, fmax, marker=marker, label=f"{n} actions")
+    for ax, ylabel in ((ax1, "area (mm², OSU018 cells)"), (ax2, "Fmax (MHz, OpenSTA)")):
+        ax.set_xscale("log", base=2)
+        ax.set_xlabel("states")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+    ax1.set_yscale("log")
+    fig.suptitle("qaccel: thesis Table 3.1 configurations")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def run_sweep(outdir, configs=TABLE_3_1, fpga=("ecp5-25k",), liberty=None):
+    """Run :func:`sweep_point` for each ``(rows, cols, actions)``; write sweep.json/.md/.png; return the table."""
+    from tqdm import tqdm
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    device = next((d for d in fpga if d.startswith("ecp5")), fpga[0] if fpga else None)
+    rows = []
+    for r, c, n in tqdm(configs, desc="sweep", unit="config"):
+        rows.append(sweep_point(r, c, n, outdir / f"{r}x{c}_{n}", device, liberty))
+        (outdir / "sweep.json").write_text(json.dumps(rows, indent=1) + "\n")  # partial results survive
+    md = table_md(rows)
+    (outdir / "sweep.md").write_text("# qaccel sweep: thesis Table 3.1\n\n" + md + "\n\n"
+                                     "Area: OSU018 180 nm cell area, memories as flip-flops. Fmax: OpenSTA, typical "
+                                     "corner, ideal clock, no wire load. One step per cycle, so steps/s = Fmax. "
+                                     "Each row's generated Verilog was checked against the model under Icarus.\n")
+    plot(rows, outdir / "sweep.png")
+    return md + f"\n\nwrote {outdir / 'sweep.json'}, {outdir / 'sweep.md'}, {outdir / 'sweep.png'}"

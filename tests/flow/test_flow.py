@@ -1,0 +1,82 @@
+"""qaccel flow end to end, the sweep's table and plot, and the thesis statistics on hardware."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from qaccel.cli import main
+from qaccel.maps import load_map
+from qaccel.pack import pack
+from qaccel.qtable import from_gymnasium
+from qaccel.runconfig import RunConfig
+from qaccel.sim_verilog import simulate_iverilog
+from qaccel.thesis import FIG_3_9_GYM
+from sw.model import run as model
+
+
+def exact_success(P, policy, start, horizon):
+    """Probability of reaching the goal within ``horizon`` steps (dynamic programming on Gymnasium's P)."""
+    v = np.zeros(len(P))
+    for _ in range(horizon):
+        v = np.array([sum(p * (r > 0 if t else v[s2]) for p, s2, r, t in P[s][policy[s]])
+                      for s in range(len(P))])
+    return v[start]
+
+
+def test_thesis_fig39_10000_slippery_episodes_on_hardware():
+    """Issue 5: bit-exact hardware (Icarus) = model, and within statistical error of Gymnasium."""
+    import gymnasium as gym
+    grid = load_map("thesis4x4")
+    q = from_gymnasium(FIG_3_9_GYM)
+    run = RunConfig.make(10000, 100, seed=2022, slippery=True)
+    records, _ = simulate_iverilog(pack(grid, q), grid.start, run)
+    assert records == model(grid, q, 10000, 100, 0, 2022, True)
+    rate = sum(r["reward"] for r in records) / 10000
+    P = gym.make("FrozenLake-v1", map_name="4x4", is_slippery=True).unwrapped.P
+    p = exact_success(P, np.argmax(FIG_3_9_GYM, axis=1), 0, 100)
+    assert abs(rate - p) < 4 * math.sqrt(p * (1 - p) / 10000), (rate, p)
+
+
+def test_flow_thesis_case_end_to_end(tmp_path, capsys):
+    out = tmp_path / "thesis4x4"
+    assert main(["flow", "-o", str(out), "--fpga", "ice40-up5k", "--episodes", "60",
+                 "--epsilon", "20000", "--seed", "5", "--slippery"]) == 0
+    summary = capsys.readouterr().out
+    assert "backends model = amaranth = iverilog = gate: yes" in summary
+    rep = json.loads((out / "report.json").read_text())
+    for backend in ("amaranth", "iverilog", "gate"):
+        assert rep["simulation"][backend]["user"]["equal_to_model"] is True
+    asic = rep["synthesis"]["asic"]
+    assert set(asic["blocks"]) >= {"env_sram", "action_sram", "step_counter", "episode_counter",
+                                   "coord_unit", "prng", "policy", "slip", "(top)"}
+    assert asic["total_um2"] == pytest.approx(sum(b["area_um2"] for b in asic["blocks"].values()))
+    assert rep["synthesis"]["timing"]["fmax_mhz"] > 0
+    assert rep["synthesis"]["fpga"]["luts"] > 0
+    ss = rep["thesis"]["slippery_success"]
+    assert ss["episodes"] == 10000 and ss["hardware_iverilog"] == ss["model"]
+    assert rep["thesis"]["table_3_3"]["records"] == model(load_map("thesis4x4"), from_gymnasium(FIG_3_9_GYM), 5, 100)
+    md = (out / "report.md").read_text()
+    for needle in ("Table 3.3", "Table 3.2", "256bit SRAM", "25.0 mm²", "62.5 MHz", "6.08 ms", "30 ns"):
+        assert needle in md
+    for name in ("q.npy", "q.curve.png", "q.path.png", "image/env.hex", "verilog/qaccel_top.v",
+                 "synth/asic_flat.v"):
+        assert (out / name).exists(), name
+
+
+def test_sweep_writes_table_and_plot(tmp_path):
+    from qaccel.sweep import run_sweep
+    text = run_sweep(tmp_path, configs=[(2, 2, 4), (3, 3, 8)], fpga=())
+    rows = json.loads((tmp_path / "sweep.json").read_text())
+    assert [(r["states"], r["actions"]) for r in rows] == [(4, 4), (9, 8)]
+    assert all(r["area_um2"] > 0 and r["fmax_mhz"] > 0 and r["verilog_equals_model"] for r in rows)
+    assert rows[1]["flip_flops"] > rows[0]["flip_flops"]  # a larger map has larger memories
+    assert (tmp_path / "sweep.png").stat().st_size > 1000 and "| 9 | 3x3 | 8 |" in text
+
+
+def test_flow_bad_arguments_exit_2(capsys, tmp_path):
+    assert main(["flow", "--fpga", "xc7", "-o", str(tmp_path)]) == 2
+    assert "--fpga xc7" in capsys.readouterr().err
+    assert main(["flow", "--map", "nope", "-o", str(tmp_path)]) == 2
+    assert main(["flow", "--epsilon", "70000", "-o", str(tmp_path)]) == 2
