@@ -137,7 +137,9 @@ def markdown(rep):
             "- The thesis laid out its cells by hand in Electric (with a pad ring: 40 pins, 25 mm²); qaccel maps "
             "to the OSU018 standard-cell library without pads, placement or wires. Areas are cell areas only.",
             "- The thesis used 256-bit SRAM macros; qaccel's memories are flip-flops and multiplexers "
-            "(no SRAM compiler in this flow), sized to the map.",
+            "(no SRAM compiler in this flow), sized to the map. The value field of a policy word is stored by "
+            "the RTL but read by nothing in the datapath, so Yosys removes those bits: the synthesised policy "
+            "memory holds the action bits only.",
             "- Timing is OpenSTA at the library's typical corner with an ideal clock and no wire load: "
             "optimistic next to a laid-out chip.",
             "- The thesis tested greedily only; qaccel adds the PRNG, epsilon-greedy and slippery blocks (thesis "

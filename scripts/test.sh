@@ -1,8 +1,7 @@
 #!/usr/bin/env bash
-# The test command of the README: install qaccel with its test extras, run the whole suite.
+# The README's test command (after scripts/install.sh): the whole suite, formal proofs included.
 set -uo pipefail
 cd "$(dirname "$0")/.."
-python3 -m pip install -q -e '.[test]' || exit 1
 python3 -m pytest -q -p no:cacheprovider "$@"
 status=$?
 # pytest exits 5 when it collected no tests: that is a failure here, not a pass.

@@ -80,3 +80,16 @@ def test_flow_bad_arguments_exit_2(capsys, tmp_path):
     assert "--fpga xc7" in capsys.readouterr().err
     assert main(["flow", "--map", "nope", "-o", str(tmp_path)]) == 2
     assert main(["flow", "--epsilon", "70000", "-o", str(tmp_path)]) == 2
+
+
+def test_synth_command(tmp_path, capsys):
+    out = tmp_path / "s"
+    assert main(["synth", "--map", "thesis4x4", "--actions", "8", "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["asic"]["blocks"]["env_sram"]["flip_flops"] == 16 * 2  # 16 cells x 2-bit tile codes
+    # The value field of a policy word is read by nothing, so synthesis keeps only the 3 action bits.
+    assert rep["asic"]["blocks"]["action_sram"]["flip_flops"] == 16 * 3
+    assert "Fmax" in text and "env_sram" in text
+    assert main(["synth", "--map", "thesis4x4", "--liberty", str(tmp_path / "none.lib")]) == 2
+    assert "none.lib" in capsys.readouterr().err

@@ -169,10 +169,15 @@ def test_cli_bad_values_exit_2(tmp_path, capsys, argv, needle):
 
 
 def test_cli_unwritable_output(tmp_path, capsys):
-    missing = tmp_path / "no" / "such" / "dir" / "q.npy"
-    assert main(["train", "--map", "thesis4x4", "-o", str(missing), "--episodes", "10"]) == 2
+    blocker = tmp_path / "file"
+    blocker.write_text("a file where a directory is needed")
+    bad = blocker / "sub" / "q.npy"
+    assert main(["train", "--map", "thesis4x4", "-o", str(bad), "--episodes", "10"]) == 2
     err = capsys.readouterr().err
-    assert str(missing) in err and "Traceback" not in err
+    assert str(blocker / "sub") in err and "Traceback" not in err
+    fresh = tmp_path / "new" / "dir" / "q.npy"  # missing parents are created
+    assert main(["train", "--map", "thesis4x4", "-o", str(fresh), "--episodes", "10", "--quiet"]) == 0
+    assert fresh.exists()
     (tmp_path / "adir.npy").mkdir()
     assert main(["train", "--map", "thesis4x4", "-o", str(tmp_path / "adir.npy"), "--episodes", "10"]) == 2
     assert "adir.npy" in capsys.readouterr().err

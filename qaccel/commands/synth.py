@@ -1,0 +1,59 @@
+"""``qaccel synth``: Yosys cell counts, OSU018 area, OpenSTA timing and FPGA figures into build/NAME/."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..pack import pack
+from ..runconfig import RunConfig
+from ..synth import FPGA_DEVICES, synthesize
+from ..verilog import TOP, build_top
+from ..word import DEFAULT_VALUE_BITS
+from .common import add_map, add_qtable, get_map, get_qtable, int_arg
+
+HELP = "synthesise the accelerator for a map: cells, transistors, 180 nm area, timing, FPGA (build/NAME/)"
+
+
+def add_arguments(p):
+    add_map(p)
+    add_qtable(p, required=False)
+    p.add_argument("--actions", type=int_arg, choices=(4, 8), default=4,
+                   help="action count when no --qtable is given (the area does not depend on the table's values)")
+    p.add_argument("--liberty", metavar="FILE", help="liberty file (default OSU018 from qflow-tech-osu018)")
+    p.add_argument("--fpga", choices=tuple(FPGA_DEVICES), help="also place and route for this FPGA")
+    p.add_argument("--clock-ns", type=float, default=None, help="STA clock period in ns (Fmax does not depend on it)")
+    p.add_argument("--value-bits", type=int_arg, default=DEFAULT_VALUE_BITS, help="value width V")
+    p.add_argument("--episode-bits", type=int_arg, default=8, help="episode counter width (default 8)")
+    p.add_argument("--step-bits", type=int_arg, default=8, help="step counter width (default 8)")
+    p.add_argument("-o", "--out", metavar="DIR", help="output directory (default build/NAME)")
+
+
+def run(args):
+    grid = get_map(args)
+    q = get_qtable(args, grid) if args.qtable else np.zeros((grid.n_states, args.actions))
+    if args.liberty and not Path(args.liberty).is_file():
+        from ..errors import UserError
+        raise UserError(f"--liberty {args.liberty}: no such file")
+    widths = RunConfig.make(1, 1, episode_bits=args.episode_bits, step_bits=args.step_bits)
+    image = pack(grid, q, args.value_bits)
+    name = Path(args.map).stem if Path(args.map).suffix else Path(args.map).name
+    out = Path(args.out or Path("build") / name)
+    rep = synthesize(build_top(image, widths), TOP, out, liberty=args.liberty, fpga=args.fpga,
+                     clock_ns=args.clock_ns)
+    (out / "report.json").write_text(json.dumps(rep, indent=1, default=str) + "\n")
+    asic, t = rep["asic"], rep["timing"]
+    print(f"{grid.name}: {grid.rows}x{grid.cols}, {image.n_actions} actions")
+    print(f"{'block':<22}{'cells':>7}{'FFs':>6}{'area um2':>12}")
+    for b, v in sorted(asic["blocks"].items(), key=lambda kv: -kv[1]["area_um2"]):
+        print(f"{b:<22}{v['cells']:>7}{v['flip_flops']:>6}{v['area_um2']:>12,.0f}")
+    print(f"{'total':<22}{asic['total_cells']:>7}{asic['total_flip_flops']:>6}{asic['total_um2']:>12,.0f}"
+          f"  ({asic['total_mm2']:.4f} mm2, OSU018 180 nm cells)")
+    print(f"transistors (stat -tech cmos): {rep['transistors']['total']:,}")
+    print(f"critical path {t['startpoint']} -> {t['endpoint']}: {t['arrival_ns']:.3f} ns, Fmax {t['fmax_mhz']:.1f} MHz")
+    if rep.get("fpga"):
+        f = rep["fpga"]
+        print(f"{f['device']}: {f.get('luts_design', f['luts'])} LUTs, {f.get('ffs_design', f['ffs'])} FFs, "
+              f"{f['brams']} BRAMs, Fmax {f['fmax_mhz']} MHz")
+    print(f"wrote {out / 'report.json'}")
+    return 0
