@@ -25,3 +25,8 @@ def q_for_actions(grid, n_actions, actions):
     acts = np.broadcast_to(np.asarray(actions), (grid.n_states,))
     q[np.arange(grid.n_states), acts] = 1.0
     return q
+
+
+def random_q(grid, n_actions, seed):
+    """A Q-table of standard normal values (no ties), seeded."""
+    return np.random.default_rng(seed).normal(size=(grid.n_states, n_actions))

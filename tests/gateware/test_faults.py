@@ -32,15 +32,9 @@ from qaccel.sim_amaranth import build, load_image, run_job, simulate_amaranth
 from qaccel.tiles import Tile
 from sw.model import run as model_run
 
-
-def random_q(grid, n, seed):
-    return np.random.default_rng(seed).normal(size=(grid.n_states, n))
+from conftest import q_for_actions, random_q
 
 
-def fixed_q(grid, n, action):
-    q = np.zeros((grid.n_states, n))
-    q[:, action] = 1.0
-    return q
 
 
 def model(grid, q, run, start=None, trace=None):
@@ -214,7 +208,7 @@ def test_writes_while_last_record_waits_are_dropped():
     A write in the first idle cycle is stored."""
     grid = parse_map("STTE\nTTTT")
     right = 1
-    q = fixed_q(grid, 4, right)
+    q = q_for_actions(grid, 4, right)
     image = pack(grid, q)
     mm = image.memmap
     dut = build(image)
@@ -362,7 +356,7 @@ def test_start_at_the_end_of_a_run_is_ignored(when):
     stays, no new run begins."""
     grid = parse_map("STE")
     right = 1
-    q = fixed_q(grid, 4, right)
+    q = q_for_actions(grid, 4, right)
     dut = build(pack(grid, q))
     run = RunConfig.make(2, 5)
     out = {"ignored": 0}
@@ -409,7 +403,7 @@ def test_maximum_episodes_narrow_counters_truncated(episode_bits, step_bits):
     exact counts, exact cycles, episode fields 0..N-1 in the counter's width."""
     episodes, max_steps = 2 ** episode_bits - 1, 2 ** step_bits - 1
     grid = parse_map("TTT\nSTT\nTTE")
-    q = fixed_q(grid, 4, 0)
+    q = q_for_actions(grid, 4, 0)
     run = RunConfig.make(episodes, max_steps, episode_bits=episode_bits, step_bits=step_bits)
     records, cycles = simulate_amaranth(pack(grid, q), grid.start, run)
     assert records == [{"episode": i, "last_tile": "S", "steps": max_steps, "reward": 0}

@@ -22,19 +22,12 @@ from qaccel.thesis import FIG_3_9_GYM
 from qaccel.tiles import Tile
 from sw.model import run as model_run
 
+from conftest import q_for_actions, random_q
+
 TABLE_3_1 = [(4, 4), (8, 8), (16, 16), (32, 32)]
 ODD = [(1, 7), (1, 32), (7, 1), (32, 1), (5, 7), (11, 11), (10, 15), (1, 2), (2, 1), (3, 3)]
 
 
-def random_q(grid, n, seed):
-    return np.random.default_rng(seed).normal(size=(grid.n_states, n))
-
-
-def fixed_q(grid, n, action):
-    """Q-table whose greedy action is ``action`` everywhere."""
-    q = np.zeros((grid.n_states, n))
-    q[:, action] = 1.0
-    return q
 
 
 def check(grid, q, episodes, max_steps, epsilon=0, seed=1, slippery=False, ready=None):
@@ -68,18 +61,18 @@ def test_thesis_fig_3_9_deterministic():
 def test_hand_worked_goal_obstacle_and_limit():
     right = 1
     grid = parse_map("STTE")
-    assert check(grid, fixed_q(grid, 4, right), 2, 10)[0] == [
+    assert check(grid, q_for_actions(grid, 4, right), 2, 10)[0] == [
         {"episode": 0, "last_tile": "E", "steps": 3, "reward": 1},
         {"episode": 1, "last_tile": "E", "steps": 3, "reward": 1}]
     grid = parse_map("STOE")
-    assert check(grid, fixed_q(grid, 4, right), 1, 10)[0] == [
+    assert check(grid, q_for_actions(grid, 4, right), 1, 10)[0] == [
         {"episode": 0, "last_tile": "O", "steps": 2, "reward": 0}]
     grid = parse_map("STTE")
-    assert check(grid, fixed_q(grid, 4, right), 1, 2)[0] == [
+    assert check(grid, q_for_actions(grid, 4, right), 1, 2)[0] == [
         {"episode": 0, "last_tile": "T", "steps": 2, "reward": 0}]
     # 8 actions: down-right along the diagonal of a 3x3.
     grid = parse_map("STT\nTTT\nTTE")
-    assert check(grid, fixed_q(grid, 8, 5), 1, 9)[0] == [
+    assert check(grid, q_for_actions(grid, 8, 5), 1, 9)[0] == [
         {"episode": 0, "last_tile": "E", "steps": 2, "reward": 1}]
 
 
@@ -97,7 +90,7 @@ def cases(draw, sizes=TABLE_3_1 + ODD):
     pool = {"map": [grid.start], "edge": edge, "corner": corner, "any": free}[kind] or [grid.start]
     grid = grid.with_start(draw(st.sampled_from(pool)))
     if draw(st.integers(0, 4)) == 0:
-        q = fixed_q(grid, n, draw(st.integers(0, n - 1)))   # walks into a wall and bumps
+        q = q_for_actions(grid, n, draw(st.integers(0, n - 1)))   # walks into a wall and bumps
     else:
         q = random_q(grid, n, draw(st.integers(0, 2 ** 32 - 1)))
     cells = rows * cols
@@ -139,7 +132,7 @@ def test_odd_shapes(rows, cols, n):
 def test_step_limit_up_to_counter_maximum(max_steps):
     """Bump into the left wall forever: every episode is truncated at max_steps."""
     grid = parse_map("TTTT\nSTTT\nTTTT\nTTTE")
-    records, _ = check(grid, fixed_q(grid, 4, 0), 2, max_steps)
+    records, _ = check(grid, q_for_actions(grid, 4, 0), 2, max_steps)
     assert records == [{"episode": i, "last_tile": "S", "steps": max_steps, "reward": 0} for i in range(2)]
 
 
@@ -151,7 +144,7 @@ def test_every_action_from_corners_and_walls(n):
     starts = [(0, 0), (0, 4), (3, 0), (0, 2), (2, 0), (2, 4), (3, 2), (1, 1)]
     jobs, wants, traces = [], [], []
     for action in range(n):
-        q = fixed_q(grid, n, action)
+        q = q_for_actions(grid, n, action)
         for start in starts:
             g = grid.with_start(start)
             run = RunConfig.make(2, 4)
@@ -173,7 +166,7 @@ def test_default_counter_width_matches_the_flow():
 
 def test_episode_counter_maximum():
     grid = parse_map("STE")
-    records, cycles = check(grid, fixed_q(grid, 4, 0), 255, 1, epsilon=40000, seed=3, slippery=True)
+    records, cycles = check(grid, q_for_actions(grid, 4, 0), 255, 1, epsilon=40000, seed=3, slippery=True)
     assert [r["episode"] for r in records] == list(range(255))
     assert cycles == 255 + 2
 
@@ -229,7 +222,7 @@ def test_stream_holds_record_while_not_ready():
     """Every step ends an episode (obstacle next door): with ready low the accelerator waits,
     valid stays up, the payload does not change and no step is taken; valid does not depend on ready."""
     grid = parse_map("SOE")
-    q = fixed_q(grid, 4, 1)                      # right, into the obstacle
+    q = q_for_actions(grid, 4, 1)                      # right, into the obstacle
     image = pack(grid, q)
     dut = QAccelerator.from_image(image)
     run = RunConfig.make(3, 5)
@@ -329,7 +322,7 @@ def test_writes_and_start_while_busy_are_ignored():
 def test_write_in_start_cycle_is_seen_by_first_step():
     """Documented edge case: the accelerator is idle in the cycle start is sampled, so a write then is stored."""
     grid = parse_map("STE")
-    q = fixed_q(grid, 4, 1)                      # right: T then E
+    q = q_for_actions(grid, 4, 1)                      # right: T then E
     image = pack(grid, q)
     dut = QAccelerator.from_image(image)
     run = RunConfig.make(1, 5)

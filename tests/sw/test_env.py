@@ -12,6 +12,7 @@ from gymnasium.envs.toy_text.frozen_lake import MAPS
 from qaccel.actions import GYM_TO_OURS
 from qaccel.maps import load_map, parse_map
 from qaccel.qtable import from_gymnasium
+from sw.gym_ref import gymnasium_success
 from qaccel.thesis import FIG_3_9_GYM
 from sw.env import INDOOR, PRESETS, THESIS, WAREHOUSE, GridWorld, Rewards, default_max_steps
 from sw.model import run
@@ -189,16 +190,7 @@ def test_model_slip_matches_gymnasium_success_rate():
     assert 0.70 < p_exact < 0.78  # DESIGN.md: about 74%
 
     n_gym = 1500
-    env.reset(seed=2024)
-    wins = 0
-    for _ in range(n_gym):
-        s, _ = env.reset()
-        while True:
-            s, r, terminated, truncated, _ = env.step(int(gym_policy[s]))
-            if terminated or truncated:
-                break
-        wins += r
-    p_gym = wins / n_gym
+    p_gym = gymnasium_success(from_gymnasium(FIG_3_9_GYM), n_gym, seed=2024)
 
     n_model = 6000
     records = run(load_map("thesis4x4"), from_gymnasium(FIG_3_9_GYM), n_model, 100, slippery=True, seed=99)
