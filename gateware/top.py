@@ -71,6 +71,12 @@ class QAccelerator(wiring.Component):
         :attr:`~qaccel.pack.Image.policy`); see :meth:`from_image`.
     trace : bool
         Include the ``trace`` debug outputs (default True).
+    dynamic : bool
+        Include the dynamic policy block and stochastic environment (PRNG,
+        epsilon-greedy, slip; default True). With False the design is the
+        thesis's static greedy architecture: ``epsilon``, ``seed`` and
+        ``slippery`` are still ports but are ignored, and every run behaves
+        as SPEC section 4. Used to report what the dynamic blocks cost.
     src_loc_at : int
         As for any Amaranth component: how many frames up the source location is.
 
@@ -160,7 +166,7 @@ class QAccelerator(wiring.Component):
 
     def __init__(self, rows, cols, n_actions, value_bits, *,
                  episode_bits=DEFAULT_COUNTER_BITS, step_bits=DEFAULT_COUNTER_BITS,
-                 env_init=None, policy_init=None, trace=True, src_loc_at=0):
+                 env_init=None, policy_init=None, trace=True, dynamic=True, src_loc_at=0):
         if not (1 <= rows <= 32 and 1 <= cols <= 32):
             raise ValueError(f"QAccelerator: grid {rows}x{cols}; expected 1..32 rows and columns")
         for name, w in (("episode_bits", episode_bits), ("step_bits", step_bits), ("value_bits", value_bits)):
@@ -176,6 +182,7 @@ class QAccelerator(wiring.Component):
         self.env_init = None if env_init is None else [int(w) for w in env_init]
         self.policy_init = None if policy_init is None else [int(w) for w in policy_init]
         self.has_trace = bool(trace)
+        self.dynamic = bool(dynamic)
         self.record_layout = record_layout(episode_bits, step_bits)
         members = {
             "episodes": In(episode_bits),
@@ -199,13 +206,14 @@ class QAccelerator(wiring.Component):
 
     @classmethod
     def from_image(cls, image, *, episode_bits=DEFAULT_COUNTER_BITS,
-                   step_bits=DEFAULT_COUNTER_BITS, trace=True):
+                   step_bits=DEFAULT_COUNTER_BITS, trace=True, dynamic=True):
         """An accelerator sized for the :class:`qaccel.pack.Image` ``image`` with its SRAMs
         initialised from ``image.env`` and ``image.policy``."""
         mm = image.memmap
         return cls(mm.rows, mm.cols, image.n_actions, image.value_bits,
                    episode_bits=episode_bits, step_bits=step_bits,
-                   env_init=image.env, policy_init=image.policy, trace=trace, src_loc_at=1)
+                   env_init=image.env, policy_init=image.policy, trace=trace, dynamic=dynamic,
+                   src_loc_at=1)
 
     def elaborate(self, platform):
         m = Module()
@@ -215,9 +223,10 @@ class QAccelerator(wiring.Component):
         m.submodules.env_sram = env = EnvSRAM(self.rows, self.cols, self.env_init)
         m.submodules.action_sram = act = ActionSRAM(self.rows, self.cols, self.n_actions,
                                                     self.value_bits, self.policy_init)
-        m.submodules.prng = prng = PRNG()
-        m.submodules.policy = pol = EpsilonGreedy(self.n_actions)
-        m.submodules.slip = slip = Slip(self.n_actions)
+        if self.dynamic:
+            m.submodules.prng = prng = PRNG()
+            m.submodules.policy = pol = EpsilonGreedy(self.n_actions)
+            m.submodules.slip = slip = Slip(self.n_actions)
         m.submodules.coord_unit = cu = CoordUnit(self.rows, self.cols, self.n_actions)
         m.submodules.step_counter = sc = StepCounter(self.step_bits)
         m.submodules.episode_counter = ec = EpisodeCounter(self.episode_bits)
@@ -246,16 +255,20 @@ class QAccelerator(wiring.Component):
         m.d.comb += accept.eq(self.start & ~busy)
 
         # --- the step datapath (combinational) ------------------------------------------
-        m.d.comb += [
-            act.rd.addr.eq(Cat(b, a)),                  # (a << col_bits) | b
-            pol.r.eq(prng.next),
-            pol.epsilon.eq(cfg_epsilon),
-            pol.policy_action.eq(act.action),
-            slip.r.eq(prng.next),
-            slip.enable.eq(cfg_slippery),
-            slip.action_in.eq(pol.action),
-            cu.a.eq(a), cu.b.eq(b), cu.action.eq(slip.action),
-        ]
+        m.d.comb += act.rd.addr.eq(Cat(b, a))            # (a << col_bits) | b
+        if self.dynamic:
+            m.d.comb += [
+                pol.r.eq(prng.next),
+                pol.epsilon.eq(cfg_epsilon),
+                pol.policy_action.eq(act.action),
+                slip.r.eq(prng.next),
+                slip.enable.eq(cfg_slippery),
+                slip.action_in.eq(pol.action),
+            ]
+            executed = slip.action                      # the action after epsilon and slip
+        else:
+            executed = act.action
+        m.d.comb += [cu.a.eq(a), cu.b.eq(b), cu.action.eq(executed)]
         na = Signal(mm.row_bits)         # position after the move (next-state mux)
         nb = Signal(mm.col_bits)
         m.d.comb += [
@@ -276,10 +289,13 @@ class QAccelerator(wiring.Component):
         m.d.comb += step.eq(running & (~ends | ~results.valid | results.ready))
 
         # --- control ---------------------------------------------------------------------
+        if self.dynamic:
+            m.d.comb += [
+                prng.seed.eq(self.seed),
+                prng.load.eq(accept),
+                prng.advance.eq(step),
+            ]
         m.d.comb += [
-            prng.seed.eq(self.seed),
-            prng.load.eq(accept),
-            prng.advance.eq(step),
             sc.clr.eq(accept | (step & ends)),
             sc.inc.eq(step),
             ec.clr.eq(accept),
@@ -335,7 +351,7 @@ class QAccelerator(wiring.Component):
                 tr.episode.eq(ec.count),
                 tr.step.eq(sc.next),
                 tr.a.eq(na), tr.b.eq(nb),
-                tr.action.eq(slip.action),
+                tr.action.eq(executed),
                 tr.tile.eq(tile),
             ]
         return m

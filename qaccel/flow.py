@@ -110,6 +110,12 @@ def backends_check(grid, q, outdir, fpga, liberty, sim_episodes, max_steps, user
     for extra in fpga[1:]:
         synth.setdefault("fpga_more", {})[extra] = synthesize(
             build_top(image, widths), TOP, outdir / f"synth_{extra}", fpga=extra, asic=False)["fpga"]
+    say("synthesis of the static variant (no PRNG, epsilon-greedy or slip), for the cost of those blocks ...")
+    static = synthesize(build_top(image, widths, dynamic=False), TOP, outdir / "synth_static", liberty=liberty)
+    synth["static_variant"] = {
+        "total_um2": static["asic"]["total_um2"], "total_cells": static["asic"]["total_cells"],
+        "fmax_mhz": static["timing"]["fmax_mhz"],
+        "critical_path": f"{static['timing']['startpoint']} -> {static['timing']['endpoint']}"}
     netlist = Path(synth["outdir"]) / synth["asic"]["netlist_flat"]
     for label in [k for k in ("greedy", "slippery", "user") if k in runs]:
         run = runs[label]

@@ -93,6 +93,15 @@ def markdown(rep):
             f"With fanout buffer trees for STA: {asic['flat_total_um2']:,.0f} µm². "
             f"Transistor estimate (Yosys `stat -tech cmos`): {syn['transistors']['total']:,}.", ""]
 
+    st = syn.get("static_variant")
+    if st:
+        extra = asic["total_um2"] - st["total_um2"]
+        out += ["Cost of the dynamic policy block and stochastic environment (thesis future work: PRNG, "
+                "epsilon-greedy, slip): the same design without them (`QAccelerator(dynamic=False)`, the "
+                f"thesis's static greedy architecture) is {st['total_um2']:,.0f} µm² with Fmax "
+                f"{st['fmax_mhz']:.1f} MHz (critical path `{st['critical_path']}`); with them "
+                f"{asic['total_um2']:,.0f} µm² (+{extra:,.0f} µm², +{100 * extra / st['total_um2']:.0f}%) "
+                f"and {timing['fmax_mhz']:.1f} MHz.", ""]
     out += ["## Timing (OpenSTA, typical corner)", "",
             f"Critical path: `{timing['startpoint']}` -> `{timing['endpoint']}`, "
             f"{timing['arrival_ns']:.3f} ns data arrival, {timing['logic_levels']} cell levels; "
@@ -167,6 +176,10 @@ def summary(rep, outdir):
     t = syn["timing"]
     lines.append(f"  Fmax (OpenSTA): {t['fmax_mhz']:.1f} MHz (thesis {thesis.CLOCK_MHZ} MHz); "
                  f"{rep['speed']['steps_per_second'] / 1e6:,.0f} M steps/s")
+    st = syn.get("static_variant")
+    if st:
+        lines.append(f"  dynamic blocks (PRNG, epsilon, slip) cost {syn['asic']['total_um2'] - st['total_um2']:,.0f} um2; "
+                     f"Fmax without them {st['fmax_mhz']:.1f} MHz")
     for f in [syn.get("fpga")] + list(syn.get("fpga_more", {}).values()):
         if f:
             lines.append(f"  {f['device']}: {f.get('luts_design', f['luts'])} LUTs, {f.get('ffs_design', f['ffs'])} FFs, "

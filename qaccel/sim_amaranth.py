@@ -63,10 +63,12 @@ class TraceStep(NamedTuple):
     tile: Tile
 
 
-def build(image, episode_bits=8, step_bits=8, trace=True):
-    """The accelerator for ``image`` (a :class:`qaccel.pack.Image`), SRAMs initialised from it."""
+def build(image, episode_bits=8, step_bits=8, trace=True, dynamic=True):
+    """The accelerator for ``image`` (a :class:`qaccel.pack.Image`), SRAMs initialised from it;
+    ``dynamic=False`` leaves out the PRNG, epsilon-greedy and slip blocks."""
     from gateware import QAccelerator
-    return QAccelerator.from_image(image, episode_bits=episode_bits, step_bits=step_bits, trace=trace)
+    return QAccelerator.from_image(image, episode_bits=episode_bits, step_bits=step_bits, trace=trace,
+                                   dynamic=dynamic)
 
 
 def _ready_fn(ready):
@@ -180,7 +182,8 @@ async def run_job(ctx, dut, start, run, ready=None, trace=None, progress=None):
     return records, cycles
 
 
-def simulate_amaranth_jobs(jobs, vcd=None, progress=False, ready=None, traces=None, load_first=False):
+def simulate_amaranth_jobs(jobs, vcd=None, progress=False, ready=None, traces=None, load_first=False,
+                           dynamic=True):
     """Run several ``(image, start, run)`` jobs, in order, on one elaborated accelerator.
 
     The design is built from the first job's image with counters wide enough
@@ -196,7 +199,7 @@ def simulate_amaranth_jobs(jobs, vcd=None, progress=False, ready=None, traces=No
         raise ValueError(f"{len(traces)} trace lists for {len(jobs)} jobs")
     episode_bits = max(r.episode_bits for _, _, r in jobs)
     step_bits = max(r.step_bits for _, _, r in jobs)
-    dut = build(jobs[0][0], episode_bits, step_bits)
+    dut = build(jobs[0][0], episode_bits, step_bits, dynamic=dynamic)
     out = []
     bar = None
     if progress:

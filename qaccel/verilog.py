@@ -38,11 +38,12 @@ LINT_WAIVERS = {
 }
 
 
-def build_top(image, run, trace=False):
-    """The accelerator sized for ``image`` with the counter widths of ``run`` (a RunConfig)."""
+def build_top(image, run, trace=False, dynamic=True):
+    """The accelerator sized for ``image`` with the counter widths of ``run`` (a RunConfig);
+    ``dynamic=False`` is the thesis's static greedy design (no PRNG, epsilon-greedy or slip)."""
     from gateware.top import QAccelerator
     return QAccelerator.from_image(image, episode_bits=run.episode_bits, step_bits=run.step_bits,
-                                   trace=trace)
+                                   trace=trace, dynamic=dynamic)
 
 
 def convert(top):

@@ -122,3 +122,37 @@ def test_console_script_exit_status_without_traceback(tmp_path):
                         "--episodes", "1", "--max-steps", "1"], capture_output=True, text=True)
     assert p.returncode == 2
     assert "bad.txt: line 1, column 2: unknown tile 'X'" in p.stderr and "Traceback" not in p.stderr
+
+
+@pytest.mark.parametrize("content,needle", [
+    (None, "no such built-in map or file"),          # a missing file
+    ("", "the map is empty"),                         # an empty file
+    ("# just a comment\n\n   \n", "the map is empty"),
+    ("ST\nT\n", "line 2: row has 1 cells, expected 2"),
+    ("SQ\nTE\n", "unknown tile 'Q'"),
+    ("TT\nTE\n", "no start"),
+    ("SS\nTE\n", "2 starts"),
+    ("ST\nTT\n", "no goal"),
+    ("S" + "T" * 32 + "E\n", "at most 32x32"),
+])
+def test_bad_map_files_exit_2(tmp_path, qfile, capsys, content, needle):
+    path = tmp_path / "m.txt"
+    if content is not None:
+        path.write_text(content)
+    status = main(["sim", "--map", str(path), "--qtable", qfile, "--episodes", "1", "--max-steps", "1"])
+    err = capsys.readouterr().err
+    assert status == 2 and str(path) in err and needle in err and "Traceback" not in err, err
+
+
+def test_start_on_obstacle_or_outside_exit_2(qfile, capsys):
+    for start, needle in (("1,1", "obstacle"), ("4,0", "outside the 4x4 grid"), ("3,3", "goal")):
+        assert main(["sim", "--map", "thesis4x4", "--qtable", qfile, "--episodes", "1", "--max-steps", "1",
+                     "--start", start]) == 2
+        assert needle in capsys.readouterr().err
+
+
+def test_qtable_for_another_map_exit_2(tmp_path, capsys):
+    q = tmp_path / "q8.npy"
+    np.save(q, np.zeros((64, 4)))  # an 8x8 table
+    assert main(["sim", "--map", "thesis4x4", "--qtable", str(q), "--episodes", "1", "--max-steps", "1"]) == 2
+    assert "expected (16, 4) or (16, 8)" in capsys.readouterr().err

@@ -54,6 +54,8 @@ def test_flow_thesis_case_end_to_end(tmp_path, capsys):
     assert asic["total_um2"] == pytest.approx(sum(b["area_um2"] for b in asic["blocks"].values()))
     assert rep["synthesis"]["timing"]["fmax_mhz"] > 0
     assert rep["synthesis"]["fpga"]["luts"] > 0
+    static = rep["synthesis"]["static_variant"]
+    assert 0 < static["total_um2"] < asic["total_um2"]  # the dynamic blocks cost area
     ss = rep["thesis"]["slippery_success"]
     assert ss["episodes"] == 10000 and ss["hardware_iverilog"] == ss["model"]
     assert rep["thesis"]["table_3_3"]["records"] == model(load_map("thesis4x4"), from_gymnasium(FIG_3_9_GYM), 5, 100)
