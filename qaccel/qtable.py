@@ -15,11 +15,12 @@ from .errors import UserError
 ORDERS = ("qaccel", "gymnasium")
 
 
-def from_gymnasium(q):
+def from_gymnasium(q, where="Q-table"):
     """Remap a Gymnasium FrozenLake Q-table (L, D, R, U) to our code order (L, R, U, D)."""
     q = np.asarray(q)
     if q.ndim != 2 or q.shape[1] != 4:
-        raise UserError(f"a Gymnasium FrozenLake Q-table has 4 columns; got shape {q.shape}")
+        raise UserError(f"{where}: a Gymnasium FrozenLake Q-table has 4 columns "
+                        f"(Left, Down, Right, Up); got shape {q.shape}")
     return q[:, list(GYM_TO_OURS)]
 
 
@@ -54,5 +55,5 @@ def load_qtable(path, n_states, order="qaccel"):
     if not isinstance(q, np.ndarray):
         raise UserError(f"{path}: expected one array in .npy format")
     if order == "gymnasium":
-        q = from_gymnasium(check_qtable(q, n_states, str(path)))
+        q = from_gymnasium(check_qtable(q, n_states, str(path)), str(path))
     return check_qtable(q, n_states, str(path))
