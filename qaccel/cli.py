@@ -40,7 +40,8 @@ def main(argv=None):
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
     if not argv:
-        argv = ["flow"] if "flow" in parser._subparsers._group_actions[0].choices else ["--help"]
+        parser.print_help()
+        return 0
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
         parser.print_help()

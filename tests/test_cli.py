@@ -156,3 +156,20 @@ def test_qtable_for_another_map_exit_2(tmp_path, capsys):
     np.save(q, np.zeros((64, 4)))  # an 8x8 table
     assert main(["sim", "--map", "thesis4x4", "--qtable", str(q), "--episodes", "1", "--max-steps", "1"]) == 2
     assert "expected (16, 4) or (16, 8)" in capsys.readouterr().err
+
+
+def test_sim_vcd_from_the_cli(tmp_path, qfile, capsys):
+    vcd = tmp_path / "wave.vcd"
+    assert main(["sim", "--map", "thesis4x4", "--qtable", qfile, "--episodes", "2", "--max-steps", "20",
+                 "--backend", "amaranth", "--slippery", "--vcd", str(vcd)]) == 0
+    assert "records equal the reference model" in capsys.readouterr().out
+    text = vcd.read_text()
+    assert "$timescale" in text and "$enddefinitions" in text and "results__valid" in text.replace(".", "__")
+    assert main(["sim", "--map", "thesis4x4", "--qtable", qfile, "--episodes", "1", "--max-steps", "1",
+                 "--vcd", str(vcd)]) == 2  # waveforms come from the amaranth backend
+    assert "--vcd" in capsys.readouterr().err
+
+
+def test_no_command_prints_help(capsys):
+    assert main([]) == 0
+    assert "train" in capsys.readouterr().out
