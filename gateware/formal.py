@@ -231,15 +231,17 @@ class _RotatePRNG(PRNG):
 
     def elaborate(self, platform):
         m = Module()
-        x = self.state
-        x1 = x ^ x.rotate_left(13)
-        x2 = x1 ^ x1.rotate_right(17)
-        x3 = x2 ^ x2.rotate_left(5)
-        m.d.comb += self.next.eq(x3)
+
+        def rotating_xorshift(x):
+            x1 = x ^ x.rotate_left(13)
+            x2 = x1 ^ x1.rotate_right(17)
+            return x2 ^ x2.rotate_left(5)
+
+        m.d.comb += self.next.eq(self.state)
         with m.If(self.load):
-            m.d.sync += self.state.eq(self.seed)
+            m.d.sync += self.state.eq(rotating_xorshift(self.seed))
         with m.Elif(self.advance):
-            m.d.sync += self.state.eq(self.next)
+            m.d.sync += self.state.eq(rotating_xorshift(self.state))
         return m
 
 

@@ -17,28 +17,32 @@ def xorshift32_expr(x):
 
 
 class PRNG(wiring.Component):
-    """xorshift32 state register with its next-state logic.
+    """xorshift32, one draw ahead.
 
-    The generator advances exactly once per step taken, before the step: in
-    the cycle a step is taken the accelerator uses ``next`` (the SPEC's ``r``,
-    the new state) and sets ``advance``, so ``state`` holds ``r`` after the
-    edge. It is never reseeded inside a run; ``load`` at ``start`` loads the
-    seed. xorshift32 is a bijection that keeps 0 fixed, so the state is never
-    0 given a non-zero seed (a seed of 0 gives 0 forever; the accelerator's
+    The SPEC's generator advances exactly once per step taken, before the
+    step, and the step uses the new state ``r``. Here the register already
+    holds that ``r``: ``load`` (at ``start``) stores ``xorshift32(seed)``, the
+    draw of the run's first step, and ``advance`` (set in the cycle a step is
+    taken) stores ``xorshift32(state)``, the draw of the next one. The
+    xorshift logic thus sits between two registers, off the step's
+    combinational path. The sequence of draws is the SPEC's: xorshift32(seed),
+    xorshift32(xorshift32(seed)), ... It is never reseeded inside a run.
+    xorshift32 is a bijection that keeps 0 fixed, so the state is never 0
+    given a non-zero seed (a seed of 0 gives 0 forever; the accelerator's
     callers refuse it, see :meth:`qaccel.runconfig.RunConfig.make`).
 
     Members
     -------
     seed : ``In(32)``
-        Value loaded by ``load``.
+        The run's seed, used by ``load``.
     load : ``In(1)``
-        ``state <= seed`` at the clock edge; wins over ``advance``.
+        ``state <= xorshift32(seed)`` at the clock edge; wins over ``advance``.
     advance : ``In(1)``
-        ``state <= next`` at the clock edge.
+        ``state <= xorshift32(state)`` at the clock edge.
     state : ``Out(32)``
-        The registered state (reset value 1).
+        The register (reset value 1).
     next : ``Out(32)``
-        ``xorshift32(state)``, combinational: the draw ``r`` of the current step.
+        The draw ``r`` of the current step: equal to ``state`` (a register output).
     """
 
     def __init__(self):
@@ -49,9 +53,9 @@ class PRNG(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        m.d.comb += self.next.eq(xorshift32_expr(self.state))
+        m.d.comb += self.next.eq(self.state)
         with m.If(self.load):
-            m.d.sync += self.state.eq(self.seed)
+            m.d.sync += self.state.eq(xorshift32_expr(self.seed))
         with m.Elif(self.advance):
-            m.d.sync += self.state.eq(self.next)
+            m.d.sync += self.state.eq(xorshift32_expr(self.state))
         return m

@@ -117,12 +117,12 @@ def test_prng_matches_xorshift32(seed):
         ctx.set(dut.load, 1)
         await ctx.tick()
         ctx.set(dut.load, 0)
-        x = seed
+        x = xorshift32(seed)  # the draw of the first step is ready after the load
         for _ in range(150):
             adv = rnd.random() < 0.7
             ctx.set(dut.advance, adv)
             assert ctx.get(dut.state) == x
-            assert ctx.get(dut.next) == xorshift32(x)
+            assert ctx.get(dut.next) == x
             await ctx.tick()
             if adv:
                 x = xorshift32(x)
@@ -137,17 +137,19 @@ def test_prng_known_values_and_load_priority():
     dut = PRNG()
 
     async def bench(ctx):
-        assert ctx.get(dut.state) == 1          # reset value
-        assert ctx.get(dut.next) == 270369
-        ctx.set(dut.seed, 0xDEADBEEF)
+        assert ctx.get(dut.state) == ctx.get(dut.next) == 1    # reset value
+        ctx.set(dut.seed, 1)
         ctx.set(dut.load, 1)
-        ctx.set(dut.advance, 1)                 # load wins
         await ctx.tick()
-        assert ctx.get(dut.state) == 0xDEADBEEF
+        assert ctx.get(dut.next) == 270369                     # first draw from seed 1
+        ctx.set(dut.seed, 0xDEADBEEF)
+        ctx.set(dut.advance, 1)                                 # load wins
+        await ctx.tick()
+        assert ctx.get(dut.state) == xorshift32(0xDEADBEEF)
         ctx.set(dut.load, 0)
         ctx.set(dut.advance, 0)
         await ctx.tick()
-        assert ctx.get(dut.state) == 0xDEADBEEF  # holds without advance
+        assert ctx.get(dut.state) == xorshift32(0xDEADBEEF)     # holds without advance
     run_bench(dut, bench)
 
 
@@ -162,7 +164,7 @@ def test_prng_long_run_all_bits():
         await ctx.tick()
         ctx.set(dut.load, 0)
         ctx.set(dut.advance, 1)
-        x = seed
+        x = xorshift32(seed)
         for _ in range(1000):
             await ctx.tick()
             x = xorshift32(x)
