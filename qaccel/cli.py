@@ -24,12 +24,7 @@ def build_parser():
     parser = _Parser(prog="qaccel", description="Q-learning accelerator for robot path planning")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
-        try:
-            mod = importlib.import_module(f"qaccel.commands.{name}")
-        except ModuleNotFoundError as err:
-            if err.name != f"qaccel.commands.{name}":
-                raise
-            continue
+        mod = importlib.import_module(f"qaccel.commands.{name}")
         p = sub.add_parser(name, help=mod.HELP, description=mod.HELP)
         mod.add_arguments(p)
         p.set_defaults(_run=mod.run)
@@ -43,14 +38,14 @@ def main(argv=None):
         parser.print_help()
         return 0
     args = parser.parse_args(argv)
-    if not getattr(args, "_run", None):
-        parser.print_help()
-        return 2
     try:
         return args._run(args) or 0
     except UserError as err:
         print(f"qaccel {args.command}: error: {err}", file=sys.stderr)
         return err.exit_status
+    except RuntimeError as err:  # a simulation that did not finish (time-out, missing records)
+        print(f"qaccel {args.command}: failed: {err}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("qaccel: interrupted", file=sys.stderr)
         return 130

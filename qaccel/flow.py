@@ -31,7 +31,7 @@ def say(msg):
 
 
 def checked(backend, grid, q, run, label, **options):
-    """Run ``backend``, compare with the model, raise if they differ; return (records, cycles, seconds)."""
+    """Run ``backend`` and the model; raise if they differ, else return (records, cycles, seconds, model records)."""
     t0 = time.perf_counter()
     result = simulate(backend, grid, q, run, **options)
     seconds = time.perf_counter() - t0
@@ -39,7 +39,7 @@ def checked(backend, grid, q, run, label, **options):
     diff = first_difference(result.records, want)
     if diff:
         raise UserError(f"flow: {backend} backend disagrees with the reference model on {label}: {diff}")
-    return result.records, result.cycles, seconds
+    return result.records, result.cycles, seconds, want
 
 
 def success(records):
@@ -66,42 +66,42 @@ def backends_check(grid, q, outdir, fpga, liberty, sim_episodes, max_steps, user
     flow's ``--epsilon/--seed/--slippery``) if given. Returns the report sections
     ``simulation``, ``verilog`` and ``synthesis``.
     """
-    import subprocess
-
     from .synth import synthesize
+    from .tools import run_tool
 
     image = pack(grid, q)
     write_image(image, outdir / "image")
+    # One netlist serves every run, so all runs get the counter widths of the widest.
+    episodes = max(5, sim_episodes, user_run.episodes if user_run else 1)
+    widths = RunConfig.make(episodes, max_steps)
+    bits = {"episode_bits": widths.episode_bits, "step_bits": widths.step_bits}
     runs = {
-        "greedy": RunConfig.make(5, max_steps),
-        "slippery": RunConfig.make(sim_episodes, max_steps, seed=FLOW_SEED, slippery=True),
-        "epsilon": RunConfig.make(sim_episodes, max_steps, epsilon=6554, seed=FLOW_SEED),
+        "greedy": RunConfig.make(5, max_steps, **bits),
+        "slippery": RunConfig.make(sim_episodes, max_steps, seed=FLOW_SEED, slippery=True, **bits),
+        "epsilon": RunConfig.make(sim_episodes, max_steps, epsilon=6554, seed=FLOW_SEED, **bits),
     }
     if user_run is not None:
-        runs["user"] = user_run
+        runs["user"] = RunConfig.make(user_run.episodes, user_run.max_steps, user_run.epsilon,
+                                      user_run.seed, user_run.slippery, **bits)
     sim = {}
     for label, run in runs.items():
         say(f"amaranth simulation vs model ({label}, {run.episodes} episodes) ...")
-        recs, cycles, sec = checked("amaranth", grid, q, run, label, image=image)
+        recs, cycles, sec, _ = checked("amaranth", grid, q, run, label, image=image)
         sim.setdefault("amaranth", {})[label] = {"episodes": run.episodes, "equal_to_model": True,
                                                  "cycles": cycles, "steps": sum(r["steps"] for r in recs),
                                                  "success": success(recs), "seconds": sec}
         if label == "greedy":
             sim["greedy_records"] = recs
-    widths = RunConfig.make(1, 1)
     say("Verilog ...")
     vdir = outdir / "verilog"
     paths = write_verilog(image, widths, vdir)
-    lint = subprocess.run(lint_argv(paths["top"].name), cwd=vdir, capture_output=True, text=True)
-    verilog = {"dir": str(vdir), "files": sorted(p.name for p in paths.values()),
-               "lint": "clean" if lint.returncode == 0 else lint.stderr.strip()[-2000:],
+    run_tool(lint_argv(paths["top"].name), vdir, log_path=vdir / "lint.log")  # raises on any warning
+    verilog = {"dir": str(vdir), "files": sorted(p.name for p in paths.values()), "lint": "clean",
                "lint_command": " ".join(lint_argv(paths["top"].name))}
-    if lint.returncode != 0:
-        raise UserError(f"flow: verilator lint of {paths['top']} failed:\n{lint.stderr[-2000:]}")
     for label, run in runs.items():
         say(f"Icarus (generated Verilog) vs model ({label}) ...")
-        recs, cycles, sec = checked("iverilog", grid, q, run, label, image=image,
-                                    workdir=outdir / "iverilog" / label)
+        recs, cycles, sec, _ = checked("iverilog", grid, q, run, label, image=image,
+                                       workdir=outdir / "iverilog" / label)
         sim.setdefault("iverilog", {})[label] = {"episodes": run.episodes, "equal_to_model": True,
                                                  "cycles": cycles, "seconds": sec}
     say("synthesis (Yosys, OSU018 180 nm, OpenSTA" + (f", {', '.join(fpga)}" if fpga else "") + ") ...")
@@ -120,8 +120,8 @@ def backends_check(grid, q, outdir, fpga, liberty, sim_episodes, max_steps, user
     for label in [k for k in ("greedy", "slippery", "user") if k in runs]:
         run = runs[label]
         say(f"gate-level netlist (OSU018 cells) vs model ({label}) ...")
-        recs, cycles, sec = checked("gate", grid, q, run, label, image=image, netlist=netlist,
-                                    workdir=outdir / "gate" / label)
+        recs, cycles, sec, _ = checked("gate", grid, q, run, label, image=image, netlist=netlist,
+                                       workdir=outdir / "gate" / label)
         sim.setdefault("gate", {})[label] = {"episodes": run.episodes, "equal_to_model": True,
                                              "cycles": cycles, "seconds": sec}
     return sim, verilog, synth
@@ -137,21 +137,22 @@ def thesis_reproduction(outdir, max_steps=100, episodes=10000):
     q = from_gymnasium(thesis.FIG_3_9_GYM)
     image = pack(grid, q)
     say("thesis Fig 3.9 table: Table 3.3 (greedy) and Table 3.2 (slippery) on the amaranth backend ...")
-    t33, c33, _ = checked("amaranth", grid, q, RunConfig.make(5, max_steps), "Table 3.3", image=image)
-    t32, c32, _ = checked("amaranth", grid, q, RunConfig.make(5, max_steps, seed=FLOW_SEED, slippery=True),
-                          "Table 3.2", image=image)
+    t33, c33, _, _ = checked("amaranth", grid, q, RunConfig.make(5, max_steps), "Table 3.3", image=image)
+    t32, c32, _, _ = checked("amaranth", grid, q, RunConfig.make(5, max_steps, seed=FLOW_SEED, slippery=True),
+                             "Table 3.2", image=image)
     run = RunConfig.make(episodes, max_steps, seed=FLOW_SEED, slippery=True)
     say(f"thesis Fig 3.9 table: {episodes} slippery episodes on Icarus (bit-exact) vs model ...")
-    hw, hw_cycles, hw_sec = checked("iverilog", grid, q, run, "10,000 slippery episodes", image=image,
-                                    workdir=outdir / "thesis_fig39" / "iverilog")
+    hw, hw_cycles, hw_sec, sw = checked("iverilog", grid, q, run, "10,000 slippery episodes", image=image,
+                                        workdir=outdir / "thesis_fig39" / "iverilog")
     say(f"thesis Fig 3.9 table: {episodes} episodes in Gymnasium FrozenLake-v1 ...")
     gym = gymnasium_success(q, episodes, seed=FLOW_SEED)
     rate = success(hw)
+    model_rate = success(sw)
     return {
         "table_3_3": {"records": t33, "cycles": c33, "thesis": thesis.TABLE_3_3},
         "table_3_2": {"records": t32, "cycles": c32, "thesis": thesis.TABLE_3_2},
-        "slippery_success": {"episodes": episodes, "hardware_iverilog": rate, "model": rate,
-                             "hardware_equals_model": True, "gymnasium": gym,
+        "slippery_success": {"episodes": episodes, "hardware_iverilog": rate, "model": model_rate,
+                             "hardware_equals_model": hw == sw, "gymnasium": gym,
                              "std_error": (rate * (1 - rate) / episodes) ** 0.5,
                              "hardware_cycles": hw_cycles, "iverilog_seconds": hw_sec,
                              "seed": FLOW_SEED},
@@ -162,14 +163,13 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
              fpga=("ice40-up5k", "ecp5-25k"), liberty=None, train_episodes=10000, train_seed=0,
              sim_episodes=200, max_steps=100, user_run=None):
     """The whole pipeline on ``map_name``; returns the report dict (written to ``outdir/report.json``)."""
-    from .maps import load_map
+    from .maps import build_name, load_map
     from .qtable import load_qtable
     from .report import write_report
 
     t_start = time.perf_counter()
     grid = load_map(map_name, start)
-    safe = Path(map_name).stem if Path(map_name).suffix else Path(map_name).name
-    outdir = Path(outdir or Path("build") / safe)
+    outdir = Path(outdir or Path("build") / build_name(map_name))
     try:
         outdir.mkdir(parents=True, exist_ok=True)
     except OSError as err:
@@ -193,7 +193,7 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
                                          user_run)
     report["simulation"], report["verilog"], report["synthesis"] = sim, verilog, synth
     if grid.name == "thesis4x4" and tuple(grid.start) == (0, 0):
-        report["thesis"] = thesis_reproduction(outdir, max_steps)
+        report["thesis"] = thesis_reproduction(outdir)  # FrozenLake 4x4: 100 steps, whatever --max-steps
     # Speed: hardware time = cycles / Fmax for the 5 greedy episodes the thesis timed.
     fmax = synth["timing"]["fmax_mhz"]
     greedy = sim["amaranth"]["greedy"]

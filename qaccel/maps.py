@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .actions import ACTIONS4
 from .errors import UserError
 from .tiles import LETTERS, Tile
 
@@ -121,6 +122,12 @@ def parse_map(text, name="map", start=None):
     return GridMap(tiles, _check_start(tiles, start, name), name)
 
 
+def build_name(spec):
+    """The folder name under ``build/`` for ``--map spec``: the built-in name or the file's stem."""
+    p = Path(spec)
+    return p.stem if p.suffix else p.name
+
+
 def load_map(spec, start=None):
     """A built-in map by name, or a map file by path (``--map NAME_OR_FILE``)."""
     if spec in BUILTIN:
@@ -158,7 +165,7 @@ def reachable(tiles, start):
         a, b = todo.popleft()
         if tiles[a, b] == Tile.E:
             continue  # the episode ends here
-        for da, db in ((0, -1), (0, 1), (-1, 0), (1, 0)):
+        for da, db in ACTIONS4.deltas:
             n = (a + da, b + db)
             if 0 <= n[0] < rows and 0 <= n[1] < cols and n not in seen and tiles[n] != Tile.O:
                 seen.add(n)

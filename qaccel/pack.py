@@ -66,6 +66,15 @@ def pack(grid, q, value_bits=DEFAULT_VALUE_BITS, frac_bits=None):
     return Image(mm, n_actions, value_bits, env, policy, meta)
 
 
+def saturation_warning(image):
+    """The sentence to print when row maxima saturated at V bits, or None."""
+    m = image.meta
+    if not m["saturated_rows"]:
+        return None
+    return (f"warning: {m['saturated_rows']} row maxima saturated at V={m['value_bits']} bits "
+            f"(worst error {m['max_quant_error']:.3g}; recorded in image.json); give a larger --value-bits")
+
+
 def _hex_lines(words, bits):
     digits = max(1, (bits + 3) // 4)
     return "".join(f"{w:0{digits}x}\n" for w in words)

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 from .errors import UserError
 
-#: The thesis's counters are 8 bits wide; wider runs widen them (``--counter-bits``).
+#: The thesis's counters are 8 bits wide; wider runs widen them (``--episode-bits``, ``--step-bits``).
 DEFAULT_COUNTER_BITS = 8
 
 
@@ -48,6 +48,9 @@ class RunConfig:
         widths = {}
         for field, n, given in (("episode", episodes, episode_bits), ("step", max_steps, step_bits)):
             need = bits_for(n)
+            if need > 32:
+                raise UserError(f"--{'episodes' if field == 'episode' else 'max-steps'} {n}: at most "
+                                f"{2 ** 32 - 1} (the hardware counters are at most 32 bits wide)")
             if given is None:
                 widths[field] = max(DEFAULT_COUNTER_BITS, need)
             elif not 1 <= given <= 32:

@@ -6,9 +6,11 @@ Both run the testbench of :mod:`qaccel.verilog` and parse its ``RECORD`` and
 :mod:`qaccel.sim_amaranth`.
 """
 
+import re
 import tempfile
 from pathlib import Path
 
+from .errors import UserError
 from .tiles import Tile
 from .tools import require, run_tool
 from .verilog import timeout_cycles, write_verilog
@@ -41,6 +43,18 @@ def parse_output(text, run, where):
     return records, cycles
 
 
+def check_port_widths(netlist, run):
+    """Refuse a netlist whose counter ports are not as wide as ``run``'s counters
+    (the testbench would drive them with the wrong width and the run would go wrong)."""
+    text = Path(netlist).read_text()
+    for port, bits in (("episodes", run.episode_bits), ("max_steps", run.step_bits)):
+        m = re.search(rf"input\s+\[(\d+):0\]\s+{port}\s*;", text)
+        if not m or int(m.group(1)) + 1 != bits:
+            found = "no such port" if not m else f"{int(m.group(1)) + 1} bits"
+            raise UserError(f"{netlist}: port {port} is {found}; this run needs {bits} bits "
+                            f"(synthesise with the run's counter widths)")
+
+
 def run_icarus(sources, workdir, args, name):
     """Compile ``sources`` with iverilog into ``workdir`` and run the result with ``args``; return its output."""
     require("vvp")
@@ -50,7 +64,7 @@ def run_icarus(sources, workdir, args, name):
                     log_path=Path(workdir) / f"{name}.run.log").output
 
 
-def simulate_iverilog(image, start, run, progress=False, workdir=None, ready_pct=100, ready_seed=1, load=False):
+def simulate_iverilog(image, start, run, workdir=None, ready_pct=100, ready_seed=1, load=False):
     """Generate the Verilog for ``image`` and run it under Icarus; return ``(records, cycles)``.
 
     ``workdir`` keeps the files (default: a temporary folder); ``ready_pct`` makes
@@ -64,8 +78,7 @@ def simulate_iverilog(image, start, run, progress=False, workdir=None, ready_pct
         return parse_output(out, run, "iverilog")
 
 
-def simulate_gate(image, start, run, progress=False, workdir=None, ready_pct=100, ready_seed=1,
-                  netlist=None, liberty=None):
+def simulate_gate(image, start, run, workdir=None, ready_pct=100, ready_seed=1, netlist=None, liberty=None):
     """Run the OSU018-mapped netlist of the accelerator under Icarus with the OSU cell models.
 
     ``netlist`` is a flat mapped netlist (``asic_flat.v`` from :func:`qaccel.synth.synthesize`)
@@ -83,6 +96,7 @@ def simulate_gate(image, start, run, progress=False, workdir=None, ready_pct=100
             from .verilog import TOP, build_top
             report = synthesize(build_top(image, run), TOP, work / "synth", liberty=liberty)
             netlist = Path(report["outdir"]) / report["asic"]["netlist_flat"]
+        check_port_widths(netlist, run)
         out = run_icarus([paths["tb"].name, str(Path(netlist).resolve()), cells], work,
                          plusargs(start, run, ready_pct, ready_seed, load=True), "gate")
         return parse_output(out, run, "gate-level simulation")

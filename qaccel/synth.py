@@ -296,9 +296,11 @@ def _serial_wrapper(component):
 
 def _convert(component, name, ports=None):
     from amaranth.back import rtlil
+    # No source locations: they would make net names, and so ABC's results, depend on
+    # line numbers in the gateware sources.
     if ports is None:
-        return rtlil.convert(component, name=name)
-    return rtlil.convert(component, name=name, ports=ports)
+        return rtlil.convert(component, name=name, emit_src=False)
+    return rtlil.convert(component, name=name, ports=ports, emit_src=False)
 
 
 # ---------------------------------------------------------------- ASIC
@@ -869,8 +871,13 @@ def synthesize(component, name, outdir, liberty=None, fpga=None, clock_ns=None,
         raise UserError(f"abc_script must be one word (Yosys -script syntax: '+cmd,arg;cmd2'), "
                         f"not {abc_script!r}")
     outdir = os.path.abspath(outdir)
-    os.makedirs(outdir, exist_ok=True)
-    clock_ns = float(clock_ns) if clock_ns else DEFAULT_CLOCK_NS
+    try:
+        os.makedirs(outdir, exist_ok=True)
+    except OSError as err:
+        raise UserError(f"synthesis: cannot create the output directory {outdir} ({err.strerror})") from None
+    clock_ns = DEFAULT_CLOCK_NS if clock_ns is None else float(clock_ns)
+    if not clock_ns > 0 or clock_ns == float("inf"):
+        raise UserError(f"--clock-ns {clock_ns}: expected a positive period in ns")
     report = {"design": {"name": name, "component": type(component).__qualname__}, "seconds": {}}
     n_in, n_out = _port_bits(component)
     report["design"]["port_bits"] = {"in": n_in, "out": n_out}

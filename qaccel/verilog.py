@@ -100,7 +100,8 @@ module tb_qaccel;
 
   reg [1:0] env_img [0:DEPTH-1];
   reg [{top.word_bits - 1}:0] policy_img [0:DEPTH-1];
-  integer v, i, cycle, ready_pct, rnd, timeout;
+  integer v, i, ready_pct, rnd;
+  reg [63:0] cycle, timeout, v64;
 
   initial begin
     if ($value$plusargs("episodes=%d", v)) episodes = v;
@@ -114,7 +115,7 @@ module tb_qaccel;
     if ($value$plusargs("ready_pct=%d", v)) ready_pct = v;
     rnd = 1;
     timeout = 1000000;
-    if ($value$plusargs("timeout=%d", v)) timeout = v;
+    if ($value$plusargs("timeout=%d", v64)) timeout = v64;
     if ($value$plusargs("ready_seed=%d", v)) rnd = v;
     // Inputs change on falling edges, so every rising edge sees settled values.
     repeat (3) @(negedge clk);

@@ -1,14 +1,19 @@
 #!/usr/bin/env bash
 # Install what qaccel needs on a fresh Debian/Ubuntu machine: the external EDA
-# tools from Debian, then qaccel itself (editable) with its test extras from PyPI.
+# tools from Debian, then qaccel itself (editable, with its test extras) from
+# PyPI into a virtual environment .venv/ in the checkout, so a system Python
+# marked "externally managed" is never touched. Afterwards: .venv/bin/qaccel.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SUDO=""
 [ "$(id -u)" -eq 0 ] || SUDO="sudo"
 export DEBIAN_FRONTEND=noninteractive
 # Icarus Verilog and Verilator (generated Verilog), OpenSTA (static timing),
-# the OSU 0.18 um standard cells (area, gate-level models).
+# the OSU 0.18 um standard cells (area, gate-level models), Python's venv.
 $SUDO apt-get update -qq
 $SUDO apt-get install -y -qq --no-install-recommends \
-    iverilog verilator opensta qflow-tech-osu018 >/dev/null
-python3 -m pip install -q -e '.[test]'
+    iverilog verilator opensta qflow-tech-osu018 python3 python3-venv >/dev/null
+[ -x .venv/bin/python ] || python3 -m venv .venv
+.venv/bin/python -m pip install -q --upgrade pip
+.venv/bin/python -m pip install -q -e '.[test]'
+echo "installed: $(.venv/bin/qaccel --help | head -1)"

@@ -2,7 +2,11 @@
 # The README's test command (after scripts/install.sh): the whole suite, formal proofs included.
 set -uo pipefail
 cd "$(dirname "$0")/.."
-python3 -m pytest -q -p no:cacheprovider "$@"
+PY=python3
+[ -x .venv/bin/python ] && PY=.venv/bin/python
+export PATH="$PWD/.venv/bin:$PATH"   # the qaccel console script, for tests that call it
+export CI="${CI:-1}"                 # fixed hypothesis examples (tests/conftest.py)
+"$PY" -m pytest -q -p no:cacheprovider "$@"
 status=$?
 # pytest exits 5 when it collected no tests: that is a failure here, not a pass.
 if [ "$status" -eq 5 ]; then

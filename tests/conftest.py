@@ -31,3 +31,13 @@ def q_for_actions(grid, n_actions, actions):
 def random_q(grid, n_actions, seed):
     """A Q-table of standard normal values (no ties), seeded."""
     return np.random.default_rng(seed).normal(size=(grid.n_states, n_actions))
+
+
+def exact_success(P, policy, start, horizon):
+    """Probability, computed from a Gymnasium-format P, that ``policy`` reaches reward 1 within ``horizon`` steps."""
+    n = len(P)
+    v = np.zeros(n)
+    for _ in range(horizon):
+        v = np.array([sum(p * (r > 0 if t else v[s2]) for p, s2, r, t in P[s][policy[s]])
+                      for s in range(n)])
+    return v[start]

@@ -173,3 +173,46 @@ def test_sim_vcd_from_the_cli(tmp_path, qfile, capsys):
 def test_no_command_prints_help(capsys):
     assert main([]) == 0
     assert "train" in capsys.readouterr().out
+
+
+def test_more_bad_values_exit_2(tmp_path, qfile, capsys):
+    base = ["--map", "thesis4x4", "--qtable", qfile, "--episodes", "1", "--max-steps", "5"]
+    cases = [
+        (["sim"] + base + ["--backend", "amaranth", "--vcd", str(tmp_path / "no" / "dir" / "w.vcd")], "--vcd"),
+        (["sim"] + base + ["--backend", "amaranth", "--vcd", str(tmp_path)], "--vcd"),
+        (["sim", "--map", "thesis4x4", "--qtable", qfile, "--episodes", str(2**32), "--max-steps", "1"],
+         "at most 4294967295"),
+        (["sim"] + base + ["--rows", "-1"], "--rows -1"),
+        (["train", "--map", "thesis4x4", "-o", "."], "expected a file name"),
+        (["train", "--map", "thesis4x4", "-o", ""], "expected a file name"),
+        (["synth", "--map", "thesis4x4", "-o", "/proc/qaccel_no"], "/proc/qaccel_no"),
+        (["synth", "--map", "thesis4x4", "-o", str(tmp_path / "s"), "--clock-ns", "0"], "--clock-ns"),
+        (["synth", "--map", "thesis4x4", "--qtable", qfile, "--actions", "8", "-o", str(tmp_path / "s")],
+         "has 4 actions"),
+        (["flow", "--episodes", "0", "-o", str(tmp_path / "f")], "--episodes 0"),
+        (["flow", "--train-seed", "-1", "-o", str(tmp_path / "f")], "--train-seed -1"),
+    ]
+    for argv, needle in cases:
+        status = main(argv)
+        err = capsys.readouterr().err
+        assert status == 2 and needle in err and "Traceback" not in err, (argv, err)
+    assert not (tmp_path / "f").exists()  # flow refused before doing any work
+
+
+def test_integers_with_leading_zeros_and_hex(qfile, capsys):
+    assert main(["sim", "--map", "thesis4x4", "--qtable", qfile, "--episodes", "02", "--max-steps", "0x10",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [r["steps"] for r in out["episodes"]] == [16, 16]
+
+
+def test_saturation_reported_by_verilog_and_sim(tmp_path, capsys):
+    q = tmp_path / "big.npy"
+    np.save(q, np.full((16, 4), 1000.0))
+    assert main(["verilog", "--map", "thesis4x4", "--qtable", str(q), "-o", str(tmp_path / "v"),
+                 "--value-bits", "4"]) == 0
+    assert "16 row maxima saturated" in capsys.readouterr().out
+    np.save(q, np.full((16, 4), 1e6))  # beyond 14 signed bits even with F = 0
+    assert main(["sim", "--map", "thesis4x4", "--qtable", str(q), "--episodes", "1", "--max-steps", "3",
+                 "--backend", "amaranth"]) == 0
+    assert "row maxima saturated at V=14" in capsys.readouterr().err

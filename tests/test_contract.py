@@ -170,7 +170,10 @@ def test_pack_thesis_table(tmp_path, thesis_q):
     a, v = unpack_word(image.policy[MemMap(4, 4).address(3, 2)], 14)
     assert a == 3 and v == round(0.86730397 * 2**13)
     assert image.meta["max_quant_error"] <= 2.0**-14
+    # Hand-worked word for state 14: action 3, value round(0.86730397 * 8192) = 7105 = 0x1bc1.
+    assert image.policy[MemMap(4, 4).address(3, 2)] == (3 << 14) | 0x1BC1 == 0xDBC1
     paths = write_image(image, tmp_path / "img")
+    assert paths["policy.hex"].read_text().split()[14] == "dbc1"
     assert read_hex(paths["env.hex"]) == [int(Tile[c]) for row in grid.letters() for c in row]
     assert read_hex(paths["policy.hex"]) == image.policy
     assert all(len(line) == 4 for line in paths["policy.hex"].read_text().split())

@@ -9,10 +9,12 @@ from ..runconfig import RunConfig
 
 def int_arg(text):
     """An integer option; decimal or 0x hex. argparse turns the ValueError into an exit-2 message."""
-    try:
-        return int(text, 0)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    for base in (0, 10):  # 0x1F, 0b101, and plain decimals such as 010
+        try:
+            return int(text, base)
+        except ValueError:
+            pass
+    raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}")
 
 
 def float_arg(text):

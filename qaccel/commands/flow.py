@@ -1,7 +1,7 @@
 """``qaccel flow``: the whole pipeline; with no arguments, the thesis case into build/thesis4x4/."""
 
 from ..errors import UserError
-from ..maps import parse_start
+from ..maps import build_name, parse_start
 from ..qtable import ORDERS
 from ..runconfig import RunConfig
 from ..synth import FPGA_DEVICES
@@ -52,6 +52,9 @@ def run(args):
     from ..report import summary
     if args.train_episodes < 1:
         raise UserError(f"--train-episodes {args.train_episodes}: expected at least 1")
+    if not 0 <= args.train_seed < 2**32:
+        raise UserError(f"--train-seed {args.train_seed}: expected 0 to {2**32 - 1}")
+    RunConfig.make(args.episodes, args.max_steps)  # refuse bad values before any work
     start = parse_start(args.start) if args.start else None
     user_run = None
     if args.epsilon is not None or args.seed is not None or args.slippery:
@@ -59,6 +62,6 @@ def run(args):
                                   1 if args.seed is None else args.seed, args.slippery)
     rep = run_flow(args.map, start, args.qtable, args.qtable_order, args.out, fpga, args.liberty,
                    args.train_episodes, args.train_seed, args.episodes, args.max_steps, user_run)
-    out = Path(args.out) if args.out else Path("build") / (Path(args.map).stem if Path(args.map).suffix else Path(args.map).name)
+    out = Path(args.out) if args.out else Path("build") / build_name(args.map)
     print(summary(rep, out))
     return 0

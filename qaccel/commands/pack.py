@@ -1,6 +1,6 @@
 """``qaccel pack``: map + Q-table -> env.hex, policy.hex, image.json."""
 
-from ..pack import pack, write_image
+from ..pack import pack, saturation_warning, write_image
 from ..word import DEFAULT_VALUE_BITS
 from .common import add_map, add_qtable, get_map, get_qtable, int_arg
 
@@ -24,7 +24,6 @@ def run(args):
     print(f"packed {grid.name} ({grid.rows}x{grid.cols}, {image.n_actions} actions) into {args.out}: "
           f"{m['depth']} words, {m['word_bits']}-bit policy words, V={m['value_bits']} F={m['frac_bits']}, "
           f"worst quantisation error {m['max_quant_error']:.3g}")
-    if m["saturated_rows"]:
-        print(f"warning: {m['saturated_rows']} row maxima saturated at V={m['value_bits']} bits "
-              f"(recorded in image.json); give a larger --value-bits")
+    if saturation_warning(image):
+        print(saturation_warning(image))
     return 0

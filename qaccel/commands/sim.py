@@ -6,7 +6,8 @@ import sys
 from ..errors import UserError
 from ..report_table import format_records
 from ..simulate import BACKENDS, first_difference, run_model, simulate
-from .common import add_map, add_qtable, add_run, get_map, get_qtable, get_run
+from ..pack import pack, saturation_warning
+from .common import add_map, add_qtable, add_run, get_map, get_qtable, get_run, int_arg
 
 HELP = "simulate a trained policy (model, amaranth, iverilog or gate backend)"
 
@@ -19,19 +20,30 @@ def add_arguments(p):
     p.add_argument("--json", action="store_true", help='print {"episodes": [...], "cycles": ..., "backend": ...}')
     p.add_argument("--vcd", metavar="FILE", help="write a waveform (amaranth backend)")
     p.add_argument("--no-check", action="store_true", help="do not compare a hardware backend with the model")
-    p.add_argument("--rows", type=int, default=None, help="table rows to print without --json (default: 20)")
+    p.add_argument("--rows", type=int_arg, default=20, help="table rows to print without --json (default: 20)")
 
 
 def run(args):
     grid = get_map(args)
     q = get_qtable(args, grid)
     cfg = get_run(args)
+    if args.rows < 0:
+        raise UserError(f"--rows {args.rows}: expected 0 or more")
     options = {}
     if args.vcd:
         if args.backend != "amaranth":
             raise UserError(f"--vcd: waveforms come from the amaranth backend, not {args.backend}")
+        try:
+            with open(args.vcd, "w"):
+                pass
+        except OSError as err:
+            raise UserError(f"--vcd {args.vcd}: cannot write the waveform ({err.strerror})") from None
         options["vcd"] = args.vcd
     if args.backend != "model":
+        image = options["image"] = pack(grid, q)
+        if saturation_warning(image):
+            print(saturation_warning(image), file=sys.stderr)
+    if args.backend == "amaranth":
         options["progress"] = not args.json and sys.stderr.isatty()
     result = simulate(args.backend, grid, q, cfg, **options)
     status = 0
@@ -43,7 +55,7 @@ def run(args):
     if args.json:
         print(json.dumps(result.as_json()))
     else:
-        print(format_records(result.records, args.rows if args.rows is not None else 20))
+        print(format_records(result.records, args.rows))
         if result.cycles is not None:
             print(f"{result.cycles} clock cycles for {sum(r['steps'] for r in result.records)} steps "
                   f"({args.backend} backend)")

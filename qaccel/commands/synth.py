@@ -5,8 +5,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..pack import pack
-from ..runconfig import RunConfig
+from ..errors import UserError
+from ..maps import build_name
+from ..pack import pack, saturation_warning
+from ..runconfig import DEFAULT_COUNTER_BITS, RunConfig
 from ..synth import FPGA_DEVICES, synthesize
 from ..verilog import TOP, build_top
 from ..word import DEFAULT_VALUE_BITS
@@ -18,27 +20,41 @@ HELP = "synthesise the accelerator for a map: cells, transistors, 180 nm area, t
 def add_arguments(p):
     add_map(p)
     add_qtable(p, required=False)
-    p.add_argument("--actions", type=int_arg, choices=(4, 8), default=4,
-                   help="action count when no --qtable is given (the area does not depend on the table's values)")
+    p.add_argument("--actions", type=int_arg, choices=(4, 8), default=None,
+                   help="action count when no --qtable is given, default 4 (the area does not depend on "
+                        "the table's values)")
     p.add_argument("--liberty", metavar="FILE", help="liberty file (default OSU018 from qflow-tech-osu018)")
     p.add_argument("--fpga", choices=tuple(FPGA_DEVICES), help="also place and route for this FPGA")
     p.add_argument("--clock-ns", type=float, default=None, help="STA clock period in ns (Fmax does not depend on it)")
     p.add_argument("--value-bits", type=int_arg, default=DEFAULT_VALUE_BITS, help="value width V")
-    p.add_argument("--episode-bits", type=int_arg, default=8, help="episode counter width (default 8)")
-    p.add_argument("--step-bits", type=int_arg, default=8, help="step counter width (default 8)")
+    p.add_argument("--episode-bits", type=int_arg, default=DEFAULT_COUNTER_BITS,
+                   help=f"episode counter width (default {DEFAULT_COUNTER_BITS})")
+    p.add_argument("--step-bits", type=int_arg, default=DEFAULT_COUNTER_BITS,
+                   help=f"step counter width (default {DEFAULT_COUNTER_BITS})")
     p.add_argument("-o", "--out", metavar="DIR", help="output directory (default build/NAME)")
 
 
 def run(args):
     grid = get_map(args)
-    q = get_qtable(args, grid) if args.qtable else np.zeros((grid.n_states, args.actions))
+    if args.qtable:
+        q = get_qtable(args, grid)
+        if args.actions is not None and args.actions != q.shape[1]:
+            raise UserError(f"--actions {args.actions}: the Q-table {args.qtable} has {q.shape[1]} actions")
+    else:
+        q = np.zeros((grid.n_states, args.actions or 4))
     if args.liberty and not Path(args.liberty).is_file():
-        from ..errors import UserError
         raise UserError(f"--liberty {args.liberty}: no such file")
     widths = RunConfig.make(1, 1, episode_bits=args.episode_bits, step_bits=args.step_bits)
     image = pack(grid, q, args.value_bits)
-    name = Path(args.map).stem if Path(args.map).suffix else Path(args.map).name
-    out = Path(args.out or Path("build") / name)
+    if saturation_warning(image):
+        print(saturation_warning(image))
+    out = Path(args.out or Path("build") / build_name(args.map))
+    if args.clock_ns is not None and not 0 < args.clock_ns < float("inf"):
+        raise UserError(f"--clock-ns {args.clock_ns}: expected a positive period in ns")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise UserError(f"-o {out}: cannot create the output directory ({err.strerror})") from None
     rep = synthesize(build_top(image, widths), TOP, out, liberty=args.liberty, fpga=args.fpga,
                      clock_ns=args.clock_ns)
     (out / "report.json").write_text(json.dumps(rep, indent=1, default=str) + "\n")

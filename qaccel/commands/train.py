@@ -52,6 +52,8 @@ def _is_finite(x):
 def outputs(out):
     """The output paths for ``-o out``: a dict with keys npy, log, curve, path."""
     npy = Path(out)
+    if npy.name in ("", ".", "..") or str(out).endswith(("/", "\\")):
+        raise UserError(f"-o {out!r}: expected a file name such as q.npy")
     if npy.suffix != ".npy":
         npy = npy.with_name(npy.name + ".npy")  # as numpy.save does
     stem = npy.with_suffix("")

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import exact_success
 from qaccel.cli import main
 from qaccel.maps import load_map
 from qaccel.pack import pack
@@ -14,15 +15,6 @@ from qaccel.runconfig import RunConfig
 from qaccel.sim_verilog import simulate_iverilog
 from qaccel.thesis import FIG_3_9_GYM
 from sw.model import run as model
-
-
-def exact_success(P, policy, start, horizon):
-    """Probability of reaching the goal within ``horizon`` steps (dynamic programming on Gymnasium's P)."""
-    v = np.zeros(len(P))
-    for _ in range(horizon):
-        v = np.array([sum(p * (r > 0 if t else v[s2]) for p, s2, r, t in P[s][policy[s]])
-                      for s in range(len(P))])
-    return v[start]
 
 
 def test_thesis_fig39_10000_slippery_episodes_on_hardware():
@@ -41,7 +33,8 @@ def test_thesis_fig39_10000_slippery_episodes_on_hardware():
 
 def test_flow_thesis_case_end_to_end(tmp_path, capsys):
     out = tmp_path / "thesis4x4"
-    assert main(["flow", "-o", str(out), "--fpga", "ice40-up5k", "--episodes", "60",
+    # 260 episodes: the flow's netlist needs a 9-bit episode counter for every run.
+    assert main(["flow", "-o", str(out), "--fpga", "ice40-up5k", "--episodes", "260", "--max-steps", "40",
                  "--epsilon", "20000", "--seed", "5", "--slippery"]) == 0
     summary = capsys.readouterr().out
     assert "backends model = amaranth = iverilog = gate: yes" in summary
@@ -57,8 +50,10 @@ def test_flow_thesis_case_end_to_end(tmp_path, capsys):
     static = rep["synthesis"]["static_variant"]
     assert 0 < static["total_um2"] < asic["total_um2"]  # the dynamic blocks cost area
     ss = rep["thesis"]["slippery_success"]
-    assert ss["episodes"] == 10000 and ss["hardware_iverilog"] == ss["model"]
+    assert ss["episodes"] == 10000 and ss["hardware_equals_model"] is True
+    assert ss["hardware_iverilog"] == ss["model"]  # computed from the hardware's and the model's records
     assert rep["thesis"]["table_3_3"]["records"] == model(load_map("thesis4x4"), from_gymnasium(FIG_3_9_GYM), 5, 100)
+    assert rep["simulation"]["gate"]["user"]["episodes"] == 260
     md = (out / "report.md").read_text()
     for needle in ("Table 3.3", "Table 3.2", "256bit SRAM", "25.0 mm²", "62.5 MHz", "6.08 ms", "30 ns"):
         assert needle in md

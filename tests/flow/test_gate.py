@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from qaccel.errors import UserError
 from qaccel.maps import random_map
 from qaccel.pack import pack
 from qaccel.runconfig import RunConfig
@@ -18,7 +19,8 @@ from qaccel.synth import synthesize
 from qaccel.verilog import TOP, build_top
 from sw.model import run as model
 
-CONFIGS = [(4, 4, 4), (5, 7, 8), (8, 8, 8), (16, 16, 4)]
+#: (rows, cols, actions, episode_bits): the 9-bit case checks a counter wider than the thesis's.
+CONFIGS = [(4, 4, 4, 8), (5, 7, 8, 9), (8, 8, 8, 8), (16, 16, 4, 8), (32, 32, 8, 8)]
 
 
 def random_case(rows, cols, n_actions, rng):
@@ -26,22 +28,26 @@ def random_case(rows, cols, n_actions, rng):
     return grid, rng.normal(size=(grid.n_states, n_actions))
 
 
-@pytest.mark.parametrize("rows,cols,n_actions", CONFIGS)
-def test_gate_level_equals_model(tmp_path, rows, cols, n_actions):
+@pytest.mark.parametrize("rows,cols,n_actions,episode_bits", CONFIGS)
+def test_gate_level_equals_model(tmp_path, rows, cols, n_actions, episode_bits):
     rng = np.random.default_rng(rows * 100 + cols * 10 + n_actions)
-    widths = RunConfig.make(15, 200)  # 8-bit counters, as the thesis
+    widths = RunConfig.make(15, 200, episode_bits=episode_bits, step_bits=8)
     grid0, q0 = random_case(rows, cols, n_actions, rng)
     report = synthesize(build_top(pack(grid0, q0), widths), TOP, tmp_path / "synth")
     netlist = Path(report["outdir"]) / report["asic"]["netlist_flat"]
-    for i in range(4):
+    for i in range(4 if rows < 32 else 2):
         grid, q = random_case(rows, cols, n_actions, rng)
-        episodes, max_steps = int(rng.integers(1, 16)), int(rng.integers(1, 201))
+        episodes = int(rng.integers(1, 16)) + (300 if episode_bits > 8 and i == 0 else 0)
+        max_steps = int(rng.integers(1, 201))
         epsilon = int(rng.choice([0, 65535, rng.integers(0, 65536)]))
         slippery, seed = bool(i % 2), int(rng.integers(1, 2**32))
-        cfg = RunConfig.make(episodes, max_steps, epsilon, seed, slippery, episode_bits=8, step_bits=8)
+        cfg = RunConfig.make(episodes, max_steps, epsilon, seed, slippery, episode_bits=episode_bits, step_bits=8)
         want = model(grid, q, episodes, max_steps, epsilon, seed, slippery)
         records, cycles = simulate_gate(pack(grid, q), grid.start, cfg, netlist=netlist,
                                         workdir=tmp_path / f"run{i}", ready_pct=100 if i < 2 else 50)
         assert records == want, (i, grid.letters())
         if i < 2:
             assert cycles == sum(r["steps"] for r in want) + 2
+    wrong = RunConfig.make(2, 10, episode_bits=episode_bits + 1, step_bits=8)
+    with pytest.raises(UserError, match="port episodes is"):
+        simulate_gate(pack(grid0, q0), grid0.start, wrong, netlist=netlist, workdir=tmp_path / "wrong")

@@ -33,9 +33,10 @@ def test_lint_clean_with_documented_waivers(tmp_path, rows, cols, n_actions):
     assert p.returncode == 0, p.stderr
 
 
-@settings(max_examples=24)
-@given(size=st.sampled_from(SIZES), n_actions=st.sampled_from([4, 8]), seed=st.integers(0, 2**32 - 1),
-       episodes=st.integers(1, 12), max_steps=st.integers(1, 255),
+@pytest.mark.parametrize("size", SIZES)
+@pytest.mark.parametrize("n_actions", [4, 8])
+@settings(max_examples=2)
+@given(seed=st.integers(0, 2**32 - 1), episodes=st.integers(1, 12), max_steps=st.integers(1, 255),
        epsilon=st.sampled_from([0, 0, 1, 6553, 40000, 65535]), slippery=st.booleans(),
        prng_seed=st.integers(1, 2**32 - 1))
 def test_iverilog_equals_model(tmp_path_factory, size, n_actions, seed, episodes, max_steps,

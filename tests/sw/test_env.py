@@ -11,6 +11,7 @@ from gymnasium.envs.toy_text.frozen_lake import MAPS
 
 from qaccel.actions import GYM_TO_OURS
 from qaccel.maps import load_map, parse_map
+from conftest import exact_success
 from qaccel.qtable import from_gymnasium
 from sw.gym_ref import gymnasium_success
 from qaccel.thesis import FIG_3_9_GYM
@@ -172,16 +173,6 @@ def test_reset_seed_reproducible():
 
 
 # --- the reference model's slip (SPEC section 7) against Gymnasium ---------------------------------
-
-def exact_success(P, policy, start, horizon):
-    """Probability, computed from a Gymnasium-format P, that ``policy`` reaches reward 1 within ``horizon`` steps."""
-    n = len(P)
-    v = np.zeros(n)
-    for _ in range(horizon):
-        v = np.array([sum(p * (r > 0 if t else v[s2]) for p, s2, r, t in P[s][policy[s]])
-                      for s in range(n)])
-    return v[start]
-
 
 def test_model_slip_matches_gymnasium_success_rate():
     gym_policy = np.argmax(FIG_3_9_GYM, axis=1)  # greedy, Gymnasium action order
