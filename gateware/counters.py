@@ -4,9 +4,7 @@ from amaranth.hdl import Module
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-#: The thesis's counters are 8 bits wide (equal to qaccel.runconfig.DEFAULT_COUNTER_BITS,
-#: which the flow uses; the gateware imports only the contract modules).
-DEFAULT_COUNTER_BITS = 8
+from qaccel.runconfig import DEFAULT_COUNTER_BITS  # the thesis's 8 bits
 
 
 class _Counter(wiring.Component):

@@ -5,10 +5,7 @@ from amaranth.lib import memory, wiring
 from amaranth.lib.wiring import In, Out
 
 from qaccel.memmap import MemMap
-from qaccel.tiles import Tile
-
-#: Width of a tile code (qaccel.tiles.Tile).
-TILE_BITS = 2
+from qaccel.tiles import TILE_BITS, Tile
 
 
 class EnvSRAM(wiring.Component):

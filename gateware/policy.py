@@ -5,9 +5,7 @@ from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
 from qaccel.actions import action_set
-
-#: Width of the epsilon threshold (probability epsilon / 2**16).
-EPSILON_BITS = 16
+from qaccel.prng import EPSILON_BITS
 
 
 class EpsilonGreedy(wiring.Component):

@@ -6,6 +6,9 @@ is the new state. Both the software model and the gateware follow this.
 
 MASK32 = 0xFFFF_FFFF
 
+#: Width of the epsilon threshold: probability epsilon / 2**16.
+EPSILON_BITS = 16
+
 
 def xorshift32(x):
     """One xorshift32 step (shifts 13, 17, 5) of the 32-bit state ``x``."""

@@ -7,6 +7,7 @@ with the same message.
 from dataclasses import dataclass
 
 from .errors import UserError
+from .prng import EPSILON_BITS
 
 #: The thesis's counters are 8 bits wide; wider runs widen them (``--episode-bits``, ``--step-bits``).
 DEFAULT_COUNTER_BITS = 8
@@ -39,7 +40,7 @@ class RunConfig:
             raise UserError(f"--episodes {episodes}: expected at least 1")
         if max_steps < 1:
             raise UserError(f"--max-steps {max_steps}: expected at least 1")
-        if not 0 <= epsilon <= 0xFFFF:
+        if not 0 <= epsilon < 2 ** EPSILON_BITS:
             raise UserError(f"--epsilon {epsilon}: expected a 16-bit threshold 0..65535 "
                             f"(probability epsilon/65536)")
         if not 1 <= seed <= 0xFFFF_FFFF:

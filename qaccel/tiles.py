@@ -12,6 +12,9 @@ class Tile(enum.IntEnum):
     E = 0b11  #: end / goal (ends the episode, reward 1)
 
 
+#: Width of a tile code in the environment SRAM.
+TILE_BITS = 2
+
 #: Map letters accepted in files: the thesis letters and FrozenLake's synonyms.
 LETTERS = {"S": Tile.S, "T": Tile.T, "O": Tile.O, "E": Tile.E,
            "F": Tile.T, "H": Tile.O, "G": Tile.E}
