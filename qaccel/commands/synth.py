@@ -8,13 +8,15 @@ import numpy as np
 from ..errors import UserError
 from ..maps import build_name
 from ..pack import pack, saturation_warning
+from ..report import synth_markdown
 from ..runconfig import DEFAULT_COUNTER_BITS, RunConfig
 from ..synth import FPGA_DEVICES, synthesize
 from ..verilog import TOP, build_top
 from ..word import DEFAULT_VALUE_BITS
 from .common import add_map, add_qtable, get_map, get_qtable, int_arg
 
-HELP = "synthesise the accelerator for a map: cells, transistors, 180 nm area, timing, FPGA (build/NAME/)"
+HELP = ("synthesise the accelerator for a map: cells, transistors, 180 nm area, timing, FPGA "
+        "(build/NAME/report.json and report.md)")
 
 
 def add_arguments(p):
@@ -58,6 +60,8 @@ def run(args):
     rep = synthesize(build_top(image, widths), TOP, out, liberty=args.liberty, fpga=args.fpga,
                      clock_ns=args.clock_ns)
     (out / "report.json").write_text(json.dumps(rep, indent=1, default=str) + "\n")
+    title = f"qaccel synth: {grid.name} ({grid.rows}x{grid.cols}, {image.n_actions} actions)"
+    (out / "report.md").write_text(synth_markdown(rep, title) + "\n")
     asic, t = rep["asic"], rep["timing"]
     print(f"{grid.name}: {grid.rows}x{grid.cols}, {image.n_actions} actions")
     print(f"{'block':<22}{'cells':>7}{'FFs':>6}{'area um2':>12}")
@@ -71,5 +75,5 @@ def run(args):
         f = rep["fpga"]
         print(f"{f['device']}: {f.get('luts_design', f['luts'])} LUTs, {f.get('ffs_design', f['ffs'])} FFs, "
               f"{f['brams']} BRAMs, Fmax {f['fmax_mhz']} MHz")
-    print(f"wrote {out / 'report.json'}")
+    print(f"wrote {out / 'report.json'} and {out / 'report.md'}")
     return 0

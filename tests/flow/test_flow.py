@@ -88,5 +88,7 @@ def test_synth_command(tmp_path, capsys):
     # The value field of a policy word is read by nothing, so synthesis keeps only the 3 action bits.
     assert rep["asic"]["blocks"]["action_sram"]["flip_flops"] == 16 * 3
     assert "Fmax" in text and "env_sram" in text
+    md = (out / "report.md").read_text()
+    assert "256bit SRAM" in md and "8bit Counter" in md and "Fmax" in md and "62.5 MHz" in md
     assert main(["synth", "--map", "thesis4x4", "--liberty", str(tmp_path / "none.lib")]) == 2
     assert "none.lib" in capsys.readouterr().err
