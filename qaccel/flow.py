@@ -30,12 +30,14 @@ def say(msg):
     print(f"[flow] {msg}", file=sys.stderr, flush=True)
 
 
-def checked(backend, grid, q, run, label, **options):
-    """Run ``backend`` and the model; raise if they differ, else return (records, cycles, seconds, model records)."""
+def checked(backend, grid, q, run, label, want=None, **options):
+    """Run ``backend`` (and the model, unless its records ``want`` are given); raise if they
+    differ, else return (records, cycles, seconds, model records)."""
     t0 = time.perf_counter()
     result = simulate(backend, grid, q, run, **options)
     seconds = time.perf_counter() - t0
-    want = run_model(grid, q, run)
+    if want is None:
+        want = run_model(grid, q, run)
     diff = first_difference(result.records, want)
     if diff:
         raise UserError(f"flow: {backend} backend disagrees with the reference model on {label}: {diff}")
@@ -84,9 +86,10 @@ def backends_check(grid, q, outdir, fpga, liberty, sim_episodes, max_steps, user
         runs["user"] = RunConfig.make(user_run.episodes, user_run.max_steps, user_run.epsilon,
                                       user_run.seed, user_run.slippery, **bits)
     sim = {}
+    model = {label: run_model(grid, q, run) for label, run in runs.items()}  # once per run, for every backend
     for label, run in runs.items():
         say(f"amaranth simulation vs model ({label}, {run.episodes} episodes) ...")
-        recs, cycles, sec, _ = checked("amaranth", grid, q, run, label, image=image)
+        recs, cycles, sec, _ = checked("amaranth", grid, q, run, label, model[label], image=image)
         sim.setdefault("amaranth", {})[label] = {"episodes": run.episodes, "equal_to_model": True,
                                                  "cycles": cycles, "steps": sum(r["steps"] for r in recs),
                                                  "success": success(recs), "seconds": sec}
@@ -100,7 +103,7 @@ def backends_check(grid, q, outdir, fpga, liberty, sim_episodes, max_steps, user
                "lint_command": " ".join(lint_argv(paths["top"].name))}
     for label, run in runs.items():
         say(f"Icarus (generated Verilog) vs model ({label}) ...")
-        recs, cycles, sec, _ = checked("iverilog", grid, q, run, label, image=image,
+        recs, cycles, sec, _ = checked("iverilog", grid, q, run, label, model[label], image=image,
                                        workdir=outdir / "iverilog" / label)
         sim.setdefault("iverilog", {})[label] = {"episodes": run.episodes, "equal_to_model": True,
                                                  "cycles": cycles, "seconds": sec}
@@ -120,7 +123,7 @@ def backends_check(grid, q, outdir, fpga, liberty, sim_episodes, max_steps, user
     for label in [k for k in ("greedy", "slippery", "user") if k in runs]:
         run = runs[label]
         say(f"gate-level netlist (OSU018 cells) vs model ({label}) ...")
-        recs, cycles, sec, _ = checked("gate", grid, q, run, label, image=image, netlist=netlist,
+        recs, cycles, sec, _ = checked("gate", grid, q, run, label, model[label], image=image, netlist=netlist,
                                        workdir=outdir / "gate" / label)
         sim.setdefault("gate", {})[label] = {"episodes": run.episodes, "equal_to_model": True,
                                              "cycles": cycles, "seconds": sec}

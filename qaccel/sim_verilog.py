@@ -91,7 +91,7 @@ def simulate_gate(image, start, run, workdir=None, ready_pct=100, ready_seed=1, 
     cells = require("osu018-verilog")
     with tempfile.TemporaryDirectory(prefix="qaccel-gate-") as tmp:
         work = Path(workdir or tmp)
-        paths = write_verilog(image, run, work)  # the testbench and the .hex images
+        paths = write_verilog(image, run, work, design=False)  # the testbench and the .hex images
         if netlist is None:
             from .verilog import TOP, build_top
             report = synthesize(build_top(image, run), TOP, work / "synth", liberty=liberty)

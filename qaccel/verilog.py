@@ -51,10 +51,11 @@ def convert(top):
     return amaranth_verilog.convert(top, name=TOP, emit_src=False)
 
 
-def testbench(top):
-    """Verilog text of the testbench for ``top`` (a QAccelerator instance; only its widths are used)."""
-    mm = top.memmap
-    lay = top.record_layout
+def testbench(image, run):
+    """Verilog text of the testbench for the accelerator of ``image`` with ``run``'s counter widths."""
+    from gateware.top import record_layout
+    mm = image.memmap
+    lay = record_layout(run.episode_bits, run.step_bits)
     f = {n: (lay[n].offset, lay[n].width) for n in ("episode", "last_tile", "steps", "reward")}
     pw = lay.size
 
@@ -70,8 +71,8 @@ module tb_qaccel;
   reg rst = 1'b1;
   always #5 clk = ~clk;
 
-  reg [{top.episode_bits - 1}:0] episodes = 1;
-  reg [{top.step_bits - 1}:0] max_steps = 1;
+  reg [{run.episode_bits - 1}:0] episodes = 1;
+  reg [{run.step_bits - 1}:0] max_steps = 1;
   reg [{mm.row_bits - 1}:0] start_a = 0;
   reg [{mm.col_bits - 1}:0] start_b = 0;
   reg [15:0] epsilon = 0;
@@ -84,7 +85,7 @@ module tb_qaccel;
   reg [1:0] env_wr__data = 0;
   reg policy_wr__en = 0;
   reg [{mm.addr_bits - 1}:0] policy_wr__addr = 0;
-  reg [{top.word_bits - 1}:0] policy_wr__data = 0;
+  reg [{image.word_bits - 1}:0] policy_wr__data = 0;
   wire busy, done, wr_ignored, results__valid;
   wire [{pw - 1}:0] results__payload;
 
@@ -99,7 +100,7 @@ module tb_qaccel;
   );
 
   reg [1:0] env_img [0:DEPTH-1];
-  reg [{top.word_bits - 1}:0] policy_img [0:DEPTH-1];
+  reg [{image.word_bits - 1}:0] policy_img [0:DEPTH-1];
   integer v, i, ready_pct, rnd;
   reg [63:0] cycle, timeout, v64;
 
@@ -160,18 +161,19 @@ endmodule
 """
 
 
-def write_verilog(image, run, outdir):
+def write_verilog(image, run, outdir, design=True):
     """Write ``qaccel_top.v``, ``tb_qaccel.v``, ``env.hex``, ``policy.hex`` and ``image.json``
     into ``outdir``; return a dict of their paths. ``run`` (a RunConfig) sets the
-    counter widths."""
-    top = build_top(image, run)
+    counter widths. ``design=False`` skips ``qaccel_top.v`` (for a netlist that
+    stands in for it)."""
     out = Path(outdir)
     paths = write_image(image, out)
     try:
-        paths["top"] = out / f"{TOP}.v"
-        paths["top"].write_text(convert(top))
+        if design:
+            paths["top"] = out / f"{TOP}.v"
+            paths["top"].write_text(convert(build_top(image, run)))
         paths["tb"] = out / "tb_qaccel.v"
-        paths["tb"].write_text(testbench(top))
+        paths["tb"].write_text(testbench(image, run))
     except OSError as err:
         raise UserError(f"output directory {outdir}: cannot write Verilog ({err.strerror})") from None
     return paths
