@@ -13,6 +13,7 @@ block                  thesis
 :class:`EpsilonGreedy` the dynamic policy block (epsilon-greedy)
 :class:`Slip`          slippery (stochastic) environment
 :class:`QAccelerator`  the top (Fig 3.13)
+:class:`PipelinedAccelerator` the same top with block-RAM reads, two stages
 =====================  =====================================================
 
 The gateware imports only the contract modules of :mod:`qaccel`.
@@ -26,8 +27,12 @@ from .env_sram import EnvSRAM
 from .policy import EpsilonGreedy
 from .prng import PRNG, xorshift32_expr
 from .slip import Slip
+from .pipelined_top import PipelinedAccelerator
 from .top import QAccelerator, record_layout, trace_signature
 
+#: The inference top of each architecture of :data:`qaccel.runconfig.ARCHS` (docs/spec.md section 4.2).
+TOPS = {"thesis": QAccelerator, "pipelined": PipelinedAccelerator}
+
 __all__ = ["ActionSRAM", "EqualityComparator", "CoordUnit", "EpisodeCounter", "StepCounter",
-           "EnvSRAM", "EpsilonGreedy", "PRNG", "xorshift32_expr", "Slip", "QAccelerator",
+           "EnvSRAM", "EpsilonGreedy", "PRNG", "xorshift32_expr", "Slip", "QAccelerator", "PipelinedAccelerator", "TOPS",
            "record_layout", "trace_signature"]

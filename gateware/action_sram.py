@@ -7,6 +7,8 @@ from amaranth.lib.wiring import In, Out
 from qaccel.actions import action_set
 from qaccel.memmap import MemMap
 
+from .sram import add_sram
+
 
 class ActionSRAM(wiring.Component):
     """The policy: one ``(action << V) | value`` word per grid cell (docs/spec.md section 6).
@@ -24,11 +26,14 @@ class ActionSRAM(wiring.Component):
         V, the width of the value field (the "reward" of the thesis word).
     init : list of int, optional
         Initial contents in address order, e.g. :attr:`qaccel.pack.Image.policy`.
+    sync_read : bool
+        As for :class:`~gateware.env_sram.EnvSRAM`: False an asynchronous read
+        port, True a synchronous (block-RAM) one whose ``rd.en`` is honoured.
 
     Members
     -------
     rd : ``Out(memory.ReadPort.Signature(addr_width=addr_bits, shape=A + V))``
-        Asynchronous (combinational) read port of whole words; ``rd.en`` is ignored.
+        Read port of whole words: asynchronous, ``rd.en`` ignored (or synchronous with ``sync_read``).
         ``Out`` keeps the members' directions of ``ReadPort.Signature`` (written
         from the memory's side): ``addr``, ``en`` in, ``data`` out.
     wr : ``Out(memory.WritePort.Signature(addr_width=addr_bits, shape=A + V))``
@@ -41,7 +46,8 @@ class ActionSRAM(wiring.Component):
         future learning datapath.
     """
 
-    def __init__(self, rows, cols, n_actions, value_bits, init=None):
+    def __init__(self, rows, cols, n_actions, value_bits, init=None, sync_read=False):
+        self.sync_read = bool(sync_read)
         self.memmap = MemMap(rows, cols)
         self.actions = action_set(n_actions)
         self.value_bits = value_bits
@@ -66,14 +72,7 @@ class ActionSRAM(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        m.submodules.mem = mem = memory.Memory(shape=self.word_bits, depth=self.memmap.depth, init=self.init)
-        rd = mem.read_port(domain="comb")
-        wr = mem.write_port()
+        add_sram(m, self.word_bits, self.memmap.depth, self.init, self.rd, self.wr, self.sync_read)
         v = self.value_bits
-        m.d.comb += [
-            rd.addr.eq(self.rd.addr), self.rd.data.eq(rd.data),
-            wr.addr.eq(self.wr.addr), wr.data.eq(self.wr.data), wr.en.eq(self.wr.en),
-            self.action.eq(rd.data[v:]),
-            self.value.eq(rd.data[:v]),
-        ]
+        m.d.comb += [self.action.eq(self.rd.data[v:]), self.value.eq(self.rd.data[:v])]
         return m

@@ -7,6 +7,8 @@ from amaranth.lib.wiring import In, Out
 from qaccel.memmap import MemMap
 from qaccel.tiles import TILE_BITS, Tile
 
+from .sram import add_sram
+
 
 class EnvSRAM(wiring.Component):
     """The environment: one 2-bit tile code (:class:`qaccel.tiles.Tile`) per grid cell.
@@ -22,6 +24,12 @@ class EnvSRAM(wiring.Component):
     init : list of int, optional
         Initial contents in address order, e.g. :attr:`qaccel.pack.Image.env`
         (plain ints or anything ``int()`` accepts; missing words are obstacles).
+    sync_read : bool
+        False (the thesis top): the read port is asynchronous. True (the
+        pipelined top, :mod:`gateware.pipelined_top`): it is synchronous, as a
+        block RAM's: ``rd.data`` is the word at the ``rd.addr`` of the previous
+        clock edge at which ``rd.en`` was 1 (held otherwise), so Yosys can map
+        the memory to iCE40/ECP5 block RAM.
 
     Members
     -------
@@ -31,13 +39,14 @@ class EnvSRAM(wiring.Component):
         Asynchronous (combinational) read port: ``rd.data`` is the word at
         ``rd.addr`` in the same cycle, so the accelerator can read the tile
         under the target of a move in the cycle it computes the move.
-        ``rd.en`` is ignored (always enabled).
+        ``rd.en`` is ignored (always enabled). With ``sync_read`` see above.
     wr : ``Out(memory.WritePort.Signature(addr_width=addr_bits, shape=2))``
         Synchronous write port: with ``wr.en`` set, ``wr.data`` is stored at
         ``wr.addr`` at the clock edge and seen by ``rd`` from the next cycle on.
     """
 
-    def __init__(self, rows, cols, init=None):
+    def __init__(self, rows, cols, init=None, sync_read=False):
+        self.sync_read = bool(sync_read)
         self.memmap = MemMap(rows, cols)
         depth = self.memmap.depth
         words = [int(Tile.O)] * depth
@@ -57,11 +66,5 @@ class EnvSRAM(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        m.submodules.mem = mem = memory.Memory(shape=TILE_BITS, depth=self.memmap.depth, init=self.init)
-        rd = mem.read_port(domain="comb")
-        wr = mem.write_port()
-        m.d.comb += [
-            rd.addr.eq(self.rd.addr), self.rd.data.eq(rd.data),
-            wr.addr.eq(self.wr.addr), wr.data.eq(self.wr.data), wr.en.eq(self.wr.en),
-        ]
+        add_sram(m, TILE_BITS, self.memmap.depth, self.init, self.rd, self.wr, self.sync_read)
         return m

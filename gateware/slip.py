@@ -7,6 +7,25 @@ from amaranth.lib.wiring import In, Out
 from qaccel.actions import action_set
 
 
+def drive_slipped_action(m, actions, action_in, k, enable, action):
+    """Add to ``m`` the action half of the slip: ``action`` is ``action_in``'s counter-clockwise
+    neighbour when ``enable`` and ``k`` = 1, its clockwise neighbour when ``enable`` and ``k`` = 2,
+    else ``action_in`` (combinational). Shared by :class:`Slip` and the pipelined top, which
+    registers ``k`` one step ahead (:mod:`gateware.pipelined_top`)."""
+    ccw = Signal.like(action)
+    cw = Signal.like(action)
+    with m.Switch(action_in):
+        for code in range(actions.n):
+            with m.Case(code):
+                m.d.comb += [ccw.eq(actions.ccw(code)), cw.eq(actions.cw(code))]
+    with m.If(enable & (k == 1)):
+        m.d.comb += action.eq(ccw)
+    with m.Elif(enable & (k == 2)):
+        m.d.comb += action.eq(cw)
+    with m.Else():
+        m.d.comb += action.eq(action_in)
+
+
 class Slip(wiring.Component):
     """Replaces the chosen action by a neighbour with probability 1/3 each; combinational.
 
@@ -47,16 +66,5 @@ class Slip(wiring.Component):
         m = Module()
         u = self.r[19:32]                      # (r >> 19) & 0x1FFF, 13 bits
         m.d.comb += self.k.eq((u + (u << 1))[13:15])  # (u * 3) >> 13, u * 3 < 2**15
-        ccw = Signal.like(self.action)
-        cw = Signal.like(self.action)
-        with m.Switch(self.action_in):
-            for code in range(self.actions.n):
-                with m.Case(code):
-                    m.d.comb += [ccw.eq(self.actions.ccw(code)), cw.eq(self.actions.cw(code))]
-        with m.If(self.enable & (self.k == 1)):
-            m.d.comb += self.action.eq(ccw)
-        with m.Elif(self.enable & (self.k == 2)):
-            m.d.comb += self.action.eq(cw)
-        with m.Else():
-            m.d.comb += self.action.eq(self.action_in)
+        drive_slipped_action(m, self.actions, self.action_in, self.k, self.enable, self.action)
         return m

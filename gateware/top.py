@@ -91,6 +91,25 @@ REGISTERS = ("a", "b", "running", "started", "wr_ignored", "cfg_episodes", "cfg_
              "cfg_start_a", "cfg_start_b", "cfg_epsilon", "cfg_slippery")
 
 
+def drive_write_ports_and_status(m, top, env, act, busy, started, wr_ignored):
+    """Add to ``m`` the SRAM write ports of ``top`` gated by ``busy`` (docs/spec.md section 6.1: a
+    write while busy is dropped and sets the sticky ``wr_ignored``) and the ``busy``, ``done``,
+    ``wr_ignored`` outputs. Shared by both inference tops."""
+    for port, sram in ((top.env_wr, env), (top.policy_wr, act)):
+        m.d.comb += [
+            sram.wr.addr.eq(port.addr),
+            sram.wr.data.eq(port.data),
+            sram.wr.en.eq(port.en & ~busy),
+        ]
+    with m.If(busy & (top.env_wr.en | top.policy_wr.en)):
+        m.d.sync += wr_ignored.eq(1)
+    m.d.comb += [
+        top.busy.eq(busy),
+        top.done.eq(started & ~busy),
+        top.wr_ignored.eq(wr_ignored),
+    ]
+
+
 class QAccelerator(wiring.Component):
     """Runs the greedy policy stored in the policy SRAM on the grid stored in the
     environment SRAM, one step per clock cycle, and streams one docs/spec.md section 5
@@ -392,22 +411,7 @@ class QAccelerator(wiring.Component):
 
         drive_record_register(m, results, step & ends, ec.count, tile, sc.next, cmp_e.eq)
 
-        # --- memory write ports, gated by busy --------------------------------------------
-        for port, sram in ((self.env_wr, env), (self.policy_wr, act)):
-            m.d.comb += [
-                sram.wr.addr.eq(port.addr),
-                sram.wr.data.eq(port.data),
-                sram.wr.en.eq(port.en & ~busy),
-            ]
-        with m.If(busy & (self.env_wr.en | self.policy_wr.en)):
-            m.d.sync += wr_ignored.eq(1)
-
-        # --- status ----------------------------------------------------------------------
-        m.d.comb += [
-            self.busy.eq(busy),
-            self.done.eq(started & ~busy),
-            self.wr_ignored.eq(wr_ignored),
-        ]
+        drive_write_ports_and_status(m, self, env, act, busy, started, wr_ignored)
         if self.has_trace:
             tr = self.trace
             m.d.comb += [

@@ -9,6 +9,11 @@ from dataclasses import dataclass
 from .errors import FieldError
 from .prng import EPSILON_BITS
 
+#: The inference tops (docs/spec.md section 4.2): the thesis's one-cycle step, the pipelined one.
+ARCHS = ("thesis", "pipelined")
+#: Cycles from start to done beyond the steps, with a consumer that is always ready (section 8.2).
+RUN_LATENCY = {"thesis": 2, "pipelined": 5}
+
 #: The thesis's counters are 8 bits wide; wider runs widen them (``--episode-bits``, ``--step-bits``).
 DEFAULT_COUNTER_BITS = 8
 
@@ -21,7 +26,8 @@ def bits_for(n):
 @dataclass(frozen=True)
 class RunConfig:
     """``episodes`` and ``max_steps`` (>= 1), ``epsilon`` (16-bit threshold), ``seed``
-    (non-zero 32-bit), ``slippery``, and the counter widths the gateware gets."""
+    (non-zero 32-bit), ``slippery``, the counter widths the gateware gets and its
+    architecture ``arch`` (one of :data:`ARCHS`)."""
 
     episodes: int
     max_steps: int
@@ -30,10 +36,11 @@ class RunConfig:
     slippery: bool = False
     episode_bits: int = DEFAULT_COUNTER_BITS
     step_bits: int = DEFAULT_COUNTER_BITS
+    arch: str = "thesis"
 
     @classmethod
     def make(cls, episodes, max_steps, epsilon=0, seed=1, slippery=False,
-             episode_bits=None, step_bits=None):
+             episode_bits=None, step_bits=None, arch="thesis"):
         """Validate and build. Counter widths default to the thesis's 8 bits, widened
         to fit ``episodes`` and ``max_steps``; widths given explicitly must fit them.
         A bad field raises :class:`~qaccel.errors.FieldError` naming it (the CLI
@@ -46,6 +53,8 @@ class RunConfig:
             raise FieldError("epsilon", epsilon, "a 16-bit threshold 0..65535 (probability epsilon/65536)")
         if not 1 <= seed <= 0xFFFF_FFFF:
             raise FieldError("seed", seed, "a non-zero 32-bit value 1..4294967295 (xorshift32 stays at 0 forever)")
+        if arch not in ARCHS:
+            raise FieldError("arch", arch, f"one of {', '.join(ARCHS)}")
         widths = {}
         for field, count, n, given in (("episode", "episodes", episodes, episode_bits),
                                         ("step", "max_steps", max_steps, step_bits)):
@@ -62,4 +71,4 @@ class RunConfig:
             else:
                 widths[field] = given
         return cls(episodes, max_steps, epsilon, seed, bool(slippery),
-                   widths["episode"], widths["step"])
+                   widths["episode"], widths["step"], arch)

@@ -46,7 +46,7 @@ from typing import NamedTuple
 from amaranth.sim import Simulator
 from tqdm import tqdm
 
-from gateware import QAccelerator
+from gateware import TOPS
 
 from .record import decode
 from .runconfig import RunConfig
@@ -67,10 +67,11 @@ class TraceStep(NamedTuple):
     tile: Tile
 
 
-def build(image, episode_bits=8, step_bits=8, trace=True, dynamic=True):
+def build(image, episode_bits=8, step_bits=8, trace=True, dynamic=True, arch="thesis"):
     """The accelerator for ``image`` (a :class:`qaccel.pack.Image`), SRAMs initialised from it;
-    ``dynamic=False`` leaves out the PRNG, epsilon-greedy and slip blocks."""
-    return QAccelerator.from_image(image, episode_bits=episode_bits, step_bits=step_bits, trace=trace,
+    ``dynamic=False`` leaves out the PRNG, epsilon-greedy and slip blocks; ``arch`` picks the top
+    (:data:`gateware.TOPS`)."""
+    return TOPS[arch].from_image(image, episode_bits=episode_bits, step_bits=step_bits, trace=trace,
                                    dynamic=dynamic)
 
 
@@ -197,7 +198,10 @@ def simulate_amaranth_jobs(jobs, vcd=None, progress=False, ready=None, traces=No
         raise ValueError(f"{len(traces)} trace lists for {len(jobs)} jobs")
     episode_bits = max(r.episode_bits for _, _, r in jobs)
     step_bits = max(r.step_bits for _, _, r in jobs)
-    dut = build(jobs[0][0], episode_bits, step_bits, dynamic=dynamic)
+    archs = {r.arch for _, _, r in jobs}
+    if len(archs) != 1:
+        raise ValueError(f"jobs for several architectures {sorted(archs)}: one design runs them all")
+    dut = build(jobs[0][0], episode_bits, step_bits, dynamic=dynamic, arch=archs.pop())
     out = []
     bar = None
     if progress:

@@ -23,7 +23,7 @@ import tempfile
 from pathlib import Path
 from string import Template
 
-from gateware.top import QAccelerator
+from gateware import TOPS
 
 from .record import field_slices
 from .sim_verilog import parse_output, plusargs
@@ -128,10 +128,10 @@ def harness(image, run):
 
 
 @functools.lru_cache(maxsize=16)
-def blank_design(rows, cols, n_actions, value_bits, episode_bits, step_bits):
-    """Verilog of the accelerator of this geometry and these widths with no memory contents."""
-    return convert(QAccelerator(rows, cols, n_actions, value_bits, episode_bits=episode_bits,
-                                step_bits=step_bits, trace=False))
+def blank_design(rows, cols, n_actions, value_bits, episode_bits, step_bits, arch="thesis"):
+    """Verilog of the accelerator of this geometry, these widths and ``arch`` with no memory contents."""
+    return convert(TOPS[arch](rows, cols, n_actions, value_bits, episode_bits=episode_bits,
+                              step_bits=step_bits, trace=False))
 
 
 def simulate_verilator(image, start, run, workdir=None, ready_pct=100, ready_seed=1, load=False, cache=None):
@@ -148,7 +148,7 @@ def simulate_verilator(image, start, run, workdir=None, ready_pct=100, ready_see
         paths = write_verilog(image, run, work, design=not load)
         mm = image.memmap
         verilog = (blank_design(mm.rows, mm.cols, image.n_actions, image.value_bits, run.episode_bits,
-                                run.step_bits) if load else paths["top"].read_text())
+                                run.step_bits, run.arch) if load else paths["top"].read_text())
         exe = build(verilog, harness(image, run), TOP, cache)
         out = run_binary(exe.binary, plusargs(start, run, ready_pct, ready_seed, load), work, "verilator")
         return parse_output(out, run, "verilator")

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from amaranth.back import verilog as amaranth_verilog
 
-from gateware.top import QAccelerator
+from gateware import TOPS
 
 from .errors import UserError
 from .pack import write_image
@@ -43,8 +43,9 @@ LINT_WAIVERS = {
 
 def build_top(image, run, trace=False, dynamic=True):
     """The accelerator sized for ``image`` with the counter widths of ``run`` (a RunConfig);
-    ``dynamic=False`` is the thesis's static greedy design (no PRNG, epsilon-greedy or slip)."""
-    return QAccelerator.from_image(image, episode_bits=run.episode_bits, step_bits=run.step_bits,
+    ``dynamic=False`` is the thesis's static greedy design (no PRNG, epsilon-greedy or slip);
+    ``run.arch`` picks the top (docs/spec.md section 4.2)."""
+    return TOPS[run.arch].from_image(image, episode_bits=run.episode_bits, step_bits=run.step_bits,
                                    trace=trace, dynamic=dynamic)
 
 

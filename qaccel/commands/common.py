@@ -4,7 +4,7 @@ import argparse
 
 from ..maps import load_map, parse_start
 from ..qtable import ORDERS, load_qtable
-from ..runconfig import RunConfig
+from ..runconfig import ARCHS, RunConfig
 
 
 def int_arg(text):
@@ -48,6 +48,12 @@ def add_run(p):
     p.add_argument("--step-bits", type=int_arg, help="step counter width (default: 8, or wider to fit)")
 
 
+def add_arch(p):
+    p.add_argument("--arch", choices=ARCHS, default="thesis",
+                   help="inference top: thesis (one-cycle step, asynchronous memories) or pipelined "
+                        "(block-RAM reads, two stages; docs/spec.md section 4.2); default thesis")
+
+
 def get_map(args):
     start = parse_start(args.start) if args.start else None
     return load_map(args.map, start)
@@ -59,4 +65,4 @@ def get_qtable(args, grid):
 
 def get_run(args):
     return RunConfig.make(args.episodes, args.max_steps, args.epsilon, args.seed, args.slippery,
-                          args.episode_bits, args.step_bits)
+                          args.episode_bits, args.step_bits, getattr(args, "arch", "thesis"))

@@ -20,8 +20,8 @@ from gateware.formal import broken, learner_broken
 
 #: class name -> a function building a representative instance.
 FACTORIES = {
-    "EnvSRAM": lambda: gateware.EnvSRAM(4, 4),
-    "ActionSRAM": lambda: gateware.ActionSRAM(4, 4, 4, 14),
+    "EnvSRAM": lambda: gateware.EnvSRAM(4, 4, sync_read=True),
+    "ActionSRAM": lambda: gateware.ActionSRAM(4, 4, 4, 14, sync_read=True),
     "StepCounter": lambda: gateware.StepCounter(8),
     "EpisodeCounter": lambda: gateware.EpisodeCounter(8),
     "EqualityComparator": lambda: gateware.EqualityComparator(8),
@@ -30,6 +30,7 @@ FACTORIES = {
     "EpsilonGreedy": lambda: gateware.EpsilonGreedy(8),
     "Slip": lambda: gateware.Slip(4),
     "QAccelerator": lambda: gateware.QAccelerator(4, 4, 4, 14),
+    "PipelinedAccelerator": lambda: gateware.PipelinedAccelerator(5, 7, 8, 14),
     "_Counter": lambda: counters._Counter(3),
     "SerialIO": lambda: serial_io.SerialIO(gateware.EqualityComparator(3)),
     "RowArgmax": lambda: row_argmax.RowArgmax(8, 5),

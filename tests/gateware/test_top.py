@@ -11,12 +11,12 @@ from amaranth.sim import Simulator
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gateware import QAccelerator
+from gateware import TOPS, QAccelerator
 from qaccel.record import Record
 from qaccel.maps import load_map, parse_map, random_map
 from qaccel.pack import pack
 from qaccel.qtable import from_gymnasium
-from qaccel.runconfig import RunConfig
+from qaccel.runconfig import ARCHS, RUN_LATENCY, RunConfig
 from qaccel.sim_amaranth import (load_image, run_job, simulate_amaranth,
                                  simulate_amaranth_jobs)
 from qaccel.thesis import FIG_3_9_GYM
@@ -31,9 +31,10 @@ ODD = [(1, 7), (1, 32), (7, 1), (32, 1), (5, 7), (11, 11), (10, 15), (1, 2), (2,
 
 
 
-def check(grid, q, episodes, max_steps, epsilon=0, seed=1, slippery=False, ready=None):
-    """Run the gateware and the model; assert equal records and traces; return (records, cycles)."""
-    run = RunConfig.make(episodes, max_steps, epsilon, seed, slippery)
+def check(grid, q, episodes, max_steps, epsilon=0, seed=1, slippery=False, ready=None, arch="thesis"):
+    """Run the gateware (the top of ``arch``) and the model; assert equal records and traces and
+    the docs/spec.md section 8.2 cycle count; return (records, cycles)."""
+    run = RunConfig.make(episodes, max_steps, epsilon, seed, slippery, arch=arch)
     trace = []
     records, cycles = simulate_amaranth(pack(grid, q), grid.start, run, ready=ready, trace=trace)
     want_trace = []
@@ -42,9 +43,9 @@ def check(grid, q, episodes, max_steps, epsilon=0, seed=1, slippery=False, ready
     assert [tuple(t) for t in trace] == [astuple(s) for s in want_trace]
     steps = sum(r.steps for r in want)
     if ready is None:
-        assert cycles == steps + 2
+        assert cycles == steps + RUN_LATENCY[arch]
     else:
-        assert cycles >= steps + 2
+        assert cycles >= steps + RUN_LATENCY[arch]
     return records, cycles
 
 
@@ -263,14 +264,15 @@ def test_stream_holds_record_while_not_ready():
 
 # --- status: busy, done, writes and start while busy ---------------------------------------------
 
-def test_writes_and_start_while_busy_are_ignored():
+@pytest.mark.parametrize("arch", ARCHS)
+def test_writes_and_start_while_busy_are_ignored(arch):
     grid = random_map(4, 4, np.random.default_rng(21))
     q = random_q(grid, 4, 21)
     other = random_map(4, 4, np.random.default_rng(22))
     q_other = random_q(other, 4, 22)
     image, image_other = pack(grid, q), pack(other, q_other)
-    dut = QAccelerator.from_image(image)
-    run = RunConfig.make(4, 30, epsilon=10000, seed=5, slippery=True)
+    dut = TOPS[arch].from_image(image)
+    run = RunConfig.make(4, 30, epsilon=10000, seed=5, slippery=True, arch=arch)
     want = model_run(grid, q, 4, 30, 10000, 5, True)
     want_other = model_run(other, q_other, 4, 30, 10000, 5, True)
     out = {}
