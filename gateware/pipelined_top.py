@@ -146,11 +146,11 @@ class PipelinedAccelerator(QAccelerator):
         else:
             m.d.comb += exec_pos.eq(pol_action)
         from_pos = Signal(mm.addr_bits)  # (a << col_bits) | b after a step from the position
-        with m.Switch(exec_pos):
-            for code, cu in enumerate(coords):
-                m.d.comb += [cu.a.eq(a), cu.b.eq(b), cu.action.eq(code)]
-                with m.Case(code):
-                    m.d.comb += from_pos.eq(Cat(Mux(cu.bump, b, cu.tb), Mux(cu.bump, a, cu.ta)))
+        target = 0                       # a Mux chain, not a Switch: see drive_slipped_action
+        for code, cu in enumerate(coords):
+            m.d.comb += [cu.a.eq(a), cu.b.eq(b), cu.action.eq(code)]
+            target = Mux(exec_pos == code, Cat(Mux(cu.bump, b, cu.tb), Mux(cu.bump, a, cu.ta)), target)
+        m.d.comb += from_pos.eq(target)
         nxt = Signal(mm.addr_bits)       # the next position: the SRAMs' read address
         m.d.comb += nxt.eq(Mux(ends | (prime == 1), start_next, from_pos))   # the reset mux
         executed = Mux(ends, exec_start, exec_pos)

@@ -1,6 +1,6 @@
 """Slippery dynamics: the stochastic environment of docs/spec.md section 7."""
 
-from amaranth.hdl import Module, Signal
+from amaranth.hdl import Module, Mux
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
@@ -11,19 +11,16 @@ def drive_slipped_action(m, actions, action_in, k, enable, action):
     """Add to ``m`` the action half of the slip: ``action`` is ``action_in``'s counter-clockwise
     neighbour when ``enable`` and ``k`` = 1, its clockwise neighbour when ``enable`` and ``k`` = 2,
     else ``action_in`` (combinational). Shared by :class:`Slip` and the pipelined top, which
-    registers ``k`` one step ahead (:mod:`gateware.pipelined_top`)."""
-    ccw = Signal.like(action)
-    cw = Signal.like(action)
-    with m.Switch(action_in):
-        for code in range(actions.n):
-            with m.Case(code):
-                m.d.comb += [ccw.eq(actions.ccw(code)), cw.eq(actions.cw(code))]
-    with m.If(enable & (k == 1)):
-        m.d.comb += action.eq(ccw)
-    with m.Elif(enable & (k == 2)):
-        m.d.comb += action.eq(cw)
-    with m.Else():
-        m.d.comb += action.eq(action_in)
+    registers ``k`` ahead (:mod:`gateware.pipelined_top`).
+
+    Written with ``Mux`` only, so that the generated Verilog is continuous assignments: an
+    ``always @*`` block whose inputs never change after power-up (a start cell whose action stays
+    0) is never run by Icarus Verilog, and would leave its outputs X."""
+    ccw, cw = action_in, action_in
+    for code in range(actions.n):
+        ccw = Mux(action_in == code, actions.ccw(code), ccw)
+        cw = Mux(action_in == code, actions.cw(code), cw)
+    m.d.comb += action.eq(Mux(enable & (k == 1), ccw, Mux(enable & (k == 2), cw, action_in)))
 
 
 class Slip(wiring.Component):
