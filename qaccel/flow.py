@@ -14,6 +14,7 @@ recorded in the report, and after the report is written the flow raises
 
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from sw.gym_ref import gymnasium_success
@@ -126,11 +127,32 @@ def backends_check(grid, q, image, outdir, fpga, liberty, sim_episodes, max_step
     static = synthesize(build_top(image, widths, dynamic=False), TOP, outdir / "synth_static", liberty=liberty)
     synth.static_variant = VariantSummary.of(static, "QAccelerator(dynamic=False): no PRNG, epsilon-greedy "
                                                      "or slip (the thesis's static greedy design)")
+    synth.pipelined_variant = pipelined_check(grid, q, image, outdir, fpga, liberty, runs["slippery"],
+                                              model["slippery"], widths)
     for label in [k for k in ("greedy", "slippery", "user") if k in runs]:
         say(f"gate-level netlist (OSU018 cells) vs model ({label}) ...")
         _, sim.gate[label] = compare("gate", grid, q, image, runs[label], model[label], netlist=synth.netlist,
                                      workdir=outdir / "gate" / label)
     return sim, verilog, synth
+
+
+def pipelined_check(grid, q, image, outdir, fpga, liberty, run, want, widths):
+    """The pipelined top (docs/spec.md section 4.2): synthesised like the thesis top (ASIC and FPGA,
+    its memories in block RAM where the device has it) and run on the Icarus, Verilator and
+    gate-level backends against the model's records ``want`` of ``run``. Returns its
+    :class:`~qaccel.synth.VariantSummary` with ``backends`` filled."""
+    say("the pipelined top (docs/spec.md 4.2): synthesis" + (f", {', '.join(fpga)}" if fpga else "") + " ...")
+    arch = replace(widths, arch="pipelined")
+    rep = synthesize(build_top(image, arch), TOP, outdir / "synth_pipelined", liberty=liberty, fpga=fpga)
+    variant = VariantSummary.of(rep, "PipelinedAccelerator (--arch pipelined): block-RAM reads at the next "
+                                     "position, two-stage step (docs/spec.md section 4.2)")
+    prun = replace(run, arch="pipelined")
+    for backend in ("iverilog", "verilator", "gate"):
+        say(f"the pipelined top on the {backend} backend vs model (slippery) ...")
+        options = {"netlist": rep.netlist} if backend == "gate" else {}
+        _, variant.backends[backend] = compare(backend, grid, q, image, prun, want,
+                                               workdir=outdir / "pipelined" / backend, **options)
+    return variant
 
 
 def _thesis_table(grid, q, image, run, rows):
@@ -193,6 +215,15 @@ def flow_metrics(rep):
     if st is not None:
         m["qaccel__static__instance__area"] = st.total_um2
         m["qaccel__static__fmax__mhz"] = st.fmax_mhz
+    pv = rep.synthesis.pipelined_variant
+    if pv is not None:
+        m["qaccel__pipelined__instance__area"] = pv.total_um2
+        m["qaccel__pipelined__fmax__mhz"] = pv.fmax_mhz
+        m["qaccel__pipelined__equal_to_model"] = all(r.equal_to_model for r in pv.backends.values())
+        for p in pv.fpga:
+            d = p["device"].replace("-", "_")
+            m[f"qaccel__pipelined__{d}__fmax__mhz"] = p["fmax_mhz"]
+            m[f"qaccel__pipelined__{d}__bram__count"] = p["brams"]
     if rep.qtable.source == "trained":
         m["qaccel__train__seconds"] = rep.qtable.seconds
     if rep.thesis is not None:

@@ -30,6 +30,9 @@ def _fpga_rows():
         rows[f"fpga__{d}__bram__count"] = ("count", f"{device}: block RAMs used")
         rows[f"fpga__{d}__fmax__mhz"] = ("MHz", f"{device}: nextpnr's achieved Fmax of the slowest clock "
                                                 "(null: no register-to-register path)")
+        rows[f"qaccel__pipelined__{d}__fmax__mhz"] = ("MHz", f"{device}: nextpnr's Fmax of the pipelined top "
+                                                             "(flow)")
+        rows[f"qaccel__pipelined__{d}__bram__count"] = ("count", f"{device}: block RAMs of the pipelined top (flow)")
     return rows
 
 
@@ -71,6 +74,10 @@ METRICS = {
     "qaccel__thesis__equal_to_model": ("bool", "1 if those 10,000 hardware records equal the model's"),
     "qaccel__static__instance__area": ("um^2", "cell area without the PRNG, epsilon-greedy and slip blocks"),
     "qaccel__static__fmax__mhz": ("MHz", "OpenSTA Fmax without those blocks"),
+    "qaccel__pipelined__instance__area": ("um^2", "OSU018 cell area of the pipelined top (docs/spec.md 4.2)"),
+    "qaccel__pipelined__fmax__mhz": ("MHz", "OpenSTA Fmax of the pipelined top"),
+    "qaccel__pipelined__equal_to_model": ("bool", "the pipelined top equals the model on Icarus, Verilator "
+                                                   "and the gate-level netlist (slippery run)"),
     "qaccel__train__seconds": ("s", "wall time of training the Q-table (absent when a table was given)"),
     "qaccel__flow__seconds": ("s", "wall time of the whole flow"),
     # on-chip learning (qaccel synth --learn: the first; qaccel flow on thesis4x4: all)

@@ -80,18 +80,27 @@ class SynthSeconds:
 
 @dataclass
 class VariantSummary:
-    """Area and timing of another variant of the design, synthesised for comparison."""
+    """Area and timing of another variant of the design, synthesised for comparison: ASIC figures,
+    and per FPGA device its LUTs, FFs, block RAMs, Fmax and where each memory went (``fpga``);
+    ``backends`` is filled by callers that also run the variant against the model
+    (backend -> :class:`qaccel.report.BackendRun`)."""
 
     description: str
     total_um2: float
     total_cells: int
     fmax_mhz: float | None
     critical_path: str
+    fpga: list = field(default_factory=list)
+    backends: dict = field(default_factory=dict)
 
     @classmethod
     def of(cls, report, description):
+        fpga = [{"device": f.device, "luts": f.luts_design, "ffs": f.ffs_design, "brams": f.brams,
+                 "fmax_mhz": f.fmax_mhz, "target_mhz": FPGA_DEVICES[f.device].target_mhz,
+                 "memories": {m.memory.rsplit(".", 2)[-2]: m.mapped_to for m in f.memories}}
+                for f in report.fpga]
         return cls(description, report.asic.total_um2, report.asic.total_cells, report.timing.fmax_mhz,
-                   report.timing.critical_path)
+                   report.timing.critical_path, fpga)
 
 
 @dataclass
@@ -110,6 +119,7 @@ class SynthReport:
     seconds: SynthSeconds
     outdir: str
     static_variant: VariantSummary | None = None
+    pipelined_variant: VariantSummary | None = None
 
     @property
     def netlist(self):

@@ -55,6 +55,13 @@ def test_flow_thesis_case_end_to_end(tmp_path, capsys):
     assert rep["synthesis"]["fpga"][0]["luts"] > 0
     static = rep["synthesis"]["static_variant"]
     assert 0 < static["total_um2"] < asic["total_um2"]  # the dynamic blocks cost area
+    pv = rep["synthesis"]["pipelined_variant"]       # docs/spec.md 4.2, on three backends
+    assert set(pv["backends"]) == {"iverilog", "verilator", "gate"}
+    for r in pv["backends"].values():
+        assert r["equal_to_model"] is True and r["episodes"] == rep["simulation"]["iverilog"]["slippery"]["episodes"]
+        assert r["cycles"] == r["steps"] + 5
+    assert pv["fpga"][0]["memories"] == {"env_sram": "$__ICE40_RAM4K_", "action_sram": "$__ICE40_RAM4K_"}
+    assert pv["fpga"][0]["brams"] == 2 and pv["fmax_mhz"] > 0
     ss = rep["thesis"]["slippery_success"]
     assert ss["episodes"] == 10000 and ss["hardware_equals_model"] is True
     assert ss["hardware_iverilog"] == ss["model"]  # computed from the hardware's and the model's records
@@ -79,6 +86,9 @@ def test_flow_thesis_case_end_to_end(tmp_path, capsys):
     assert metrics["design__instance__area"] == asic["total_um2"]
     assert metrics["qaccel__fmax__mhz"] == rep["synthesis"]["timing"]["fmax_mhz"]
     assert metrics["fpga__ice40_up5k__lut__count"] == rep["synthesis"]["fpga"][0]["luts_design"]
+    assert metrics["qaccel__pipelined__fmax__mhz"] == pv["fmax_mhz"]
+    assert metrics["qaccel__pipelined__ice40_up5k__bram__count"] == 2
+    assert "## Two architectures" in md
     assert set(metrics["units"]) == set(metrics) - {"units"}
 
 
