@@ -14,7 +14,7 @@ import sys
 
 from .errors import FieldError, UserError
 
-COMMANDS = ("train", "learn", "pack", "sim", "verilog", "synth", "flow")
+COMMANDS = ("train", "learn", "pack", "sim", "verilog", "synth", "flow", "layout")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -34,7 +34,8 @@ def _fpga_rows():
 
 
 #: name -> (unit, description). Filled by: synth = :func:`metrics_from_synth` (and
-#: :func:`metrics_from_learner_synth`); flow = ``qaccel flow``; pnr = reserved for place and route.
+#: :func:`metrics_from_learner_synth`); flow = ``qaccel flow``; place and route =
+#: :func:`qaccel.layout.report.metrics` (``qaccel layout``).
 METRICS = {
     # synthesis (qaccel synth, qaccel flow)
     "design__instance__count": ("count", "standard cells of the OSU018 netlist (hierarchical, no fanout buffers)"),
@@ -101,10 +102,28 @@ METRICS = {
                                                       "map's table (null: not within the run)"),
     "qaccel__dynamic__scratch__episodes": ("count", "episodes until the target, learning the second map from "
                                                     "zero (null: not within the run)"),
-    # place and route (reserved)
-    "design__die__area": ("um^2", "die area after floorplanning"),
-    "design__core__area": ("um^2", "core area after floorplanning"),
+    # place and route (qaccel layout, qaccel/layout/)
+    "design__die__area": ("um^2", "die area after placement (core plus the pin margin; no pad ring)"),
+    "design__core__area": ("um^2", "core area: the bounding box of the placed rows"),
     "design__instance__utilization": ("fraction", "cell area / core area"),
+    "route__wirelength": ("um", "routed length of the signal nets (qrouter, from the routed DEF)"),
+    "route__vias": ("count", "vias of the signal nets"),
+    "magic__drc_error__count": ("count", "DRC errors magic finds in the routed layout"),
+    "design__lvs_error__count": ("count", "LVS errors netgen finds (layout extraction vs the synthesised netlist)"),
+    "qaccel__route__fmax__mhz": ("MHz", "post-route Fmax (OpenSTA with the routed wires' parasitics, "
+                                        "propagated clock)"),
+    "qaccel__route__parasitic_cap": ("pF", "total wire capacitance of qrouter's RC extraction"),
+    "power__internal__total": ("mW", "internal power of the core at qaccel__power__clock__mhz (OpenSTA)"),
+    "power__switching__total": ("mW", "switching power of the core's cell-driven nets at that clock"),
+    "power__leakage__total": ("mW", "leakage power of the core"),
+    "power__total": ("mW", "internal + switching + leakage"),
+    "qaccel__power__clock__mhz": ("MHz", "the clock of the power figures (the thesis's 62.5 MHz)"),
+    "qaccel__power__fmax__total": ("mW", "power__total at the post-route Fmax"),
+    "qaccel__power__input_nets": ("mW", "switching power of the input-port nets (charged from the pins: I/O side)"),
+    "qaccel__energy_per_step__pj": ("pJ", "core energy per accelerator step (power / steps per second)"),
+    "qaccel__gate_run__equal_to_model": ("bool", "1 if the gate-level run of the laid-out netlist (the power "
+                                                 "run) gave the model's records"),
+    "qaccel__layout__seconds": ("s", "wall time of the layout run"),
 }
 
 

@@ -44,3 +44,5 @@ TABLE_4_3_UM2 = {
     "8bit Counter": 0.1407e6, "8bit Comparator": 0.3659e6, "1bit SRAM cell": 7469,
     "256bit SRAM": 3.248e6,
 }
+#: Table 3.6 power of the thesis chip (mW): core dynamic and static, the I/O (pad ring, 40 pins), total.
+TABLE_3_6_MW = {"core_dynamic": 0.73, "core_static": 39.76, "io": 7.88, "total": 48.37}

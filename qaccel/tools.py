@@ -52,6 +52,14 @@ TOOLS = {
     "sta": ("opensta", "apt", "OpenSTA static timing analyser"),
     "osu018-liberty": ("qflow-tech-osu018", "apt", "OSU 0.18 um standard-cell liberty file"),
     "osu018-verilog": ("qflow-tech-osu018", "apt", "OSU 0.18 um standard-cell Verilog models"),
+    # qaccel layout (qaccel/layout/): qflow's stage scripts and the tools they drive
+    "qflow": ("qflow", "apt", "qflow digital flow (placement and routing stage scripts)"),
+    "graywolf": ("graywolf", "apt", "GrayWolf standard-cell placer"),
+    "qrouter": ("qrouter", "apt", "qrouter detailed router"),
+    "magic": ("magic", "apt", "magic VLSI layout tool (layout, extraction, DRC, GDS)"),
+    "netgen-lvs": ("netgen-lvs", "apt", "netgen netlist comparison (LVS)"),
+    "blif2BSpice": ("qflow", "apt", "qflow's BLIF to SPICE netlist converter"),
+    "blif2Verilog": ("qflow", "apt", "qflow's BLIF to Verilog netlist converter"),
 }
 
 #: data-file "tools": where the Debian package puts them. The environment
@@ -59,6 +67,8 @@ TOOLS = {
 FILE_LOCATIONS = {
     "osu018-liberty": ["/usr/share/qflow/tech/osu018/osu018_stdcells.lib"],
     "osu018-verilog": ["/usr/share/qflow/tech/osu018/osu018_stdcells.v"],
+    "blif2BSpice": ["/usr/lib/qflow/bin/blif2BSpice"],
+    "blif2Verilog": ["/usr/lib/qflow/bin/blif2Verilog"],
 }
 
 _OSU_ENV = "QACCEL_OSU018_DIR"
@@ -92,7 +102,7 @@ def require(tool):
     package, kind, what = TOOLS[tool]
     if tool in FILE_LOCATIONS:
         candidates = list(FILE_LOCATIONS[tool])
-        if os.environ.get(_OSU_ENV):
+        if os.environ.get(_OSU_ENV) and tool.startswith("osu018"):
             candidates.insert(0, os.path.join(os.environ[_OSU_ENV], os.path.basename(candidates[-1])))
         for candidate in candidates:
             if os.path.isfile(candidate):
