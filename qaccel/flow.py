@@ -21,6 +21,7 @@ from sw.train import TrainConfig, save_run, train
 
 from . import learn_flow, thesis
 from .errors import UserError
+from .layout.outputs import layout_stage
 from .learn_report import learning_runs
 from .maps import build_name, load_map
 from .metrics import metrics_from_synth, write_metrics
@@ -233,11 +234,24 @@ def learning_metrics(ocl, dyn):
     return m
 
 
+def layout_figures(grid, q, image, synth, outdir, sim_episodes, max_steps, user_run):
+    """The layout stage (:func:`qaccel.layout.outputs.layout_stage`) on the flow's netlist, with the
+    power of its slippery run; return the place-and-route metrics the flow does not have already."""
+    say("layout: placement, routing, DRC, LVS, post-route timing, power (qflow, magic, netgen, OpenSTA) ...")
+    runs, _ = flow_runs(sim_episodes, max_steps, user_run)
+    res, m = layout_stage(synth, outdir / "layout", f"qaccel flow: {grid.name}, the layout of qaccel_top", grid, q,
+                          image, runs["slippery"], f"{grid.name}, the flow's slippery run (seed {FLOW_SEED})")
+    if res.drc.errors or res.lvs.errors:
+        say(f"layout: DRC {res.drc.errors} errors, LVS {res.lvs.errors} errors; see {outdir / 'layout/report.md'}")
+    return {k: v for k, v in m.items() if k not in ("design__instance__count", "design__instance__area",
+                                                    "qaccel__fmax__mhz")}
+
+
 def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel", outdir=None,
              fpga=("ice40-up5k", "ecp5-25k"), liberty=None, train_episodes=10000, train_seed=0,
              sim_episodes=200, max_steps=100, user_run=None, learn_episodes=learn_flow.LEARN_EPISODES,
              dynamic_episodes=learn_flow.DYNAMIC_EPISODES, gate_learn_episodes=learn_flow.GATE_EPISODES,
-             learn_eval_episodes=learn_flow.EVAL_EPISODES):
+             learn_eval_episodes=learn_flow.EVAL_EPISODES, layout=False):
     """The whole pipeline on ``map_name``; returns the :class:`~qaccel.report.FlowReport`
     (written to ``outdir/report.json``, ``report.md`` and ``metrics.json``).
 
@@ -246,7 +260,10 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
     (0 skips the sections), ``dynamic_episodes`` per run of the dynamic environment (0 skips it)
     and ``gate_learn_episodes`` on the learner's netlist (0 skips that check); the learned table
     runs ``learn_eval_episodes`` slippery episodes on the inference hardware. The learner is
-    synthesised in a second process while the simulations run.
+    synthesised in a second process while the simulations run. ``layout`` (``qaccel flow --layout``,
+    about a minute on thesis4x4) also places, routes and checks the synthesised netlist into
+    ``outdir/layout`` (:mod:`qaccel.layout`), with the power of the flow's slippery run, and adds its
+    figures to ``metrics.json``.
 
     Raises :class:`~qaccel.simulate.BackendMismatch` after writing them if any hardware
     run disagreed with the model.
@@ -296,7 +313,10 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
         speed=speed(grid, q, max_steps, sim.amaranth["greedy"], synth.timing.fmax_mhz),
         seconds=time.perf_counter() - t_start, learning=learning, dynamic=dynamic)
     write_report(report, outdir)
-    write_metrics(outdir / "metrics.json", flow_metrics(report))
+    m = flow_metrics(report)
+    if layout:
+        m.update(layout_figures(grid, q, image, synth, outdir, sim_episodes, max_steps, user_run))
+    write_metrics(outdir / "metrics.json", m)
     diffs = report.differences()
     if diffs:
         where, diff = diffs[0]

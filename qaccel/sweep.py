@@ -31,6 +31,7 @@ from tqdm import tqdm
 from gateware.learner import QLearner
 from gateware.learner_blocks import LearnerBlocks
 
+from .layout.outputs import layout_stage
 from .learn_verilog import TOP as LEARNER_TOP
 from .maps import random_map
 from .memmap import MemMap
@@ -175,10 +176,12 @@ def sweep_learner(grid, n_actions, outdir, liberty=None, ff_bits=LEARNER_FF_BITS
 
 
 def sweep_point(rows, cols, n_actions, outdir, fpga=None, liberty=None, seed=1, learner=False,
-                ff_bits=LEARNER_FF_BITS):
+                ff_bits=LEARNER_FF_BITS, layout=False):
     """Check one configuration under Icarus and synthesise it; return its :class:`SweepRow`
     (and write its ``metrics.json`` beside ``synth/``). ``learner`` also synthesises the on-chip
-    learner of that size into ``synth_learn/`` (:func:`sweep_learner`)."""
+    learner of that size into ``synth_learn/`` (:func:`sweep_learner`); ``layout`` also places, routes and
+    checks the netlist into ``layout/`` (:mod:`qaccel.layout`, no power: the sweep's tables are random) and
+    adds the place-and-route figures to ``metrics.json``."""
     rng = np.random.default_rng(seed)
     grid = random_map(rows, cols, rng)
     q = rng.normal(size=(grid.n_states, n_actions))
@@ -189,6 +192,9 @@ def sweep_point(rows, cols, n_actions, outdir, fpga=None, liberty=None, seed=1, 
     rep = synthesize(build_top(image, RunConfig.make(1, 1)), TOP, outdir / "synth", liberty=liberty, fpga=fpga)
     metrics = metrics_from_synth(rep)
     metrics["qaccel__backends__equal_to_model"] = diff is None
+    if layout:
+        _, lm = layout_stage(rep, outdir / "layout", f"qaccel sweep: {rows}x{cols}, {n_actions} actions")
+        metrics.update({k: v for k, v in lm.items() if k not in metrics})
     write_metrics(outdir / "metrics.json", metrics)
     asic, timing = rep.asic, rep.timing
     f = rep.fpga[0] if rep.fpga else None
@@ -275,7 +281,8 @@ def plot(rows, path):
     fig.savefig(path, dpi=110)
 
 
-def run_sweep(outdir, configs=TABLE_3_1, fpga=("ecp5-25k",), liberty=None, learner=False, ff_bits=LEARNER_FF_BITS):
+def run_sweep(outdir, configs=TABLE_3_1, fpga=("ecp5-25k",), liberty=None, learner=False, ff_bits=LEARNER_FF_BITS,
+              layout=False):
     """Run :func:`sweep_point` for each ``(rows, cols, actions)``; write sweep.json/.md/.png; return the
     table's text. ``learner`` adds each configuration's on-chip learner (a second table; minutes per
     configuration). Raises :class:`~qaccel.simulate.BackendMismatch` after writing them if a
@@ -285,7 +292,8 @@ def run_sweep(outdir, configs=TABLE_3_1, fpga=("ecp5-25k",), liberty=None, learn
     device = next((d for d in fpga if d.startswith("ecp5")), fpga[0] if fpga else None)
     rows = []
     for r, c, n in tqdm(configs, desc="sweep", unit="config"):
-        rows.append(sweep_point(r, c, n, outdir / f"{r}x{c}_{n}", device, liberty, learner=learner, ff_bits=ff_bits))
+        rows.append(sweep_point(r, c, n, outdir / f"{r}x{c}_{n}", device, liberty, learner=learner, ff_bits=ff_bits,
+                                layout=layout))
         # partial results survive
         (outdir / "sweep.json").write_text(json.dumps([asdict(x) for x in rows], indent=1) + "\n")
     md = table_md(rows)

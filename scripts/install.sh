@@ -10,10 +10,13 @@ SUDO=""
 export DEBIAN_FRONTEND=noninteractive
 # Icarus Verilog and Verilator (generated Verilog; Verilator builds its models
 # with g++ and make, which its package does not pull in), OpenSTA (static
-# timing), the OSU 0.18 um standard cells (area, gate-level models), Python's venv.
+# timing), the OSU 0.18 um standard cells (area, gate-level models), Python's venv;
+# for `qaccel layout`: qflow (its placement/routing stage scripts and blif2*), graywolf
+# (placement), qrouter (routing), magic (layout, extraction, DRC, GDS), netgen-lvs (LVS).
 $SUDO apt-get update -qq
 $SUDO apt-get install -y -qq --no-install-recommends \
-    iverilog verilator g++ make opensta qflow-tech-osu018 python3 python3-venv >/dev/null
+    iverilog verilator g++ make opensta qflow-tech-osu018 python3 python3-venv \
+    qflow graywolf qrouter magic netgen-lvs >/dev/null
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -e '.[test]'

@@ -34,6 +34,9 @@ def add_arguments(p):
                         "learning and dynamic environment sections, and with --sweep the learners)")
     p.add_argument("--dynamic-episodes", type=int_arg, default=5000,
                    help="thesis4x4: episodes of each dynamic-environment run (default 5000; 0 skips it)")
+    p.add_argument("--layout", action="store_true",
+                   help="also place, route and check the netlist (qaccel layout: DRC, LVS, post-route Fmax, power; "
+                        "about a minute on thesis4x4) into DIR/layout; with --sweep, each configuration's")
     p.add_argument("--sweep", action="store_true",
                    help="instead: synthesise the eight thesis Table 3.1 configurations and plot area and Fmax")
 
@@ -57,7 +60,7 @@ def run(args):
     fpga = _fpgas(args.fpga)
     if args.sweep:
         out = Path(args.out or "build/sweep")
-        print(run_sweep(out, fpga=fpga, liberty=args.liberty, learner=args.learn_episodes != 0))
+        print(run_sweep(out, fpga=fpga, liberty=args.liberty, learner=args.learn_episodes != 0, layout=args.layout))
         return 0
     if args.train_episodes < 1:
         raise UserError(f"--train-episodes {args.train_episodes}: expected at least 1")
@@ -74,7 +77,7 @@ def run(args):
                                   1 if args.seed is None else args.seed, args.slippery)
     rep = run_flow(args.map, start, args.qtable, args.qtable_order, args.out, fpga, args.liberty,
                    args.train_episodes, args.train_seed, args.episodes, args.max_steps, user_run,
-                   learn_episodes=args.learn_episodes, dynamic_episodes=args.dynamic_episodes)
+                   learn_episodes=args.learn_episodes, dynamic_episodes=args.dynamic_episodes, layout=args.layout)
     out = Path(args.out) if args.out else Path("build") / build_name(args.map)
     print(summary(rep, out))
     return 0

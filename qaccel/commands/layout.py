@@ -7,9 +7,7 @@ from pathlib import Path
 from ..errors import UserError
 from ..learnconfig import DEFAULT_Q_BITS, LearnConfig
 from ..maps import build_name
-from ..metrics import write_metrics
 from ..pack import pack
-from ..report import write_json
 from ..runconfig import DEFAULT_COUNTER_BITS, RunConfig
 from .common import add_map, add_qtable, get_map, get_qtable, int_arg
 
@@ -108,10 +106,7 @@ def learner(args, grid, out):
 
 def run(args):
     from ..layout import layout_design
-    from ..layout.deffile import lef_macros, read_def
-    from ..layout.picture import draw
-    from ..layout.qflow import tech_file
-    from ..layout.report import markdown, metrics
+    from ..layout.outputs import write_outputs
     grid = get_map(args)
     if args.density is not None and not 0.3 <= args.density <= 0.95:
         raise UserError(f"--density {args.density}: expected 0.3 to 0.95")
@@ -128,14 +123,9 @@ def run(args):
     out = _outdir(args)
     synth, gate = (learner if args.learn else inference)(args, grid, out)
     res = layout_design(synth, out, gate_run=gate, density=args.density)
-    d = read_def(res.files["def"])
     kind = "on-chip learner" if args.learn else "inference accelerator"
     title = f"qaccel layout: {grid.name} ({grid.rows}x{grid.cols}), {kind} {res.top}, OSU018 180 nm"
-    draw(d, {k: tuple(v) for k, v in _instances(out).items()}, lef_macros(tech_file("osu018_stdcells.lef")),
-         out / "layout.png", title, res.blocks)
-    write_json(out / "report.json", res.as_json())
-    (out / "report.md").write_text(markdown(res, title) + "\n")
-    write_metrics(out / "metrics.json", metrics(res))
+    write_outputs(res, title)
     print(f"{title}\ndie {res.die_area_um2:,.0f} um2, core {res.core_area_um2:,.0f} um2, utilisation "
           f"{100 * res.utilization:.1f}%, wire {res.wirelength_um / 1e3:.2f} mm; DRC {res.drc.errors}, "
           f"LVS {res.lvs.errors}; Fmax {res.pre_route_fmax_mhz} MHz pre-route, {res.post_route.fmax_mhz} MHz "
@@ -150,7 +140,3 @@ def run(args):
         raise LayoutCheckFailed("; ".join(problems) + f" (see {out / 'report.md'}; --allow-drc to accept)")
     return 0
 
-
-def _instances(out):
-    import json
-    return {k: (v["cell"], v["type"], v["block"]) for k, v in json.loads((out / "instances.json").read_text()).items()}
