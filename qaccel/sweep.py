@@ -17,7 +17,8 @@ per bit (never added to the cell area).
 """
 
 import json
-from dataclasses import asdict, dataclass
+import re
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +38,8 @@ from .maps import random_map
 from .memmap import MemMap
 from .metrics import metrics_from_learner_synth, metrics_from_synth, write_metrics
 from .pack import env_words, pack
-from .runconfig import RunConfig
+from .errors import UserError
+from .runconfig import ARCHS, RunConfig
 from .simulate import BackendMismatch, first_difference, run_model, simulate
 from .synth import FAST_GENERIC_ABC_SCRIPT, read_liberty, synthesize
 from .tools import require
@@ -60,10 +62,17 @@ LEARNER_FF_BITS = 8192
 
 @dataclass
 class SweepFpga:
+    """One FPGA build of a configuration. ``fits`` False: place and route failed (``note`` says
+    why, e.g. the thesis top's flip-flop memories exceed the iCE40 UP5K); the counts are then
+    Yosys's, before place and route, and ``fmax_mhz`` is None."""
+
     device: str
     luts: int
     ffs: int
     fmax_mhz: float | None
+    brams: int = 0
+    fits: bool = True
+    note: str | None = None
 
 
 @dataclass
@@ -88,6 +97,8 @@ class SweepRow:
     difference: str | None
     fpga: SweepFpga | None
     learner: "SweepLearner | None" = None
+    arch: str = "thesis"
+    devices: list = field(default_factory=list)   # a SweepFpga per FPGA device (``fpga`` is the first)
 
 
 @dataclass
@@ -175,8 +186,21 @@ def sweep_learner(grid, n_actions, outdir, liberty=None, ff_bits=LEARNER_FF_BITS
                         seconds=rep.seconds.total)
 
 
+def _fpga_build(image, run, outdir, device):
+    """:class:`SweepFpga` of one device; a design that does not fit is reported, not raised."""
+    try:
+        f = synthesize(build_top(image, run), TOP, outdir, fpga=device, asic=False).fpga[0]
+    except UserError as err:
+        luts = ffs = 0
+        m = re.search(r"has (\d+) LUT4s and (\d+) flip-flops", str(err))
+        if m:
+            luts, ffs = int(m.group(1)), int(m.group(2))
+        return SweepFpga(device, luts, ffs, None, fits=False, note=str(err).splitlines()[0])
+    return SweepFpga(device, f.luts_design, f.ffs_design, f.fmax_mhz, f.brams)
+
+
 def sweep_point(rows, cols, n_actions, outdir, fpga=None, liberty=None, seed=1, learner=False,
-                ff_bits=LEARNER_FF_BITS, layout=False):
+                ff_bits=LEARNER_FF_BITS, layout=False, arch="thesis"):
     """Check one configuration under Icarus and synthesise it; return its :class:`SweepRow`
     (and write its ``metrics.json`` beside ``synth/``). ``learner`` also synthesises the on-chip
     learner of that size into ``synth_learn/`` (:func:`sweep_learner`); ``layout`` also places, routes and
@@ -186,27 +210,34 @@ def sweep_point(rows, cols, n_actions, outdir, fpga=None, liberty=None, seed=1, 
     grid = random_map(rows, cols, rng)
     q = rng.normal(size=(grid.n_states, n_actions))
     image = pack(grid, q)
-    run = RunConfig.make(20, 100, epsilon=3000, seed=seed, slippery=True)
+    run = RunConfig.make(20, 100, epsilon=3000, seed=seed, slippery=True, arch=arch)
     check = simulate("iverilog", grid, q, run, image=image, workdir=outdir / "iverilog")
     diff = first_difference(check.records, run_model(grid, q, run))
-    rep = synthesize(build_top(image, RunConfig.make(1, 1)), TOP, outdir / "synth", liberty=liberty, fpga=fpga)
+    design = RunConfig.make(1, 1, arch=arch)
+    rep = synthesize(build_top(image, design), TOP, outdir / "synth", liberty=liberty)
+    devices = [_fpga_build(image, design, outdir / f"synth_{d}", d) for d in
+               ([fpga] if isinstance(fpga, str) else list(fpga or ()))]
     metrics = metrics_from_synth(rep)
     metrics["qaccel__backends__equal_to_model"] = diff is None
+    for d in devices:
+        if d.fits:
+            key = d.device.replace("-", "_")
+            metrics.update({f"fpga__{key}__lut__count": d.luts, f"fpga__{key}__ff__count": d.ffs,
+                            f"fpga__{key}__bram__count": d.brams, f"fpga__{key}__fmax__mhz": d.fmax_mhz})
     if layout:
         _, lm = layout_stage(rep, outdir / "layout", f"qaccel sweep: {rows}x{cols}, {n_actions} actions")
         metrics.update({k: v for k, v in lm.items() if k not in metrics})
     write_metrics(outdir / "metrics.json", metrics)
     asic, timing = rep.asic, rep.timing
-    f = rep.fpga[0] if rep.fpga else None
     return SweepRow(rows=rows, cols=cols, states=rows * cols, actions=n_actions,
                     area_um2=asic.total_um2, area_mm2=asic.total_mm2, cells=asic.total_cells,
                     flip_flops=asic.total_flip_flops, transistors=rep.transistors.total,
                     fmax_mhz=timing.fmax_mhz,
                     steps_per_second=None if timing.fmax_mhz is None else timing.fmax_mhz * 1e6,
                     critical_path=timing.critical_path, verilog_equals_model=diff is None, difference=diff,
-                    fpga=SweepFpga(f.device, f.luts_design, f.ffs_design, f.fmax_mhz) if f else None,
+                    fpga=devices[0] if devices else None,
                     learner=sweep_learner(grid, n_actions, outdir / "synth_learn", liberty, ff_bits) if learner
-                    else None)
+                    else None, arch=arch, devices=devices)
 
 
 def _num(x, fmt, scale=1.0):
@@ -214,15 +245,27 @@ def _num(x, fmt, scale=1.0):
 
 
 def table_md(rows):
-    """The sweep's Markdown table of :class:`SweepRow` objects."""
-    lines = ["| states | grid | actions | area mm² | cells | flip-flops | Fmax MHz | M steps/s | FPGA LUTs "
-             "| FPGA Fmax MHz | Verilog = model |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    """The sweep's Markdown table of :class:`SweepRow` objects: ASIC figures, then per FPGA device
+    LUTs / FFs / block RAMs and Fmax (``n/f``: does not fit the device)."""
+    devices = list(dict.fromkeys(d.device for r in rows for d in r.devices))
+    head = "".join(f" {d} LUTs/FFs/BRAM | {d} Fmax MHz |" for d in devices)
+    lines = [f"| states | grid | actions | top | area mm² | cells | flip-flops | Fmax MHz | M steps/s |{head} "
+             "Verilog = model |",
+             "|---|---|---|---|---|---|---|---|---|" + "---|---|" * len(devices) + "---|"]
     for r in rows:
-        fpga = (str(r.fpga.luts), _num(r.fpga.fmax_mhz, ".1f")) if r.fpga else ("-", "-")
-        lines.append(f"| {r.states} | {r.rows}x{r.cols} | {r.actions} | {r.area_mm2:.4f} | {r.cells} | "
-                     f"{r.flip_flops} | {_num(r.fmax_mhz, '.1f')} | {_num(r.steps_per_second, '.0f', 1e6)} | "
-                     f"{fpga[0]} | {fpga[1]} | {'yes' if r.verilog_equals_model else 'NO'} |")
+        by = {d.device: d for d in r.devices}
+        cells = ""
+        for name in devices:
+            d = by.get(name)
+            if d is None:
+                cells += " - | - |"
+            elif not d.fits:
+                cells += f" n/f ({d.luts}/{d.ffs} before P&R) | - |"
+            else:
+                cells += f" {d.luts}/{d.ffs}/{d.brams} | {_num(d.fmax_mhz, '.1f')} |"
+        lines.append(f"| {r.states} | {r.rows}x{r.cols} | {r.actions} | {r.arch} | {r.area_mm2:.4f} | {r.cells} | "
+                     f"{r.flip_flops} | {_num(r.fmax_mhz, '.1f')} | {_num(r.steps_per_second, '.0f', 1e6)} |"
+                     f"{cells} {'yes' if r.verilog_equals_model else 'NO'} |")
     return "\n".join(lines)
 
 
@@ -281,19 +324,20 @@ def plot(rows, path):
     fig.savefig(path, dpi=110)
 
 
-def run_sweep(outdir, configs=TABLE_3_1, fpga=("ecp5-25k",), liberty=None, learner=False, ff_bits=LEARNER_FF_BITS,
-              layout=False):
+def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), liberty=None, learner=False,
+              ff_bits=LEARNER_FF_BITS, layout=False, archs=ARCHS):
     """Run :func:`sweep_point` for each ``(rows, cols, actions)``; write sweep.json/.md/.png; return the
     table's text. ``learner`` adds each configuration's on-chip learner (a second table; minutes per
     configuration). Raises :class:`~qaccel.simulate.BackendMismatch` after writing them if a
     configuration's Verilog disagreed with the model."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    device = next((d for d in fpga if d.startswith("ecp5")), fpga[0] if fpga else None)
     rows = []
-    for r, c, n in tqdm(configs, desc="sweep", unit="config"):
-        rows.append(sweep_point(r, c, n, outdir / f"{r}x{c}_{n}", device, liberty, learner=learner, ff_bits=ff_bits,
-                                layout=layout))
+    points = [(r, c, n, arch) for r, c, n in configs for arch in archs]
+    for r, c, n, arch in tqdm(points, desc="sweep", unit="config"):
+        name = f"{r}x{c}_{n}" + ("" if arch == "thesis" else f"_{arch}")
+        rows.append(sweep_point(r, c, n, outdir / name, tuple(fpga), liberty,
+                                learner=learner and arch == "thesis", ff_bits=ff_bits, layout=layout, arch=arch))
         # partial results survive
         (outdir / "sweep.json").write_text(json.dumps([asdict(x) for x in rows], indent=1) + "\n")
     md = table_md(rows)
@@ -302,11 +346,15 @@ def run_sweep(outdir, configs=TABLE_3_1, fpga=("ecp5-25k",), liberty=None, learn
         md += "\n\nThe on-chip learner of each configuration (OSU018 cells, OpenSTA):\n\n" + learners
     (outdir / "sweep.md").write_text("# qaccel sweep: thesis Table 3.1\n\n" + table_md(rows) + "\n\n"
                                      "Area: OSU018 180 nm cell area, memories as flip-flops. Fmax: OpenSTA, typical "
-                                     "corner, ideal clock, no wire load. One step per cycle, so steps/s = Fmax. "
+                                     "corner, ideal clock, no wire load. One step per cycle (one agent), so steps/s = "
+                                     "Fmax. Two tops (docs/spec.md section 4.2): `thesis` (asynchronous memory reads, "
+                                     "one-cycle step) and `pipelined` (block-RAM reads, two stages). FPGA: nextpnr "
+                                     "with the clock goal as --freq (iCE40 62.5 MHz, ECP5 150 MHz); n/f: does not "
+                                     "fit the device. "
                                      "Each row's generated Verilog was run under Icarus and compared with the "
                                      "model (last column).\n"
                                      + ("\n## The on-chip learner\n\n" + learners + "\n" if learners else ""))
-    plot(rows, outdir / "sweep.png")
+    plot([r for r in rows if r.arch == "thesis"], outdir / "sweep.png")
     bad = [r for r in rows if not r.verilog_equals_model]
     if bad:
         raise BackendMismatch(f"sweep {bad[0].rows}x{bad[0].cols}/{bad[0].actions}: iverilog disagrees with the "

@@ -94,15 +94,31 @@ def test_flow_thesis_case_end_to_end(tmp_path, capsys):
 
 def test_sweep_writes_table_and_plot(tmp_path):
     from qaccel.sweep import run_sweep
-    text = run_sweep(tmp_path, configs=[(2, 2, 4), (3, 3, 8)], fpga=())
+    text = run_sweep(tmp_path, configs=[(2, 2, 4), (3, 3, 8)], fpga=("ice40-up5k",), archs=("thesis",))
     rows = json.loads((tmp_path / "sweep.json").read_text())
     assert [(r["states"], r["actions"]) for r in rows] == [(4, 4), (9, 8)]
+    assert [d["device"] for d in rows[0]["devices"]] == ["ice40-up5k"] and rows[0]["devices"][0]["fits"]
     assert all(r["area_um2"] > 0 and r["fmax_mhz"] > 0 and r["verilog_equals_model"] for r in rows)
     assert all(r["difference"] is None for r in rows)
     assert json.loads((tmp_path / "3x3_8" / "metrics.json").read_text())["synth__flip_flop__count"] == \
         rows[1]["flip_flops"]
     assert rows[1]["flip_flops"] > rows[0]["flip_flops"]  # a larger map has larger memories
-    assert (tmp_path / "sweep.png").stat().st_size > 1000 and "| 9 | 3x3 | 8 |" in text
+    assert (tmp_path / "sweep.png").stat().st_size > 1000 and "| 9 | 3x3 | 8 | thesis |" in text
+
+
+def test_sweep_both_tops_and_block_ram(tmp_path):
+    """The sweep reports both tops; the pipelined one's memories are iCE40 block RAM, and its
+    Verilog equals the model under Icarus too."""
+    from qaccel.sweep import run_sweep
+    text = run_sweep(tmp_path, configs=[(4, 4, 4)], fpga=("ice40-up5k",))
+    rows = json.loads((tmp_path / "sweep.json").read_text())
+    assert [r["arch"] for r in rows] == ["thesis", "pipelined"]
+    assert all(r["verilog_equals_model"] for r in rows)
+    thesis, pipelined = (r["devices"][0] for r in rows)
+    assert thesis["brams"] == 0 and pipelined["brams"] == 2 and pipelined["fmax_mhz"] > 0
+    metrics = json.loads((tmp_path / "4x4_4_pipelined" / "metrics.json").read_text())
+    assert metrics["fpga__ice40_up5k__bram__count"] == 2
+    assert "| 16 | 4x4 | 4 | pipelined |" in text
 
 
 def test_flow_bad_arguments_exit_2(capsys, tmp_path):
@@ -165,7 +181,11 @@ def test_flow_reports_a_disagreeing_backend(tmp_path, capsys, monkeypatch, thesi
     assert "iverilog backend, greedy run: record 1 differs" in md
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["qaccel__backends__equal_to_model"] == 0
-    assert metrics["qaccel__backend_runs__mismatch__count"] == 3
+    # three runs of the thesis top, and the pipelined top's slippery run on the same Icarus backend
+    assert metrics["qaccel__backend_runs__mismatch__count"] == 4
+    pv = rep["synthesis"]["pipelined_variant"]["backends"]
+    assert pv["iverilog"]["equal_to_model"] is False and pv["verilator"]["equal_to_model"] is True
+    assert "pipelined top, iverilog backend, slippery run: record 1 differs" in md
 
 
 def test_sweep_reports_a_disagreeing_verilog(tmp_path, monkeypatch):
@@ -173,10 +193,10 @@ def test_sweep_reports_a_disagreeing_verilog(tmp_path, monkeypatch):
     from qaccel.sweep import run_sweep
     monkeypatch.setitem(BACKENDS, "iverilog", corrupt_second_record(BACKENDS["iverilog"]))
     with pytest.raises(BackendMismatch, match="record 1 differs"):
-        run_sweep(tmp_path, configs=[(2, 2, 4)], fpga=())
+        run_sweep(tmp_path, configs=[(2, 2, 4)], fpga=(), archs=("thesis",))
     [row] = json.loads((tmp_path / "sweep.json").read_text())
     assert row["verilog_equals_model"] is False and row["difference"].startswith("record 1 differs")
-    assert "| 4 | 2x2 | 4 |" in (tmp_path / "sweep.md").read_text() and "| NO |" in (tmp_path / "sweep.md").read_text()
+    assert "| 4 | 2x2 | 4 | thesis |" in (tmp_path / "sweep.md").read_text() and "| NO |" in (tmp_path / "sweep.md").read_text()
 
 
 def test_sweep_learner_rows_flip_flops_and_macro(tmp_path, monkeypatch):
@@ -185,7 +205,8 @@ def test_sweep_learner_rows_flip_flops_and_macro(tmp_path, monkeypatch):
     W = 4 here (the sweep's W = 16 learner takes minutes to synthesise)."""
     from qaccel import sweep
     monkeypatch.setattr(sweep, "LEARNER_Q_BITS", 4)
-    text = sweep.run_sweep(tmp_path, configs=[(2, 2, 4), (3, 3, 4)], fpga=(), learner=True, ff_bits=100)
+    text = sweep.run_sweep(tmp_path, configs=[(2, 2, 4), (3, 3, 4)], fpga=(), learner=True, ff_bits=100,
+                           archs=("thesis",))
     small, big = (r["learner"] for r in json.loads((tmp_path / "sweep.json").read_text()))
     assert small["q_memory"] == "flip-flops" and small["q_memory_bits"] == 4 * 4 * 4
     rep = json.loads((tmp_path / "2x2_4" / "synth_learn" / "synth.json").read_text())
