@@ -1,0 +1,131 @@
+"""The complete board design: UART, host link and accelerator (:class:`BoardDesign`), and the
+top a board's platform builds, with its PLL, pins and LEDs (:class:`BoardTop`).
+
+The PLL primitives are the vendors' (``SB_PLL40_PAD`` on the iCE40, ``EHXPLLL`` on
+the ECP5); :mod:`qaccel.board.pll` chooses their dividers.
+"""
+
+from amaranth.hdl import ClockDomain, ClockSignal, Elaboratable, Instance, Module, Signal
+from amaranth.lib import io, wiring
+from amaranth.lib.cdc import ResetSynchronizer
+from amaranth.lib.wiring import In, Out
+
+from .host_link import HostLink
+from .top import QAccelerator
+from .uart import UARTRx, UARTTx
+
+
+class BoardDesign(wiring.Component):
+    """The accelerator behind the UART host protocol (docs/uart.md), in one clock domain.
+
+    Parameters
+    ----------
+    rows, cols, n_actions, value_bits, episode_bits, step_bits :
+        As for :class:`~gateware.top.QAccelerator` (built with ``trace=False``).
+    clk_hz : int
+        Clock frequency (reported by INFO).
+    divisor : int
+        UART clock cycles per bit: the baud rate is ``clk_hz / divisor``.
+    timeout : int
+        Frame time-out in clock cycles.
+    env_init, policy_init : list of int, optional
+        Initial memory contents (the bitstream's), as for QAccelerator.
+
+    Members
+    -------
+    rx : ``In(1)``
+        UART receive pin (host to board), idles high.
+    tx : ``Out(1)``
+        UART transmit pin (board to host), idles high.
+    busy, done : ``Out(1)``
+        The accelerator's ``busy`` and ``done``, for LEDs.
+    """
+
+    def __init__(self, rows, cols, n_actions, value_bits, *, episode_bits=8, step_bits=8,
+                 clk_hz, divisor, timeout, env_init=None, policy_init=None):
+        self.accel = QAccelerator(rows, cols, n_actions, value_bits, episode_bits=episode_bits,
+                                  step_bits=step_bits, env_init=env_init, policy_init=policy_init,
+                                  trace=False)
+        self.link = HostLink(self.accel, clk_hz, divisor, timeout)
+        self.clk_hz, self.divisor, self.timeout = clk_hz, divisor, timeout
+        super().__init__({"rx": In(1, init=1), "tx": Out(1, init=1), "busy": Out(1), "done": Out(1)})
+
+    def elaborate(self, platform):
+        m = Module()
+        m.submodules.uart_rx = urx = UARTRx(self.divisor)
+        m.submodules.uart_tx = utx = UARTTx(self.divisor)
+        m.submodules.link = link = self.link
+        m.submodules.accel = accel = self.accel
+        wiring.connect(m, urx.data, link.rx)
+        wiring.connect(m, link.tx, utx.data)
+        wiring.connect(m, link.acc, accel)
+        m.d.comb += [
+            urx.rx.eq(self.rx), self.tx.eq(utx.tx), link.rx_error.eq(urx.error),
+            self.busy.eq(accel.busy), self.done.eq(accel.done),
+        ]
+        return m
+
+
+class BoardTop(Elaboratable):
+    """What ``platform.build`` elaborates: the PLL, the ``sync`` domain and the pins.
+
+    Parameters
+    ----------
+    design : BoardDesign
+        Runs in ``sync`` at ``pll.out_hz``.
+    pll : :class:`qaccel.board.pll.Ice40Pll` or :class:`qaccel.board.pll.Ecp5Pll`, or None
+        The PLL settings; None runs ``sync`` straight from the board clock.
+    leds : (int, int)
+        Indices of the ``led`` resources showing ``busy`` and ``done``.
+
+    The ``sync`` domain is held in reset until the PLL reports lock
+    (``ResetSynchronizer``). The UART is the board's ``uart`` resource 0
+    (``rx`` host to board, ``tx`` board to host).
+    """
+
+    def __init__(self, design, pll, leds):
+        self.design, self.pll, self.leds = design, pll, leds
+
+    def elaborate(self, platform):
+        m = Module()
+        m.domains.sync = ClockDomain("sync")
+        clk_name = platform.default_clk
+        locked = Signal()
+        if self.pll is None:
+            clk = platform.request(clk_name, dir="-")
+            m.submodules.clk_buf = buf = io.Buffer("i", clk)
+            m.d.comb += [ClockSignal("sync").eq(buf.i), locked.eq(1)]
+        elif self.pll.family == "ice40":
+            clk = platform.request(clk_name, dir="-")
+            p = self.pll
+            m.submodules.pll = Instance(
+                "SB_PLL40_PAD",
+                p_FEEDBACK_PATH="SIMPLE", p_DIVR=p.divr, p_DIVF=p.divf, p_DIVQ=p.divq,
+                p_FILTER_RANGE=p.filter_range,
+                i_PACKAGEPIN=clk.io, i_RESETB=1, i_BYPASS=0,
+                o_PLLOUTGLOBAL=ClockSignal("sync"), o_LOCK=locked)
+        else:
+            clk = platform.request(clk_name, dir="-")
+            m.submodules.clk_buf = buf = io.Buffer("i", clk)
+            p = self.pll
+            m.submodules.pll = Instance(
+                "EHXPLLL",
+                a_FREQUENCY_PIN_CLKI=str(p.in_hz / 1e6), a_FREQUENCY_PIN_CLKOP=str(p.out_hz / 1e6),
+                a_ICP_CURRENT="12", a_LPF_RESISTOR="8", a_MFG_ENABLE_FILTEROPAMP="1", a_MFG_GMCREF_SEL="2",
+                p_PLLRST_ENA="DISABLED", p_INTFB_WAKE="DISABLED", p_STDBY_ENABLE="DISABLED",
+                p_DPHASE_SOURCE="DISABLED", p_OUTDIVIDER_MUXA="DIVA", p_CLKOP_ENABLE="ENABLED",
+                p_CLKI_DIV=p.clki_div, p_CLKFB_DIV=p.clkfb_div, p_CLKOP_DIV=p.clkop_div,
+                p_CLKOP_CPHASE=p.clkop_cphase, p_CLKOP_FPHASE=0, p_FEEDBK_PATH="CLKOP",
+                i_CLKI=buf.i, i_CLKFB=ClockSignal("sync"), i_RST=0, i_STDBY=0,
+                i_PHASESEL0=0, i_PHASESEL1=0, i_PHASEDIR=1, i_PHASESTEP=1, i_PHASELOADREG=1,
+                i_PLLWAKESYNC=0, i_ENCLKOP=0,
+                o_CLKOP=ClockSignal("sync"), o_LOCK=locked)
+        m.submodules.reset_sync = ResetSynchronizer(~locked, domain="sync")
+
+        m.submodules.design = design = self.design
+        uart = platform.request("uart", 0)
+        m.d.comb += [design.rx.eq(uart.rx.i), uart.tx.o.eq(design.tx)]
+        busy_led = platform.request("led", self.leds[0])
+        done_led = platform.request("led", self.leds[1])
+        m.d.comb += [busy_led.o.eq(design.busy), done_led.o.eq(design.done)]
+        return m

@@ -1,0 +1,246 @@
+"""The host driver: :class:`Board` talks the UART protocol (docs/uart.md) over a pyserial port.
+
+    from qaccel.board import Board
+    with Board.open("/dev/ttyUSB1", 115200) as board:
+        result = board.run(image, start, run)      # records equal sw.model's
+
+Any object with pyserial's ``write``, ``read``, ``timeout`` and ``in_waiting``
+will do as the port: :class:`qaccel.board.sim_port.SimSerial` is the board
+design in the Amaranth simulator.
+"""
+
+from dataclasses import dataclass
+
+from ..errors import UserError
+from ..record import decode
+from .protocol import (Command, Error, FrameParser, Info, Reply, Status, config_payload, encode,
+                       write_payloads)
+
+#: Error codes of a frame damaged on the way: the board executed nothing, so the driver sends it again.
+RETRYABLE = (Error.CRC, Error.TIMEOUT, Error.JUNK, Error.LINE)
+#: Default record window: credits outstanding at most (docs/uart.md, "Records and credits").
+WINDOW = 64
+
+
+class LinkError(UserError):
+    """The board did not answer, answered with an error, or sent a damaged frame."""
+
+
+class BoardMismatch(UserError):
+    """The bitstream on the board was built for another size than the one asked for (exit 2)."""
+
+
+@dataclass
+class BoardRun:
+    """What :meth:`Board.run` returns: the records, the board's cycle count and its final status."""
+
+    records: list
+    cycles: int
+    status: Status
+
+
+class Board:
+    """A qaccel bitstream on a board, reached through ``port``.
+
+    Parameters
+    ----------
+    port : pyserial-like
+        Open port (its ``timeout`` is set here).
+    timeout : float
+        Seconds (simulated seconds for a :class:`~qaccel.board.sim_port.SimSerial`)
+        to wait for any byte of an expected reply before giving up.
+    retries : int
+        How often a command answered by a transmission error (CRC, TIMEOUT,
+        JUNK, LINE) is sent again.
+    name : str
+        How messages name the port (the ``--port`` flag's value).
+    """
+
+    def __init__(self, port, timeout=1.0, retries=3, name="the port"):
+        self.port = port
+        self.port.timeout = timeout
+        self.timeout = timeout
+        self.retries = retries
+        self.name = name
+        self.parser = FrameParser()
+        self._info = None
+        self._records = []          # record payloads received, in order
+        self._pending = []          # replies received, not yet returned
+        self.retried = 0            # commands sent again after a transmission error
+        self.commands = 0           # command frames sent
+
+    @classmethod
+    def open(cls, device, baud, timeout=1.0, retries=3):
+        """Open ``device`` at ``baud`` with pyserial (8N1, no flow control)."""
+        import serial  # pyserial: only the real port needs it
+
+        try:
+            port = serial.Serial(device, baud, timeout=timeout)
+        except (serial.SerialException, OSError, ValueError) as err:
+            raise UserError(f"--port {device}: cannot open the serial port ({err})") from None
+        return cls(port, timeout, retries, name=device)
+
+    def close(self):
+        self.port.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # --- frames ------------------------------------------------------------------------------
+    def _frames(self):
+        """Read until at least one frame is complete; return the frames."""
+        while True:
+            data = self.port.read(max(1, min(self.port.in_waiting, 4096)))
+            if not data:
+                raise LinkError(f"{self.name}: no reply from the board within {self.timeout} s (is it "
+                                "programmed with a qaccel bitstream, and is the baud rate its own?)")
+            frames = self.parser.feed(data)
+            if self.parser.bad_crc:
+                raise LinkError(f"{self.name}: a frame from the board had a wrong CRC (noise on the line); "
+                                "records may be lost, run again")
+            if frames:
+                return frames
+
+    def _reply(self):
+        """The next reply frame; records that come first are kept."""
+        while True:
+            for f in self._frames():
+                if f.type == Reply.RECORD:
+                    self._records.append(f.payload)
+                else:
+                    self._pending.append(f)
+            if self._pending:
+                return self._pending.pop(0)
+
+    def command(self, cmd, payload=b""):
+        """Send one command and return its OK reply's payload; raise :class:`LinkError` on an
+        ERROR reply (after ``retries`` repeats for a transmission error)."""
+        frame = encode(cmd, payload)
+        for attempt in range(self.retries + 1):
+            self.port.write(frame)
+            self.commands += 1
+            reply = self._reply()
+            if reply.type == Reply.OK | cmd:
+                return reply.payload
+            if reply.type != Reply.ERROR or len(reply.payload) != 2:
+                raise LinkError(f"{self.name}: unexpected frame type 0x{reply.type:02x} in reply to "
+                                f"{Command(cmd).name}")
+            code = Error(reply.payload[0])
+            if code not in RETRYABLE or attempt == self.retries:
+                raise LinkError(f"{self.name}: the board refused {Command(cmd).name}: {code.name} "
+                                f"({ERROR_TEXT[code]})")
+            self.retried += 1
+            self._settle()
+        raise AssertionError("unreachable")
+
+    def _settle(self):
+        """After a damaged frame, wait for the board's frame time-out, so that it has
+        dropped the damaged frame's rest and reported it, and read those error replies."""
+        info = self._info
+        wait = info.timeout_s * 2 if info else 0.0
+        if hasattr(self.port, "run_for"):
+            self.port.run_for(wait)
+        else:
+            import time
+            time.sleep(wait)
+        while self.port.in_waiting:
+            for f in self.parser.feed(self.port.read(self.port.in_waiting)):
+                if f.type == Reply.RECORD:
+                    self._records.append(f.payload)
+        self._pending = []
+
+    # --- commands ----------------------------------------------------------------------------
+    def info(self):
+        """The bitstream's sizes, clock, UART divisor and frame time-out (:class:`Info`)."""
+        self._info = Info.parse(self.command(Command.INFO))
+        return self._info
+
+    def status(self):
+        return Status.parse(self.command(Command.STATUS))
+
+    def write_memory(self, cmd, words, bits):
+        for payload in write_payloads(words, bits):
+            self.command(cmd, payload)
+
+    def load(self, image):
+        """Write the environment and policy memories of ``image`` (a :class:`qaccel.pack.Image`)."""
+        info = self._info or self.info()
+        self.write_memory(Command.WRITE_ENV, image.env, 2)
+        self.write_memory(Command.WRITE_POLICY, image.policy, info.word_bits)
+
+    def configure(self, run, start):
+        self.command(Command.CONFIG, config_payload(run, start))
+
+    def start(self, credits):
+        self._records = []
+        self.command(Command.START, int(credits).to_bytes(2, "little"))
+
+    def credit(self, n):
+        self.command(Command.CREDIT, int(n).to_bytes(2, "little"))
+
+    def check_fits(self, image, run, start):
+        """Raise :class:`BoardMismatch` unless the bitstream fits ``image`` and ``run``."""
+        info = self._info or self.info()
+        want = (image.memmap.rows, image.memmap.cols, image.n_actions, image.word_bits)
+        have = (info.rows, info.cols, info.n_actions, info.word_bits)
+        if want != have:
+            raise BoardMismatch(f"--map: the bitstream on {self.name} is for a {info.rows}x{info.cols} grid, "
+                                f"{info.n_actions} actions, {info.word_bits}-bit policy words; this map and "
+                                f"table need {want[0]}x{want[1]}, {want[2]} actions, {want[3]}-bit words: build "
+                                "one with qaccel board build")
+        for flag, n, bits in (("--episodes", run.episodes, info.episode_bits),
+                              ("--max-steps", run.max_steps, info.step_bits)):
+            if n >= 1 << bits:
+                raise BoardMismatch(f"{flag} {n}: the bitstream's counter is {bits} bits wide (at most "
+                                    f"{(1 << bits) - 1})")
+        if not (0 <= start[0] < info.rows and 0 <= start[1] < info.cols):
+            raise BoardMismatch(f"--start {start[0]},{start[1]}: outside the {info.rows}x{info.cols} grid")
+
+    def run(self, image, start, run, window=WINDOW, load=True):
+        """Load ``image`` (unless ``load`` is False), run ``run`` from ``start`` and collect every
+        record: a :class:`BoardRun`. At most ``window`` credits are outstanding."""
+        if not 2 <= window <= 0xFFFF:
+            raise ValueError(f"window {window}: expected 2..65535")
+        self.check_fits(image, run, start)
+        if load:
+            self.load(image)
+        self.configure(run, start)
+        granted = min(run.episodes, window)
+        self.start(granted)
+        while len(self._records) < run.episodes:
+            outstanding = granted - len(self._records)
+            if granted < run.episodes and outstanding <= window // 2:
+                n = min(window - outstanding, run.episodes - granted)
+                self.credit(n)           # records that come meanwhile are kept
+                granted += n
+                continue
+            for f in self._frames():
+                if f.type == Reply.RECORD:
+                    self._records.append(f.payload)
+                else:
+                    raise LinkError(f"{self.name}: unexpected frame type 0x{f.type:02x} during the run")
+        status = self.status()
+        info = self._info
+        records = [decode(int.from_bytes(p, "little"), info.episode_bits, info.step_bits)
+                   for p in self._records[:run.episodes]]
+        if len(self._records) != run.episodes or status.records != run.episodes or not status.done:
+            raise LinkError(f"{self.name}: {len(self._records)} records for {run.episodes} episodes; the board "
+                            f"says {status.records} sent, done = {status.done}")
+        return BoardRun(records, status.cycles, status)
+
+
+#: One phrase per error code, for messages.
+ERROR_TEXT = {
+    Error.CRC: "the frame's CRC was wrong",
+    Error.TIMEOUT: "the frame stopped before its end",
+    Error.JUNK: "bytes outside a frame",
+    Error.LINE: "a character was lost on the line",
+    Error.UNKNOWN: "unknown command",
+    Error.LENGTH: "wrong payload length",
+    Error.BUSY: "the accelerator is running",
+    Error.VALUE: "a field out of range",
+    Error.STATE: "START before CONFIG",
+}

@@ -1,0 +1,189 @@
+"""The host side of the UART protocol (docs/uart.md): frames, payloads, replies, and the link's figures.
+
+The command, reply and error codes are the gateware's own
+(:mod:`gateware.host_link`, :mod:`gateware.frames`); the CRC is computed with
+``amaranth.lib.crc``'s software model of the same algorithm.
+"""
+
+from dataclasses import dataclass
+
+from gateware.frames import CRC, MAX_PAYLOAD, SYNC, Error
+from gateware.host_link import CONFIG_FIELDS, PROTOCOL_VERSION, STATUS_BYTES, Command, Reply, word_bytes
+
+__all__ = ["SYNC", "CRC", "MAX_PAYLOAD", "Error", "Command", "Reply", "PROTOCOL_VERSION", "crc16", "encode",
+           "FrameParser", "Info", "Status", "config_payload", "write_payloads", "LinkFigures",
+           "FRAME_OVERHEAD", "UART_BITS_PER_BYTE"]
+
+#: Bytes a frame adds to its payload: SYNC, type, length, two CRC bytes.
+FRAME_OVERHEAD = 5
+#: 8N1: a start bit, 8 data bits, a stop bit.
+UART_BITS_PER_BYTE = 10
+_CRC = CRC(data_width=8)
+
+
+def crc16(data):
+    """CRC-16/CCITT-FALSE of ``data`` (bytes)."""
+    return _CRC.compute(bytes(data))
+
+
+def encode(frame_type, payload=b""):
+    """The bytes of one frame (docs/uart.md, "Frames")."""
+    payload = bytes(payload)
+    if len(payload) > MAX_PAYLOAD:
+        raise ValueError(f"payload of {len(payload)} bytes: at most {MAX_PAYLOAD}")
+    body = bytes([frame_type, len(payload)]) + payload
+    return bytes([SYNC]) + body + crc16(body).to_bytes(2, "big")
+
+
+@dataclass(frozen=True)
+class Frame:
+    type: int
+    payload: bytes
+
+
+class FrameParser:
+    """Turns the bytes the board sends into :class:`Frame` objects.
+
+    :meth:`feed` takes bytes and returns the frames they complete. Bytes
+    before a SYNC are skipped and counted in ``skipped``; a frame whose CRC is
+    wrong is counted in ``bad_crc`` and dropped (its bytes after the SYNC are
+    searched again for a SYNC).
+    """
+
+    def __init__(self):
+        self.buf = bytearray()
+        self.skipped = 0
+        self.bad_crc = 0
+
+    def feed(self, data):
+        self.buf += data
+        out = []
+        while True:
+            i = self.buf.find(SYNC)
+            if i < 0:
+                self.skipped += len(self.buf)
+                self.buf.clear()
+                return out
+            self.skipped += i
+            del self.buf[:i]
+            if len(self.buf) < 3 or len(self.buf) < self.buf[2] + FRAME_OVERHEAD:
+                return out
+            n = self.buf[2] + FRAME_OVERHEAD
+            frame = bytes(self.buf[:n])
+            if crc16(frame[1:-2]) == int.from_bytes(frame[-2:], "big"):
+                out.append(Frame(frame[1], frame[3:-2]))
+                del self.buf[:n]
+            else:
+                self.bad_crc += 1
+                del self.buf[:1]
+
+    @property
+    def pending(self):
+        """Bytes of an incomplete frame held back."""
+        return len(self.buf)
+
+
+@dataclass(frozen=True)
+class Info:
+    """The INFO reply: what the bitstream was built for."""
+
+    version: int
+    rows: int
+    cols: int
+    n_actions: int
+    word_bits: int
+    episode_bits: int
+    step_bits: int
+    record_bytes: int
+    clk_hz: int
+    divisor: int
+    timeout_cycles: int
+
+    @classmethod
+    def parse(cls, payload):
+        if len(payload) != 20:
+            raise ValueError(f"INFO reply of {len(payload)} bytes, expected 20")
+        words = [int.from_bytes(payload[i:i + 4], "little") for i in (8, 12, 16)]
+        return cls(*payload[:8], *words)
+
+    @property
+    def baud(self):
+        return self.clk_hz / self.divisor
+
+    @property
+    def timeout_s(self):
+        return self.timeout_cycles / self.clk_hz
+
+
+@dataclass(frozen=True)
+class Status:
+    """The STATUS reply."""
+
+    busy: bool
+    done: bool
+    wr_ignored: bool
+    configured: bool
+    credits: int
+    records: int
+    cycles: int
+
+    @classmethod
+    def parse(cls, payload):
+        if len(payload) != STATUS_BYTES:
+            raise ValueError(f"STATUS reply of {len(payload)} bytes, expected {STATUS_BYTES}")
+        f = payload[0]
+        return cls(bool(f & 1), bool(f & 2), bool(f & 4), bool(f & 8), int.from_bytes(payload[1:3], "little"),
+                   int.from_bytes(payload[3:7], "little"), int.from_bytes(payload[7:11], "little"))
+
+
+def config_payload(run, start):
+    """The CONFIG payload of ``run`` (a :class:`qaccel.runconfig.RunConfig`) from ``start`` = (a, b)."""
+    values = {"episodes": run.episodes, "max_steps": run.max_steps, "start_a": start[0], "start_b": start[1],
+              "epsilon": run.epsilon, "seed": run.seed, "slippery": int(run.slippery)}
+    return b"".join(int(values[name]).to_bytes(n, "little") for name, n in CONFIG_FIELDS)
+
+
+def words_per_frame(bits):
+    """Memory words one WRITE frame carries: as many as fit 255 payload bytes after the address."""
+    return (MAX_PAYLOAD - 2) // word_bytes(bits)
+
+
+def write_payloads(words, bits):
+    """The WRITE_ENV / WRITE_POLICY payloads that load ``words`` (address order from 0), one per frame."""
+    per, wb = words_per_frame(bits), word_bytes(bits)
+    out = []
+    for addr in range(0, len(words), per):
+        chunk = words[addr:addr + per]
+        out.append(addr.to_bytes(2, "little") + b"".join(int(w).to_bytes(wb, "little") for w in chunk))
+    return out
+
+
+@dataclass(frozen=True)
+class LinkFigures:
+    """What the link carries at ``baud``, from the protocol's byte counts (8N1: 10 bits a byte).
+
+    A WRITE frame is answered before the next one is sent, so loading a memory
+    costs its frames, their replies (5 bytes each) and, on a real port, one
+    round trip of the host's USB stack per frame (not counted here).
+    """
+
+    baud: float
+    record_bytes: int
+
+    @property
+    def record_frame_bytes(self):
+        return self.record_bytes + FRAME_OVERHEAD
+
+    @property
+    def records_per_second(self):
+        return self.baud / (UART_BITS_PER_BYTE * self.record_frame_bytes)
+
+    def load_bytes(self, depth, bits):
+        """(host-to-board bytes, board-to-host bytes) of loading ``depth`` words of ``bits`` bits."""
+        frames = write_payloads([0] * depth, bits)
+        return sum(len(p) + FRAME_OVERHEAD for p in frames), FRAME_OVERHEAD * len(frames)
+
+    def load_seconds(self, depth, bits):
+        """Wire time of loading ``depth`` words of ``bits`` bits, requests and replies in turn."""
+        out, back = self.load_bytes(depth, bits)
+        return (out + back) * UART_BITS_PER_BYTE / self.baud
