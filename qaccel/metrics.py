@@ -109,6 +109,20 @@ METRICS = {
                                                       "map's table (null: not within the run)"),
     "qaccel__dynamic__scratch__episodes": ("count", "episodes until the target, learning the second map from "
                                                     "zero (null: not within the run)"),
+    # a real board (qaccel board build; docs/board.md)
+    "qaccel__board__clock__mhz": ("MHz", "board build: the design's clock (the PLL's output, or the board clock)"),
+    "qaccel__board__fmax__mhz": ("MHz", "board build: nextpnr's achieved Fmax of that clock (UART, host link "
+                                        "and accelerator placed together)"),
+    "qaccel__board__timing_met": ("bool", "board build: 1 if the Fmax is at least the clock"),
+    "qaccel__board__logic_cell__count": ("count", "board build: logic cells used (ICESTORM_LC / TRELLIS_COMB)"),
+    "qaccel__board__bram__count": ("count", "board build: block RAMs used (the host link's frame buffer)"),
+    "qaccel__board__uart__baud": ("baud", "board build: the UART's rate (clock / divisor)"),
+    "qaccel__board__records_per_second": ("records/s", "board build: records the UART carries per second "
+                                                       "(10 bits a byte, one record frame each)"),
+    "qaccel__board__load_env__seconds": ("s", "board build: wire time of loading the environment memory "
+                                              "(WRITE frames and their replies)"),
+    "qaccel__board__load_policy__seconds": ("s", "board build: wire time of loading the policy memory"),
+    "qaccel__board__build__seconds": ("s", "board build: wall time of synthesis, place and route and packing"),
     # place and route (qaccel layout, qaccel/layout/)
     "design__die__area": ("um^2", "die area after placement (core plus the pin margin; no pad ring)"),
     "design__core__area": ("um^2", "core area: the bounding box of the placed rows"),

@@ -9,7 +9,10 @@ will do as the port: :class:`qaccel.board.sim_port.SimSerial` is the board
 design in the Amaranth simulator.
 """
 
+import time
 from dataclasses import dataclass
+
+import serial
 
 from ..errors import UserError
 from ..record import decode
@@ -72,8 +75,6 @@ class Board:
     @classmethod
     def open(cls, device, baud, timeout=1.0, retries=3):
         """Open ``device`` at ``baud`` with pyserial (8N1, no flow control)."""
-        import serial  # pyserial: only the real port needs it
-
         try:
             port = serial.Serial(device, baud, timeout=timeout)
         except (serial.SerialException, OSError, ValueError) as err:
@@ -144,7 +145,6 @@ class Board:
         if hasattr(self.port, "run_for"):
             self.port.run_for(wait)
         else:
-            import time
             time.sleep(wait)
         while self.port.in_waiting:
             for f in self.parser.feed(self.port.read(self.port.in_waiting)):

@@ -1,0 +1,112 @@
+# amaranth: UnusedElaboratable=no
+"""The host driver against the complete board design (UART, protocol engine, accelerator) in the
+Amaranth simulator, bit by bit on the UART pins: records equal the reference model's, a slow host
+loses nothing, and load times agree with the protocol's byte counts."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gateware.board import BoardDesign
+from qaccel.board import Board
+from qaccel.board.protocol import UART_BITS_PER_BYTE, LinkFigures, Reply, write_payloads
+from qaccel.board.sim_port import SimSerial
+from qaccel.maps import load_map, random_map
+from qaccel.pack import pack
+from qaccel.record import decode
+from qaccel.runconfig import RunConfig
+from qaccel.simulate import run_model
+
+from conftest import random_q
+
+CLK, DIVISOR, TIMEOUT = 1_000_000, 4, 400
+
+
+def board_for(image, divisor=DIVISOR, episode_bits=8, step_bits=8, **port):
+    mm = image.memmap
+    design = BoardDesign(mm.rows, mm.cols, image.n_actions, image.value_bits, episode_bits=episode_bits,
+                         step_bits=step_bits, clk_hz=CLK, divisor=divisor, timeout=TIMEOUT)
+    sim = SimSerial(design, **port)
+    return Board(sim, timeout=0.02), sim
+
+
+@st.composite
+def cases(draw):
+    rows, cols = draw(st.sampled_from([(4, 4), (3, 5), (8, 8), (1, 6)]))
+    n = draw(st.sampled_from([4, 8]))
+    grid = random_map(rows, cols, np.random.default_rng(draw(st.integers(0, 2 ** 32 - 1))))
+    q = random_q(grid, n, draw(st.integers(0, 2 ** 32 - 1)))
+    run = RunConfig.make(draw(st.integers(1, 7)), draw(st.integers(1, 30)),
+                         draw(st.sampled_from([0, 65535, 20000])), draw(st.integers(1, 2 ** 32 - 1)),
+                         draw(st.booleans()))
+    return grid, q, run, draw(st.integers(2, 6))
+
+
+@settings(max_examples=6, deadline=None)
+@given(cases())
+def test_records_equal_the_model(case):
+    grid, q, run, window = case
+    image = pack(grid, q)
+    board, sim = board_for(image)
+    result = board.run(image, grid.start, run, window=window)
+    want = run_model(grid, q, run)
+    assert result.records == want
+    steps = sum(r.steps for r in want)
+    assert result.cycles >= steps + 2          # docs/spec.md 8.2, plus the cycles spent waiting for the link
+    assert result.status.done and not result.status.busy and result.status.records == run.episodes
+    assert sim.framing_errors == 0 and board.retried == 0
+
+
+def test_two_runs_and_a_new_map_on_one_board():
+    """Memories are rewritten through the write ports between runs (one bitstream, many maps)."""
+    grid = load_map("thesis4x4")
+    board, _ = board_for(pack(grid, random_q(grid, 4, 1)))
+    for seed, g in ((1, grid), (2, random_map(4, 4, np.random.default_rng(9)))):
+        q = random_q(g, 4, seed)
+        run = RunConfig.make(5, 20, 30000, seed, True)
+        assert board.run(pack(g, q), g.start, run, window=3).records == run_model(g, q, run)
+
+
+def test_slow_host_loses_nothing_the_accelerator_waits():
+    """A host that sleeps between records: with one credit at a time the accelerator waits for each
+    (cycles far above steps + 2), and every record arrives, in order, equal to the model's."""
+    grid = load_map("thesis4x4")
+    q = random_q(grid, 4, 5)
+    image = pack(grid, q)
+    run = RunConfig.make(4, 15, 40000, 3, True)
+    board, sim = board_for(image)
+    board.load(image)
+    board.configure(run, grid.start)
+    board.start(0)                              # no credit yet
+    for i in range(run.episodes):
+        sim.run_for(0.001)                      # the host is busy elsewhere for 1 ms (1000 cycles)
+        status = board.status()
+        assert status.records == i and status.busy and status.credits == 0   # nothing sent without a credit
+        board.credit(1)
+        while len(board._records) < i + 1:      # the CREDIT reply comes first, then the record
+            board._records.extend(f.payload for f in board._frames() if f.type == Reply.RECORD)
+    got = [decode(int.from_bytes(p, "little"), 8, 8) for p in board._records]
+    status = board.status()
+    want = run_model(grid, q, run)
+    assert got == want and status.done
+    assert status.cycles > run.episodes * 1000 > sum(r.steps for r in want) + 2
+
+
+def test_load_time_is_the_byte_count_at_the_baud_rate():
+    """The simulated wire time of loading each memory equals the protocol's byte count x 10 bits x
+    divisor cycles, plus at most a few bit times per frame (engine and host turn-around)."""
+    grid = random_map(8, 8, np.random.default_rng(3))
+    for n in (4, 8):
+        image = pack(grid, random_q(grid, n, n))
+        board, sim = board_for(image)
+        board.info()
+        link = LinkFigures(CLK / DIVISOR, 3)
+        for cmd, words, bits in ((0x02, image.env, 2), (0x03, image.policy, image.word_bits)):
+            c0 = sim.cycle
+            board.write_memory(cmd, words, bits)
+            cycles = sim.cycle - c0
+            out, back = link.load_bytes(len(words), bits)
+            wire = (out + back) * UART_BITS_PER_BYTE * DIVISOR
+            frames = len(write_payloads(words, bits))
+            assert abs(link.load_seconds(len(words), bits) * CLK - wire) < 1e-6
+            assert wire <= cycles <= wire + frames * (4 * 255 + 30 + 25 * DIVISOR), (cycles, wire)
