@@ -41,17 +41,26 @@ class BoardSpec:
 
     platform: type
     family: str
-    clock_mhz: float      # default PLL output (None: the board clock itself)
+    clocks: tuple         # default clock: ((largest memory depth, MHz), ...), the last one for any depth
     bitstream: str        # the file suffix the platform's build writes
     leds: tuple           # ``led`` resource indices showing busy, done
     led_names: tuple      # what the board's silkscreen or manual calls them
 
+    def default_clock_mhz(self, depth):
+        """The default clock for memories of ``depth`` words: the fastest that today's design met in
+        the measured builds of docs/board.md (the board clock itself when no PLL setting is slower)."""
+        for most, mhz in self.clocks:
+            if most is None or depth <= most:
+                return mhz
+        raise AssertionError("the last entry of BoardSpec.clocks takes any depth")
+
 
 #: The boards ``--board`` takes. The default clocks are chosen from measured builds (docs/board.md).
 BOARDS = {
-    "icebreaker": BoardSpec(ICEBreakerPlatform, "ice40", 18.0, "bin", (0, 1), ("red LED (pin 11)",
-                                                                              "green LED (pin 37)")),
-    **{f"ulx3s-{n}f": BoardSpec(cls, "ecp5", 50.0, "bit", (0, 1), ("LED D0 (B2)", "LED D1 (C2)"))
+    # iCE40: the PLL makes 16 MHz at the least; from 8x8 on the design meets 12 MHz, not 16
+    "icebreaker": BoardSpec(ICEBreakerPlatform, "ice40", ((16, 18.0), (None, 12.0)), "bin", (0, 1),
+                            ("red LED (pin 11)", "green LED (pin 37)")),
+    **{f"ulx3s-{n}f": BoardSpec(cls, "ecp5", ((None, 50.0),), "bit", (0, 1), ("LED D0 (B2)", "LED D1 (C2)"))
        for n, cls in ((12, ULX3S_12F_Platform), (25, ULX3S_25F_Platform), (45, ULX3S_45F_Platform),
                       (85, ULX3S_85F_Platform))},
 }
@@ -117,10 +126,10 @@ def toolchain_env(family):
     return env
 
 
-def clock_plan(spec, platform, clock_mhz):
-    """``(pll or None, clock in Hz)`` for ``clock_mhz`` (None: the board's default)."""
+def clock_plan(spec, platform, clock_mhz, depth):
+    """``(pll or None, clock in Hz)`` for ``clock_mhz`` (None: the board's default for memories of ``depth``)."""
     board_hz = platform.default_clk_frequency
-    want = spec.clock_mhz if clock_mhz is None else clock_mhz
+    want = spec.default_clock_mhz(depth) if clock_mhz is None else clock_mhz
     if not 0 < want < 1000:
         raise UserError(f"--clock-mhz {want}: expected a frequency in MHz")
     if abs(want * 1e6 - board_hz) < 1:
@@ -154,7 +163,7 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
     (also written to ``out/report.json``). Raises :class:`TimingFailed` when timing is not met."""
     spec = check_board(board)
     platform = spec.platform()
-    pll, clk_hz = clock_plan(spec, platform, clock_mhz)
+    pll, clk_hz = clock_plan(spec, platform, clock_mhz, image.memmap.depth)
     divisor, baud_error = uart_divisor(clk_hz, baud)
     if not 0 < timeout_ms <= 10_000:
         raise UserError(f"--frame-timeout-ms {timeout_ms}: expected 0 < ms <= 10000")

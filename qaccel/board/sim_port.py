@@ -19,6 +19,13 @@ from amaranth.sim import Simulator
 _STEP_BITS = 10
 
 
+async def _ticks(ctx, n):
+    """``n`` clock edges (a plain loop: ``tick().repeat`` leaves an async generator behind when the
+    simulation is dropped mid-wait)."""
+    for _ in range(n):
+        await ctx.tick()
+
+
 class SimSerial:
     """A serial port (``write``, ``read``, ``in_waiting``, ``timeout``, ``reset_input_buffer``,
     ``close``) connected to the ``rx``/``tx`` pins of a :class:`gateware.board.BoardDesign`.
@@ -82,7 +89,7 @@ class SimSerial:
             byte = self._out.popleft()
             for bit in [0, *((byte >> i) & 1 for i in range(8)), 1]:
                 ctx.set(rx, bit)
-                await ctx.tick().repeat(self.divisor)
+                await _ticks(ctx, self.divisor)
             self.written += 1
 
     async def _sample_tx(self, ctx):
@@ -90,14 +97,14 @@ class SimSerial:
         d = self.design_divisor
         while True:
             await ctx.negedge(tx)                     # the start bit begins
-            await ctx.tick().repeat(d // 2)           # its middle
+            await _ticks(ctx, d // 2)           # its middle
             if ctx.get(tx):
                 continue                              # a glitch, not a start bit
             value = 0
             for i in range(8):
-                await ctx.tick().repeat(d)
+                await _ticks(ctx, d)
                 value |= ctx.get(tx) << i
-            await ctx.tick().repeat(d)
+            await _ticks(ctx, d)
             if not ctx.get(tx):
                 self.framing_errors += 1
                 continue
