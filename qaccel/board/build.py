@@ -60,7 +60,9 @@ BOARDS = {
     # iCE40: the PLL makes 16 MHz at the least; from 8x8 on the design meets 12 MHz, not 16
     "icebreaker": BoardSpec(ICEBreakerPlatform, "ice40", ((16, 18.0), (None, 12.0)), "bin", (0, 1),
                             ("red LED (pin 11)", "green LED (pin 37)")),
-    **{f"ulx3s-{n}f": BoardSpec(cls, "ecp5", ((None, 50.0),), "bit", (0, 1), ("LED D0 (B2)", "LED D1 (C2)"))
+    # ECP5: the thesis's 62.5 MHz up to 8x8, 56 MHz met at 16x16, 41.5 MHz at 32x32 (8 actions)
+    **{f"ulx3s-{n}f": BoardSpec(cls, "ecp5", ((64, 62.5), (256, 50.0), (None, 36.0)), "bit", (0, 1),
+                                ("LED D0 (B2)", "LED D1 (C2)"))
        for n, cls in ((12, ULX3S_12F_Platform), (25, ULX3S_25F_Platform), (45, ULX3S_45F_Platform),
                       (85, ULX3S_85F_Platform))},
 }
