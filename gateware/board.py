@@ -123,9 +123,11 @@ class BoardTop(Elaboratable):
         m.submodules.reset_sync = ResetSynchronizer(~locked, domain="sync")
 
         m.submodules.design = design = self.design
-        uart = platform.request("uart", 0)
-        m.d.comb += [design.rx.eq(uart.rx.i), uart.tx.o.eq(design.tx)]
-        busy_led = platform.request("led", self.leds[0])
-        done_led = platform.request("led", self.leds[1])
-        m.d.comb += [busy_led.o.eq(design.busy), done_led.o.eq(design.done)]
+        uart = platform.request("uart", 0, dir={"rx": "-", "tx": "-"})
+        m.submodules.uart_rx = rx = io.Buffer("i", uart.rx)
+        m.submodules.uart_tx = tx = io.Buffer("o", uart.tx)
+        m.d.comb += [design.rx.eq(rx.i), tx.o.eq(design.tx)]
+        for name, index, value in (("busy_led", self.leds[0], design.busy), ("done_led", self.leds[1], design.done)):
+            m.submodules[name] = led = io.Buffer("o", platform.request("led", index, dir="-"))
+            m.d.comb += led.o.eq(value)
         return m

@@ -88,6 +88,20 @@ def test_icebreaker_bitstream_met_timing(icebreaker):
     assert rep["logic_cells"] == nextpnr["utilization"]["ICESTORM_LC"]["used"] <= 5280
 
 
+def test_ulx3s_bitstream_met_timing_at_the_thesis_clock(tmp_path):
+    """ULX3S (ECP5 25F): thesis4x4 at its default clock, the thesis's 62.5 MHz from the 25 MHz oscillator."""
+    assert main(["board", "build", "--board", "ulx3s-25f", "--map", "thesis4x4", "-o", str(tmp_path)]) == 0
+    rep = json.loads((tmp_path / "report.json").read_text())
+    assert rep["timing_met"] and rep["clock_mhz"] == pytest.approx(62.5) and rep["fmax_mhz"] >= 62.5
+    nextpnr = json.loads((tmp_path / "nextpnr_report.json").read_text())
+    assert all(c["achieved"] >= c["constraint"] for c in nextpnr["fmax"].values())
+    assert nextpnr["utilization"]["EHXPLLL"]["used"] == 1
+    assert (tmp_path / "qaccel_board.bit").stat().st_size > 100_000
+    lpf = (tmp_path / "qaccel_board.lpf").read_text()
+    for site in ("M1", "L4", "B2", "C2", "G2"):
+        assert f'SITE "{site}"' in lpf, site
+
+
 def test_timing_failure_exits_1_and_sets_the_bitstream_aside(tmp_path, capsys):
     status = main(["board", "build", "--board", "icebreaker", "--map", "thesis4x4", "--clock-mhz", "60",
                    "-o", str(tmp_path)])
