@@ -123,7 +123,8 @@ class BoardTop(Elaboratable):
         m.submodules.reset_sync = ResetSynchronizer(~locked, domain="sync")
 
         m.submodules.design = design = self.design
-        uart = platform.request("uart", 0, dir={"rx": "-", "tx": "-"})
+        subsignals = [io for io in platform.lookup("uart", 0).ios if hasattr(io, "name")]   # rx, tx (rts, dtr)
+        uart = platform.request("uart", 0, dir={io.name: "-" for io in subsignals})
         m.submodules.uart_rx = rx = io.Buffer("i", uart.rx)
         m.submodules.uart_tx = tx = io.Buffer("o", uart.tx)
         m.d.comb += [design.rx.eq(rx.i), tx.o.eq(design.tx)]
