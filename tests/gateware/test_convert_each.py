@@ -15,7 +15,8 @@ from amaranth.back import verilog
 from amaranth.lib import wiring
 
 import gateware
-from gateware import counters, epsilon_schedule, learner, q_update, qtable_memory, row_argmax, serial_io
+from gateware import (board, counters, epsilon_schedule, frames, host_link, learner, q_update, qtable_memory,
+                      row_argmax, serial_io, uart)
 from gateware.formal import broken, learner_broken
 
 #: class name -> a function building a representative instance.
@@ -38,6 +39,13 @@ FACTORIES = {
     "EpsilonSchedule": lambda: epsilon_schedule.EpsilonSchedule(),
     "QTableMemory": lambda: qtable_memory.QTableMemory(3, 5, 4, 9),
     "QLearner": lambda: learner.QLearner(4, 4, 4, 16),
+    # The board design (issue 13): UART, frames, the host link, the whole board core.
+    "UARTRx": lambda: uart.UARTRx(104),
+    "UARTTx": lambda: uart.UARTTx(104),
+    "FrameReceiver": lambda: frames.FrameReceiver(1000),
+    "FrameSender": lambda: frames.FrameSender(),
+    "HostLink": lambda: host_link.HostLink(gateware.QAccelerator(4, 4, 4, 14, trace=False), 12_000_000, 104, 1000),
+    "BoardDesign": lambda: board.BoardDesign(4, 4, 4, 14, clk_hz=12_000_000, divisor=104, timeout=1000),
     # The deliberately broken blocks of the formal proofs (gateware/formal/broken.py).
     "NoBumpCoordUnit": lambda: broken.NoBumpCoordUnit(5, 7, 8),
     "LateComparator": lambda: broken.LateComparator(8),
