@@ -29,7 +29,7 @@ from .metrics import metrics_from_synth, write_metrics
 from .pack import pack, write_image
 from .qtable import from_gymnasium, load_qtable
 from .record import as_dicts
-from .report import (BackendRun, FlowReport, GreedyTiming, MapInfo, QTableInfo, RecordTable,
+from .report import (LONG_RUN_BACKEND, BackendRun, FlowReport, GreedyTiming, MapInfo, QTableInfo, RecordTable,
                      SimulationSummary, SlipperySuccess, Speed, ThesisReproduction, VerilogInfo, write_report)
 from .runconfig import RunConfig
 from .simulate import BackendMismatch, first_difference, run_model, simulate
@@ -174,18 +174,19 @@ def thesis_reproduction(outdir, max_steps=100, episodes=10000):
                         thesis.TABLE_3_2)
     run = RunConfig.make(episodes, max_steps, seed=FLOW_SEED, slippery=True)
     model = run_model(grid, q, run)
-    say(f"thesis Fig 3.9 table: {episodes} slippery episodes on Icarus (bit-exact) vs model ...")
-    hw, hw_run = compare("iverilog", grid, q, image, run, model, workdir=outdir / "thesis_fig39" / "iverilog")
+    say(f"thesis Fig 3.9 table: {episodes} slippery episodes on {LONG_RUN_BACKEND} (bit-exact) vs model ...")
+    hw, hw_run = compare(LONG_RUN_BACKEND, grid, q, image, run, model,
+                         workdir=outdir / "thesis_fig39" / LONG_RUN_BACKEND)
     say(f"thesis Fig 3.9 table: {episodes} episodes in Gymnasium FrozenLake-v1 ...")
     gym = gymnasium_success(q, episodes, seed=FLOW_SEED)
     rate = success(hw)
     return ThesisReproduction(
         table_3_3=t33, table_3_2=t32,
         slippery_success=SlipperySuccess(
-            episodes=episodes, hardware_iverilog=rate, model=success(model),
+            episodes=episodes, hardware=rate, model=success(model),
             hardware_equals_model=hw_run.equal_to_model, gymnasium=gym,
             std_error=(rate * (1 - rate) / episodes) ** 0.5, hardware_cycles=hw_run.cycles,
-            iverilog_seconds=hw_run.seconds, seed=FLOW_SEED, difference=hw_run.difference))
+            hardware_seconds=hw_run.seconds, seed=FLOW_SEED, difference=hw_run.difference))
 
 
 def speed(grid, q, max_steps, greedy, fmax):
@@ -229,7 +230,7 @@ def flow_metrics(rep):
         m["qaccel__train__seconds"] = rep.qtable.seconds
     if rep.thesis is not None:
         ss = rep.thesis.slippery_success
-        m["qaccel__thesis__slippery_success"] = ss.hardware_iverilog
+        m["qaccel__thesis__slippery_success"] = ss.hardware
         m["qaccel__thesis__gymnasium_success"] = ss.gymnasium
         m["qaccel__thesis__equal_to_model"] = ss.hardware_equals_model
     m.update(learning_metrics(rep.learning, rep.dynamic))
@@ -251,13 +252,13 @@ def learning_metrics(ocl, dyn):
             "qaccel__learn__bubble__count": t.bubbles,
             "qaccel__learn__equal_to_model": all(r.equal_to_model for r in runs),
             "qaccel__learn__iverilog__seconds": ocl.run.seconds,
-            "qaccel__learn__policy_success": ocl.learned_policy.hardware_iverilog,
+            "qaccel__learn__policy_success": ocl.learned_policy.hardware,
             "qaccel__learn__best_success": ocl.best_success,
         })
         if ocl.learned_policy.gymnasium is not None:
             m["qaccel__learn__policy_gymnasium_success"] = ocl.learned_policy.gymnasium
         if ocl.trainer_policy is not None:
-            m["qaccel__learn__trainer_policy_success"] = ocl.trainer_policy.hardware_iverilog
+            m["qaccel__learn__trainer_policy_success"] = ocl.trainer_policy.hardware
     if dyn is not None:
         m.update({"qaccel__dynamic__target": dyn.target, "qaccel__dynamic__best_success": dyn.best_success,
                   "qaccel__dynamic__continued__episodes": dyn.continued_episodes,

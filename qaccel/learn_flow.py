@@ -4,7 +4,8 @@ learned, is synthesised, and learns a changed map on from its own table (docs/sp
 :func:`on_chip_learning` is the "On-chip learning" section of ``qaccel flow``
 on thesis4x4: one hardware learning run (10,000 slippery episodes, thesis
 Table 3.4 hyperparameters, W = 16, :meth:`~qaccel.learnconfig.LearnConfig.make`
-defaults, seed 1 as ``qaccel learn``) on the ``iverilog`` learning backend,
+defaults, seed 1 as ``qaccel learn``) on the ``verilator`` learning backend (the flow's
+long-run backend; Icarus runs the short learner checks of the tests),
 compared with the fixed-point model; its learning curve from the hardware's
 own records; the learned table (q / 2^F) and the float trainer's table run on
 the inference hardware and in Gymnasium; updates per cycle and per second at
@@ -43,7 +44,7 @@ from .maps import parse_map, reachable
 from .memmap import MemMap
 from .metrics import metrics_from_learner_synth, write_metrics
 from .pack import pack
-from .report import learner_synth_markdown, write_json
+from .report import LONG_RUN_BACKEND, learner_synth_markdown, write_json
 from .runconfig import RunConfig, bits_for
 from .simulate import first_difference, run_model, simulate
 from .synth import FAST_GENERIC_ABC_SCRIPT, synthesize
@@ -165,17 +166,18 @@ def policy_success(grid, q, table, outdir, episodes, seed, max_steps, gym=True):
     hardware (Icarus) against the model, and in Gymnasium's FrozenLake-v1 (4x4 maps only)."""
     run = RunConfig.make(episodes, max_steps, seed=seed, slippery=True)
     t0 = time.perf_counter()
-    hw = simulate("iverilog", grid, q, run, image=pack(grid, q), workdir=outdir).records
+    hw = simulate(LONG_RUN_BACKEND, grid, q, run, image=pack(grid, q), workdir=outdir).records
     seconds = time.perf_counter() - t0
     want = run_model(grid, q, run)
     diff = first_difference(hw, want)
     if diff:
-        say(f"MISMATCH: the iverilog backend disagrees with the reference model ({table}): {diff}")
+        say(f"MISMATCH: the {LONG_RUN_BACKEND} backend disagrees with the reference model ({table}): {diff}")
     rate = success(hw)
     gym_rate = None
     if gym:
         gym_rate = gymnasium_success(q, episodes, seed=seed)
-    return PolicySuccess(table=table, episodes=episodes, seed=seed, hardware_iverilog=rate, model=success(want),
+    return PolicySuccess(table=table, episodes=episodes, seed=seed, hardware=rate, model=success(want),
+                         backend=LONG_RUN_BACKEND,
                          equal_to_model=diff is None, gymnasium=gym_rate,
                          std_error=(rate * (1 - rate) / episodes) ** 0.5, seconds=seconds, difference=diff)
 
@@ -238,8 +240,9 @@ def on_chip_learning(grid, outdir, trainer_q=None, synthesis=None, episodes=LEAR
     """
     outdir = Path(outdir)
     cfg = cfg or learn_config(grid, episodes, seed)
-    say(f"on-chip learning: {cfg.episodes} slippery episodes on the iverilog learner vs the fixed-point model ...")
-    result, run = compare_learning("iverilog", grid, cfg, workdir=_mkdir(outdir / "learn" / "iverilog"))
+    say(f"on-chip learning: {cfg.episodes} slippery episodes on the {LONG_RUN_BACKEND} learner vs the fixed-point "
+        "model ...")
+    result, run = compare_learning(LONG_RUN_BACKEND, grid, cfg, workdir=_mkdir(outdir / "learn" / LONG_RUN_BACKEND))
     q_float = np.asarray(result.q, dtype=np.float64) / 2.0 ** cfg.q_frac
     np.save(outdir / "learn.npy", q_float)
     success_curve(result.records, outdir / "learn.curve.png",
@@ -290,10 +293,10 @@ def dynamic_environment(first_q, first_cfg, outdir, episodes=DYNAMIC_EPISODES, t
     grid = dynamic_map()
     cfg = learn_config(grid, episodes, first_cfg.seed, episode_bits=max(first_cfg.episode_bits, bits_for(episodes)))
     say(f"dynamic environment: {grid.name}, {episodes} episodes learning on from the first table ...")
-    cont, cont_run = compare_learning("iverilog", grid, cfg, np.asarray(first_q), start_table="thesis4x4's table",
+    cont, cont_run = compare_learning(LONG_RUN_BACKEND, grid, cfg, np.asarray(first_q), start_table="thesis4x4's table",
                                       workdir=_mkdir(outdir / "dynamic" / "continued"))
     say(f"dynamic environment: {grid.name}, {episodes} episodes learning from zero ...")
-    zero, zero_run = compare_learning("iverilog", grid, cfg, workdir=_mkdir(outdir / "dynamic" / "scratch"))
+    zero, zero_run = compare_learning(LONG_RUN_BACKEND, grid, cfg, workdir=_mkdir(outdir / "dynamic" / "scratch"))
     best = best_success(grid, cfg.max_steps, cfg.n_actions)
     goal = min(target, best)
     dyn = DynamicEnvironment(

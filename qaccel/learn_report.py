@@ -41,19 +41,20 @@ class LearnRun:
 
 @dataclass
 class PolicySuccess:
-    """A table's greedy slippery success on the inference hardware (the generated Verilog under
-    Icarus), its model run, and Gymnasium's FrozenLake-v1 for the same table."""
+    """A table's greedy slippery success on the inference hardware (the generated Verilog on the
+    ``backend``, the flow's long-run backend), its model run, and Gymnasium's FrozenLake-v1."""
 
     table: str
     episodes: int
     seed: int
-    hardware_iverilog: float
+    hardware: float
     model: float
     equal_to_model: bool
     gymnasium: float | None
     std_error: float
     seconds: float
     difference: str | None = None
+    backend: str = "verilator"
 
 
 @dataclass
@@ -76,7 +77,7 @@ class OnChipLearning:
 
     config: dict            # LearnConfig.as_dict() of the hardware run
     states: int
-    run: LearnRun           # the hardware learning run (Icarus)
+    run: LearnRun           # the hardware learning run (the flow's long-run backend, Verilator)
     qtable: str             # the learned table q / 2^F (.npy, beside report.md)
     curve: str              # PNG of success per 1000 episodes, from the hardware's records
     success_per_1000: list  # [[episodes, success rate], ...] from the hardware's records
@@ -118,7 +119,7 @@ def differences(learning, dynamic):
             runs.append((f"gate-level learner, {g.map} {g.episodes}-episode learning run", g))
         out += [(where, x.difference) for where, x in runs if not x.equal_to_model]
         pols = [learning.learned_policy] + ([learning.trainer_policy] if learning.trainer_policy else [])
-        out += [(f"iverilog backend, {p.table}, {p.episodes} slippery episodes", p.difference)
+        out += [(f"{p.backend} backend, {p.table}, {p.episodes} slippery episodes", p.difference)
                 for p in pols if not p.equal_to_model]
     if dynamic is not None:
         for label, x in (("learning on from the first table", dynamic.continued),
@@ -174,7 +175,8 @@ def learning_markdown(ocl, inference_area_um2=None, inference_fmax_mhz=None):
            f"slippery episodes of {algo}, thesis Table 3.4 hyperparameters (alpha_q {c['alpha_q']}, "
            f"gamma_q {c['gamma_q']}, epsilon {c['eps0']} -> {c['eps_min']} with decay_q {c['decay_q']}), "
            f"W = {c['q_bits']}, F = {c['q_frac']}, seed {c['seed']}, step limit {c['max_steps']}, "
-           f"from an all-zero table, on the {r.backend} backend (its generated Verilog under Icarus). "
+           f"from an all-zero table, on the {r.backend} backend (its generated Verilog, compiled by Verilator; Icarus runs the "
+           "short learner checks of the test suite). "
            f"Records, final Q-table, policy memory and saturation flag: **{_same(r)}** "
            f"(`sw/learn.py`, bit for bit). The learned table is `{ocl.qtable}` (q / 2^F).", "",
            "| run | backend | episodes | start table | steps | cycles | success during learning | saturated "
@@ -189,13 +191,14 @@ def learning_markdown(ocl, inference_area_um2=None, inference_fmax_mhz=None):
             "| success | " + " | ".join(f"{m:.3f}" for _, m in ocl.success_per_1000) + " |", ""]
     out += ["### The learned policy, run on the inference hardware", "",
             f"Each table's greedy policy for {lp.episodes:,} slippery episodes (seed {lp.seed}) on the "
-            "inference accelerator's generated Verilog under Icarus (bit-exact against `sw/model.py`), and "
+            f"inference accelerator's generated Verilog on the {lp.backend} backend (bit-exact against "
+            "`sw/model.py`), and "
             "in Gymnasium's FrozenLake-v1. No table can do better on this map than "
             f"{ocl.best_success:.4f}: the highest probability any policy can have of reaching the goal within "
             "the step limit (backward induction over the slippery transition table of `sw.env.GridWorld`).", "",
-            "| table | hardware (Icarus) | model | equal | Gymnasium | standard error |", "|---|---|---|---|---|---|"]
+            "| table | hardware (Verilator) | model | equal | Gymnasium | standard error |", "|---|---|---|---|---|---|"]
     for p in [lp] + ([tp] if tp else []):
-        out.append(f"| {p.table} | **{p.hardware_iverilog:.4f}** | {p.model:.4f} | "
+        out.append(f"| {p.table} | **{p.hardware:.4f}** | {p.model:.4f} | "
                    f"{'yes' if p.equal_to_model else 'NO'} | {_fmt(p.gymnasium, 4)} | {p.std_error:.4f} |")
     a = syn.asic
     out += ["", "### Throughput", "",
@@ -276,9 +279,9 @@ def summary_lines(ocl, dyn):
                      + (f", gate level ({ocl.gate.episodes} episodes) {'=' if ocl.gate.equal_to_model else '!='} "
                         "model" if ocl.gate is not None else ""))
         tp = ocl.trainer_policy
-        lines.append(f"    learned policy, {lp.episodes} slippery episodes on hardware: {lp.hardware_iverilog:.4f} "
+        lines.append(f"    learned policy, {lp.episodes} slippery episodes on hardware: {lp.hardware:.4f} "
                      f"(Gymnasium {_fmt(lp.gymnasium, 4)}"
-                     + (f"; float trainer's table {tp.hardware_iverilog:.4f}" if tp else "")
+                     + (f"; float trainer's table {tp.hardware:.4f}" if tp else "")
                      + f"; best possible {ocl.best_success:.4f})")
         ups = None if t.updates_per_second is None else t.updates_per_second / 1e6
         lines.append(f"    learner: {a.total_um2:,.0f} um2, Fmax {_fmt(t.fmax_mhz)} MHz, "

@@ -22,6 +22,10 @@ from .report_table import format_records
 
 #: The hardware backends, in the order the flow runs them.
 HARDWARE_BACKENDS = ("amaranth", "iverilog", "gate")
+#: The backend of the flow's long statistical runs (the 10,000-episode Fig 3.9 check, the learning
+#: runs): the generated Verilog compiled by Verilator, about 1,000x Icarus (bench/sim_speed.py);
+#: Icarus stays the second simulator of every short check.
+LONG_RUN_BACKEND = "verilator"
 
 #: Thesis Table 4.3 rows that correspond to one of our blocks (hand layout, 180 nm).
 THESIS_BLOCKS = {
@@ -118,15 +122,16 @@ class RecordTable:
 @dataclass
 class SlipperySuccess:
     episodes: int
-    hardware_iverilog: float
+    hardware: float
     model: float
     hardware_equals_model: bool
     gymnasium: float
     std_error: float
     hardware_cycles: int
-    iverilog_seconds: float
+    hardware_seconds: float
     seed: int
     difference: str | None = None
+    backend: str = LONG_RUN_BACKEND
 
 
 @dataclass
@@ -177,7 +182,7 @@ class FlowReport:
                     out.append((f"amaranth backend, thesis {name}", t.difference))
             ss = self.thesis.slippery_success
             if not ss.hardware_equals_model:
-                out.append((f"iverilog backend, thesis Fig 3.9 {ss.episodes} slippery episodes", ss.difference))
+                out.append((f"{ss.backend} backend, thesis Fig 3.9 {ss.episodes} slippery episodes", ss.difference))
         pv = self.synthesis.pipelined_variant
         if pv is not None:
             out += [(f"pipelined top, {b} backend, slippery run", r.difference) for b, r in pv.backends.items()
@@ -355,8 +360,8 @@ def _thesis_section(th):
             "Table 3.2 form: the same policy with slippery moves (docs/spec.md section 7 PRNG, seed "
             f"{ss.seed}), now from hardware. Mixed outcomes, as in the thesis's Python test.", "",
             _records_md(th.table_3_2.records, th.table_3_2.thesis), "",
-            f"Slippery success over {ss.episodes:,} episodes: hardware (generated Verilog under Icarus, "
-            f"bit-exact) **{ss.hardware_iverilog:.4f}**, model {ss.model:.4f} ({same}), "
+            f"Slippery success over {ss.episodes:,} episodes: hardware (generated Verilog, {ss.backend} backend, "
+            f"bit-exact) **{ss.hardware:.4f}**, model {ss.model:.4f} ({same}), "
             f"Gymnasium FrozenLake-v1 {ss.gymnasium:.4f}; standard error {ss.std_error:.4f}. "
             f"The hardware took {ss.hardware_cycles:,} clock cycles.", ""]
 
@@ -423,7 +428,7 @@ def summary(rep, outdir):
     lines.append(f"  slippery, {sl.episodes} episodes: success rate {sl.success:.4f}")
     if rep.thesis is not None:
         ss = rep.thesis.slippery_success
-        lines.append(f"  thesis Fig 3.9, {ss.episodes} slippery episodes: hardware {ss.hardware_iverilog:.4f} "
+        lines.append(f"  thesis Fig 3.9, {ss.episodes} slippery episodes: hardware {ss.hardware:.4f} "
                      f"{'=' if ss.hardware_equals_model else '!='} model {ss.model:.4f}, "
                      f"Gymnasium {ss.gymnasium:.4f}")
     asic = syn.asic

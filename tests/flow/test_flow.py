@@ -64,7 +64,7 @@ def test_flow_thesis_case_end_to_end(tmp_path, capsys):
     assert pv["fpga"][0]["brams"] == 2 and pv["fmax_mhz"] > 0
     ss = rep["thesis"]["slippery_success"]
     assert ss["episodes"] == 10000 and ss["hardware_equals_model"] is True
-    assert ss["hardware_iverilog"] == ss["model"]  # computed from the hardware's and the model's records
+    assert ss["hardware"] == ss["model"]  # computed from the hardware's and the model's records
     assert rep["thesis"]["table_3_3"]["records"] == as_dicts(
         model(load_map("thesis4x4"), from_gymnasium(FIG_3_9_GYM), 5, 100))
     assert rep["thesis"]["table_3_3"]["equal_to_model"] is True
@@ -82,7 +82,7 @@ def test_flow_thesis_case_end_to_end(tmp_path, capsys):
     assert rep["qtable"]["steps"] == json.loads((out / "q.log.json").read_text())["steps"]
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["qaccel__backends__equal_to_model"] == 1 and metrics["qaccel__thesis__equal_to_model"] == 1
-    assert metrics["qaccel__thesis__slippery_success"] == ss["hardware_iverilog"]
+    assert metrics["qaccel__thesis__slippery_success"] == ss["hardware"]
     assert metrics["design__instance__area"] == asic["total_um2"]
     assert metrics["qaccel__fmax__mhz"] == rep["synthesis"]["timing"]["fmax_mhz"]
     assert metrics["fpga__ice40_up5k__lut__count"] == rep["synthesis"]["fpga"][0]["luts_design"]

@@ -124,7 +124,7 @@ def test_on_chip_learning_figures_come_from_the_hardware_run(tiny, tmp_path):
     assert used == cfg
     want = learn(grid, cfg)
     r = ocl.run
-    assert r.equal_to_model and r.difference is None and r.backend == "iverilog"
+    assert r.equal_to_model and r.difference is None and r.backend == "verilator"
     assert hw.records == want.records and np.array_equal(hw.q, want.q)
     # the curve's points are success per 1,000 of the hardware's records
     assert ocl.success_per_1000 == [[n, m] for n, m in success_per_block(hw.records)] and len(ocl.success_per_1000) == 2
@@ -140,9 +140,9 @@ def test_on_chip_learning_figures_come_from_the_hardware_run(tiny, tmp_path):
     assert np.array_equal(q_float, hw.q / 2.0 ** cfg.q_frac)
     lp = ocl.learned_policy
     recs = model_run(grid, q_float, 300, cfg.max_steps, 0, 2022, True)
-    assert lp.equal_to_model and lp.hardware_iverilog == lp.model == sum(x.reward for x in recs) / 300
+    assert lp.equal_to_model and lp.hardware == lp.model == sum(x.reward for x in recs) / 300
     assert lp.gymnasium is None  # Gymnasium's FrozenLake is the thesis map only
-    assert ocl.trainer_policy.hardware_iverilog == sum(
+    assert ocl.trainer_policy.hardware == sum(
         x.reward for x in model_run(grid, trainer_q, 300, cfg.max_steps, 0, 2022, True)) / 300
     # the gate-level check ran the fixture's netlist
     assert ocl.gate.backend == "gate" and ocl.gate.episodes == 6 and ocl.gate.equal_to_model
@@ -201,7 +201,7 @@ def test_flow_learning_sections_and_a_disagreeing_learner(tiny, tmp_path, capsys
             pass
 
     monkeypatch.setattr(learn_flow, "Background", Done)
-    real = learn_verilog.learn_iverilog
+    real = LEARN_BACKENDS["verilator"]
     calls = []
 
     def second_run_off(*args, **kwargs):  # the dynamic environment's first run gives one record wrong
@@ -212,7 +212,7 @@ def test_flow_learning_sections_and_a_disagreeing_learner(tiny, tmp_path, capsys
                 + result.records[2:]
         return result, cycles
 
-    monkeypatch.setitem(LEARN_BACKENDS, "iverilog", second_run_off)
+    monkeypatch.setitem(LEARN_BACKENDS, "verilator", second_run_off)
     out = tmp_path / "f"
     with pytest.raises(BackendMismatch, match="dynamic environment") as info:
         run_flow(outdir=out, fpga=(), train_episodes=300, sim_episodes=6, max_steps=30, learn_episodes=1200,
@@ -230,7 +230,7 @@ def test_flow_learning_sections_and_a_disagreeing_learner(tiny, tmp_path, capsys
     assert metrics["qaccel__learn__equal_to_model"] == 0 and metrics["qaccel__backends__equal_to_model"] == 0
     assert metrics["qaccel__learn__updates_per_cycle"] == lr["throughput"]["updates_per_cycle"]
     assert metrics["qaccel__learn__fmax__mhz"] == syn.timing.fmax_mhz
-    assert metrics["qaccel__learn__policy_success"] == lr["learned_policy"]["hardware_iverilog"]
+    assert metrics["qaccel__learn__policy_success"] == lr["learned_policy"]["hardware"]
     assert metrics["qaccel__dynamic__scratch__episodes"] == dyn["scratch_episodes"]
     md = (out / "report.md").read_text()
     assert "## On-chip learning" in md and "## Dynamic environment" in md and "learn.curve.png" in md
@@ -238,7 +238,7 @@ def test_flow_learning_sections_and_a_disagreeing_learner(tiny, tmp_path, capsys
     assert (out / "learn.curve.png").exists() and (out / "dynamic.curve.png").exists()
     assert "| NO |" in md and "record 1 differs" in md
     text = summary(info.value.report, out)
-    assert "on-chip learning, 1200 slippery episodes on iverilog: = model" in text
+    assert "on-chip learning, 1200 slippery episodes on verilator: = model" in text
     assert "dynamic environment thesis4x4-moved-goal" in text and "(NOT = model)" in text
 
 
