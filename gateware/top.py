@@ -247,6 +247,9 @@ class QAccelerator(wiring.Component):
     A ``start`` in a cycle with ``rst`` = 1 is lost.
     """
 
+    #: Width of the record's ``agent`` field (0: none; the two-agent top has 1).
+    AGENT_BITS = 0
+
     def __init__(self, rows, cols, n_actions, value_bits, *,
                  episode_bits=DEFAULT_COUNTER_BITS, step_bits=DEFAULT_COUNTER_BITS,
                  env_init=None, policy_init=None, trace=True, dynamic=True, blocks=None,
@@ -274,7 +277,7 @@ class QAccelerator(wiring.Component):
         self.blocks = blocks
         self.registers = None
         self.instances = None
-        self.record_layout = record_layout(episode_bits, step_bits)
+        self.record_layout = record.layout(episode_bits, step_bits, self.AGENT_BITS)
         members = {
             "episodes": In(episode_bits),
             "max_steps": In(step_bits),

@@ -31,3 +31,15 @@ def random_action(r, n_actions):
 def slip_draw(r):
     """k in {0, 1, 2}: 0 keeps the action, 1 its counter-clockwise, 2 its clockwise neighbour."""
     return (((r >> 19) & 0x1FFF) * 3) >> 13
+
+
+#: Agent 1's seed is the run's seed XOR this (docs/spec.md section 4.3): 2^32 / golden ratio.
+AGENT_SEED_XOR = 0x9E3779B9
+
+
+def agent_seed(seed, agent):
+    """The PRNG seed of ``agent`` (0 or 1) in a run seeded with ``seed`` (docs/spec.md section 4.3)."""
+    if agent == 0:
+        return seed
+    s = (seed ^ AGENT_SEED_XOR) & 0xFFFF_FFFF
+    return s or AGENT_SEED_XOR

@@ -20,55 +20,71 @@ FIELDS = ("episode", "last_tile", "steps", "reward")
 
 @dataclass(frozen=True)
 class Record:
-    """One episode: its index, the tile it ended on, its step count and its reward (1 on E, else 0)."""
+    """One episode: its index, the tile it ended on, its step count and its reward (1 on E, else 0),
+    and the agent that ran it (0, or 0/1 in a two-agent run, docs/spec.md section 4.3)."""
 
     episode: int
     last_tile: Tile
     steps: int
     reward: int
+    agent: int = 0
 
     @classmethod
-    def of(cls, episode, tile, steps):
+    def of(cls, episode, tile, steps, agent=0):
         """The record of an episode that ended on ``tile`` (a code or :class:`Tile`) after ``steps`` steps."""
         tile = Tile(int(tile))
-        return cls(int(episode), tile, int(steps), int(tile == Tile.E))
+        return cls(int(episode), tile, int(steps), int(tile == Tile.E), int(agent))
 
     @classmethod
     def from_dict(cls, d):
         """The inverse of :meth:`as_dict`."""
-        return cls(int(d["episode"]), Tile[d["last_tile"]], int(d["steps"]), int(d["reward"]))
+        return cls(int(d["episode"]), Tile[d["last_tile"]], int(d["steps"]), int(d["reward"]),
+                   int(d.get("agent", 0)))
 
-    def as_dict(self):
-        """``{"episode": i, "last_tile": "S"|"T"|"O"|"E", "steps": n, "reward": 0|1}``."""
-        return {"episode": self.episode, "last_tile": self.last_tile.name, "steps": self.steps,
-                "reward": self.reward}
+    def as_dict(self, agent=False):
+        """``{"episode": i, "last_tile": "S"|"T"|"O"|"E", "steps": n, "reward": 0|1}``, with
+        ``"agent"`` too when ``agent`` (the records of a two-agent run)."""
+        d = {"episode": self.episode, "last_tile": self.last_tile.name, "steps": self.steps,
+             "reward": self.reward}
+        if agent:
+            d["agent"] = self.agent
+        return d
 
 
-def layout(episode_bits, step_bits):
+def layout(episode_bits, step_bits, agent_bits=0):
     """The record as an :class:`amaranth.lib.data.StructLayout`, fields least significant first:
-    ``episode`` (episode_bits), ``last_tile`` (2, a :class:`Tile` code), ``steps`` (step_bits), ``reward`` (1)."""
-    return data.StructLayout({
+    ``episode`` (episode_bits), ``last_tile`` (2, a :class:`Tile` code), ``steps`` (step_bits), ``reward`` (1),
+    and with ``agent_bits`` (1 in a two-agent run) ``agent``."""
+    fields = {
         "episode": unsigned(episode_bits),
         "last_tile": unsigned(TILE_BITS),
         "steps": unsigned(step_bits),
         "reward": unsigned(1),
-    })
+    }
+    if agent_bits:
+        fields["agent"] = unsigned(agent_bits)
+    return data.StructLayout(fields)
 
 
-def field_slices(episode_bits, step_bits):
+def field_slices(episode_bits, step_bits, agent_bits=0):
     """``{field: (offset, width)}`` of :func:`layout`, for decoders outside Amaranth (the testbenches)."""
-    lay = layout(episode_bits, step_bits)
-    return {name: (lay[name].offset, lay[name].width) for name in FIELDS}
+    lay = layout(episode_bits, step_bits, agent_bits)
+    return {name: (lay[name].offset, lay[name].width) for name in FIELDS + (("agent",) if agent_bits else ())}
 
 
-def decode(payload, episode_bits, step_bits):
+def decode(payload, episode_bits, step_bits, agent_bits=0):
     """The :class:`Record` packed in the integer ``payload`` of a :func:`layout` struct."""
     f = {name: (int(payload) >> off) & ((1 << w) - 1)
-         for name, (off, w) in field_slices(episode_bits, step_bits).items()}
-    rec = Record(f["episode"], Tile(f["last_tile"]), f["steps"], f["reward"])
-    return rec
+         for name, (off, w) in field_slices(episode_bits, step_bits, agent_bits).items()}
+    return Record(f["episode"], Tile(f["last_tile"]), f["steps"], f["reward"], f.get("agent", 0))
 
 
-def as_dicts(records):
-    """``[r.as_dict() for r in records]``: the JSON form of a run's records."""
-    return [r.as_dict() for r in records]
+def by_agent(records):
+    """``records`` in the order every backend reports them: agent 0's, then agent 1's, each agent's in
+    the order it produced them (docs/spec.md section 4.3)."""
+    return sorted(records, key=lambda r: r.agent)
+
+
+def as_dicts(records, agent=False):
+    """``[r.as_dict(agent) for r in records]``: the JSON form of a run's records."""
+    return [r.as_dict(agent) for r in records]

@@ -26,8 +26,9 @@ def bits_for(n):
 @dataclass(frozen=True)
 class RunConfig:
     """``episodes`` and ``max_steps`` (>= 1), ``epsilon`` (16-bit threshold), ``seed``
-    (non-zero 32-bit), ``slippery``, the counter widths the gateware gets and its
-    architecture ``arch`` (one of :data:`ARCHS`)."""
+    (non-zero 32-bit), ``slippery``, the counter widths the gateware gets, its
+    architecture ``arch`` (one of :data:`ARCHS`) and its number of ``agents`` (1, or 2 with
+    ``arch="pipelined"``, docs/spec.md section 4.3)."""
 
     episodes: int
     max_steps: int
@@ -37,10 +38,11 @@ class RunConfig:
     episode_bits: int = DEFAULT_COUNTER_BITS
     step_bits: int = DEFAULT_COUNTER_BITS
     arch: str = "thesis"
+    agents: int = 1
 
     @classmethod
     def make(cls, episodes, max_steps, epsilon=0, seed=1, slippery=False,
-             episode_bits=None, step_bits=None, arch="thesis"):
+             episode_bits=None, step_bits=None, arch="thesis", agents=1):
         """Validate and build. Counter widths default to the thesis's 8 bits, widened
         to fit ``episodes`` and ``max_steps``; widths given explicitly must fit them.
         A bad field raises :class:`~qaccel.errors.FieldError` naming it (the CLI
@@ -55,6 +57,10 @@ class RunConfig:
             raise FieldError("seed", seed, "a non-zero 32-bit value 1..4294967295 (xorshift32 stays at 0 forever)")
         if arch not in ARCHS:
             raise FieldError("arch", arch, f"one of {', '.join(ARCHS)}")
+        if agents not in (1, 2):
+            raise FieldError("agents", agents, "1 or 2")
+        if agents == 2 and arch != "pipelined":
+            raise FieldError("agents", agents, "1 with --arch thesis (two agents need --arch pipelined)")
         widths = {}
         for field, count, n, given in (("episode", "episodes", episodes, episode_bits),
                                         ("step", "max_steps", max_steps, step_bits)):
@@ -71,4 +77,4 @@ class RunConfig:
             else:
                 widths[field] = given
         return cls(episodes, max_steps, epsilon, seed, bool(slippery),
-                   widths["episode"], widths["step"], arch)
+                   widths["episode"], widths["step"], arch, agents)

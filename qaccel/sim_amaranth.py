@@ -46,9 +46,9 @@ from typing import NamedTuple
 from amaranth.sim import Simulator
 from tqdm import tqdm
 
-from gateware import TOPS
+from gateware import top_class
 
-from .record import decode
+from .record import by_agent, decode
 from .runconfig import RunConfig
 from .tiles import Tile
 
@@ -67,11 +67,11 @@ class TraceStep(NamedTuple):
     tile: Tile
 
 
-def build(image, episode_bits=8, step_bits=8, trace=True, dynamic=True, arch="thesis"):
+def build(image, episode_bits=8, step_bits=8, trace=True, dynamic=True, arch="thesis", agents=1):
     """The accelerator for ``image`` (a :class:`qaccel.pack.Image`), SRAMs initialised from it;
     ``dynamic=False`` leaves out the PRNG, epsilon-greedy and slip blocks; ``arch`` picks the top
     (:data:`gateware.TOPS`)."""
-    return TOPS[arch].from_image(image, episode_bits=episode_bits, step_bits=step_bits, trace=trace,
+    return top_class(arch, agents).from_image(image, episode_bits=episode_bits, step_bits=step_bits, trace=trace,
                                    dynamic=dynamic)
 
 
@@ -154,7 +154,7 @@ async def run_job(ctx, dut, start, run, ready=None, trace=None, progress=None):
 
     records = []
     stalls = 0
-    limit = run.episodes * run.max_steps + 8         # cycles a run may take without stalls
+    limit = 2 * run.episodes * run.max_steps + 32    # cycles a run may take without stalls
     edge = 0
     while True:
         edge += 1
@@ -168,17 +168,17 @@ async def run_job(ctx, dut, start, run, ready=None, trace=None, progress=None):
             cycles = edge
             break
         if valid and rdy:
-            records.append(decode(payload, dut.episode_bits, dut.step_bits))
+            records.append(decode(payload, dut.episode_bits, dut.step_bits, dut.AGENT_BITS))
             if progress is not None:
                 progress.update(1)
         if tv and tv[0]:
             trace.append(TraceStep(tv[1], tv[2], tv[3], tv[4], tv[5], Tile(tv[6])))
         if edge > limit + stalls:
             raise RuntimeError(f"amaranth simulation: no done after {edge} cycles "
-                               f"({len(records)} of {run.episodes} records)")
-    if len(records) != run.episodes:
+                               f"({len(records)} of {run.episodes * run.agents} records)")
+    if len(records) != run.episodes * run.agents:
         raise RuntimeError(f"amaranth simulation: {len(records)} records for {run.episodes} episodes")
-    return records, cycles
+    return by_agent(records), cycles
 
 
 def simulate_amaranth_jobs(jobs, vcd=None, progress=False, ready=None, traces=None, load_first=False,
@@ -198,10 +198,11 @@ def simulate_amaranth_jobs(jobs, vcd=None, progress=False, ready=None, traces=No
         raise ValueError(f"{len(traces)} trace lists for {len(jobs)} jobs")
     episode_bits = max(r.episode_bits for _, _, r in jobs)
     step_bits = max(r.step_bits for _, _, r in jobs)
-    archs = {r.arch for _, _, r in jobs}
+    archs = {(r.arch, r.agents) for _, _, r in jobs}
     if len(archs) != 1:
         raise ValueError(f"jobs for several architectures {sorted(archs)}: one design runs them all")
-    dut = build(jobs[0][0], episode_bits, step_bits, dynamic=dynamic, arch=archs.pop())
+    arch, agents = archs.pop()
+    dut = build(jobs[0][0], episode_bits, step_bits, trace=agents == 1, dynamic=dynamic, arch=arch, agents=agents)
     out = []
     bar = None
     if progress:

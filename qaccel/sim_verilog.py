@@ -11,7 +11,7 @@ import tempfile
 from pathlib import Path
 
 from .errors import UserError
-from .record import Record
+from .record import Record, by_agent
 from .synth import synthesize
 from .tools import require, run_tool
 from .verilog import TOP, build_top, timeout_cycles, write_verilog
@@ -28,10 +28,10 @@ def plusargs(start, run, ready_pct=100, ready_seed=1, load=False):
 
 
 def record_line(parts, line, where):
-    """The :class:`Record` of a testbench's ``RECORD episode last_tile steps reward`` line (``parts`` its
-    words); RuntimeError when the reward bit disagrees with the tile."""
+    """The :class:`Record` of a testbench's ``RECORD episode last_tile steps reward [agent]`` line
+    (``parts`` its words); RuntimeError when the reward bit disagrees with the tile."""
     ep, tile, steps, reward = (int(x) for x in parts[1:5])
-    rec = Record.of(ep, tile, steps)
+    rec = Record.of(ep, tile, steps, int(parts[5]) if len(parts) > 5 else 0)
     if rec.reward != reward:
         raise RuntimeError(f"{where}: record {line.strip()!r} has reward {reward} on tile {rec.last_tile.name}")
     return rec
@@ -47,10 +47,10 @@ def parse_output(text, run, where):
         elif parts[:1] == ["CYCLES"]:
             cycles = int(parts[1])
         elif parts[:1] == ["TIMEOUT"]:
-            raise RuntimeError(f"{where}: no done before the time-out ({len(records)} of {run.episodes} records)")
+            raise RuntimeError(f"{where}: no done before the time-out ({len(records)} of {run.episodes * run.agents} records)")
     if cycles is None:
         raise RuntimeError(f"{where}: the testbench did not finish:\n{text[-2000:]}")
-    return records, cycles
+    return by_agent(records), cycles
 
 
 def check_port_widths(netlist, run):

@@ -8,13 +8,14 @@ to done; None for the model).
 """
 
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from sw.model import run as model_run
 
 from .errors import UserError
 from .pack import pack
+from .prng import agent_seed
 from .record import as_dicts
 from .sim_amaranth import simulate_amaranth
 from .sim_verilog import gate_netlist, simulate_gate, simulate_iverilog
@@ -50,12 +51,19 @@ class SimResult:
     backend: str
 
     def as_json(self):
-        return {"episodes": as_dicts(self.records), "cycles": self.cycles, "backend": self.backend}
+        agents = any(r.agent for r in self.records)
+        return {"episodes": as_dicts(self.records, agent=agents), "cycles": self.cycles, "backend": self.backend}
 
 
 def run_model(grid, q, run):
-    """The reference model's records for ``run`` (a RunConfig)."""
-    return model_run(grid, q, run.episodes, run.max_steps, run.epsilon, run.seed, run.slippery)
+    """The reference model's records for ``run`` (a RunConfig); with two agents, agent 0's then
+    agent 1's, each a one-agent run with its seed (docs/spec.md section 4.3)."""
+    out = []
+    for agent in range(run.agents):
+        recs = model_run(grid, q, run.episodes, run.max_steps, run.epsilon, agent_seed(run.seed, agent),
+                         run.slippery)
+        out += [replace(r, agent=agent) for r in recs]
+    return out
 
 
 def simulate(backend, grid, q, run, image=None, **options):

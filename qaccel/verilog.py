@@ -23,7 +23,7 @@ from pathlib import Path
 
 from amaranth.back import verilog as amaranth_verilog
 
-from gateware import TOPS
+from gateware import top_class
 
 from .errors import UserError
 from .pack import write_image
@@ -45,8 +45,9 @@ def build_top(image, run, trace=False, dynamic=True):
     """The accelerator sized for ``image`` with the counter widths of ``run`` (a RunConfig);
     ``dynamic=False`` is the thesis's static greedy design (no PRNG, epsilon-greedy or slip);
     ``run.arch`` picks the top (docs/spec.md section 4.2)."""
-    return TOPS[run.arch].from_image(image, episode_bits=run.episode_bits, step_bits=run.step_bits,
-                                   trace=trace, dynamic=dynamic)
+    return top_class(run.arch, run.agents).from_image(image, episode_bits=run.episode_bits,
+                                                      step_bits=run.step_bits, trace=trace and run.agents == 1,
+                                                      dynamic=dynamic)
 
 
 def convert(top):
@@ -57,7 +58,9 @@ def convert(top):
 def testbench(image, run):
     """Verilog text of the testbench for the accelerator of ``image`` with ``run``'s counter widths."""
     mm = image.memmap
-    f = field_slices(run.episode_bits, run.step_bits)
+    agent_bits = 1 if run.agents == 2 else 0
+    f = field_slices(run.episode_bits, run.step_bits, agent_bits)
+    shown = ("episode", "last_tile", "steps", "reward") + (("agent",) if agent_bits else ())
     pw = sum(w for _, w in f.values())
 
     def sl(name):
@@ -146,7 +149,7 @@ module tb_qaccel;
         $finish;
       end
       if (results__valid && results__ready)
-        $display("RECORD %0d %0d %0d %0d", {sl('episode')}, {sl('last_tile')}, {sl('steps')}, {sl('reward')});
+        $display("RECORD{' %0d' * len(shown)}", {', '.join(sl(k) for k in shown)});
       if (cycle > timeout) begin
         $display("TIMEOUT");
         $finish;
@@ -182,7 +185,7 @@ def write_verilog(image, run, outdir, design=True):
 
 def timeout_cycles(run, ready_pct=100):
     """Cycles after which the testbench gives up: every step plus slack, stretched for a stalling consumer."""
-    base = run.episodes * run.max_steps + 16
+    base = 2 * run.episodes * run.max_steps + 16   # two agents: each steps every other cycle
     return base * (100 // max(1, ready_pct) + 1) if ready_pct < 100 else base
 
 

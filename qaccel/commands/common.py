@@ -54,6 +54,12 @@ def add_arch(p):
                         "(block-RAM reads, two stages; docs/spec.md section 4.2); default thesis")
 
 
+def add_agents(p):
+    p.add_argument("--agents", type=int_arg, default=1,
+                   help="agents interleaved on one datapath: 1, or 2 with --arch pipelined (docs/spec.md section "
+                        "4.3); default 1")
+
+
 def get_map(args):
     start = parse_start(args.start) if args.start else None
     return load_map(args.map, start)
@@ -65,4 +71,5 @@ def get_qtable(args, grid):
 
 def get_run(args):
     return RunConfig.make(args.episodes, args.max_steps, args.epsilon, args.seed, args.slippery,
-                          args.episode_bits, args.step_bits, getattr(args, "arch", "thesis"))
+                          args.episode_bits, args.step_bits, getattr(args, "arch", "thesis"),
+                          getattr(args, "agents", 1))

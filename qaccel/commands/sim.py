@@ -7,7 +7,7 @@ from ..errors import UserError
 from ..report_table import format_records
 from ..simulate import BACKENDS, first_difference, run_model, simulate
 from ..pack import pack, saturation_warning
-from .common import add_arch, add_map, add_qtable, add_run, get_map, get_qtable, get_run, int_arg
+from .common import add_agents, add_arch, add_map, add_qtable, add_run, get_map, get_qtable, get_run, int_arg
 
 HELP = "simulate a trained policy (model, amaranth, iverilog, gate or verilator backend)"
 
@@ -17,6 +17,7 @@ def add_arguments(p):
     add_qtable(p)
     add_run(p)
     add_arch(p)
+    add_agents(p)
     p.add_argument("--backend", choices=tuple(BACKENDS), default="model", help="default: model")
     p.add_argument("--json", action="store_true", help='print {"episodes": [...], "cycles": ..., "backend": ...}')
     p.add_argument("--vcd", metavar="FILE", help="write a waveform (amaranth backend)")

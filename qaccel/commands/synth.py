@@ -18,7 +18,7 @@ from ..runconfig import DEFAULT_COUNTER_BITS, RunConfig
 from ..synth import FPGA_DEVICES, synthesize
 from ..verilog import TOP, build_top
 from ..word import DEFAULT_VALUE_BITS
-from .common import add_arch, add_map, add_qtable, get_map, get_qtable, int_arg
+from .common import add_agents, add_arch, add_map, add_qtable, get_map, get_qtable, int_arg
 
 HELP = ("synthesise the accelerator for a map: cells, transistors, 180 nm area, timing, FPGA "
         "(build/NAME/report.json, report.md and metrics.json); --learn: the on-chip learner")
@@ -34,6 +34,7 @@ def add_arguments(p):
     p.add_argument("--fpga", choices=tuple(FPGA_DEVICES), help="also place and route for this FPGA")
     p.add_argument("--clock-ns", type=float, default=None, help="STA clock period in ns (Fmax does not depend on it)")
     add_arch(p)
+    add_agents(p)
     p.add_argument("--value-bits", type=int_arg, default=None, help=f"value width V (default {DEFAULT_VALUE_BITS})")
     p.add_argument("--episode-bits", type=int_arg, default=DEFAULT_COUNTER_BITS,
                    help=f"episode counter width (default {DEFAULT_COUNTER_BITS})")
@@ -120,7 +121,8 @@ def run(args):
             raise UserError(f"--actions {args.actions}: the Q-table {args.qtable} has {q.shape[1]} actions")
     else:
         q = np.zeros((grid.n_states, args.actions or 4))
-    widths = RunConfig.make(1, 1, episode_bits=args.episode_bits, step_bits=args.step_bits, arch=args.arch)
+    widths = RunConfig.make(1, 1, episode_bits=args.episode_bits, step_bits=args.step_bits, arch=args.arch,
+                            agents=args.agents)
     image = pack(grid, q, DEFAULT_VALUE_BITS if args.value_bits is None else args.value_bits)
     if saturation_warning(image):
         print(saturation_warning(image))

@@ -1,0 +1,125 @@
+# amaranth: UnusedElaboratable=no
+"""Two agents on one pipelined datapath (docs/spec.md section 4.3): every agent's records equal the model's
+run with its seed, and the cycle count is the documented one."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gateware import InterleavedAccelerator
+from qaccel.maps import parse_map, random_map
+from qaccel.pack import pack
+from qaccel.prng import AGENT_SEED_XOR, agent_seed
+from qaccel.record import Record
+from qaccel.runconfig import RunConfig
+from qaccel.sim_amaranth import simulate_amaranth
+from qaccel.simulate import run_model
+from qaccel.tiles import Tile
+from sw.model import run as model_run
+
+from conftest import q_for_actions, random_q
+from test_top import TABLE_3_1, _bench, _configure, cases
+
+
+def check(grid, q, episodes, max_steps, epsilon=0, seed=1, slippery=False, ready=None):
+    run = RunConfig.make(episodes, max_steps, epsilon, seed, slippery, arch="pipelined", agents=2)
+    records, cycles = simulate_amaranth(pack(grid, q), grid.start, run, ready=ready)
+    # Independent expectation: two one-agent model runs, seeded as docs/spec.md section 4.3 says.
+    want = []
+    for agent, s in enumerate((seed, (seed ^ 0x9E3779B9) or 0x9E3779B9)):
+        want += [Record(r.episode, r.last_tile, r.steps, r.reward, agent)
+                 for r in model_run(grid, q, episodes, max_steps, epsilon, s, slippery)]
+    assert records == want
+    n0 = sum(r.steps for r in want if r.agent == 0)
+    n1 = sum(r.steps for r in want if r.agent == 1)
+    if ready is None:
+        assert cycles == max(2 * n0 + 9, 2 * n1 + 10)
+    else:
+        assert cycles >= max(2 * n0 + 9, 2 * n1 + 10)
+    return records, cycles
+
+
+def test_agent_seeds():
+    assert agent_seed(5, 0) == 5 and agent_seed(5, 1) == 5 ^ 0x9E3779B9
+    assert agent_seed(AGENT_SEED_XOR, 1) == AGENT_SEED_XOR  # seed ^ C == 0 -> C, never 0
+
+
+@settings(max_examples=60, deadline=None)
+@given(cases())
+def test_two_agents_equal_the_model(case):
+    check(*case)
+
+
+@settings(max_examples=15, deadline=None)
+@given(cases(sizes=[(4, 4), (5, 7), (1, 7)]), st.floats(0.05, 0.9))
+def test_two_agents_random_stalls(case, p):
+    check(*case, ready=p)
+
+
+@pytest.mark.parametrize("n", [4, 8])
+@pytest.mark.parametrize("rows,cols", TABLE_3_1)
+def test_two_agents_table_3_1_sizes(rows, cols, n):
+    grid = random_map(rows, cols, np.random.default_rng(rows * 1000 + n))
+    check(grid, random_q(grid, n, rows + n), 3, 10 if rows == 32 else 60, epsilon=20000, seed=rows * 7 + n,
+          slippery=True)
+
+
+def test_agent_1_seed_that_would_be_zero():
+    grid = random_map(4, 4, np.random.default_rng(2))
+    check(grid, random_q(grid, 4, 2), 20, 30, epsilon=30000, seed=AGENT_SEED_XOR, slippery=True)
+
+
+@pytest.mark.parametrize("max_steps", [1, 2, 255])
+def test_two_agents_step_limit(max_steps):
+    grid = parse_map("TTTT\nSTTT\nTTTT\nTTTE")
+    records, _ = check(grid, q_for_actions(grid, 4, 0), 2, max_steps)
+    assert records == [Record(i, Tile.S, max_steps, 0, a) for a in (0, 1) for i in range(2)]
+
+
+def test_two_agents_every_step_ends_an_episode():
+    grid = parse_map("SE")
+    records, _ = check(grid, q_for_actions(grid, 4, 1), 255, 3, epsilon=40000, seed=9, slippery=True)
+    assert [r.episode for r in records] == list(range(255)) * 2
+
+
+def test_two_agents_model_of_the_tools_is_the_same():
+    """qaccel.simulate.run_model, which every backend comparison uses, agrees with the expectation above."""
+    grid = random_map(5, 7, np.random.default_rng(6))
+    q = random_q(grid, 8, 6)
+    run = RunConfig.make(7, 40, 9000, 77, True, arch="pipelined", agents=2)
+    assert run_model(grid, q, run) == check(grid, q, 7, 40, 9000, 77, True)[0]
+
+
+def test_two_agents_write_in_start_cycle_is_seen():
+    grid = parse_map("STE")
+    image = pack(grid, q_for_actions(grid, 4, 1))
+    dut = InterleavedAccelerator.from_image(image, trace=False)
+    run = RunConfig.make(1, 5, arch="pipelined", agents=2)
+    got = []
+
+    async def bench(ctx):
+        await _configure(ctx, dut, run, grid.start)
+        ctx.set(dut.results.ready, 1)
+        ctx.set(dut.env_wr.addr, image.memmap.address(0, 1))
+        ctx.set(dut.env_wr.data, int(Tile.O))
+        ctx.set(dut.env_wr.en, 1)
+        ctx.set(dut.start, 1)
+        await ctx.tick()
+        ctx.set(dut.start, 0)
+        ctx.set(dut.env_wr.en, 0)
+        for _ in range(40):
+            if ctx.get(dut.results.valid):
+                p = ctx.get(dut.results.payload)
+                got.append((p.agent, p.episode, p.last_tile, p.steps))
+            await ctx.tick()
+    _bench(dut, bench)
+    assert sorted(got) == [(0, 0, int(Tile.O), 1), (1, 0, int(Tile.O), 1)]
+
+
+def test_two_agents_need_the_pipelined_top():
+    from qaccel.errors import FieldError
+    with pytest.raises(FieldError, match="agents"):
+        RunConfig.make(1, 1, arch="thesis", agents=2)
+    with pytest.raises(FieldError, match="agents"):
+        RunConfig.make(1, 1, arch="pipelined", agents=3)
