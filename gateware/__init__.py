@@ -14,6 +14,7 @@ block                  thesis
 :class:`Slip`          slippery (stochastic) environment
 :class:`QAccelerator`  the top (Fig 3.13)
 :class:`PipelinedAccelerator` the same top with block-RAM reads, two stages
+:class:`InterleavedAccelerator` two agents interleaved on that datapath
 =====================  =====================================================
 
 The gateware imports only the contract modules of :mod:`qaccel`.

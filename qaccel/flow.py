@@ -130,6 +130,9 @@ def backends_check(grid, q, image, outdir, fpga, liberty, sim_episodes, max_step
                                                      "or slip (the thesis's static greedy design)")
     synth.pipelined_variant = pipelined_check(grid, q, image, outdir, fpga, liberty, runs["slippery"],
                                               model["slippery"], widths)
+    two = replace(runs["slippery"], arch="pipelined", agents=2)
+    synth.interleaved_variant = pipelined_check(grid, q, image, outdir, fpga, liberty, two,
+                                                run_model(grid, q, two), widths, agents=2)
     for label in [k for k in ("greedy", "slippery", "user") if k in runs]:
         say(f"gate-level netlist (OSU018 cells) vs model ({label}) ...")
         _, sim.gate[label] = compare("gate", grid, q, image, runs[label], model[label], netlist=synth.netlist,
@@ -137,22 +140,25 @@ def backends_check(grid, q, image, outdir, fpga, liberty, sim_episodes, max_step
     return sim, verilog, synth
 
 
-def pipelined_check(grid, q, image, outdir, fpga, liberty, run, want, widths):
-    """The pipelined top (docs/spec.md section 4.2): synthesised like the thesis top (ASIC and FPGA,
-    its memories in block RAM where the device has it) and run on the Icarus, Verilator and
-    gate-level backends against the model's records ``want`` of ``run``. Returns its
-    :class:`~qaccel.synth.VariantSummary` with ``backends`` filled."""
-    say("the pipelined top (docs/spec.md 4.2): synthesis" + (f", {', '.join(fpga)}" if fpga else "") + " ...")
-    arch = replace(widths, arch="pipelined")
-    rep = synthesize(build_top(image, arch), TOP, outdir / "synth_pipelined", liberty=liberty, fpga=fpga)
+def pipelined_check(grid, q, image, outdir, fpga, liberty, run, want, widths, agents=1):
+    """The pipelined top (docs/spec.md section 4.2; with ``agents`` 2 the interleaved one, section
+    4.3): synthesised like the thesis top (ASIC and FPGA, its memories in block RAM where the
+    device has it) and run on the Icarus, Verilator and gate-level backends against the model's
+    records ``want`` of ``run``. Returns its :class:`~qaccel.synth.VariantSummary` with ``backends``."""
+    name = "pipelined" if agents == 1 else "interleaved"
+    say(f"the {name} top: synthesis" + (f", {', '.join(fpga)}" if fpga else "") + " ...")
+    design = replace(widths, arch="pipelined", agents=agents)
+    rep = synthesize(build_top(image, design), TOP, outdir / f"synth_{name}", liberty=liberty, fpga=fpga)
     variant = VariantSummary.of(rep, "PipelinedAccelerator (--arch pipelined): block-RAM reads at the next "
-                                     "position, two-stage step (docs/spec.md section 4.2)")
-    prun = replace(run, arch="pipelined")
+                                     "position, two-stage step (docs/spec.md section 4.2)" if agents == 1 else
+                                "InterleavedAccelerator (--arch pipelined --agents 2): two agents, a step "
+                                "every second cycle each (docs/spec.md section 4.3)")
+    prun = replace(run, arch="pipelined", agents=agents)
     for backend in ("iverilog", "verilator", "gate"):
-        say(f"the pipelined top on the {backend} backend vs model (slippery) ...")
+        say(f"the {name} top on the {backend} backend vs model (slippery) ...")
         options = {"netlist": rep.netlist} if backend == "gate" else {}
         _, variant.backends[backend] = compare(backend, grid, q, image, prun, want,
-                                               workdir=outdir / "pipelined" / backend, **options)
+                                               workdir=outdir / name / backend, **options)
     return variant
 
 
@@ -217,15 +223,17 @@ def flow_metrics(rep):
     if st is not None:
         m["qaccel__static__instance__area"] = st.total_um2
         m["qaccel__static__fmax__mhz"] = st.fmax_mhz
-    pv = rep.synthesis.pipelined_variant
-    if pv is not None:
-        m["qaccel__pipelined__instance__area"] = pv.total_um2
-        m["qaccel__pipelined__fmax__mhz"] = pv.fmax_mhz
-        m["qaccel__pipelined__equal_to_model"] = all(r.equal_to_model for r in pv.backends.values())
+    for name, pv in (("pipelined", rep.synthesis.pipelined_variant),
+                     ("interleaved", rep.synthesis.interleaved_variant)):
+        if pv is None:
+            continue
+        m[f"qaccel__{name}__instance__area"] = pv.total_um2
+        m[f"qaccel__{name}__fmax__mhz"] = pv.fmax_mhz
+        m[f"qaccel__{name}__equal_to_model"] = all(r.equal_to_model for r in pv.backends.values())
         for p in pv.fpga:
             d = p["device"].replace("-", "_")
-            m[f"qaccel__pipelined__{d}__fmax__mhz"] = p["fmax_mhz"]
-            m[f"qaccel__pipelined__{d}__bram__count"] = p["brams"]
+            m[f"qaccel__{name}__{d}__fmax__mhz"] = p["fmax_mhz"]
+            m[f"qaccel__{name}__{d}__bram__count"] = p["brams"]
     if rep.qtable.source == "trained":
         m["qaccel__train__seconds"] = rep.qtable.seconds
     if rep.thesis is not None:

@@ -33,6 +33,8 @@ def _fpga_rows():
         rows[f"qaccel__pipelined__{d}__fmax__mhz"] = ("MHz", f"{device}: nextpnr's Fmax of the pipelined top "
                                                              "(flow)")
         rows[f"qaccel__pipelined__{d}__bram__count"] = ("count", f"{device}: block RAMs of the pipelined top (flow)")
+        rows[f"qaccel__interleaved__{d}__fmax__mhz"] = ("MHz", f"{device}: nextpnr's Fmax of the two-agent top (flow)")
+        rows[f"qaccel__interleaved__{d}__bram__count"] = ("count", f"{device}: block RAMs of the two-agent top (flow)")
     return rows
 
 
@@ -79,6 +81,10 @@ METRICS = {
     "qaccel__pipelined__fmax__mhz": ("MHz", "OpenSTA Fmax of the pipelined top"),
     "qaccel__pipelined__equal_to_model": ("bool", "the pipelined top equals the model on Icarus, Verilator "
                                                    "and the gate-level netlist (slippery run)"),
+    "qaccel__interleaved__instance__area": ("um^2", "OSU018 cell area of the two-agent top (docs/spec.md 4.3)"),
+    "qaccel__interleaved__fmax__mhz": ("MHz", "OpenSTA Fmax of the two-agent top"),
+    "qaccel__interleaved__equal_to_model": ("bool", "the two-agent top equals the model (both agents) on Icarus, "
+                                                     "Verilator and the gate-level netlist (slippery run)"),
     "qaccel__train__seconds": ("s", "wall time of training the Q-table (absent when a table was given)"),
     "qaccel__flow__seconds": ("s", "wall time of the whole flow"),
     # on-chip learning (qaccel synth --learn: the first; qaccel flow on thesis4x4: all)

@@ -13,6 +13,7 @@ import json
 from dataclasses import asdict, dataclass, is_dataclass
 from pathlib import Path
 
+from .arch_report import architectures_section
 from . import thesis
 from .learn_report import (DynamicEnvironment, OnChipLearning, dynamic_markdown, learning_markdown,
                            summary_lines)
@@ -183,10 +184,11 @@ class FlowReport:
             ss = self.thesis.slippery_success
             if not ss.hardware_equals_model:
                 out.append((f"{ss.backend} backend, thesis Fig 3.9 {ss.episodes} slippery episodes", ss.difference))
-        pv = self.synthesis.pipelined_variant
-        if pv is not None:
-            out += [(f"pipelined top, {b} backend, slippery run", r.difference) for b, r in pv.backends.items()
-                    if not r.equal_to_model]
+        for name, pv in (("pipelined", self.synthesis.pipelined_variant),
+                         ("interleaved", self.synthesis.interleaved_variant)):
+            if pv is not None:
+                out += [(f"{name} top, {b} backend, slippery run", r.difference) for b, r in pv.backends.items()
+                        if not r.equal_to_model]
         return out + learning_differences(self.learning, self.dynamic)
 
     @property
@@ -235,36 +237,7 @@ def _area_section(syn):
                 f"{_fmt(st.fmax_mhz, 1)} MHz (critical path `{st.critical_path}`); with them "
                 f"{asic.total_um2:,.0f} µm² (+{extra:,.0f} µm², +{100 * extra / st.total_um2:.0f}%) "
                 f"and {_fmt(syn.timing.fmax_mhz, 1)} MHz.", ""]
-    return out + _pipelined_section(syn)
-
-
-def _pipelined_section(syn):
-    pv = syn.pipelined_variant
-    if pv is None:
-        return []
-    out = ["## Two architectures: the thesis's and the pipelined top", "",
-           "The same accelerator, ports and records with the step spread over two pipeline stages and both "
-           "memories read synchronously at the next position, as block RAM is (docs/spec.md section 4.2, "
-           "`--arch pipelined`; `cycles` = steps + 5 instead of steps + 2, still one step per cycle). "
-           "FPGA: nextpnr with its clock goal as constraint (`--freq`).", "",
-           "| | thesis top | pipelined top |", "|---|---|---|",
-           f"| OSU018 cell area µm² | {syn.asic.total_um2:,.0f} | {pv.total_um2:,.0f} |",
-           f"| OSU018 Fmax MHz (OpenSTA) | {_fmt(syn.timing.fmax_mhz, 1)} | {_fmt(pv.fmax_mhz, 1)} |",
-           f"| critical path | `{syn.timing.critical_path}` | `{pv.critical_path}` |"]
-    thesis_fpga = {f.device: f for f in syn.fpga}
-    for p in pv.fpga:
-        t = thesis_fpga.get(p["device"])
-        mem = ", ".join(f"{k}: {v}" for k, v in sorted(p["memories"].items()))
-        tmem = ", ".join(f"{m.memory.rsplit('.', 2)[-2]}: {m.mapped_to}" for m in t.memories) if t else "-"
-        out += [f"| {p['device']} LUTs / FFs / block RAMs | "
-                + (f"{t.luts_design} / {t.ffs_design} / {t.brams}" if t else "-")
-                + f" | {p['luts']} / {p['ffs']} / {p['brams']} |",
-                f"| {p['device']} Fmax MHz (goal {p['target_mhz']:g}) | {_fmt(t.fmax_mhz, 1) if t else '-'} | "
-                f"{_fmt(p['fmax_mhz'], 1)} |",
-                f"| {p['device']} memories | {tmem} | {mem} |"]
-    runs = ", ".join(f"{b}: {'equal' if r.equal_to_model else 'NOT equal'} ({r.episodes} episodes, "
-                     f"{r.cycles} cycles for {r.steps} steps)" for b, r in pv.backends.items())
-    return out + ["", f"The pipelined top against the model on the slippery run: {runs}.", ""]
+    return out + architectures_section(syn)
 
 
 def _timing_section(timing):
@@ -442,11 +415,13 @@ def summary(rep, outdir):
                      f"Fmax without them {_fmt(st.fmax_mhz, 1)} MHz")
     for f in syn.fpga:
         lines.append(f"  {f.device}: {f.luts_design} LUTs, {f.ffs_design} FFs, Fmax {_fmt(f.fmax_mhz, 1)} MHz")
-    pv = syn.pipelined_variant
-    if pv is not None:
+    for name, pv in (("pipelined top (--arch pipelined)", syn.pipelined_variant),
+                     ("two agents (--arch pipelined --agents 2)", syn.interleaved_variant)):
+        if pv is None:
+            continue
         fp = "; ".join(f"{p['device']} {_fmt(p['fmax_mhz'], 1)} MHz, {p['brams']} block RAMs" for p in pv.fpga)
         ok = all(r.equal_to_model for r in pv.backends.values())
-        lines.append(f"  pipelined top (--arch pipelined): Fmax {_fmt(pv.fmax_mhz, 1)} MHz"
+        lines.append(f"  {name}: Fmax {_fmt(pv.fmax_mhz, 1)} MHz"
                      + (f"; {fp}" if fp else "") + f"; {'equal to' if ok else 'DIFFERS from'} the model on "
                      f"{', '.join(pv.backends)}")
     lines += summary_lines(rep.learning, rep.dynamic)

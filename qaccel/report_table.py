@@ -5,10 +5,12 @@ TILE_NAMES = {"S": "Start (S)", "T": "Tile (T)", "O": "Obstacle (O)", "E": "End 
 
 def format_records(records, limit=None):
     """The records as a Table 3.2-style text table (at most ``limit`` rows) and a summary line."""
-    lines = [f"{'Episode No.':<12}{'Last tile':<15}{'No. of steps':<14}Reward"]
+    agents = any(r.agent for r in records)          # a two-agent run (docs/spec.md section 4.3)
+    lines = [("Agent  " if agents else "") + f"{'Episode No.':<12}{'Last tile':<15}{'No. of steps':<14}Reward"]
     shown = records if limit is None else records[:limit]
     for r in shown:
-        lines.append(f"{r.episode:<12}{TILE_NAMES[r.last_tile.name]:<15}{r.steps:<14}{r.reward}")
+        lines.append((f"{r.agent:<7}" if agents else "")
+                     + f"{r.episode:<12}{TILE_NAMES[r.last_tile.name]:<15}{r.steps:<14}{r.reward}")
     if len(shown) < len(records):
         lines.append(f"... {len(records) - len(shown)} more episodes")
     lines.append(summary(records))

@@ -39,11 +39,14 @@ from .memmap import MemMap
 from .metrics import metrics_from_learner_synth, metrics_from_synth, write_metrics
 from .pack import env_words, pack
 from .errors import UserError
-from .runconfig import ARCHS, RunConfig
+from .runconfig import RunConfig
 from .simulate import BackendMismatch, first_difference, run_model, simulate
 from .synth import FAST_GENERIC_ABC_SCRIPT, read_liberty, synthesize
 from .tools import require
 from .verilog import TOP, build_top
+
+#: The tops the sweep synthesises: (arch, agents) -- docs/spec.md sections 4.2 and 4.3.
+SWEPT_TOPS = (("thesis", 1), ("pipelined", 1), ("pipelined", 2))
 
 #: Thesis Table 3.1: (rows, cols, actions).
 TABLE_3_1 = [(side, side, n) for side in (4, 8, 16, 32) for n in (4, 8)]
@@ -99,6 +102,7 @@ class SweepRow:
     learner: "SweepLearner | None" = None
     arch: str = "thesis"
     devices: list = field(default_factory=list)   # a SweepFpga per FPGA device (``fpga`` is the first)
+    agents: int = 1                               # docs/spec.md section 4.3; steps per cycle stay 1
 
 
 @dataclass
@@ -200,7 +204,7 @@ def _fpga_build(image, run, outdir, device):
 
 
 def sweep_point(rows, cols, n_actions, outdir, fpga=None, liberty=None, seed=1, learner=False,
-                ff_bits=LEARNER_FF_BITS, layout=False, arch="thesis"):
+                ff_bits=LEARNER_FF_BITS, layout=False, arch="thesis", agents=1):
     """Check one configuration under Icarus and synthesise it; return its :class:`SweepRow`
     (and write its ``metrics.json`` beside ``synth/``). ``learner`` also synthesises the on-chip
     learner of that size into ``synth_learn/`` (:func:`sweep_learner`); ``layout`` also places, routes and
@@ -210,10 +214,10 @@ def sweep_point(rows, cols, n_actions, outdir, fpga=None, liberty=None, seed=1, 
     grid = random_map(rows, cols, rng)
     q = rng.normal(size=(grid.n_states, n_actions))
     image = pack(grid, q)
-    run = RunConfig.make(20, 100, epsilon=3000, seed=seed, slippery=True, arch=arch)
+    run = RunConfig.make(20, 100, epsilon=3000, seed=seed, slippery=True, arch=arch, agents=agents)
     check = simulate("iverilog", grid, q, run, image=image, workdir=outdir / "iverilog")
     diff = first_difference(check.records, run_model(grid, q, run))
-    design = RunConfig.make(1, 1, arch=arch)
+    design = RunConfig.make(1, 1, arch=arch, agents=agents)
     rep = synthesize(build_top(image, design), TOP, outdir / "synth", liberty=liberty)
     devices = [_fpga_build(image, design, outdir / f"synth_{d}", d) for d in
                ([fpga] if isinstance(fpga, str) else list(fpga or ()))]
@@ -237,7 +241,7 @@ def sweep_point(rows, cols, n_actions, outdir, fpga=None, liberty=None, seed=1, 
                     critical_path=timing.critical_path, verilog_equals_model=diff is None, difference=diff,
                     fpga=devices[0] if devices else None,
                     learner=sweep_learner(grid, n_actions, outdir / "synth_learn", liberty, ff_bits) if learner
-                    else None, arch=arch, devices=devices)
+                    else None, arch=arch, devices=devices, agents=agents)
 
 
 def _num(x, fmt, scale=1.0):
@@ -263,7 +267,8 @@ def table_md(rows):
                 cells += f" n/f ({d.luts}/{d.ffs} before P&R) | - |"
             else:
                 cells += f" {d.luts}/{d.ffs}/{d.brams} | {_num(d.fmax_mhz, '.1f')} |"
-        lines.append(f"| {r.states} | {r.rows}x{r.cols} | {r.actions} | {r.arch} | {r.area_mm2:.4f} | {r.cells} | "
+        top = r.arch + ("" if r.agents == 1 else f" x{r.agents}")
+        lines.append(f"| {r.states} | {r.rows}x{r.cols} | {r.actions} | {top} | {r.area_mm2:.4f} | {r.cells} | "
                      f"{r.flip_flops} | {_num(r.fmax_mhz, '.1f')} | {_num(r.steps_per_second, '.0f', 1e6)} |"
                      f"{cells} {'yes' if r.verilog_equals_model else 'NO'} |")
     return "\n".join(lines)
@@ -325,7 +330,7 @@ def plot(rows, path):
 
 
 def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), liberty=None, learner=False,
-              ff_bits=LEARNER_FF_BITS, layout=False, archs=ARCHS):
+              ff_bits=LEARNER_FF_BITS, layout=False, tops=SWEPT_TOPS):
     """Run :func:`sweep_point` for each ``(rows, cols, actions)``; write sweep.json/.md/.png; return the
     table's text. ``learner`` adds each configuration's on-chip learner (a second table; minutes per
     configuration). Raises :class:`~qaccel.simulate.BackendMismatch` after writing them if a
@@ -333,11 +338,12 @@ def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), libert
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     rows = []
-    points = [(r, c, n, arch) for r, c, n in configs for arch in archs]
-    for r, c, n, arch in tqdm(points, desc="sweep", unit="config"):
-        name = f"{r}x{c}_{n}" + ("" if arch == "thesis" else f"_{arch}")
+    points = [(r, c, n, arch, agents) for r, c, n in configs for arch, agents in tops]
+    for r, c, n, arch, agents in tqdm(points, desc="sweep", unit="config"):
+        name = f"{r}x{c}_{n}" + ("" if arch == "thesis" else f"_{arch}") + ("" if agents == 1 else f"_x{agents}")
         rows.append(sweep_point(r, c, n, outdir / name, tuple(fpga), liberty,
-                                learner=learner and arch == "thesis", ff_bits=ff_bits, layout=layout, arch=arch))
+                                learner=learner and arch == "thesis", ff_bits=ff_bits, layout=layout, arch=arch,
+                                agents=agents))
         # partial results survive
         (outdir / "sweep.json").write_text(json.dumps([asdict(x) for x in rows], indent=1) + "\n")
     md = table_md(rows)
@@ -350,7 +356,8 @@ def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), libert
                                      "Fmax. Two tops (docs/spec.md section 4.2): `thesis` (asynchronous memory reads, "
                                      "one-cycle step) and `pipelined` (block-RAM reads, two stages). FPGA: nextpnr "
                                      "with the clock goal as --freq (iCE40 62.5 MHz, ECP5 150 MHz); n/f: does not "
-                                     "fit the device. "
+                                     "fit the device. `x2`: two agents interleaved (section 4.3), each a step every second cycle, "
+                                     "together still one step per cycle. "
                                      "Each row's generated Verilog was run under Icarus and compared with the "
                                      "model (last column).\n"
                                      + ("\n## The on-chip learner\n\n" + learners + "\n" if learners else ""))

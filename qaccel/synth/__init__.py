@@ -120,6 +120,7 @@ class SynthReport:
     outdir: str
     static_variant: VariantSummary | None = None
     pipelined_variant: VariantSummary | None = None
+    interleaved_variant: VariantSummary | None = None
 
     @property
     def netlist(self):

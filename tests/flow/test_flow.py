@@ -62,6 +62,10 @@ def test_flow_thesis_case_end_to_end(tmp_path, capsys):
         assert r["cycles"] == r["steps"] + 5
     assert pv["fpga"][0]["memories"] == {"env_sram": "$__ICE40_RAM4K_", "action_sram": "$__ICE40_RAM4K_"}
     assert pv["fpga"][0]["brams"] == 2 and pv["fmax_mhz"] > 0
+    iv = rep["synthesis"]["interleaved_variant"]     # docs/spec.md 4.3: both agents on three backends
+    for r in iv["backends"].values():
+        assert r["equal_to_model"] is True and r["steps"] > pv["backends"]["iverilog"]["steps"]
+    assert iv["fpga"][0]["brams"] == 2
     ss = rep["thesis"]["slippery_success"]
     assert ss["episodes"] == 10000 and ss["hardware_equals_model"] is True
     assert ss["hardware"] == ss["model"]  # computed from the hardware's and the model's records
@@ -88,13 +92,14 @@ def test_flow_thesis_case_end_to_end(tmp_path, capsys):
     assert metrics["fpga__ice40_up5k__lut__count"] == rep["synthesis"]["fpga"][0]["luts_design"]
     assert metrics["qaccel__pipelined__fmax__mhz"] == pv["fmax_mhz"]
     assert metrics["qaccel__pipelined__ice40_up5k__bram__count"] == 2
-    assert "## Two architectures" in md
+    assert "## Three tops" in md and "two agents (pipelined x2)" in md
+    assert metrics["qaccel__interleaved__equal_to_model"] == 1
     assert set(metrics["units"]) == set(metrics) - {"units"}
 
 
 def test_sweep_writes_table_and_plot(tmp_path):
     from qaccel.sweep import run_sweep
-    text = run_sweep(tmp_path, configs=[(2, 2, 4), (3, 3, 8)], fpga=("ice40-up5k",), archs=("thesis",))
+    text = run_sweep(tmp_path, configs=[(2, 2, 4), (3, 3, 8)], fpga=("ice40-up5k",), tops=(("thesis", 1),))
     rows = json.loads((tmp_path / "sweep.json").read_text())
     assert [(r["states"], r["actions"]) for r in rows] == [(4, 4), (9, 8)]
     assert [d["device"] for d in rows[0]["devices"]] == ["ice40-up5k"] and rows[0]["devices"][0]["fits"]
@@ -112,10 +117,11 @@ def test_sweep_both_tops_and_block_ram(tmp_path):
     from qaccel.sweep import run_sweep
     text = run_sweep(tmp_path, configs=[(4, 4, 4)], fpga=("ice40-up5k",))
     rows = json.loads((tmp_path / "sweep.json").read_text())
-    assert [r["arch"] for r in rows] == ["thesis", "pipelined"]
+    assert [(r["arch"], r["agents"]) for r in rows] == [("thesis", 1), ("pipelined", 1), ("pipelined", 2)]
     assert all(r["verilog_equals_model"] for r in rows)
-    thesis, pipelined = (r["devices"][0] for r in rows)
-    assert thesis["brams"] == 0 and pipelined["brams"] == 2 and pipelined["fmax_mhz"] > 0
+    thesis, pipelined, two = (r["devices"][0] for r in rows)
+    assert thesis["brams"] == 0 and pipelined["brams"] == 2 and pipelined["fmax_mhz"] > 0 and two["brams"] == 2
+    assert "| 16 | 4x4 | 4 | pipelined x2 |" in text
     metrics = json.loads((tmp_path / "4x4_4_pipelined" / "metrics.json").read_text())
     assert metrics["fpga__ice40_up5k__bram__count"] == 2
     assert "| 16 | 4x4 | 4 | pipelined |" in text
@@ -181,8 +187,8 @@ def test_flow_reports_a_disagreeing_backend(tmp_path, capsys, monkeypatch, thesi
     assert "iverilog backend, greedy run: record 1 differs" in md
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["qaccel__backends__equal_to_model"] == 0
-    # three runs of the thesis top, and the pipelined top's slippery run on the same Icarus backend
-    assert metrics["qaccel__backend_runs__mismatch__count"] == 4
+    # three runs of the thesis top, and the slippery runs of the pipelined and the two-agent top on Icarus
+    assert metrics["qaccel__backend_runs__mismatch__count"] == 5
     pv = rep["synthesis"]["pipelined_variant"]["backends"]
     assert pv["iverilog"]["equal_to_model"] is False and pv["verilator"]["equal_to_model"] is True
     assert "pipelined top, iverilog backend, slippery run: record 1 differs" in md
@@ -193,7 +199,7 @@ def test_sweep_reports_a_disagreeing_verilog(tmp_path, monkeypatch):
     from qaccel.sweep import run_sweep
     monkeypatch.setitem(BACKENDS, "iverilog", corrupt_second_record(BACKENDS["iverilog"]))
     with pytest.raises(BackendMismatch, match="record 1 differs"):
-        run_sweep(tmp_path, configs=[(2, 2, 4)], fpga=(), archs=("thesis",))
+        run_sweep(tmp_path, configs=[(2, 2, 4)], fpga=(), tops=(("thesis", 1),))
     [row] = json.loads((tmp_path / "sweep.json").read_text())
     assert row["verilog_equals_model"] is False and row["difference"].startswith("record 1 differs")
     assert "| 4 | 2x2 | 4 | thesis |" in (tmp_path / "sweep.md").read_text() and "| NO |" in (tmp_path / "sweep.md").read_text()
@@ -206,7 +212,7 @@ def test_sweep_learner_rows_flip_flops_and_macro(tmp_path, monkeypatch):
     from qaccel import sweep
     monkeypatch.setattr(sweep, "LEARNER_Q_BITS", 4)
     text = sweep.run_sweep(tmp_path, configs=[(2, 2, 4), (3, 3, 4)], fpga=(), learner=True, ff_bits=100,
-                           archs=("thesis",))
+                           tops=(("thesis", 1),))
     small, big = (r["learner"] for r in json.loads((tmp_path / "sweep.json").read_text()))
     assert small["q_memory"] == "flip-flops" and small["q_memory_bits"] == 4 * 4 * 4
     rep = json.loads((tmp_path / "2x2_4" / "synth_learn" / "synth.json").read_text())

@@ -107,3 +107,26 @@ def test_pipelined_iverilog_constant_inputs_from_power_up(tmp_path, action):
     want = model(grid, q, 3, 7)
     records, _ = simulate_iverilog(pack(grid, q), grid.start, _run(3, 7), workdir=tmp_path)
     assert records == want
+
+
+@pytest.mark.parametrize("rows,cols,n_actions", [(4, 4, 4), (32, 32, 8)])
+def test_two_agents_lint_clean(tmp_path, rows, cols, n_actions):
+    grid, q = case(rows, cols, n_actions, 1)
+    paths = write_verilog(pack(grid, q), RunConfig.make(1, 1, arch=ARCH, agents=2), tmp_path)
+    p = subprocess.run(lint_argv(paths["top"]), capture_output=True, text=True, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+
+
+@pytest.mark.parametrize("backend", ["iverilog", "verilator"])
+def test_two_agents_stalling_consumer(tmp_path, backend):
+    """Both agents under a consumer ready 40% of the time: per agent, the model's records."""
+    from qaccel.simulate import run_model
+    grid, q = case(5, 7, 8, 9)
+    run = RunConfig.make(60, 40, epsilon=20000, seed=4, slippery=True, arch=ARCH, agents=2)
+    sim = simulate_iverilog if backend == "iverilog" else simulate_verilator
+    kwargs = {} if backend == "iverilog" else {"cache": tmp_path / "cache"}
+    records, cycles = sim(pack(grid, q), grid.start, run, workdir=tmp_path, ready_pct=40, **kwargs)
+    want = run_model(grid, q, run)
+    assert records == want and {r.agent for r in records} == {0, 1}
+    n0, n1 = (sum(r.steps for r in want if r.agent == a) for a in (0, 1))
+    assert cycles > max(2 * n0 + 9, 2 * n1 + 10)
