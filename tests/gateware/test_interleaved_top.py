@@ -19,7 +19,8 @@ from qaccel.tiles import Tile
 from sw.model import run as model_run
 
 from conftest import q_for_actions, random_q
-from test_top import TABLE_3_1, _bench, _configure, cases
+from test_pipelined_top import records_after_a_write_in_the_start_cycle
+from test_top import TABLE_3_1, cases
 
 
 def check(grid, q, episodes, max_steps, epsilon=0, seed=1, slippery=False, ready=None):
@@ -93,27 +94,8 @@ def test_two_agents_model_of_the_tools_is_the_same():
 
 def test_two_agents_write_in_start_cycle_is_seen():
     grid = parse_map("STE")
-    image = pack(grid, q_for_actions(grid, 4, 1))
-    dut = InterleavedAccelerator.from_image(image, trace=False)
-    run = RunConfig.make(1, 5, arch="pipelined", agents=2)
-    got = []
-
-    async def bench(ctx):
-        await _configure(ctx, dut, run, grid.start)
-        ctx.set(dut.results.ready, 1)
-        ctx.set(dut.env_wr.addr, image.memmap.address(0, 1))
-        ctx.set(dut.env_wr.data, int(Tile.O))
-        ctx.set(dut.env_wr.en, 1)
-        ctx.set(dut.start, 1)
-        await ctx.tick()
-        ctx.set(dut.start, 0)
-        ctx.set(dut.env_wr.en, 0)
-        for _ in range(40):
-            if ctx.get(dut.results.valid):
-                p = ctx.get(dut.results.payload)
-                got.append((p.agent, p.episode, p.last_tile, p.steps))
-            await ctx.tick()
-    _bench(dut, bench)
+    dut = InterleavedAccelerator.from_image(pack(grid, q_for_actions(grid, 4, 1)), trace=False)
+    got = records_after_a_write_in_the_start_cycle(dut, RunConfig.make(1, 5, arch="pipelined", agents=2))
     assert sorted(got) == [(0, 0, int(Tile.O), 1), (1, 0, int(Tile.O), 1)]
 
 

@@ -79,32 +79,34 @@ def test_pipelined_jobs_reload_between_runs():
     assert [r for r, _ in results] == wants
 
 
-def test_pipelined_write_in_start_cycle_is_seen_by_first_step():
-    """docs/spec.md section 6.1: a write in the cycle of an accepted start is stored and seen by the
-    run's first step -- the pipelined top reads the start cell only in the cycle after."""
-    grid = parse_map("STE")
-    q = q_for_actions(grid, 4, 1)                      # right: T then E
-    image = pack(grid, q)
-    dut = PipelinedAccelerator.from_image(image)
-    run = RunConfig.make(1, 5, arch=ARCH)
-    mm = image.memmap
+def records_after_a_write_in_the_start_cycle(dut, run, cycles=40):
+    """Run ``dut`` (built for map STE, policy right) with a write of O into cell (0, 1) in the
+    cycle of the start; return the records ``(agent, episode, last_tile, steps)`` it streams."""
     got = []
 
     async def bench(ctx):
-        await _configure(ctx, dut, run, grid.start)
+        await _configure(ctx, dut, run, (0, 0))
         ctx.set(dut.results.ready, 1)
-        ctx.set(dut.env_wr.addr, mm.address(0, 1))
+        ctx.set(dut.env_wr.addr, dut.memmap.address(0, 1))
         ctx.set(dut.env_wr.data, int(Tile.O))
         ctx.set(dut.env_wr.en, 1)
         ctx.set(dut.start, 1)
         await ctx.tick()
         ctx.set(dut.start, 0)
         ctx.set(dut.env_wr.en, 0)
-        for _ in range(10):
+        for _ in range(cycles):
             if ctx.get(dut.results.valid):
                 p = ctx.get(dut.results.payload)
-                got.append((p.episode, p.last_tile, p.steps, p.reward))
-                break
+                got.append((getattr(p, "agent", 0), p.episode, p.last_tile, p.steps))
             await ctx.tick()
     _bench(dut, bench)
-    assert got == [(0, int(Tile.O), 1, 0)]
+    return got
+
+
+def test_pipelined_write_in_start_cycle_is_seen_by_first_step():
+    """docs/spec.md section 6.1: a write in the cycle of an accepted start is stored and seen by the
+    run's first step -- the pipelined top reads the start cell only in the cycle after."""
+    grid = parse_map("STE")
+    dut = PipelinedAccelerator.from_image(pack(grid, q_for_actions(grid, 4, 1)))   # right: T then E
+    assert records_after_a_write_in_the_start_cycle(dut, RunConfig.make(1, 5, arch=ARCH)) == \
+        [(0, 0, int(Tile.O), 1)]
