@@ -109,8 +109,7 @@ class InterleavedAccelerator(QAccelerator):
         p_ends, p_goal = Signal(), Signal()
         p_tile = Signal(TILE_BITS)
         p_exec = Signal(abits)                            # executed action of a move from the position
-        # its target, half selected already: the targets of actions 2i and 2i + 1 chosen by p_exec[0]
-        p_pairs = [Signal(mm.addr_bits, name=f"p_pair_{i}") for i in range(n // 2)]
+        p_targets = [Signal(mm.addr_bits, name=f"p_target_{c}") for c in range(n)]   # each action's
         # the next draw, decoded: explore, the slip draw (0 when not slippery), the random action and
         # the start cell's action, both slipped by it
         p_explore, p_k, p_rand, p_start = Signal(), Signal(2), Signal(abits), Signal(abits)
@@ -141,7 +140,7 @@ class InterleavedAccelerator(QAccelerator):
         # --- stage B: the move, the record, the updates --------------------------------------------
         stall = Signal()
         m.d.comb += stall.eq(p_ends & results.valid & ~results.ready)
-        from_pos = select(p_exec[1:], p_pairs)
+        from_pos = select(p_exec, p_targets)
         restart = p_ends | (sb.phase == PRIME) | (sb.phase == WAIT) | (sb.phase == WAIT0)
         nxt = Signal(mm.addr_bits)
         m.d.comb += nxt.eq(Mux(restart, sb.start_next, from_pos))
@@ -187,9 +186,8 @@ class InterleavedAccelerator(QAccelerator):
                          p_d_explore.eq(pol.explore), p_d_k.eq(slip.k), p_d_rand.eq(upcoming[16:16 + abits]),
                          p_limit.eq((sa.steps + 2)[:self.step_bits] == cfg_max_steps),
                          p_last.eq((sa.episode + 2)[:self.episode_bits] == cfg_episodes)]
-            targets = [Cat(Mux(cu.bump, sa.b, cu.tb), Mux(cu.bump, sa.a, cu.ta)) for cu in coords]
-            for i, pair in enumerate(p_pairs):
-                m.d.sync += pair.eq(Mux(exec_a[0], targets[2 * i + 1], targets[2 * i]))
+            for target, cu in zip(p_targets, coords):
+                m.d.sync += target.eq(Cat(Mux(cu.bump, sa.b, cu.tb), Mux(cu.bump, sa.a, cu.ta)))
             with m.If(sa.phase == FRESH):                # its word is the start cell's
                 m.d.sync += start_action.eq(act.action)
             with m.If(sa.phase == PRIME):
