@@ -32,13 +32,7 @@ from .interleaved_top import InterleavedAccelerator
 from .pipelined_top import PipelinedAccelerator
 from .top import QAccelerator, record_layout, trace_signature
 
-#: The inference top of each architecture of :data:`qaccel.runconfig.ARCHS` (docs/spec.md section 4.2).
-TOPS = {"thesis": QAccelerator, "pipelined": PipelinedAccelerator}
-
-
-def top_class(arch, agents=1):
-    """The inference top of ``arch`` with ``agents`` agents (docs/spec.md sections 4.2, 4.3)."""
-    return InterleavedAccelerator if agents == 2 else TOPS[arch]
+from .tops import TOPS, top_class
 
 __all__ = ["ActionSRAM", "EqualityComparator", "CoordUnit", "EpisodeCounter", "StepCounter",
            "EnvSRAM", "EpsilonGreedy", "PRNG", "xorshift32_expr", "Slip", "QAccelerator", "PipelinedAccelerator", "InterleavedAccelerator", "TOPS", "top_class",
