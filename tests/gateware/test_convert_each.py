@@ -32,6 +32,7 @@ FACTORIES = {
     "Slip": lambda: gateware.Slip(4),
     "QAccelerator": lambda: gateware.QAccelerator(4, 4, 4, 14),
     "PipelinedAccelerator": lambda: gateware.PipelinedAccelerator(5, 7, 8, 14),
+    "InterleavedAccelerator": lambda: gateware.InterleavedAccelerator(5, 7, 8, 14),
     "_Counter": lambda: counters._Counter(3),
     "SerialIO": lambda: serial_io.SerialIO(gateware.EqualityComparator(3)),
     "RowArgmax": lambda: row_argmax.RowArgmax(8, 5),
