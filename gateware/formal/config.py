@@ -35,11 +35,14 @@ class FormalConfig:
     value_bits: int = 2
     episode_bits: int = 3
     step_bits: int = 3
+    arch: str = "thesis"     # the top (docs/spec.md 4.2, 4.3): "thesis" or "pipelined"
+    agents: int = 1          # 2: the two-agent top (no trace: the record properties only)
 
     @property
     def name(self):
+        top = "" if self.arch == "thesis" else f"_{self.arch}" + ("" if self.agents == 1 else f"x{self.agents}")
         return (f"{self.rows}x{self.cols}_a{self.n_actions}_v{self.value_bits}"
-                f"_e{self.episode_bits}_s{self.step_bits}")
+                f"_e{self.episode_bits}_s{self.step_bits}{top}")
 
 
 #: The default instance: 3x5 grid, 4 actions, V = 2, 3-bit episode and step counters.

@@ -93,7 +93,8 @@ from amaranth.hdl import Assert, Assume, Cover, Elaboratable, Fragment, Module, 
 from ..env_sram import TILE_BITS
 from ..policy import EPSILON_BITS
 from ..top import QAccelerator
-from .broken import blocks_for, mutation_name
+from ..tops import top_class
+from .broken import MUTATIONS, blocks_for, mutation_name
 from .config import DEFAULT_CONFIG, property_name
 
 __all__ = ["FormalHarness"]
@@ -130,9 +131,21 @@ class FormalHarness(Elaboratable):
         self.config = config
         self.mutation = mutation_name(mutation)
         self.helpers = helpers
-        self.dut = QAccelerator(config.rows, config.cols, config.n_actions, config.value_bits,
-                                episode_bits=config.episode_bits, step_bits=config.step_bits,
-                                trace=True, blocks=blocks_for(self.mutation))
+        if config.arch == "thesis":
+            self.dut = QAccelerator(config.rows, config.cols, config.n_actions, config.value_bits,
+                                    episode_bits=config.episode_bits, step_bits=config.step_bits,
+                                    trace=True, blocks=blocks_for(self.mutation))
+        else:   # the block-RAM tops: the properties by BMC (no helper lemmas; only the ready-wire mutations)
+            if helpers or (self.mutation is not None and MUTATIONS[self.mutation].block is not None):
+                raise ValueError(f"FormalHarness: the {config.arch} top is checked by BMC, without helper "
+                                 "lemmas or block mutations")
+            top = top_class(config.arch, config.agents)
+            self.dut = top(config.rows, config.cols, config.n_actions, config.value_bits,
+                           episode_bits=config.episode_bits, step_bits=config.step_bits,
+                           trace=config.agents == 1)
+            if config.agents != 1 and set(self.props) - {"record_count", "stream"}:
+                raise ValueError("FormalHarness: the two-agent top has no trace port; record_count and "
+                                 "stream only")
         d = self.dut
         self.episodes = Signal(config.episode_bits)
         self.max_steps = Signal(config.step_bits)
@@ -166,8 +179,9 @@ class FormalHarness(Elaboratable):
         m.submodules.dut = Fragment.get(dut, platform)
         reg = dut.registers
         blk = dut.instances
-        sc, ec, prng = blk["step_counter"], blk["episode_counter"], blk["prng"]
-        res, tr = dut.results, dut.trace
+        sc, ec, prng = blk.get("step_counter"), blk.get("episode_counter"), blk.get("prng")
+        res, tr = dut.results, getattr(dut, "trace", None)
+        agents = getattr(dut, "agents", 1)
         eb, sb = cfg.episode_bits, cfg.step_bits
 
         # --- inputs ------------------------------------------------------------------------------
@@ -227,7 +241,7 @@ class FormalHarness(Elaboratable):
         m.d.comb += ep_cur.eq(Mux(new_rec, 0, ep_len))
         with m.If(accept):
             m.d.sync += ep_len.eq(0)
-        with m.Elif(tr.valid & (ep_cur != (1 << (sb + 2)) - 1)):
+        with m.Elif((tr.valid if tr is not None else 0) & (ep_cur != (1 << (sb + 2)) - 1)):
             m.d.sync += ep_len.eq(ep_cur + 1)
         with m.Else():
             m.d.sync += ep_len.eq(ep_cur)
@@ -263,11 +277,30 @@ class FormalHarness(Elaboratable):
             check("episode_length", ep_len <= w_max, "steps counted in an episode <= max_steps")
             check("episode_length", ~new_rec | (res.payload.steps == ep_len),
                   "a record's steps equal the steps counted in its episode")
-        if "record_count" in props:
+        if agents == 2:     # the two-agent top: records counted per agent
+            n_agent = [Signal(eb + 2, name=f"n_rec_{a}") for a in range(2)]
+            for a, cnt in enumerate(n_agent):
+                with m.If(accept):
+                    m.d.sync += cnt.eq(0)
+                with m.Elif(xfer & (res.payload.agent == a) & (cnt != (1 << (eb + 2)) - 1)):
+                    m.d.sync += cnt.eq(cnt + 1)
+            if "record_count" in props:
+                for a, cnt in enumerate(n_agent):
+                    check("record_count", cnt <= w_episodes, f"agent {a}: records transferred <= episodes")
+                    check("record_count", ~dut.done | (cnt == w_episodes),
+                          f"agent {a}: records transferred == episodes when done")
+            if "stream" in props:
+                mine = Mux(res.payload.agent, n_agent[1], n_agent[0])
+                check("stream", ~xfer | ((res.payload.episode == mine[:eb]) & (mine < w_episodes)),
+                      "each agent's transferred records are episodes 0, 1, 2, ... < episodes, in order")
+                check("stream", ~stall_q | (res.valid & (res.payload.as_value() == payload_q)),
+                      "valid and payload held while valid & ~ready")
+        single = props if agents == 1 else props - {"record_count", "stream"}   # checked above if 2 agents
+        if "record_count" in single:
             check("record_count", n_rec <= w_episodes, "records transferred <= episodes")
             check("record_count", ~dut.done | (n_rec == w_episodes),
                   "records transferred == episodes when done")
-        if "stream" in props:
+        if "stream" in single:
             check("stream", ~xfer | ((res.payload.episode == n_rec[:eb]) & (n_rec < w_episodes)),
                   "transferred records are episodes 0, 1, 2, ... < episodes, in order")
             check("stream", ~dut.done | (n_rec == w_episodes), "all records transferred when done")

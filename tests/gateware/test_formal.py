@@ -120,3 +120,38 @@ def test_block_factories_hook():
     assert kinds["cmp_last_episode"] is kinds["cmp_goal"] is EqualityComparator
     with pytest.raises(TypeError, match="Blocks"):
         QAccelerator(3, 5, 4, 2, blocks={"prng": PRNG})
+
+
+# --- the block-RAM tops (docs/spec.md sections 4.2, 4.3): bounded model checks ----------------------
+#: BMC depth: from reset, a two-agent run of 2 episodes of 1 step each is done in 14 cycles.
+BMC_DEPTH = 20
+BRAM_TOPS = {
+    "pipelined": (FormalConfig(arch="pipelined"), PROPERTIES),
+    "two_agents": (FormalConfig(arch="pipelined", agents=2), ("record_count", "stream")),
+}
+
+
+@pytest.mark.parametrize("top", BRAM_TOPS)
+def test_block_ram_top_bounded(top, tmp_path):
+    """Every property the top's ports allow, on every input sequence of BMC_DEPTH cycles from reset
+    (any map, policy, configuration, ready and write pattern); for two agents per agent."""
+    config, props = BRAM_TOPS[top]
+    ok, log = prove(props, tmp_path, config=config, mode="bmc", depth=BMC_DEPTH, helpers=False)
+    assert ok and "DONE (PASS" in log, log[-4000:]
+
+
+@pytest.mark.parametrize("top", BRAM_TOPS)
+def test_block_ram_top_covers(top, tmp_path):
+    """Non-vacuity within the bound: done after two episodes, a record held and then taken, ..."""
+    config, props = BRAM_TOPS[top]
+    ok, log = prove(props, tmp_path, config=config, mode="cover", depth=BMC_DEPTH, helpers=False)
+    assert ok and log.count("Reached cover statement") == len(props), log[-4000:]
+
+
+@pytest.mark.parametrize("mutation", ["ready_ignored", "ready_registered"])
+@pytest.mark.parametrize("top", BRAM_TOPS)
+def test_block_ram_top_broken_ready_refuted(top, mutation, tmp_path):
+    config, _ = BRAM_TOPS[top]
+    ok, log = prove("stream", tmp_path, broken=mutation, config=config, mode="bmc", depth=BMC_DEPTH, helpers=False)
+    assert not ok and failed_asserts(log), log[-4000:]
+    assert all(f.startswith("stream:") for f in failed_asserts(log))
