@@ -40,6 +40,7 @@ def trace_signature(rows, cols, n_actions, episode_bits=DEFAULT_COUNTER_BITS,
         "b": Out(mm.col_bits),
         "action": Out(action_set(n_actions).bits),
         "tile": Out(TILE_BITS),
+        "chosen": Out(action_set(n_actions).bits),
     })
 
 
@@ -198,8 +199,11 @@ class QAccelerator(wiring.Component):
         in which a step is taken; then ``episode`` is the episode index,
         ``step`` the step number in the episode (1-based), ``a``/``b`` the
         position after the move (before any return to the start), ``action``
-        the executed action (after epsilon-greedy and slip) and ``tile`` the
-        tile under the agent: the fields of :class:`sw.model.Step`.
+        the executed action (after epsilon-greedy and slip), ``tile`` the
+        tile under the agent and ``chosen`` the action before the slip (the
+        policy's, or epsilon-greedy's random one): the fields of
+        :class:`sw.model.Step`. A slip is a step whose ``action`` differs from
+        ``chosen``.
 
     Internals (verification hook)
     -----------------------------
@@ -360,9 +364,10 @@ class QAccelerator(wiring.Component):
                 slip.enable.eq(cfg_slippery),
                 slip.action_in.eq(pol.action),
             ]
+            chosen = pol.action                         # the action after epsilon, before the slip
             executed = slip.action                      # the action after epsilon and slip
         else:
-            executed = act.action
+            chosen = executed = act.action
         m.d.comb += [cu.a.eq(a), cu.b.eq(b), cu.action.eq(executed)]
         na = Signal(mm.row_bits)         # position after the move (next-state mux)
         nb = Signal(mm.col_bits)
@@ -424,6 +429,7 @@ class QAccelerator(wiring.Component):
                 tr.a.eq(na), tr.b.eq(nb),
                 tr.action.eq(executed),
                 tr.tile.eq(tile),
+                tr.chosen.eq(chosen),
             ]
 
         # --- verification hook: the internals by name ---------------------------------------

@@ -35,7 +35,7 @@ reproducible), or a sequence of bools repeated cyclically.
 ``trace``
 ---------
 A list that receives one :class:`TraceStep` ``(episode, step, a, b, action,
-tile)`` per step taken, read from the accelerator's trace port; the fields
+tile, chosen)`` per step taken, read from the accelerator's trace port; the fields
 are those of :class:`sw.model.Step`.
 """
 
@@ -57,7 +57,8 @@ CLOCK_PERIOD = 10e-9
 
 
 class TraceStep(NamedTuple):
-    """One step from the trace port: position after the move, executed action, tile under the agent."""
+    """One step from the trace port: position after the move, executed action, tile under the agent,
+    and the action chosen before the slip."""
 
     episode: int
     step: int
@@ -65,6 +66,7 @@ class TraceStep(NamedTuple):
     b: int
     action: int
     tile: Tile
+    chosen: int
 
 
 def build(image, episode_bits=8, step_bits=8, trace=True, dynamic=True, arch="thesis", agents=1):
@@ -149,7 +151,7 @@ async def run_job(ctx, dut, start, run, ready=None, trace=None, progress=None):
     sampled = [dut.done, dut.results.valid, dut.results.ready, dut.results.payload.as_value()]
     if trace is not None:
         tr = dut.trace
-        sampled += [tr.valid, tr.episode, tr.step, tr.a, tr.b, tr.action, tr.tile]
+        sampled += [tr.valid, tr.episode, tr.step, tr.a, tr.b, tr.action, tr.tile, tr.chosen]
     tick = ctx.tick().sample(*sampled)
 
     records = []
@@ -172,7 +174,7 @@ async def run_job(ctx, dut, start, run, ready=None, trace=None, progress=None):
             if progress is not None:
                 progress.update(1)
         if tv and tv[0]:
-            trace.append(TraceStep(tv[1], tv[2], tv[3], tv[4], tv[5], Tile(tv[6])))
+            trace.append(TraceStep(tv[1], tv[2], tv[3], tv[4], tv[5], Tile(tv[6]), tv[7]))
         if edge > limit + stalls:
             raise RuntimeError(f"amaranth simulation: no done after {edge} cycles "
                                f"({len(records)} of {run.episodes * run.agents} records)")

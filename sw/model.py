@@ -23,6 +23,7 @@ class Step:
     b: int
     action: int     # the executed action (after epsilon and slip)
     tile: Tile      # the tile under the agent after the move
+    chosen: int     # the action before the slip (the policy's, or epsilon's random one); != action: a slip
 
 
 def executed_action(acts, chosen, r, slippery):
@@ -64,12 +65,12 @@ def run(grid, q, episodes, max_steps, epsilon=0, seed=1, slippery=False, trace=N
             action = int(policy[grid.state(a, b)])
             if explores(x, epsilon):
                 action = random_action(x, acts.n)
-            action = executed_action(acts, action, x, slippery)
+            chosen, action = action, executed_action(acts, action, x, slippery)
             a, b = move(grid, acts, a, b, action)
             steps += 1
             tile = Tile(int(grid.tiles[a, b]))
             if trace is not None:
-                trace.append(Step(episode, steps, a, b, action, tile))
+                trace.append(Step(episode, steps, a, b, action, tile, chosen))
             if tile == Tile.O or tile == Tile.E or steps == max_steps:
                 records.append(Record.of(episode, tile, steps))
                 break
