@@ -27,6 +27,8 @@ from .learn_report import learning_runs
 from .maps import build_name, load_map
 from .metrics import metrics_from_synth, write_metrics
 from .pack import pack, write_image
+from .pictures.flow_pictures import add_learner, flow_pictures
+from .pictures.report_md import picture_runs
 from .qtable import from_gymnasium, load_qtable
 from .record import as_dicts
 from .report import (LONG_RUN_BACKEND, BackendRun, FlowReport, GreedyTiming, MapInfo, QTableInfo, RecordTable,
@@ -209,7 +211,7 @@ def speed(grid, q, max_steps, greedy, fmax):
 def flow_metrics(rep):
     """``metrics.json`` of the flow: the synthesis metrics and the flow's own figures."""
     compared = (len(rep.simulation.runs()) + (3 if rep.thesis is not None else 0)  # + Tables 3.3, 3.2, Fig 3.9
-                + learning_runs(rep.learning, rep.dynamic))
+                + learning_runs(rep.learning, rep.dynamic) + picture_runs(rep.pictures))
     m = metrics_from_synth(rep.synthesis)
     m.update({
         "qaccel__backends__equal_to_model": rep.equal_to_model,
@@ -343,6 +345,13 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
                                                                eval_seed=FLOW_SEED, trainer_label=label)
             if dynamic_episodes:
                 dynamic = learn_flow.dynamic_environment(first.q, cfg, outdir, dynamic_episodes)
+        say("pictures: policy maps; episodes, visits and waveforms from the hardware's trace and VCD ...")
+        table = "float trainer's table (q.npy)" if qinfo.source == "trained" else f"given table ({qinfo.source})"
+        pictures = flow_pictures(grid, q, image, RunConfig.make(sim_episodes, max_steps, seed=FLOW_SEED, slippery=True),
+                                 outdir, table, from_gymnasium(thesis.FIG_3_9_GYM) if thesis_case else None,
+                                 trained=qinfo.source == "trained")
+        if learning is not None:
+            add_learner(pictures, grid, first.q, cfg, outdir)
     except BaseException:
         if learner is not None:
             learner.cancel()
@@ -351,7 +360,7 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
         map=MapInfo(grid.name, grid.rows, grid.cols, list(grid.start), grid.letters()),
         qtable=qinfo, image=image.meta, simulation=sim, verilog=verilog, synthesis=synth, thesis=th,
         speed=speed(grid, q, max_steps, sim.amaranth["greedy"], synth.timing.fmax_mhz),
-        seconds=time.perf_counter() - t_start, learning=learning, dynamic=dynamic)
+        seconds=time.perf_counter() - t_start, learning=learning, dynamic=dynamic, pictures=pictures)
     write_report(report, outdir)
     m = flow_metrics(report)
     if layout:

@@ -18,6 +18,8 @@ from . import thesis
 from .learn_report import (DynamicEnvironment, OnChipLearning, dynamic_markdown, learning_markdown,
                            summary_lines)
 from .learn_report import differences as learning_differences
+from .pictures.report_md import differences as picture_differences
+from .pictures.report_md import learner_markdown, table_markdown, thesis_markdown
 from .record import Record
 from .report_table import format_records
 
@@ -172,6 +174,7 @@ class FlowReport:
     seconds: float
     learning: OnChipLearning | None = None   # qaccel.learn_flow: thesis4x4 only
     dynamic: DynamicEnvironment | None = None
+    pictures: object = None                  # qaccel.pictures.flow_pictures.FlowPictures
 
     def differences(self):
         """``(where, difference)`` for every comparison with the model that failed."""
@@ -189,7 +192,7 @@ class FlowReport:
             if pv is not None:
                 out += [(f"{name} top, {b} backend, slippery run", r.difference) for b, r in pv.backends.items()
                         if not r.equal_to_model]
-        return out + learning_differences(self.learning, self.dynamic)
+        return out + learning_differences(self.learning, self.dynamic) + picture_differences(self.pictures)
 
     @property
     def equal_to_model(self):
@@ -369,7 +372,8 @@ def markdown(rep):
            "table, and makes the flow exit with status 1.", ""]
     if q.source == "trained":
         out += [f"Q-table: trained here, {q.episodes} slippery episodes, seed {q.seed}, "
-                f"{q.steps:,} steps in {q.seconds:.1f} s (curve `{q.curve}`, greedy path `{q.path_plot}`). "
+                f"{q.steps:,} steps in {q.seconds:.1f} s (curve `{q.curve}`; its policy map and episodes on the "
+                "accelerator are in the pictures section). "
                 f"Average reward of the last 1000 episodes: {q.avg_reward_per_1000[-1][1]:.3f}.", ""]
     else:
         out += [f"Q-table: `{q.source}` ({q.order} column order).", ""]
@@ -377,12 +381,15 @@ def markdown(rep):
             f"F={im['frac_bits']}), {im['saturated_rows']} saturated rows, worst quantisation error "
             f"{im['max_quant_error']:.2g}.", ""]
     out += _backends_section(rep)
+    out += table_markdown(rep.pictures)
     if rep.thesis is not None:
         out += _thesis_section(rep.thesis)
+        out += thesis_markdown(rep.pictures)
     out += synthesis_sections(rep.synthesis)
     out += _speed_section(rep.speed)
     if rep.learning is not None:
         out += learning_markdown(rep.learning, rep.synthesis.asic.total_um2, rep.synthesis.timing.fmax_mhz)
+        out += learner_markdown(rep.pictures)
     if rep.dynamic is not None:
         out += dynamic_markdown(rep.dynamic)
     out += methods_section()
@@ -425,6 +432,9 @@ def summary(rep, outdir):
                      + (f"; {fp}" if fp else "") + f"; {'equal to' if ok else 'DIFFERS from'} the model on "
                      f"{', '.join(pv.backends)}")
     lines += summary_lines(rep.learning, rep.dynamic)
+    if rep.pictures is not None:
+        lines.append(f"  pictures (policy maps, hardware episodes, visits, waveforms + VCD): {outdir}/pictures "
+                     f"({rep.pictures.seconds:.1f} s)")
     lines.append(f"  report: {Path(outdir) / 'report.md'} ({rep.seconds:.0f} s)")
     return "\n".join(lines)
 

@@ -3,7 +3,8 @@
 For 16, 64, 256 and 1024 states (4x4 .. 32x32 grids) with 4 and 8 actions it
 synthesises the accelerator (OSU018 area, OpenSTA Fmax, optionally an FPGA),
 checks a short run of the generated Verilog against the model, and writes
-``sweep.json``, ``sweep.md`` and ``sweep.png`` (area and Fmax against states).
+``sweep.json``, ``sweep.md`` and ``sweep.png`` (area, FPGA LUTs, Fmax and throughput against
+states, with the thesis's and the published points; ``sweep.plot.json`` holds what it drew).
 The netlist does not depend on the map's contents, only on its size, so each
 configuration uses one seeded random map and Q-table.
 
@@ -25,8 +26,6 @@ import numpy as np
 from amaranth.hdl import Cat, Module, Signal
 from amaranth.lib import data, memory, wiring
 from amaranth.lib.wiring import Out
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 from tqdm import tqdm
 
 from gateware.learner import QLearner
@@ -39,6 +38,7 @@ from .memmap import MemMap
 from .metrics import metrics_from_learner_synth, metrics_from_synth, write_metrics
 from .pack import env_words, pack
 from .errors import UserError
+from .pictures.sweep_plots import sweep_figure
 from .runconfig import RunConfig
 from .simulate import BackendMismatch, first_difference, run_model, simulate
 from .synth import FAST_GENERIC_ABC_SCRIPT, read_liberty, synthesize
@@ -307,26 +307,11 @@ def learner_table_md(rows, liberty=None, ff_bits=LEARNER_FF_BITS):
 
 
 def plot(rows, path):
-    fig = Figure(figsize=(9, 3.8))
-    FigureCanvasAgg(fig)
-    ax1, ax2 = fig.subplots(1, 2)
-    for n, marker in ((4, "o"), (8, "s")):
-        pts = sorted((r.states, r.area_mm2, r.fmax_mhz) for r in rows if r.actions == n and r.fmax_mhz)
-        if not pts:
-            continue
-        s, area, fmax = zip(*pts)
-        ax1.plot(s, area, marker=marker, label=f"{n} actions")
-        ax2.plot(s, fmax, marker=marker, label=f"{n} actions")
-    for ax, ylabel in ((ax1, "area (mm², OSU018 cells)"), (ax2, "Fmax (MHz, OpenSTA)")):
-        ax.set_xscale("log", base=2)
-        ax.set_xlabel("states")
-        ax.set_ylabel(ylabel)
-        ax.grid(True, alpha=0.3)
-        ax.legend()
-    ax1.set_yscale("log")
-    fig.suptitle("qaccel: thesis Table 3.1 configurations")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    """``sweep.png`` (:func:`qaccel.pictures.sweep_plots.sweep_figure`) and, beside it, ``sweep.plot.json``:
+    every point it drew, so what the picture shows can be checked against ``sweep.json``."""
+    drawn = sweep_figure(rows, path)
+    Path(path).with_suffix(".plot.json").write_text(json.dumps(asdict(drawn), indent=1) + "\n")
+    return drawn
 
 
 def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), liberty=None, learner=False,
@@ -359,7 +344,8 @@ def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), libert
                                      "fit the device. `x2`: two agents interleaved (section 4.3), each a step every second cycle, "
                                      "together still one step per cycle. "
                                      "Each row's generated Verilog was run under Icarus and compared with the "
-                                     "model (last column).\n"
+                                     "model (last column).\n\n"
+                                     "![area, Fmax and throughput against the number of states](sweep.png)\n"
                                      + ("\n## The on-chip learner\n\n" + learners + "\n" if learners else ""))
     plot([r for r in rows if r.arch == "thesis"], outdir / "sweep.png")
     bad = [r for r in rows if not r.verilog_equals_model]

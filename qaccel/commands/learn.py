@@ -78,7 +78,8 @@ def add_arguments(p):
     p.add_argument("--json", action="store_true",
                    help='print {"episodes", "q", "policy", "saturated", "cycles", "backend"}')
     p.add_argument("-o", "--out", metavar="Q.npy",
-                   help="write the learned table as floats q / 2^F, and its learning curve as Q.curve.png")
+                   help="write the learned table as floats q / 2^F, its learning curve as Q.curve.png and its "
+                        "policy map as Q.policy.png")
     p.add_argument("--no-check", action="store_true", help="do not compare a hardware backend with the model")
     p.add_argument("--rows", type=int_arg, default=20, help="table rows to print without --json (default: 20)")
 
@@ -139,7 +140,7 @@ def run(args):
     if args.out:
         from .train import _check_writable, outputs
         paths = outputs(args.out)
-        out = {"npy": paths["npy"], "curve": paths["curve"]}
+        out = {"npy": paths["npy"], "curve": paths["curve"], "policy": paths["policy"]}
         _check_writable(list(out.values()))
 
     options = {}
@@ -160,12 +161,16 @@ def run(args):
 
     if out:
         from sw.plots import success_curve
+
+        from ..pictures.policy_map import policy_map
         algo = "Q-learning" if cfg.algo == "q" else "SARSA"
         title = (f"{algo} on {grid.name}, {'slippery' if cfg.slippery else 'deterministic'}, "
                  f"W={cfg.q_bits} F={cfg.q_frac}, {args.backend}")
         try:
-            np.save(out["npy"], np.asarray(result.q, dtype=np.float64) / 2.0 ** cfg.q_frac)
+            learned = np.asarray(result.q, dtype=np.float64) / 2.0 ** cfg.q_frac
+            np.save(out["npy"], learned)
             success_curve(result.records, out["curve"], title)
+            policy_map(grid, learned, out["policy"], f"learned: {title}")
         except OSError as err:
             raise UserError(f"-o: cannot write {err.filename or args.out}: {err.strerror or err}") from None
 
@@ -187,5 +192,5 @@ def run(args):
         if args.backend != "model" and not args.no_check and status == 0:
             print("records, Q-table, policy and saturation equal the reference model")
         if out:
-            print(f"wrote {out['npy']}, {out['curve']}")
+            print(f"wrote {out['npy']}, {out['curve']}, {out['policy']}")
     return status

@@ -1,4 +1,5 @@
-"""``qaccel train``: learn a Q-table for a map; write Q.npy, Q.log.json, Q.curve.png and Q.path.png."""
+"""``qaccel train``: learn a Q-table for a map; write Q.npy, Q.log.json, Q.curve.png, Q.path.png and
+Q.policy.png (the table's policy map, :mod:`qaccel.pictures.policy_map`)."""
 
 import os
 import sys
@@ -48,16 +49,20 @@ def add_arguments(p):
     p.add_argument("--reward-step", metavar="X", type=float_arg, help="reward per step on S/T (overrides the preset)")
     p.add_argument("--reward-obstacle", metavar="X", type=float_arg, help="reward for landing on O (overrides the preset)")
     p.add_argument("--reward-goal", metavar="X", type=float_arg, help="reward for landing on E (overrides the preset)")
-    p.add_argument("--no-plots", action="store_true", help="do not write the .curve.png and .path.png plots")
+    p.add_argument("--no-plots", action="store_true",
+                   help="do not write the .curve.png, .path.png and .policy.png pictures")
     p.add_argument("--quiet", action="store_true", help="print nothing on success, no progress bar")
 
 
 def outputs(out):
-    """The output paths for ``-o out``: a dict with keys npy, log, curve, path."""
+    """The output paths for ``-o out``: a dict with keys npy, log, curve, path, policy."""
+    from ..pictures.policy_map import policy_png
+
     npy = Path(out)
     if npy.name in ("", ".", "..") or str(out).endswith(("/", "\\")):
         raise UserError(f"-o {out!r}: expected a file name such as q.npy")
-    return _trainer().run_paths(npy)
+    paths = _trainer().run_paths(npy)
+    return {**paths, "policy": policy_png(paths["npy"])}
 
 
 def _check_writable(paths):
@@ -101,6 +106,14 @@ def run(args):
     except UserError as err:
         raise UserError(f"-o: {err}") from None
     cfg = result.config
+    if not args.no_plots:
+        from ..pictures.policy_map import policy_map
+        try:
+            policy_map(grid, result.q, out["policy"],
+                       f"{cfg.algo} on {grid.name} ({'slippery' if cfg.slippery else 'deterministic'}), "
+                       f"{cfg.episodes} episodes: greedy policy")
+        except OSError as err:
+            raise UserError(f"-o: cannot write {out['policy']}: {err.strerror or err}") from None
     record = log["greedy_rollout"]
 
     if not args.quiet:
@@ -113,6 +126,6 @@ def run(args):
               f"{cfg.n_actions} actions): {cfg.episodes} episodes, {result.steps} steps in "
               f"{result.seconds:.2f} s")
         print(f"greedy path (no slip): last tile {record['last_tile']} after {record['steps']} steps")
-        written = [out["npy"], out["log"]] + ([] if args.no_plots else [out["curve"], out["path"]])
+        written = [out["npy"], out["log"]] + ([] if args.no_plots else [out["curve"], out["path"], out["policy"]])
         print("wrote " + ", ".join(str(p) for p in written))
     return 0

@@ -109,6 +109,16 @@ def test_sweep_writes_table_and_plot(tmp_path):
         rows[1]["flip_flops"]
     assert rows[1]["flip_flops"] > rows[0]["flip_flops"]  # a larger map has larger memories
     assert (tmp_path / "sweep.png").stat().st_size > 1000 and "| 9 | 3x3 | 8 | thesis |" in text
+    # the picture's points are the sweep's own figures (issue 15), and sweep.md shows it
+    drawn = json.loads((tmp_path / "sweep.plot.json").read_text())["series"]
+    for r in rows:
+        n = r["actions"]
+        assert drawn["area"][f"thesis top, {n} actions"] == [[r["states"], r["area_mm2"]]]
+        assert drawn["fmax"][f"thesis top, {n} actions"] == [[r["states"], r["fmax_mhz"]]]
+        assert drawn["rate"][f"thesis top, {n} actions (steps/s)"] == [[r["states"], r["fmax_mhz"] * 1e6]]
+        d = r["devices"][0]
+        assert drawn["luts"][f"ice40-up5k, thesis top, {n} actions"] == [[r["states"], d["luts"]]]
+    assert "![area, Fmax and throughput" in (tmp_path / "sweep.md").read_text()
 
 
 def test_sweep_both_tops_and_block_ram(tmp_path):
@@ -125,6 +135,9 @@ def test_sweep_both_tops_and_block_ram(tmp_path):
     metrics = json.loads((tmp_path / "4x4_4_pipelined" / "metrics.json").read_text())
     assert metrics["fpga__ice40_up5k__bram__count"] == 2
     assert "| 16 | 4x4 | 4 | pipelined |" in text
+    drawn = json.loads((tmp_path / "sweep.plot.json").read_text())["series"]    # both tops drawn (issue 15)
+    assert drawn["fmax"]["pipelined top, 4 actions"] == [[16, rows[1]["fmax_mhz"]]]
+    assert drawn["fpga_fmax"]["ice40-up5k, pipelined top, 4 actions"] == [[16, pipelined["fmax_mhz"]]]
 
 
 def test_flow_bad_arguments_exit_2(capsys, tmp_path):
