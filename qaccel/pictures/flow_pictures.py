@@ -15,7 +15,7 @@ relative to the output folder, as ``report.md`` links them
 """
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +26,9 @@ from .policy_map import PolicyMap, policy_map
 
 #: Episodes of the hardware runs drawn from which the two episodes are picked (their VCD is this long at most).
 PICK_WITHIN = 40
+#: The heat map's run has at most this many steps (episodes x step limit), so that the pictures' time stays
+#: a few seconds whatever ``--max-steps`` (amaranth.sim makes about 5,000 steps per second here).
+STEP_BUDGET = 25000
 
 
 @dataclass
@@ -58,9 +61,12 @@ def _relative(obj, outdir):
 
 def flow_pictures(grid, q, image, run, outdir, table, thesis_q=None, trained=True):
     """The pictures of the flow's table ``q`` (``image`` its packed image) for ``run`` (the flow's
-    slippery run) and, if given, of the thesis Fig 3.9 table ``thesis_q`` for the same run.
-    ``trained``: ``q`` is ``q.npy`` in ``outdir`` (its map goes beside it), else a given table."""
+    slippery run; its first episodes only if it would take more than :data:`STEP_BUDGET` steps) and,
+    if given, of the thesis Fig 3.9 table ``thesis_q`` for the same run. ``trained``: ``q`` is
+    ``q.npy`` in ``outdir`` (its map goes beside it), else a given table."""
     t0 = time.perf_counter()
+    episodes = min(run.episodes, max(PICK_WITHIN, STEP_BUDGET // run.max_steps))
+    run = replace(run, episodes=episodes)
     outdir = Path(outdir)
     pics = outdir / "pictures"
     where = outdir / "q.policy.png" if trained else pics / "qtable.policy.png"

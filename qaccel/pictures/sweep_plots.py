@@ -18,12 +18,12 @@ from .. import thesis
 from .canvas import LABEL, SMALL, TICK, TITLE, figure
 
 #: Published points (see qaccel.learn_report.PUBLISHED): (label, states, samples per second).
-ANCHOR_RATES = [("Spanò et al. 2019, FPGA: 8x4 Q-matrix, 222 M samples/s", 8, 222e6),
-                ("Spanò et al. 2019, FPGA: 256x16 Q-matrix, 93 M samples/s", 256, 93e6)]
+ANCHOR_RATES = [("Spanò 2019: 8x4 Q-matrix, 222 M samples/s", 8, 222e6),
+                ("Spanò 2019: 256x16 Q-matrix, 93 M samples/s", 256, 93e6)]
 #: Published rates without a state count: (label, samples per second).
-ANCHOR_LINES = [("QTAccel 2020, FPGA: 180 M samples/s (states not given here)", 180e6)]
+ANCHOR_LINES = [("QTAccel 2020: 180 M samples/s (no state count)", 180e6)]
 #: Published clock ranges over a range of states: (label, (lowest, highest states), (lowest, highest MHz)).
-ANCHOR_FMAX = [("FAQ 2022, FPGA: 16 to 262,144 states", (16, 262144), (211.0, 300.0))]
+ANCHOR_FMAX = [("FAQ 2022: 211-300 MHz, 16-262,144 states", (16, 262144), (211.0, 300.0))]
 
 STYLE = {4: dict(marker="o", color="#1f77b4"), 8: dict(marker="s", color="#d62728")}
 
@@ -68,7 +68,7 @@ def sweep_figure(rows, path, title="qaccel: thesis Table 3.1 configurations"):
     """Write the four panels of ``rows`` (SweepRow objects or dicts) to ``path``; return the :class:`SweepPlot`."""
     rows = _dicts(rows)
     out = SweepPlot(path=str(path))
-    fig = figure(12, 10.5)
+    fig = figure(13, 10.5)
     (area, luts), (fmax, rate) = fig.subplots(2, 2)
     device = next((r["fpga"]["device"] for r in rows if r.get("fpga")), None)
     learners = any(r.get("learner") for r in rows)
@@ -79,7 +79,7 @@ def sweep_figure(rows, path, title="qaccel: thesis Table 3.1 configurations"):
         st = STYLE[n]
         _line(area, out, "area", f"inference, {n} actions", [(r["states"], r["area_mm2"]) for r in mine], **st)
         _line(fmax, out, "fmax", f"inference ASIC, {n} actions", [(r["states"], r["fmax_mhz"]) for r in mine], **st)
-        _line(rate, out, "rate", f"inference, {n} actions: steps/s",
+        _line(rate, out, "rate", f"inference, {n} actions (steps/s)",
               [(r["states"], r["steps_per_second"]) for r in mine], **st)
         if device:
             fp = [r for r in mine if r.get("fpga")]
@@ -91,11 +91,11 @@ def sweep_figure(rows, path, title="qaccel: thesis Table 3.1 configurations"):
         if lr:
             macro = {r["states"] for r in lr if r["learner"]["q_memory"] == "macro"}
             lst = dict(st, color="#2ca02c" if n == 4 else "#9467bd")
-            _line(area, out, "area", f"learner, {n} actions (cells)",
-                  [(r["states"], r["learner"]["area_um2"] / 1e6) for r in lr], dashed=True, hollow=macro, **lst)
+            _line(area, out, "area", f"learner, {n} actions (with Q memory)",
+                  [(r["states"], _learner_area(r["learner"]) / 1e6) for r in lr], dashed=True, hollow=macro, **lst)
             _line(fmax, out, "fmax", f"learner ASIC, {n} actions", [(r["states"], r["learner"]["fmax_mhz"]) for r in lr],
                   dashed=True, hollow=macro, **lst)
-            _line(rate, out, "rate", f"learner, {n} actions: updates/s at 1 per cycle",
+            _line(rate, out, "rate", f"learner, {n} actions (updates/s)",
                   [(r["states"], None if r["learner"]["fmax_mhz"] is None else r["learner"]["fmax_mhz"] * 1e6)
                    for r in lr], dashed=True, hollow=macro, **lst)
     states = [r["states"] for r in rows] or [16]
@@ -103,7 +103,7 @@ def sweep_figure(rows, path, title="qaccel: thesis Table 3.1 configurations"):
     for ax, name, unit in ((area, "ASIC cell area (OSU018 180 nm)", "mm²"),
                            (luts, f"FPGA size ({device or 'no FPGA in this sweep'})", "LUTs"),
                            (fmax, "Fmax (ASIC: OpenSTA typical corner; FPGA: nextpnr)", "MHz"),
-                           (rate, "throughput (qaccel: ASIC Fmax x 1 per cycle; published: FPGA)", "per second")):
+                           (rate, "throughput (qaccel: ASIC Fmax x 1 per cycle; published: FPGA training)", "per second")):
         ax.set_title(name, fontsize=LABEL)
         ax.set_ylabel(unit, fontsize=LABEL)
         ax.set_xscale("log", base=2)
@@ -115,8 +115,9 @@ def sweep_figure(rows, path, title="qaccel: thesis Table 3.1 configurations"):
     area.set_yscale("log")
     rate.set_yscale("log")
     if learners:
-        title += ("\nhollow markers: the learner's Q memory is a macro there, not in its cell area or Fmax; "
-                  "learner updates/s = Fmax x 1 update per cycle (bubbles not counted)")
+        title += ("\nhollow markers: the learner's Q memory is a macro there: its area the model's (beside the "
+                  "cells), its read and write times not in the Fmax;\nlearner updates/s = Fmax x 1 update per "
+                  "cycle (bubbles not counted)")
     if not device:
         luts.text(0.5, 0.5, "no FPGA target in this sweep", ha="center", va="center", transform=luts.transAxes,
                   fontsize=LABEL, color="#777777")
@@ -125,10 +126,16 @@ def sweep_figure(rows, path, title="qaccel: thesis Table 3.1 configurations"):
     return out
 
 
+def _learner_area(x):
+    """A learner's area with its Q memory: the cells (which hold the memory when it is flip-flops),
+    plus the memory's modelled area when it is a macro (qaccel.sweep.SweepLearner)."""
+    return x["area_um2"] + (x["q_memory_model_um2"] if x["q_memory"] == "macro" else 0)
+
+
 def _thesis_and_anchors(area, fmax, rate, out, span):
     """The thesis's chip (16 states, 4 actions) and the published points, each recorded in ``out``;
     a published range of states is drawn where it overlaps ``span`` (the states plotted)."""
-    marks = [(area, "area", f"thesis chip, hand layout with pads ({thesis.CHIP_AREA_MM2:g} mm²)", 16,
+    marks = [(area, "area", f"thesis chip with pads ({thesis.CHIP_AREA_MM2:g} mm²)", 16,
               thesis.CHIP_AREA_MM2),
              (fmax, "fmax", f"thesis clock ({thesis.CLOCK_MHZ:g} MHz)", 16, thesis.CLOCK_MHZ)]
     for ax, panel, label, states, value in marks:

@@ -95,6 +95,47 @@ def test_flow_thesis_case_end_to_end(tmp_path, capsys):
     assert "## Three tops" in md and "two agents (pipelined x2)" in md
     assert metrics["qaccel__interleaved__equal_to_model"] == 1
     assert set(metrics["units"]) == set(metrics) - {"units"}
+    check_flow_pictures(out, rep, md)
+
+
+def check_flow_pictures(out, rep, md):
+    """Issue 15: every picture of the flow is written, linked from report.md, and drawn from a
+    hardware run whose data equal an independent run of the model (the flow's table q.npy, its
+    slippery run: 260 episodes of at most 40 steps, seed 2022)."""
+    pics = rep["pictures"]
+
+    def files(x):
+        if isinstance(x, dict):
+            return [v for k, v in x.items() if k in ("path", "vcd") and v] + [f for v in x.values() for f in files(v)]
+        return []
+
+    names = files(pics)
+    assert len(names) == 13 and all((out / n).stat().st_size > 0 for n in names)
+    assert all(f"]({n})" in md for n in names if n.endswith(".png"))
+    grid, q = load_map("thesis4x4"), np.load(out / "q.npy")
+    trace = []
+    records = model(grid, q, 260, 40, 0, 2022, True, trace=trace)
+    hw = pics["hardware"]
+    assert hw["equal_to_model"] is True and set(hw["paths"]) == {"O", "E"}
+    for kind, p in hw["paths"].items():
+        steps = [t for t in trace if t.episode == p["episode"]]
+        assert records[p["episode"]].last_tile.name == kind
+        assert p["positions"] == [[0, 0]] + [[t.a, t.b] for t in steps]
+        assert p["slips"] == [t.step for t in steps if t.chosen != t.action]
+        w = hw["waves"][kind]
+        for i, moved in enumerate(w["rows"]["moved to (a, b)"]):
+            t = trace[w["first"] + i - 1] if moved is not None else None   # step k is in cycle k
+            assert moved is None or moved == [t.a, t.b]
+    counts = np.zeros((4, 4), dtype=int)
+    counts[0, 0] = 260
+    for t in trace:
+        counts[t.a, t.b] += 1
+    assert hw["visits"]["counts"] == counts.tolist()
+    assert pics["thesis_table"]["greedy"] == [0, 2, 2, 2, 0, None, 0, None, 2, 3, 0, None, None, 1, 3, None]
+    learned = np.load(out / "learn.npy")
+    assert [g for g in pics["learned_table"]["greedy"] if g is not None] == \
+        [int(np.argmax(learned[s])) for s in range(16) if s not in (5, 7, 11, 12, 15)]
+    assert pics["hazard"]["equal_to_model"] is True and pics["hazard"]["new"] != pics["hazard"]["old"]
 
 
 def test_sweep_writes_table_and_plot(tmp_path):

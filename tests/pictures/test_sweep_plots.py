@@ -18,9 +18,9 @@ def row(states, actions, area_mm2, fmax, fpga=None, learner=None):
                     critical_path="x", verilog_equals_model=True, difference=None, fpga=fpga, learner=learner)
 
 
-def learner(kind, area_um2, fmax):
+def learner(kind, area_um2, fmax, model_um2=2e5):
     return SweepLearner(q_memory=kind, q_memory_bits=1, area_um2=area_um2, cells=1, flip_flops=1, fmax_mhz=fmax,
-                        critical_path="x", q_memory_um2=1, q_memory_model_um2=1, seconds=1)
+                        critical_path="x", q_memory_um2=model_um2, q_memory_model_um2=model_um2, seconds=1)
 
 
 def test_every_point_is_a_rows_figure(tmp_path):
@@ -36,11 +36,12 @@ def test_every_point_is_a_rows_figure(tmp_path):
     assert s["fmax"]["inference ASIC, 8 actions"] == [[16, 195.0]]
     assert s["fmax"]["inference ecp5-25k, 4 actions"] == [[16, 108.0], [64, 75.0]]
     assert s["luts"]["inference, 8 actions"] == [[16, 236], [64, 268]]
-    assert s["rate"]["inference, 4 actions: steps/s"] == [[16, 200e6], [64, 170e6]]
-    assert s["area"]["learner, 4 actions (cells)"] == [[16, 0.6], [64, 0.9]]
-    assert s["rate"]["learner, 4 actions: updates/s at 1 per cycle"] == [[16, 54e6], [64, 50e6]]
-    assert "learner, 8 actions (cells)" not in s["area"]
-    assert ("thesis chip, hand layout with pads (25 mm²)", 16, thesis.CHIP_AREA_MM2) in drawn.anchors["area"]
+    assert s["rate"]["inference, 4 actions (steps/s)"] == [[16, 200e6], [64, 170e6]]
+    # with its Q memory: in the cells (flip-flops), or the macro's model beside them
+    assert s["area"]["learner, 4 actions (with Q memory)"] == [[16, 0.6], [64, pytest.approx(0.9 + 0.2)]]
+    assert s["rate"]["learner, 4 actions (updates/s)"] == [[16, 54e6], [64, 50e6]]
+    assert "learner, 8 actions (with Q memory)" not in s["area"]
+    assert ("thesis chip with pads (25 mm²)", 16, thesis.CHIP_AREA_MM2) in drawn.anchors["area"]
     assert (f"thesis clock ({thesis.CLOCK_MHZ:g} MHz)", 16, thesis.CLOCK_MHZ) in drawn.anchors["fmax"]
     faq = [a for a in drawn.anchors["fmax"] if a[0].startswith("FAQ")]
     assert faq == [(faq[0][0], (16, 64), (211.0, 300.0))]          # its 16..262,144 states, cut to the sweep's
