@@ -106,3 +106,28 @@ def test_pick_without_an_ending_kind():
     recs = [SimpleNamespace(episode=0, last_tile=Tile.T, steps=5), SimpleNamespace(episode=1, last_tile=Tile.E, steps=3)]
     assert pick_episodes(recs, []) == {"E": 1}
     assert visit_counts(parse_map("STE", "r"), [SimpleNamespace(a=0, b=1)], 2).tolist() == [[2, 1, 0]]
+
+
+def test_a_disagreeing_trace_is_reported(tmp_path, monkeypatch):
+    """A hardware run whose trace differs from the model's: equal_to_model false, the first differing step
+    named, and the flow's list of differences (which makes it exit 1) has it."""
+    from dataclasses import replace
+
+    from qaccel.pictures import hardware
+    from qaccel.pictures.report_md import differences, picture_runs
+    real = hardware.simulate_amaranth
+
+    def off_by_one(image, start, run, trace=None, **kw):
+        out = real(image, start, run, trace=trace, **kw)
+        if trace:
+            trace[3] = trace[3]._replace(chosen=(trace[3].chosen + 1) % 4)
+        return out
+
+    monkeypatch.setattr(hardware, "simulate_amaranth", off_by_one)
+    grid = load_map("thesis4x4")
+    q = q_for_actions(grid, 4, 3)
+    pics = inference_pictures(grid, q, replace(RUN, episodes=5), tmp_path, "x", "a table", waves=False)
+    assert not pics.equal_to_model and pics.difference.startswith("trace step 3 differs")
+    flow = SimpleNamespace(hardware=pics, thesis_hardware=None, hazard=None)
+    assert differences(flow) == [("amaranth backend, pictures of the a table", pics.difference)]
+    assert picture_runs(flow) == 1
