@@ -226,6 +226,18 @@ class PipelinedAccelerator(QAccelerator):
             tr = self.trace
             m.d.comb += [tr.valid.eq(check), tr.episode.eq(ec.count), tr.step.eq(sc.next),
                          tr.a.eq(a), tr.b.eq(b), tr.action.eq(prev_action), tr.tile.eq(tile)]
+            # the chosen action (before the slip), for the trace only: registers synthesis never sees
+            prev_chosen = Signal(abits)
+            chosen = executed
+            if self.dynamic:
+                rand_0 = Signal(abits)           # the current step's random action, unslipped
+                chosen_start = Signal(abits)     # the chosen action of a step from the start
+                with m.If(load_0):
+                    m.d.sync += [rand_0.eq(rand_1), chosen_start.eq(Mux(explore_1, rand_1, start_action))]
+                chosen = Mux(ends, chosen_start, Mux(explore, rand_0, pol_action))
+            with m.If(running & take):
+                m.d.sync += prev_chosen.eq(chosen)
+            m.d.comb += tr.chosen.eq(prev_chosen)
 
         # --- verification hook ----------------------------------------------------------------------------
         self.registers = {

@@ -347,7 +347,7 @@ def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), libert
                                      "model (last column).\n\n"
                                      "![area, Fmax and throughput against the number of states](sweep.png)\n"
                                      + ("\n## The on-chip learner\n\n" + learners + "\n" if learners else ""))
-    plot([r for r in rows if r.arch == "thesis"], outdir / "sweep.png")
+    plot(rows, outdir / "sweep.png")
     bad = [r for r in rows if not r.verilog_equals_model]
     if bad:
         raise BackendMismatch(f"sweep {bad[0].rows}x{bad[0].cols}/{bad[0].actions}: iverilog disagrees with the "

@@ -4,6 +4,8 @@ episode pictures draw as slips. Checked against a hand-worked slip table and the
 
 from dataclasses import astuple
 
+import pytest
+
 from qaccel.actions import action_set
 from qaccel.maps import load_map
 from qaccel.pack import pack
@@ -25,10 +27,11 @@ def hardware_trace(grid, q, run):
     return records, trace
 
 
-def test_slippery_trace_shows_each_slip_as_the_spec_table_says():
+@pytest.mark.parametrize("arch", ["thesis", "pipelined"])
+def test_slippery_trace_shows_each_slip_as_the_spec_table_says(arch):
     grid = load_map("thesis4x4")
     q = from_gymnasium(FIG_3_9_GYM)
-    run = RunConfig.make(6, 100, seed=2022, slippery=True)
+    run = RunConfig.make(6, 100, seed=2022, slippery=True, arch=arch)
     records, trace = hardware_trace(grid, q, run)
     policy = greedy_actions(q)
     x, start = run.seed, tuple(grid.start)
@@ -47,11 +50,12 @@ def test_slippery_trace_shows_each_slip_as_the_spec_table_says():
     assert [tuple(t) for t in trace] == [astuple(s) for s in want]
 
 
-def test_epsilon_changes_chosen_and_no_slip_keeps_it():
+@pytest.mark.parametrize("arch", ["thesis", "pipelined"])
+def test_epsilon_changes_chosen_and_no_slip_keeps_it(arch):
     """Without slip the executed action is the chosen one; epsilon's random actions are chosen ones."""
     grid = load_map("thesis4x4")
     q = from_gymnasium(FIG_3_9_GYM)
-    _, trace = hardware_trace(grid, q, RunConfig.make(3, 30, epsilon=40000, seed=9))
+    _, trace = hardware_trace(grid, q, RunConfig.make(3, 30, epsilon=40000, seed=9, arch=arch))
     assert all(t.action == t.chosen for t in trace)
     policy = greedy_actions(q)
     pos = tuple(grid.start)
