@@ -3,8 +3,9 @@
 :func:`sweep_figure` draws the rows of :func:`qaccel.sweep.run_sweep`
 (:class:`qaccel.sweep.SweepRow`, or their ``sweep.json`` dicts) in five
 panels -- ASIC cell area, FPGA LUTs, ASIC Fmax, FPGA Fmax, and steps or
-updates per second -- with one line per top (``thesis``, ``pipelined``:
-docs/spec.md section 4.2), action count (4, 8) and, on an FPGA, device; the
+updates per second -- with one line per top (``thesis``, ``pipelined``,
+``pipelined x2``: docs/spec.md sections 4.2 and 4.3; every top takes one step
+per cycle), action count (4, 8) and, on an FPGA, device; the
 on-chip learner where the rows have one. The thesis's chip and the published
 accelerators the project compares itself with (the anchors, as
 :data:`qaccel.learn_report.PUBLISHED` cites them) are marked where they give a
@@ -26,9 +27,9 @@ ANCHOR_LINES = [("QTAccel 2020: 180 M samples/s (no state count)", 180e6)]
 #: Published clock ranges over a range of states: (label, (lowest, highest states), (lowest, highest MHz)).
 ANCHOR_FMAX = [("FAQ 2022: 211-300 MHz, 16-262,144 states", (16, 262144), (211.0, 300.0))]
 
-#: Colour per (top, actions); marker per action count; line style per target (ASIC, then FPGA devices).
-COLOURS = {("thesis", 4): "#1f77b4", ("thesis", 8): "#d62728", ("pipelined", 4): "#17becf",
-           ("pipelined", 8): "#e377c2"}
+#: Colour per (top, actions), in the order tops appear; marker per action count; line style per target
+#: (ASIC solid, then one per FPGA device).
+PALETTE = (("#1f77b4", "#d62728"), ("#17becf", "#e377c2"), ("#8c6d31", "#bcbd22"), ("#393b79", "#ad494a"))
 MARKERS = {4: "o", 8: "s"}
 LEARNER = {4: "#2ca02c", 8: "#9467bd"}
 DEVICE_STYLES = (":", "--", (0, (5, 1, 1, 1)))
@@ -49,6 +50,12 @@ class SweepPlot:
 
 def _dicts(rows):
     return [asdict(r) if is_dataclass(r) else dict(r) for r in rows]
+
+
+def _top(r):
+    """A row's top: ``thesis``, ``pipelined``, ``pipelined x2`` (two agents, docs/spec.md section 4.3)."""
+    agents = r.get("agents", 1)
+    return r.get("arch", "thesis") + ("" if agents == 1 else f" x{agents}")
 
 
 def _devices(r):
@@ -88,15 +95,15 @@ def sweep_figure(rows, path, title="qaccel: thesis Table 3.1 configurations"):
     rate = fig.add_subplot(grid[2, :])
     devices = list(dict.fromkeys(d["device"] for r in rows for d in _devices(r)))
     dstyle = dict(zip(devices, DEVICE_STYLES))
-    tops = list(dict.fromkeys(r.get("arch", "thesis") for r in rows))
+    tops = list(dict.fromkeys(_top(r) for r in rows))
     unfit = False
-    for arch in tops:
+    for i, top in enumerate(tops):
         for n in (4, 8):
-            mine = [r for r in rows if r["actions"] == n and r.get("arch", "thesis") == arch]
+            mine = [r for r in rows if r["actions"] == n and _top(r) == top]
             if not mine:
                 continue
-            st = dict(color=COLOURS[(arch, n)], marker=MARKERS[n])
-            label = f"{arch} top, {n} actions"
+            st = dict(color=PALETTE[i % len(PALETTE)][n == 8], marker=MARKERS[n])
+            label = f"{top} top, {n} actions"
             _line(area, out, "area", label, [(r["states"], r["area_mm2"]) for r in mine], **st)
             _line(fmax, out, "fmax", label, [(r["states"], r["fmax_mhz"]) for r in mine], **st)
             _line(rate, out, "rate", f"{label} (steps/s)", [(r["states"], r["steps_per_second"]) for r in mine], **st)

@@ -176,9 +176,10 @@ def test_sweep_both_tops_and_block_ram(tmp_path):
     metrics = json.loads((tmp_path / "4x4_4_pipelined" / "metrics.json").read_text())
     assert metrics["fpga__ice40_up5k__bram__count"] == 2
     assert "| 16 | 4x4 | 4 | pipelined |" in text
-    drawn = json.loads((tmp_path / "sweep.plot.json").read_text())["series"]    # both tops drawn (issue 15)
+    drawn = json.loads((tmp_path / "sweep.plot.json").read_text())["series"]    # every top drawn (issue 15)
     assert drawn["fmax"]["pipelined top, 4 actions"] == [[16, rows[1]["fmax_mhz"]]]
     assert drawn["fpga_fmax"]["ice40-up5k, pipelined top, 4 actions"] == [[16, pipelined["fmax_mhz"]]]
+    assert drawn["fpga_fmax"]["ice40-up5k, pipelined x2 top, 4 actions"] == [[16, two["fmax_mhz"]]]
 
 
 def test_flow_bad_arguments_exit_2(capsys, tmp_path):

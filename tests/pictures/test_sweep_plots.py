@@ -12,13 +12,13 @@ from qaccel.pictures.sweep_plots import sweep_figure
 from qaccel.sweep import SweepFpga, SweepLearner, SweepRow
 
 
-def row(states, actions, area_mm2, fmax, devices=(), learner=None, arch="thesis"):
+def row(states, actions, area_mm2, fmax, devices=(), learner=None, arch="thesis", agents=1):
     side = int(states ** 0.5)
     return SweepRow(rows=side, cols=side, states=states, actions=actions, area_um2=area_mm2 * 1e6,
                     area_mm2=area_mm2, cells=1, flip_flops=1, transistors=1, fmax_mhz=fmax,
                     steps_per_second=None if fmax is None else fmax * 1e6, critical_path="x",
                     verilog_equals_model=True, difference=None, fpga=devices[0] if devices else None,
-                    learner=learner, arch=arch, devices=list(devices))
+                    learner=learner, arch=arch, devices=list(devices), agents=agents)
 
 
 def learner(kind, area_um2, fmax, model_um2=2e5):
@@ -39,13 +39,16 @@ def test_every_point_is_a_rows_figure(tmp_path):
             row(64, 4, 0.10, 170.0, [ice(5400, None, fits=False), ecp(244, 75.0)], learner("macro", 9e5, 50.0)),
             row(16, 8, 0.06, 195.0, [ice(300, 20.0), ecp(236, 100.0)]),
             row(64, 8, 0.11, None, [ice(400, 18.0), ecp(268, None)]),        # no constrained path: no Fmax point
-            row(16, 4, 0.04, 230.0, [ice(200, 70.0), ecp(190, 150.0, brams=2)], arch="pipelined")]
+            row(16, 4, 0.04, 230.0, [ice(200, 70.0), ecp(190, 150.0, brams=2)], arch="pipelined"),
+            row(16, 4, 0.07, 260.0, [ice(260, 67.0)], arch="pipelined", agents=2)]
     drawn = sweep_figure(rows, tmp_path / "s.png")
     assert (tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG"
     s = drawn.series
     assert s["area"]["thesis top, 4 actions"] == [[16, 0.05], [64, 0.10]]
     assert s["area"]["thesis top, 8 actions"] == [[16, 0.06], [64, 0.11]]
     assert s["area"]["pipelined top, 4 actions"] == [[16, 0.04]]
+    assert s["fmax"]["pipelined x2 top, 4 actions"] == [[16, 260.0]]            # two agents: a top of its own
+    assert s["fpga_fmax"]["ice40-up5k, pipelined x2 top, 4 actions"] == [[16, 67.0]]
     assert s["fmax"]["thesis top, 8 actions"] == [[16, 195.0]]
     assert s["fpga_fmax"]["ecp5-25k, thesis top, 4 actions"] == [[16, 108.0], [64, 75.0]]
     assert s["fpga_fmax"]["ice40-up5k, thesis top, 4 actions"] == [[16, 21.0]]          # 64 states: no fit
