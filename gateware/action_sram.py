@@ -7,6 +7,7 @@ from amaranth.lib.wiring import In, Out
 from qaccel.actions import action_set
 from qaccel.memmap import MemMap
 
+from .env_sram import ecc_members
 from .sram import add_sram
 
 
@@ -44,10 +45,14 @@ class ActionSRAM(wiring.Component):
         The value field of ``rd.data`` (two's complement fixed point). The
         accelerator does not use it; it is there for debugging and for the
         future learning datapath.
+    ecc_corrected, ecc_uncorrectable : ``Out(1)``, only with ``ecc`` other than ``"none"``
+        As for :class:`~gateware.env_sram.EnvSRAM`; ``memory`` too.
     """
 
-    def __init__(self, rows, cols, n_actions, value_bits, init=None, sync_read=False):
+    def __init__(self, rows, cols, n_actions, value_bits, init=None, sync_read=False, ecc="none"):
         self.sync_read = bool(sync_read)
+        self.ecc = ecc
+        self.memory = None
         self.memmap = MemMap(rows, cols)
         self.actions = action_set(n_actions)
         self.value_bits = value_bits
@@ -68,11 +73,14 @@ class ActionSRAM(wiring.Component):
             "wr": Out(memory.WritePort.Signature(addr_width=ab, shape=self.word_bits)),
             "action": Out(self.actions.bits),
             "value": Out(signed(value_bits)),
+            **ecc_members(ecc),
         })
 
     def elaborate(self, platform):
         m = Module()
-        add_sram(m, self.word_bits, self.memmap.depth, self.init, self.rd, self.wr, self.sync_read)
+        status = None if self.ecc == "none" else (self.ecc_corrected, self.ecc_uncorrectable)
+        self.memory = add_sram(m, self.word_bits, self.memmap.depth, self.init, self.rd, self.wr, self.sync_read,
+                               self.ecc, status)
         v = self.value_bits
         m.d.comb += [self.action.eq(self.rd.data[v:]), self.value.eq(self.rd.data[:v])]
         return m

@@ -4,10 +4,19 @@ from amaranth.hdl import Module
 from amaranth.lib import memory, wiring
 from amaranth.lib.wiring import In, Out
 
+from qaccel import ecc as code
 from qaccel.memmap import MemMap
 from qaccel.tiles import TILE_BITS, Tile
 
 from .sram import add_sram
+
+
+def ecc_members(ecc):
+    """The status members an SRAM with code ``ecc`` has (docs/spec.md section 10.1): none for
+    ``"none"``; else ``ecc_corrected`` and ``ecc_uncorrectable``, ``Out(1)`` each, the decoder's
+    verdict on the word at ``rd.data``."""
+    code.check_mode(ecc)
+    return {} if ecc == "none" else {"ecc_corrected": Out(1), "ecc_uncorrectable": Out(1)}
 
 
 class EnvSRAM(wiring.Component):
@@ -30,6 +39,9 @@ class EnvSRAM(wiring.Component):
         block RAM's: ``rd.data`` is the word at the ``rd.addr`` of the previous
         clock edge at which ``rd.en`` was 1 (held otherwise), so Yosys can map
         the memory to iCE40/ECP5 block RAM.
+    ecc : str
+        The code of the stored words (docs/spec.md section 10.1, :func:`~gateware.sram.add_sram`):
+        ``"none"`` (default, the plain memory), ``"parity"`` or ``"secded"``.
 
     Members
     -------
@@ -43,10 +55,17 @@ class EnvSRAM(wiring.Component):
     wr : ``Out(memory.WritePort.Signature(addr_width=addr_bits, shape=2))``
         Synchronous write port: with ``wr.en`` set, ``wr.data`` is stored at
         ``wr.addr`` at the clock edge and seen by ``rd`` from the next cycle on.
+    ecc_corrected, ecc_uncorrectable : ``Out(1)``, only with ``ecc`` other than ``"none"``
+        The decoder's verdict on the word at ``rd.data`` (combinational).
+
+    ``memory`` is the ``lib.memory.Memory`` of the last :meth:`elaborate` (None before): its
+    ``data`` holds the stored (encoded) words, which the fault campaign flips from the simulator.
     """
 
-    def __init__(self, rows, cols, init=None, sync_read=False):
+    def __init__(self, rows, cols, init=None, sync_read=False, ecc="none"):
         self.sync_read = bool(sync_read)
+        self.ecc = ecc
+        self.memory = None
         self.memmap = MemMap(rows, cols)
         depth = self.memmap.depth
         words = [int(Tile.O)] * depth
@@ -62,9 +81,12 @@ class EnvSRAM(wiring.Component):
         super().__init__({
             "rd": Out(memory.ReadPort.Signature(addr_width=ab, shape=TILE_BITS)),
             "wr": Out(memory.WritePort.Signature(addr_width=ab, shape=TILE_BITS)),
+            **ecc_members(ecc),
         })
 
     def elaborate(self, platform):
         m = Module()
-        add_sram(m, TILE_BITS, self.memmap.depth, self.init, self.rd, self.wr, self.sync_read)
+        status = None if self.ecc == "none" else (self.ecc_corrected, self.ecc_uncorrectable)
+        self.memory = add_sram(m, TILE_BITS, self.memmap.depth, self.init, self.rd, self.wr, self.sync_read,
+                               self.ecc, status)
         return m

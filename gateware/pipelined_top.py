@@ -5,6 +5,7 @@ from amaranth.lib import wiring
 
 from qaccel.tiles import Tile
 
+from .ecc_status import drive_ecc_status, drive_episode_mark
 from .env_sram import TILE_BITS
 from .policy import EPSILON_BITS
 from .record_register import drive_record_register
@@ -56,6 +57,11 @@ class PipelinedAccelerator(QAccelerator):
     sync_read=True)``; ``coord_unit`` builds ``coord_0`` .. ``coord_{n-1}`` (from the position)
     and ``coord_start_0`` .. (from the start), each with a constant action.
     :attr:`registers` has the keys :data:`PIPELINE_REGISTERS` (``a``, ``b``: the stage-2 position).
+
+    With ``ecc`` (docs/spec.md section 10.2) the uses counted are the environment word in stage 2
+    of every step, the policy word in stage 1 of every step from the position, and the start
+    cell's word, latched with its verdict, at every step from the start (whose uncorrectable
+    verdict thus marks every episode).
     """
 
     def elaborate(self, platform):
@@ -65,9 +71,10 @@ class PipelinedAccelerator(QAccelerator):
         n = self.n_actions
 
         blk = self.blocks
-        m.submodules.env_sram = env = blk.env_sram(self.rows, self.cols, self.env_init, sync_read=True)
+        m.submodules.env_sram = env = blk.env_sram(self.rows, self.cols, self.env_init,
+                                                   **self.sram_options(sync_read=True))
         m.submodules.action_sram = act = blk.action_sram(self.rows, self.cols, n, self.value_bits,
-                                                         self.policy_init, sync_read=True)
+                                                         self.policy_init, **self.sram_options(sync_read=True))
         if self.dynamic:
             m.submodules.prng = prng = blk.prng()
             m.submodules.policy = pol = blk.policy(n)
@@ -220,7 +227,17 @@ class PipelinedAccelerator(QAccelerator):
                 with m.If(last_episode):
                     m.d.sync += running.eq(0)
 
-        drive_record_register(m, results, check & ends, ec.count, tile, sc.next, cmp_e.eq)
+        mark = None
+        if self.ecc != "none":          # docs/spec.md section 10.2: the words each step uses
+            start_flags = [Signal(name="start_corrected"), Signal(name="start_uncorrectable")]
+            with m.If(prime == 2):       # the start cell's word, latched for every step from the start
+                m.d.sync += [start_flags[0].eq(act.ecc_corrected), start_flags[1].eq(act.ecc_uncorrectable)]
+            uses = [check, take & ~ends, take & ends]   # stage 2, stage 1 from the position, from the start
+            corrected = [u & f for u, f in zip(uses, (env.ecc_corrected, act.ecc_corrected, start_flags[0]))]
+            bad = [u & f for u, f in zip(uses, (env.ecc_uncorrectable, act.ecc_uncorrectable, start_flags[1]))]
+            drive_ecc_status(m, self, accept, corrected, bad)
+            mark = drive_episode_mark(m, accept, bad[0] | bad[1], check & ends, bad[2])
+        drive_record_register(m, results, check & ends, ec.count, tile, sc.next, cmp_e.eq, mark)
         drive_write_ports_and_status(m, self, env, act, busy, started, wr_ignored)
         if self.has_trace:
             tr = self.trace

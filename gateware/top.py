@@ -7,11 +7,13 @@ from amaranth.hdl import Cat, Module, Mux, Signal, unsigned
 from amaranth.lib import data, memory, stream, wiring
 from amaranth.lib.wiring import In, Out
 
+from qaccel import ecc as code
 from qaccel import record
 from qaccel.actions import action_set
 from qaccel.memmap import MemMap
 from qaccel.tiles import Tile
 
+from .ecc_status import drive_ecc_status, drive_episode_mark, ecc_status_members
 from .record_register import drive_record_register
 from .action_sram import ActionSRAM
 from .comparator import EqualityComparator
@@ -23,9 +25,9 @@ from .prng import PRNG
 from .slip import Slip
 
 
-def record_layout(episode_bits=DEFAULT_COUNTER_BITS, step_bits=DEFAULT_COUNTER_BITS):
+def record_layout(episode_bits=DEFAULT_COUNTER_BITS, step_bits=DEFAULT_COUNTER_BITS, ecc=False):
     """The docs/spec.md section 5 record as a struct layout: :func:`qaccel.record.layout`."""
-    return record.layout(episode_bits, step_bits)
+    return record.layout(episode_bits, step_bits, ecc=ecc)
 
 
 def trace_signature(rows, cols, n_actions, episode_bits=DEFAULT_COUNTER_BITS,
@@ -145,6 +147,11 @@ class QAccelerator(wiring.Component):
         ``Blocks()``, the real classes). The formal harness
         (:mod:`gateware.formal`) passes one with a deliberately broken block.
         With the default the design (and its Verilog) is the real accelerator.
+    ecc : str
+        The code of both SRAMs (docs/spec.md section 10): ``"none"`` (default: the design is
+        exactly the thesis's), ``"parity"`` or ``"secded"``. With a code the SRAMs are built with
+        ``ecc=`` (``blocks`` factories get it as a keyword) and the top has the status outputs
+        below and the ``ecc_error`` record field.
     src_loc_at : int
         As for any Amaranth component: how many frames up the source location is.
 
@@ -200,6 +207,11 @@ class QAccelerator(wiring.Component):
         position after the move (before any return to the start), ``action``
         the executed action (after epsilon-greedy and slip) and ``tile`` the
         tile under the agent: the fields of :class:`sw.model.Step`.
+    ecc_error, ecc_corrected, ecc_detected : only with ``ecc`` other than ``"none"``
+        ``Out(1)``, ``Out(16)``, ``Out(16)``: the sticky uncorrectable-error flag and the saturating
+        counts of uses of corrected and uncorrectable words since the last accepted ``start``
+        (docs/spec.md section 10.2; :mod:`gateware.ecc_status`). A use is the policy word at the
+        position or the environment word at the landing cell, in a cycle a step is taken.
 
     Internals (verification hook)
     -----------------------------
@@ -253,7 +265,7 @@ class QAccelerator(wiring.Component):
     def __init__(self, rows, cols, n_actions, value_bits, *,
                  episode_bits=DEFAULT_COUNTER_BITS, step_bits=DEFAULT_COUNTER_BITS,
                  env_init=None, policy_init=None, trace=True, dynamic=True, blocks=None,
-                 src_loc_at=0):
+                 ecc="none", src_loc_at=0):
         if not (1 <= rows <= 32 and 1 <= cols <= 32):
             raise ValueError(f"QAccelerator: grid {rows}x{cols}; expected 1..32 rows and columns")
         for name, w in (("episode_bits", episode_bits), ("step_bits", step_bits), ("value_bits", value_bits)):
@@ -270,6 +282,9 @@ class QAccelerator(wiring.Component):
         self.policy_init = None if policy_init is None else [int(w) for w in policy_init]
         self.has_trace = bool(trace)
         self.dynamic = bool(dynamic)
+        self.ecc = code.check_mode(ecc)
+        if self.ecc != "none" and self.AGENT_BITS:
+            raise ValueError(f"{type(self).__name__}: no memory code on the two-agent top (ecc {ecc!r})")
         if blocks is None:
             blocks = Blocks()
         if not isinstance(blocks, Blocks):
@@ -277,7 +292,7 @@ class QAccelerator(wiring.Component):
         self.blocks = blocks
         self.registers = None
         self.instances = None
-        self.record_layout = record.layout(episode_bits, step_bits, self.AGENT_BITS)
+        self.record_layout = record.layout(episode_bits, step_bits, self.AGENT_BITS, ecc=self.ecc != "none")
         members = {
             "episodes": In(episode_bits),
             "max_steps": In(step_bits),
@@ -293,6 +308,7 @@ class QAccelerator(wiring.Component):
             "env_wr": Out(memory.WritePort.Signature(addr_width=mm.addr_bits, shape=TILE_BITS)),
             "policy_wr": Out(memory.WritePort.Signature(addr_width=mm.addr_bits, shape=self.word_bits)),
             "results": Out(stream.Signature(self.record_layout)),
+            **ecc_status_members(self.ecc),
         }
         if self.has_trace:
             members["trace"] = Out(trace_signature(rows, cols, n_actions, episode_bits, step_bits))
@@ -300,14 +316,18 @@ class QAccelerator(wiring.Component):
 
     @classmethod
     def from_image(cls, image, *, episode_bits=DEFAULT_COUNTER_BITS,
-                   step_bits=DEFAULT_COUNTER_BITS, trace=True, dynamic=True):
+                   step_bits=DEFAULT_COUNTER_BITS, trace=True, dynamic=True, ecc="none"):
         """An accelerator sized for the :class:`qaccel.pack.Image` ``image`` with its SRAMs
         initialised from ``image.env`` and ``image.policy``."""
         mm = image.memmap
         return cls(mm.rows, mm.cols, image.n_actions, image.value_bits,
                    episode_bits=episode_bits, step_bits=step_bits,
                    env_init=image.env, policy_init=image.policy, trace=trace, dynamic=dynamic,
-                   src_loc_at=1)
+                   ecc=ecc, src_loc_at=1)
+
+    def sram_options(self, **options):
+        """Keyword arguments of the SRAM factories: ``options``, and ``ecc`` when there is a code."""
+        return options if self.ecc == "none" else {**options, "ecc": self.ecc}
 
     def elaborate(self, platform):
         m = Module()
@@ -315,9 +335,10 @@ class QAccelerator(wiring.Component):
 
         # --- the thesis blocks -------------------------------------------------------
         blk = self.blocks
-        m.submodules.env_sram = env = blk.env_sram(self.rows, self.cols, self.env_init)
+        m.submodules.env_sram = env = blk.env_sram(self.rows, self.cols, self.env_init, **self.sram_options())
         m.submodules.action_sram = act = blk.action_sram(self.rows, self.cols, self.n_actions,
-                                                         self.value_bits, self.policy_init)
+                                                         self.value_bits, self.policy_init,
+                                                         **self.sram_options())
         if self.dynamic:
             m.submodules.prng = prng = blk.prng()
             m.submodules.policy = pol = blk.policy(self.n_actions)
@@ -412,7 +433,13 @@ class QAccelerator(wiring.Component):
             with m.Else():
                 m.d.sync += [a.eq(na), b.eq(nb)]
 
-        drive_record_register(m, results, step & ends, ec.count, tile, sc.next, cmp_e.eq)
+        mark = None
+        if self.ecc != "none":          # docs/spec.md section 10.2: both words are used by every step
+            bad = step & (act.ecc_uncorrectable | env.ecc_uncorrectable)
+            drive_ecc_status(m, self, accept, [step & act.ecc_corrected, step & env.ecc_corrected],
+                             [step & act.ecc_uncorrectable, step & env.ecc_uncorrectable])
+            mark = drive_episode_mark(m, accept, bad, step & ends)
+        drive_record_register(m, results, step & ends, ec.count, tile, sc.next, cmp_e.eq, mark)
 
         drive_write_ports_and_status(m, self, env, act, busy, started, wr_ignored)
         if self.has_trace:

@@ -6,6 +6,7 @@ with the same message.
 
 from dataclasses import dataclass
 
+from .ecc import check_mode
 from .errors import FieldError
 from .prng import EPSILON_BITS
 
@@ -27,8 +28,9 @@ def bits_for(n):
 class RunConfig:
     """``episodes`` and ``max_steps`` (>= 1), ``epsilon`` (16-bit threshold), ``seed``
     (non-zero 32-bit), ``slippery``, the counter widths the gateware gets, its
-    architecture ``arch`` (one of :data:`ARCHS`) and its number of ``agents`` (1, or 2 with
-    ``arch="pipelined"``, docs/spec.md section 4.3)."""
+    architecture ``arch`` (one of :data:`ARCHS`), its number of ``agents`` (1, or 2 with
+    ``arch="pipelined"``, docs/spec.md section 4.3) and the code of its memories ``ecc``
+    (one of :data:`qaccel.ecc.MODES`, docs/spec.md section 10)."""
 
     episodes: int
     max_steps: int
@@ -39,10 +41,11 @@ class RunConfig:
     step_bits: int = DEFAULT_COUNTER_BITS
     arch: str = "thesis"
     agents: int = 1
+    ecc: str = "none"
 
     @classmethod
     def make(cls, episodes, max_steps, epsilon=0, seed=1, slippery=False,
-             episode_bits=None, step_bits=None, arch="thesis", agents=1):
+             episode_bits=None, step_bits=None, arch="thesis", agents=1, ecc="none"):
         """Validate and build. Counter widths default to the thesis's 8 bits, widened
         to fit ``episodes`` and ``max_steps``; widths given explicitly must fit them.
         A bad field raises :class:`~qaccel.errors.FieldError` naming it (the CLI
@@ -61,6 +64,9 @@ class RunConfig:
             raise FieldError("agents", agents, "1 or 2")
         if agents == 2 and arch != "pipelined":
             raise FieldError("agents", agents, "1 with --arch thesis (two agents need --arch pipelined)")
+        check_mode(ecc)
+        if agents == 2 and ecc != "none":
+            raise FieldError("ecc", ecc, "none with --agents 2 (the two-agent top has no memory code)")
         widths = {}
         for field, count, n, given in (("episode", "episodes", episodes, episode_bits),
                                         ("step", "max_steps", max_steps, step_bits)):
@@ -77,4 +83,4 @@ class RunConfig:
             else:
                 widths[field] = given
         return cls(episodes, max_steps, epsilon, seed, bool(slippery),
-                   widths["episode"], widths["step"], arch, agents)
+                   widths["episode"], widths["step"], arch, agents, ecc)

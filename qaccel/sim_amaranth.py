@@ -37,6 +37,12 @@ reproducible), or a sequence of bools repeated cyclically.
 A list that receives one :class:`TraceStep` ``(episode, step, a, b, action,
 tile)`` per step taken, read from the accelerator's trace port; the fields
 are those of :class:`sw.model.Step`.
+
+``status``
+----------
+With a memory code (``run.ecc``, docs/spec.md section 10), a dict that receives the
+accelerator's ``ecc_corrected``, ``ecc_detected`` and ``ecc_error`` outputs at ``done``
+(keys ``corrected``, ``detected``, ``error``).
 """
 
 import random
@@ -67,12 +73,13 @@ class TraceStep(NamedTuple):
     tile: Tile
 
 
-def build(image, episode_bits=8, step_bits=8, trace=True, dynamic=True, arch="thesis", agents=1):
+def build(image, episode_bits=8, step_bits=8, trace=True, dynamic=True, arch="thesis", agents=1, ecc="none"):
     """The accelerator for ``image`` (a :class:`qaccel.pack.Image`), SRAMs initialised from it;
     ``dynamic=False`` leaves out the PRNG, epsilon-greedy and slip blocks; ``arch`` picks the top
-    (:data:`gateware.TOPS`)."""
+    (:data:`gateware.TOPS`), ``ecc`` the code of its memories (docs/spec.md section 10)."""
+    options = {} if ecc == "none" else {"ecc": ecc}
     return top_class(arch, agents).from_image(image, episode_bits=episode_bits, step_bits=step_bits, trace=trace,
-                                   dynamic=dynamic)
+                                   dynamic=dynamic, **options)
 
 
 def ready_function(ready):
@@ -123,12 +130,14 @@ async def load_image(ctx, dut, image):
     ctx.set(dut.policy_wr.en, 0)
 
 
-async def run_job(ctx, dut, start, run, ready=None, trace=None, progress=None):
+async def run_job(ctx, dut, start, run, ready=None, trace=None, progress=None, status=None, before_cycle=None):
     """Configure ``dut``, pulse ``start``, drain the result stream until ``done``.
 
     ``run`` is a :class:`qaccel.runconfig.RunConfig`, ``start`` ``(a, b)``;
-    ``ready``/``trace`` as in the module docstring; ``progress`` an optional
-    tqdm bar advanced once per record. Returns ``(records, cycles)``.
+    ``ready``/``trace``/``status`` as in the module docstring; ``progress`` an optional
+    tqdm bar advanced once per record; ``before_cycle(ctx, cycle)``, if given, is called at
+    the start of every cycle (before its clock edge; cycle 0 has ``start`` = 1), where the fault
+    campaign flips stored words. Returns ``(records, cycles)``.
     The accelerator must be idle; it is idle again on return.
     """
     _check_fits(dut, start, run)
@@ -143,8 +152,11 @@ async def run_job(ctx, dut, start, run, ready=None, trace=None, progress=None):
     ctx.set(dut.slippery, int(run.slippery))
     ctx.set(dut.results.ready, 1 if ready_fn is None else int(bool(ready_fn(0))))
     ctx.set(dut.start, 1)
+    if before_cycle is not None:
+        before_cycle(ctx, 0)
     await ctx.tick()                                   # edge 0 samples start
     ctx.set(dut.start, 0)
+    ecc = getattr(dut, "ecc", "none") != "none"
 
     sampled = [dut.done, dut.results.valid, dut.results.ready, dut.results.payload.as_value()]
     if trace is not None:
@@ -162,13 +174,15 @@ async def run_job(ctx, dut, start, run, ready=None, trace=None, progress=None):
             r = int(bool(ready_fn(edge)))
             stalls += not r
             ctx.set(dut.results.ready, r)
+        if before_cycle is not None:
+            before_cycle(ctx, edge)
         _, _, done, valid, rdy, payload, *tv = await tick
         # The sampled values are those of cycle `edge` (the cycle this edge ends).
         if done:
             cycles = edge
             break
         if valid and rdy:
-            records.append(decode(payload, dut.episode_bits, dut.step_bits, dut.AGENT_BITS))
+            records.append(decode(payload, dut.episode_bits, dut.step_bits, dut.AGENT_BITS, ecc=ecc))
             if progress is not None:
                 progress.update(1)
         if tv and tv[0]:
@@ -178,17 +192,21 @@ async def run_job(ctx, dut, start, run, ready=None, trace=None, progress=None):
                                f"({len(records)} of {run.episodes * run.agents} records)")
     if len(records) != run.episodes * run.agents:
         raise RuntimeError(f"amaranth simulation: {len(records)} records for {run.episodes} episodes")
+    if status is not None and ecc:
+        status.update(corrected=ctx.get(dut.ecc_corrected), detected=ctx.get(dut.ecc_detected),
+                      error=ctx.get(dut.ecc_error))
     return by_agent(records), cycles
 
 
 def simulate_amaranth_jobs(jobs, vcd=None, progress=False, ready=None, traces=None, load_first=False,
-                           dynamic=True):
+                           dynamic=True, statuses=None):
     """Run several ``(image, start, run)`` jobs, in order, on one elaborated accelerator.
 
     The design is built from the first job's image with counters wide enough
     for every job's ``run``; each later job's image (and the first one's too
     with ``load_first``) is written through the write ports before its run.
-    ``traces``, if given, is a list of lists (or None), one per job.
+    ``traces``, if given, is a list of lists (or None), one per job; ``statuses`` likewise a list of
+    dicts (or None) for the ECC status of each job.
     Returns a list of ``(records, cycles)``, one per job.
     """
     jobs = list(jobs)
@@ -198,11 +216,12 @@ def simulate_amaranth_jobs(jobs, vcd=None, progress=False, ready=None, traces=No
         raise ValueError(f"{len(traces)} trace lists for {len(jobs)} jobs")
     episode_bits = max(r.episode_bits for _, _, r in jobs)
     step_bits = max(r.step_bits for _, _, r in jobs)
-    archs = {(r.arch, r.agents) for _, _, r in jobs}
+    archs = {(r.arch, r.agents, r.ecc) for _, _, r in jobs}
     if len(archs) != 1:
-        raise ValueError(f"jobs for several architectures {sorted(archs)}: one design runs them all")
-    arch, agents = archs.pop()
-    dut = build(jobs[0][0], episode_bits, step_bits, trace=agents == 1, dynamic=dynamic, arch=arch, agents=agents)
+        raise ValueError(f"jobs for several architectures or codes {sorted(archs)}: one design runs them all")
+    arch, agents, ecc = archs.pop()
+    dut = build(jobs[0][0], episode_bits, step_bits, trace=agents == 1, dynamic=dynamic, arch=arch, agents=agents,
+                ecc=ecc)
     out = []
     bar = None
     if progress:
@@ -214,7 +233,8 @@ def simulate_amaranth_jobs(jobs, vcd=None, progress=False, ready=None, traces=No
             if i > 0 or load_first:
                 await load_image(ctx, dut, image)
             out.append(await run_job(ctx, dut, start, run, ready,
-                                     None if traces is None else traces[i], bar))
+                                     None if traces is None else traces[i], bar,
+                                     None if statuses is None else statuses[i]))
 
     sim = Simulator(dut)
     sim.add_clock(CLOCK_PERIOD)
@@ -231,12 +251,13 @@ def simulate_amaranth_jobs(jobs, vcd=None, progress=False, ready=None, traces=No
     return out
 
 
-def simulate_amaranth(image, start, run, vcd=None, progress=False, ready=None, trace=None):
+def simulate_amaranth(image, start, run, vcd=None, progress=False, ready=None, trace=None, status=None):
     """Run ``run`` (a :class:`~qaccel.runconfig.RunConfig`) from ``start`` = (a, b) on the
     accelerator built from ``image``; return ``(records, cycles)`` (see the module docstring)."""
     if not isinstance(run, RunConfig):
         raise TypeError(f"run: expected a qaccel.runconfig.RunConfig, got {type(run).__name__}")
     traces = None if trace is None else [trace]
     [(records, cycles)] = simulate_amaranth_jobs([(image, tuple(start), run)], vcd=vcd,
-                                                 progress=progress, ready=ready, traces=traces)
+                                                 progress=progress, ready=ready, traces=traces,
+                                                 statuses=None if status is None else [status])
     return records, cycles

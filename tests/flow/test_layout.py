@@ -11,7 +11,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 #: The contract shared by sw/, gateware/ and the flow.
 CONTRACT = ("tiles", "actions", "prng", "word", "memmap", "maps", "qtable", "runconfig", "record", "errors",
-            "thesis", "rewards", "learnconfig")
+            "thesis", "rewards", "learnconfig", "ecc")
 #: Contract modules the contract may import besides those.
 CONTRACT_EXTRA = ()
 
