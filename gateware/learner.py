@@ -6,6 +6,7 @@ from amaranth.hdl import Cat, Const, Module, Mux, Signal, signed
 from amaranth.lib import data, memory, stream, wiring
 from amaranth.lib.wiring import In, Out
 
+from qaccel import ecc as code
 from qaccel import record
 from qaccel.actions import action_set
 from qaccel.learnconfig import FRACTION_BITS
@@ -14,6 +15,7 @@ from qaccel.prng import EPSILON_BITS
 from qaccel.runconfig import DEFAULT_COUNTER_BITS
 from qaccel.tiles import TILE_BITS, Tile
 
+from .ecc_status import drive_ecc_status, drive_episode_mark, ecc_status_members
 from .record_register import drive_record_register
 from .learner_blocks import REGISTERS, LearnerBlocks  # noqa: F401  (REGISTERS: re-exported)
 
@@ -87,6 +89,13 @@ class QLearner(wiring.Component):
         After ``elaborate``, ``registers`` maps each name of :data:`REGISTERS`
         (and ``cfg_<input>`` for every latched configuration input) to its
         signal, and ``instances`` maps submodule names to the blocks built.
+    ecc : str
+        The code of the environment SRAM, the Q memory (per entry) and the policy memory
+        (docs/spec.md section 10): ``"none"`` (default, the design unchanged), ``"parity"`` or
+        ``"secded"``; the memory factories then get ``ecc=`` as a keyword, and the learner has the
+        ``ecc_*`` outputs and the ``ecc_error`` record field of :class:`~gateware.top.QAccelerator`.
+        Uses counted: the environment word of every step, the Q row of every learning step,
+        bubble and write-back cycle, the policy word of every step in mode 1.
 
     Members
     -------
@@ -139,7 +148,7 @@ class QLearner(wiring.Component):
 
     def __init__(self, rows, cols, n_actions, q_bits, *, episode_bits=DEFAULT_COUNTER_BITS,
                  step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None, trace=True, hyper=None,
-                 blocks=None):
+                 blocks=None, ecc="none"):
         if not (1 <= rows <= 32 and 1 <= cols <= 32):
             raise ValueError(f"QLearner: grid {rows}x{cols}; expected 1..32 rows and columns")
         for name, w in (("episode_bits", episode_bits), ("step_bits", step_bits)):
@@ -156,12 +165,13 @@ class QLearner(wiring.Component):
         self.q_init = q_init
         self.has_trace = bool(trace)
         self.hyper = None if hyper is None else tuple(int(v) for v in hyper)
+        self.ecc = code.check_mode(ecc)
         if blocks is not None and not isinstance(blocks, LearnerBlocks):
             raise TypeError(f"QLearner blocks: expected a LearnerBlocks, got {type(blocks).__name__}")
         self.blocks = blocks or LearnerBlocks()
         self.registers = None
         self.instances = None
-        self.record_layout = record.layout(episode_bits, step_bits)
+        self.record_layout = record.layout(episode_bits, step_bits, ecc=self.ecc != "none")
         self.row_layout = data.ArrayLayout(signed(q_bits), n_actions)
         self.word_bits = self.actions.bits + q_bits
         ab = mm.addr_bits
@@ -180,6 +190,7 @@ class QLearner(wiring.Component):
             "q_rd": Out(memory.ReadPort.Signature(addr_width=ab, shape=self.row_layout)),
             "policy_rd": Out(memory.ReadPort.Signature(addr_width=ab, shape=self.word_bits)),
             "results": Out(stream.Signature(self.record_layout)),
+            **ecc_status_members(self.ecc),
         }
         if self.has_trace:
             members["trace"] = Out(learn_trace_signature(rows, cols, n_actions, q_bits, episode_bits, step_bits))
@@ -192,10 +203,11 @@ class QLearner(wiring.Component):
 
         # --- blocks ----------------------------------------------------------------------
         k = self.blocks
+        code_kw = {} if self.ecc == "none" else {"ecc": self.ecc}
         inst = {
-            "env_sram": k.env_sram(self.rows, self.cols, self.env_init),
-            "q_memory": k.q_memory(self.rows, self.cols, n, w, self.q_init),
-            "policy_sram": k.policy_sram(self.rows, self.cols, n, w),
+            "env_sram": k.env_sram(self.rows, self.cols, self.env_init, **code_kw),
+            "q_memory": k.q_memory(self.rows, self.cols, n, w, self.q_init, **code_kw),
+            "policy_sram": k.policy_sram(self.rows, self.cols, n, w, **code_kw),
             "row_argmax": k.row_argmax(n, w),
             "late_update": k.late_update(w, *(self.hyper or ())),
             "now_update": k.now_update(w, *(self.hyper or ())),
@@ -421,7 +433,15 @@ class QLearner(wiring.Component):
                 m.d.sync += sweeping.eq(0)
 
         # --- results ----------------------------------------------------------------------------
-        drive_record_register(m, results, step & ends, ec.count, tile, sc.next, cmp_e.eq)
+        mark = None
+        if self.ecc != "none":          # docs/spec.md section 10.2
+            uses = [step, (learn & (step | bub)) | sweeping, ~learn & step]
+            flags = [(env.ecc_corrected, env.ecc_uncorrectable), (qmem.ecc_corrected, qmem.ecc_uncorrectable),
+                     (pol.ecc_corrected, pol.ecc_uncorrectable)]
+            bad = [u & f[1] for u, f in zip(uses, flags)]
+            drive_ecc_status(m, self, accept, [u & f[0] for u, f in zip(uses, flags)], bad)
+            mark = drive_episode_mark(m, accept, step & (bad[0] | bad[1] | bad[2]), step & ends)
+        drive_record_register(m, results, step & ends, ec.count, tile, sc.next, cmp_e.eq, mark)
 
         # --- host writes, gated by busy -------------------------------------------------------------
         m.d.comb += [env.wr.addr.eq(self.env_wr.addr), env.wr.data.eq(self.env_wr.data),

@@ -63,7 +63,8 @@ def build(grid, cfg, q_init=None, trace=False, constant_hyper=False):
     return QLearner(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
                     step_bits=cfg.step_bits, env_init=env_words(grid),
                     q_init=None if q_init is None else rows_in_address_order(grid, np.asarray(q_init)),
-                    trace=trace, hyper=(cfg.alpha_q, cfg.gamma_q) if constant_hyper else None)
+                    trace=trace, hyper=(cfg.alpha_q, cfg.gamma_q) if constant_hyper else None,
+                    ecc=cfg.ecc)
 
 
 def configure(ctx, dut, grid, cfg, mode=0):
@@ -115,7 +116,7 @@ async def run_learner(ctx, dut, grid, cfg, ready=None, trace=None, mode=0):
         if done:
             break
         if valid and rdy:
-            records.append(decode(payload, dut.episode_bits, dut.step_bits))
+            records.append(decode(payload, dut.episode_bits, dut.step_bits, ecc=dut.ecc != "none"))
         if tv:
             (tvalid, ep, st, ta, tb, ch, ex, tile, bub, av, aa, ae, aval, bv, ba, be, bval) = tv
             steps += tvalid
@@ -160,6 +161,9 @@ def learn_amaranth(grid, cfg, q_init=None, ready=None, trace=None, vcd=None, the
         records, cycles, steps = await run_learner(ctx, dut, grid, cfg, ready, trace)
         q, policy = await read_back(ctx, dut, grid)
         out["result"] = LearnResult(records, q, policy, bool(ctx.get(dut.saturated)), None, None)
+        if dut.ecc != "none":
+            out["result"].ecc = {"mode": dut.ecc, "corrected": ctx.get(dut.ecc_corrected),
+                                 "detected": ctx.get(dut.ecc_detected), "error": ctx.get(dut.ecc_error)}
         out["cycles"], out["steps"] = cycles, steps
         if then_run is not None:
             out["run"], _, _ = await run_learner(ctx, dut, grid, then_run, ready, mode=1)

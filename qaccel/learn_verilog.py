@@ -34,6 +34,7 @@ from .learn_amaranth import rows_in_address_order
 from .pack import env_words
 from .record import field_slices
 from .sim_verilog import record_line
+from .verilog import ecc_testbench_parts
 from .synth import FAST_GENERIC_ABC_SCRIPT, synthesize
 from .tools import require, run_tool
 
@@ -46,7 +47,7 @@ def build_learner(grid, cfg, trace=False, q_init=None):
     return QLearner(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
                     step_bits=cfg.step_bits, env_init=env_words(grid),
                     q_init=None if q_init is None else rows_in_address_order(grid, np.asarray(q_init)),
-                    trace=trace)
+                    trace=trace, ecc=cfg.ecc)
 
 
 def testbench(grid, cfg):
@@ -54,12 +55,14 @@ def testbench(grid, cfg):
     mm = MemMap(grid.rows, grid.cols)
     w, n = cfg.q_bits, cfg.n_actions
     word = (n - 1).bit_length() + w
-    f = field_slices(cfg.episode_bits, cfg.step_bits)
+    f = field_slices(cfg.episode_bits, cfg.step_bits, ecc=cfg.ecc != "none")
     pw = sum(width for _, width in f.values())
 
     def sl(name):
         off, width = f[name]
         return f"results__payload[{off + width - 1}:{off}]"
+
+    ecc_wires, ecc_ports, ecc_line, record_fmt, record_args = ecc_testbench_parts(cfg.ecc != "none", sl)
 
     ints = ["episodes", "max_steps", "start_a", "start_b", "sarsa", "alpha", "gamma", "eps0", "eps_min",
             "decay", "seed", "slippery"]
@@ -85,7 +88,7 @@ module {TB};
   wire busy, done, wr_ignored, saturated, results__valid;
   wire [{n * w - 1}:0] q_rd__data;
   wire [{word - 1}:0] policy_rd__data;
-  wire [{pw - 1}:0] results__payload;
+  wire [{pw - 1}:0] results__payload;{ecc_wires}
 
   {TOP} dut (
     .clk(clk), .rst(rst), .mode(mode), .sarsa(sarsa), .episodes(episodes), .max_steps(max_steps),
@@ -97,7 +100,7 @@ module {TB};
     .q_wr__en(q_wr__en), .q_wr__addr(q_wr__addr), .q_wr__data(q_wr__data),
     .q_rd__en(1'b1), .q_rd__addr(q_rd__addr), .q_rd__data(q_rd__data),
     .policy_rd__en(1'b1), .policy_rd__addr(policy_rd__addr), .policy_rd__data(policy_rd__data),
-    .results__valid(results__valid), .results__ready(results__ready), .results__payload(results__payload)
+    .results__valid(results__valid), .results__ready(results__ready), .results__payload(results__payload){ecc_ports}
   );
 
   reg [1:0] env_img [0:DEPTH-1];
@@ -133,7 +136,7 @@ module {TB};
     start = 1'b0;
     forever begin
       cycle = cycle + 1;          // values seen here are those of cycle `cycle`
-      if (done) begin
+      if (done) begin{ecc_line}
         $display("CYCLES %0d", cycle);
         $display("SATURATED %0d", saturated);
         for (i = 0; i < DEPTH; i = i + 1) begin
@@ -145,7 +148,7 @@ module {TB};
         $finish;
       end
       if (results__valid && results__ready)
-        $display("RECORD %0d %0d %0d %0d", {sl('episode')}, {sl('last_tile')}, {sl('steps')}, {sl('reward')});
+        $display("{record_fmt}", {record_args});
       if (cycle > timeout) begin
         $display("TIMEOUT");
         $finish;
@@ -200,11 +203,13 @@ def parse_output(text, grid, cfg, where):
     """``(LearnResult, cycles)`` from the testbench's output; RuntimeError if it is incomplete."""
     mm = MemMap(grid.rows, grid.cols)
     w, n = cfg.q_bits, cfg.n_actions
-    records, cycles, saturated, rows, words = [], None, None, {}, {}
+    records, cycles, saturated, rows, words, ecc = [], None, None, {}, {}, None
     for line in text.splitlines():
         parts = line.split()
         if parts[:1] == ["RECORD"]:
-            records.append(record_line(parts, line, where))
+            records.append(record_line(parts, line, where, cfg.ecc != "none"))
+        elif parts[:1] == ["ECC"]:
+            ecc = {"mode": cfg.ecc, **dict(zip(("corrected", "detected", "error"), (int(x) for x in parts[1:4])))}
         elif parts[:1] == ["CYCLES"]:
             cycles = int(parts[1])
         elif parts[:1] == ["SATURATED"]:
@@ -227,7 +232,7 @@ def parse_output(text, grid, cfg, where):
                 q[s, k] = v - (1 << w) if v >> (w - 1) else v
             policy[s] = words[addr]
     steps = sum(r.steps for r in records)
-    return LearnResult(records, q, policy, saturated, steps, steps), cycles
+    return LearnResult(records, q, policy, saturated, steps, steps, ecc), cycles
 
 
 def _run(sources, workdir, args, name):

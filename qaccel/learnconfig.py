@@ -24,6 +24,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .ecc import MODES as ECC_MODES
 from .errors import FieldError, UserError
 from .prng import EPSILON_BITS
 from .rewards import PRESETS, THESIS, Rewards
@@ -128,7 +129,8 @@ class LearnConfig:
     R_E as signed W-bit integers at F; ``seed`` the non-zero 32-bit xorshift32
     seed; ``slippery``; ``episode_bits`` and ``step_bits`` the hardware counter
     widths (None: 8, widened to fit ``episodes`` and ``max_steps``; given
-    widths must fit them).
+    widths must fit them); ``ecc`` the code of the learner's memories (docs/spec.md
+    section 10; the model ignores it).
 
     The defaults are the thesis run (Table 3.4, thesis rewards, W = 16,
     F = 14): ``LearnConfig(episodes=N, max_steps=L) == LearnConfig.make(N, L)``.
@@ -153,6 +155,7 @@ class LearnConfig:
     slippery: bool = False
     episode_bits: int = None
     step_bits: int = None
+    ecc: str = "none"
 
     def __post_init__(self):
         def need(name, ok, expected):
@@ -176,6 +179,7 @@ class LearnConfig:
         need("seed", lambda v: _is_int(v) and 1 <= v <= 0xFFFF_FFFF,
              "a non-zero 32-bit value 1..4294967295 (xorshift32 stays at 0 forever)")
         need("slippery", lambda v: isinstance(v, (bool, np.bool_)), "True or False")
+        need("ecc", lambda v: v in ECC_MODES, f"one of {', '.join(ECC_MODES)}")
         for name, count in (("episode_bits", self.episodes), ("step_bits", self.max_steps)):
             width = getattr(self, name)
             if width is None:
@@ -202,7 +206,7 @@ class LearnConfig:
     def make(cls, episodes, max_steps=None, algo="q", alpha=ALPHA, gamma=GAMMA,
              epsilon_start=EPSILON_START, epsilon_decay=EPSILON_DECAY, epsilon_min=EPSILON_MIN,
              rewards=None, q_bits=DEFAULT_Q_BITS, q_frac=None, seed=1, slippery=False, n_actions=4,
-             episode_bits=None, step_bits=None, grid=None):
+             episode_bits=None, step_bits=None, grid=None, ecc="none"):
         """Check the reals of a run and quantise them (docs/spec.md sections 9.1 and 9.5).
 
         ``rewards`` a :class:`~qaccel.rewards.Rewards`, a preset name
@@ -265,7 +269,7 @@ class LearnConfig:
                    eps0=fraction16(epsilon_start), eps_min=fraction16(epsilon_min),
                    decay_q=fraction16(epsilon_decay),
                    r_step=ints["step"], r_obstacle=ints["obstacle"], r_goal=ints["goal"],
-                   seed=seed, slippery=slippery, episode_bits=episode_bits, step_bits=step_bits)
+                   seed=seed, slippery=slippery, episode_bits=episode_bits, step_bits=step_bits, ecc=ecc)
 
 
 def quantise_table(q, q_bits, q_frac, where="Q-table", shape=None):

@@ -61,10 +61,14 @@ def learn_on(backend, grid, cfg, q_init=None, **options):
 
 
 def as_json(result, cycles, backend):
-    """The ``qaccel learn --json`` object (docs/spec.md section 9.4)."""
-    return {"episodes": as_dicts(result.records), "q": [[int(v) for v in row] for row in result.q],
-            "policy": [int(w) for w in result.policy], "saturated": bool(result.saturated),
-            "cycles": cycles, "backend": backend}
+    """The ``qaccel learn --json`` object (docs/spec.md section 9.4; ``ecc`` with a memory code, 10.3)."""
+    ecc = getattr(result, "ecc", None)
+    out = {"episodes": as_dicts(result.records, ecc=ecc is not None), "q": [[int(v) for v in row] for row in result.q],
+           "policy": [int(w) for w in result.policy], "saturated": bool(result.saturated),
+           "cycles": cycles, "backend": backend}
+    if ecc is not None:
+        out["ecc"] = {**ecc, "marked_episodes": [r.episode for r in result.records if r.ecc_error]}
+    return out
 
 
 def first_learn_difference(got, want):

@@ -27,23 +27,29 @@ def plusargs(start, run, ready_pct=100, ready_seed=1, load=False):
     return args + (["+load"] if load else [])
 
 
-def record_line(parts, line, where):
-    """The :class:`Record` of a testbench's ``RECORD episode last_tile steps reward [agent]`` line
-    (``parts`` its words); RuntimeError when the reward bit disagrees with the tile."""
+def record_line(parts, line, where, ecc=False):
+    """The :class:`Record` of a testbench's ``RECORD episode last_tile steps reward [agent] [ecc_error]`` line
+    (``parts`` its words; ``ecc``: the last word is the ``ecc_error`` mark, docs/spec.md section 10.3);
+    RuntimeError when the reward bit disagrees with the tile."""
     ep, tile, steps, reward = (int(x) for x in parts[1:5])
-    rec = Record.of(ep, tile, steps, int(parts[5]) if len(parts) > 5 else 0)
+    extra = [int(x) for x in parts[5:]]
+    mark = extra.pop() if ecc and extra else 0
+    rec = Record.of(ep, tile, steps, extra[0] if extra else 0, mark)
     if rec.reward != reward:
         raise RuntimeError(f"{where}: record {line.strip()!r} has reward {reward} on tile {rec.last_tile.name}")
     return rec
 
 
-def parse_output(text, run, where):
-    """Records and cycles from the testbench's output; RuntimeError if it is incomplete."""
+def parse_output(text, run, where, status=None):
+    """Records and cycles from the testbench's output; RuntimeError if it is incomplete. ``status``, a
+    dict, receives the ``ECC corrected detected error`` line of a design with a memory code."""
     records, cycles = [], None
     for line in text.splitlines():
         parts = line.split()
         if parts[:1] == ["RECORD"]:
-            records.append(record_line(parts, line, where))
+            records.append(record_line(parts, line, where, run.ecc != "none"))
+        elif parts[:1] == ["ECC"] and status is not None:
+            status.update(zip(("corrected", "detected", "error"), (int(x) for x in parts[1:4])))
         elif parts[:1] == ["CYCLES"]:
             cycles = int(parts[1])
         elif parts[:1] == ["TIMEOUT"]:
@@ -74,18 +80,19 @@ def run_icarus(sources, workdir, args, name):
                     log_path=Path(workdir) / f"{name}.run.log").output
 
 
-def simulate_iverilog(image, start, run, workdir=None, ready_pct=100, ready_seed=1, load=False):
+def simulate_iverilog(image, start, run, workdir=None, ready_pct=100, ready_seed=1, load=False, status=None):
     """Generate the Verilog for ``image`` and run it under Icarus; return ``(records, cycles)``.
 
     ``workdir`` keeps the files (default: a temporary folder); ``ready_pct`` makes
-    the consumer stall; ``load`` writes the images through the write ports first.
+    the consumer stall; ``load`` writes the images through the write ports first; ``status``
+    receives the ECC status (:func:`parse_output`).
     """
     with tempfile.TemporaryDirectory(prefix="qaccel-iverilog-") as tmp:
         work = Path(workdir or tmp)
         paths = write_verilog(image, run, work)
         out = run_icarus([paths["tb"].name, paths["top"].name], work,
                          plusargs(start, run, ready_pct, ready_seed, load), "rtl")
-        return parse_output(out, run, "iverilog")
+        return parse_output(out, run, "iverilog", status)
 
 
 def gate_netlist(image, run, workdir, liberty=None):
@@ -96,7 +103,7 @@ def gate_netlist(image, run, workdir, liberty=None):
     return synthesize(build_top(image, run), TOP, workdir, liberty=liberty).netlist
 
 
-def simulate_gate(image, start, run, netlist, workdir=None, ready_pct=100, ready_seed=1):
+def simulate_gate(image, start, run, netlist, workdir=None, ready_pct=100, ready_seed=1, status=None):
     """Run the OSU018-mapped netlist of the accelerator under Icarus with the OSU cell models.
 
     ``netlist`` is a flat mapped netlist (``asic_flat.v``, :attr:`qaccel.synth.SynthReport.netlist`,
@@ -112,4 +119,4 @@ def simulate_gate(image, start, run, netlist, workdir=None, ready_pct=100, ready
         paths = write_verilog(image, run, work, design=False)  # the testbench and the .hex images
         out = run_icarus([paths["tb"].name, str(Path(netlist).resolve()), cells], work,
                          plusargs(start, run, ready_pct, ready_seed, load=True), "gate")
-        return parse_output(out, run, "gate-level simulation")
+        return parse_output(out, run, "gate-level simulation", status)

@@ -49,10 +49,24 @@ class SimResult:
     records: list
     cycles: object  # int, or None for the model
     backend: str
+    ecc: dict = None  # a design with a memory code: {"mode", "corrected", "detected", "error"} (section 10.3)
 
     def as_json(self):
         agents = any(r.agent for r in self.records)
-        return {"episodes": as_dicts(self.records, agent=agents), "cycles": self.cycles, "backend": self.backend}
+        out = {"episodes": as_dicts(self.records, agent=agents, ecc=self.ecc is not None), "cycles": self.cycles,
+               "backend": self.backend}
+        if self.ecc is not None:
+            out["ecc"] = {**self.ecc, "marked_episodes": [r.episode for r in self.records if r.ecc_error]}
+        return out
+
+    def ecc_summary(self):
+        """``ECC (MODE): N corrected, M uncorrectable uses; error flag F`` (docs/spec.md section 10.3), or None."""
+        if self.ecc is None:
+            return None
+        e = self.ecc
+        marked = sum(r.ecc_error for r in self.records)
+        return (f"ECC ({e['mode']}): {e['corrected']} corrected, {e['detected']} uncorrectable uses; "
+                f"error flag {e['error']}" + (f"; {marked} episodes marked" if marked else ""))
 
 
 def run_model(grid, q, run):
@@ -79,6 +93,9 @@ def simulate(backend, grid, q, run, image=None, **options):
         return SimResult(run_model(grid, q, run), None, "model")
     fn = BACKENDS[backend]
     image = image or pack(grid, q)
+    status = None
+    if run.ecc != "none":
+        status = options["status"] = {}
     if backend == "gate" and options.get("netlist") is None:
         with tempfile.TemporaryDirectory(prefix="qaccel-gate-synth-") as tmp:
             where = Path(options["workdir"]) / "synth" if options.get("workdir") else Path(tmp)
@@ -86,7 +103,7 @@ def simulate(backend, grid, q, run, image=None, **options):
             records, cycles = fn(image, grid.start, run, **options)
     else:
         records, cycles = fn(image, grid.start, run, **options)
-    return SimResult(records, cycles, backend)
+    return SimResult(records, cycles, backend, None if status is None else {"mode": run.ecc, **status})
 
 
 def first_difference(got, want):

@@ -49,7 +49,8 @@ class LearnResult:
     episode; ``q`` the final table, int64 (rows*cols, n_actions), software
     state order s = a * cols + b; ``policy`` the docs/spec.md section 9.3 policy word
     of every state; ``saturated`` True if any update clamped; ``updates`` the
-    number of updates applied; ``steps`` the steps taken.
+    number of updates applied; ``steps`` the steps taken; ``ecc`` the ECC status of a hardware
+    run with a memory code (docs/spec.md section 10.3; None otherwise).
     """
 
     records: list
@@ -58,6 +59,7 @@ class LearnResult:
     saturated: bool
     updates: int
     steps: int
+    ecc: dict = None
 
 
 def initial_table(grid, cfg, q_init=None):

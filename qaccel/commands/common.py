@@ -2,6 +2,7 @@
 
 import argparse
 
+from ..ecc import MODES as ECC_MODES
 from ..maps import load_map, parse_start
 from ..qtable import ORDERS, load_qtable
 from ..runconfig import ARCHS, RunConfig
@@ -58,6 +59,10 @@ def add_agents(p):
     p.add_argument("--agents", type=int_arg, default=1,
                    help="agents interleaved on one datapath: 1, or 2 with --arch pipelined (docs/spec.md section "
                         "4.3); default 1")
+def add_ecc(p):
+    p.add_argument("--ecc", choices=ECC_MODES, default="none",
+                   help="code of the memories (docs/spec.md section 10): none, parity (detects a flipped bit) "
+                        "or secded (corrects one, detects two); default none")
 
 
 def get_map(args):
@@ -72,4 +77,4 @@ def get_qtable(args, grid):
 def get_run(args):
     return RunConfig.make(args.episodes, args.max_steps, args.epsilon, args.seed, args.slippery,
                           args.episode_bits, args.step_bits, getattr(args, "arch", "thesis"),
-                          getattr(args, "agents", 1))
+                          getattr(args, "agents", 1), getattr(args, "ecc", "none"))

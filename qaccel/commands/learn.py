@@ -19,7 +19,7 @@ from ..errors import FieldError, UserError
 from ..learning import LEARN_BACKENDS
 from ..qtable import read_npy
 from ..rewards import PRESETS, Rewards
-from .common import add_map, float_arg, get_map, int_arg
+from .common import add_ecc, add_map, float_arg, get_map, int_arg
 
 HELP = "learn a Q-table on the accelerator (fixed-point Q-learning or SARSA; model or hardware backend)"
 
@@ -34,7 +34,7 @@ FLAGS = {
     "rewards.obstacle": "--reward-obstacle", "r_obstacle": "--reward-obstacle",
     "rewards.goal": "--reward-goal", "r_goal": "--reward-goal",
     "q_bits": "--q-bits", "q_frac": "--q-frac", "seed": "--seed", "slippery": "--slippery",
-    "episode_bits": "--episode-bits", "step_bits": "--step-bits",
+    "episode_bits": "--episode-bits", "step_bits": "--step-bits", "ecc": "--ecc",
 }
 
 REWARD_FLAGS = {"step": "reward_step", "obstacle": "reward_obstacle", "goal": "reward_goal"}
@@ -71,6 +71,7 @@ def add_arguments(p):
     p.add_argument("--episode-bits", type=int_arg, help="episode counter width (default: 8, or wider to fit)")
     p.add_argument("--step-bits", type=int_arg, help="step counter width (default: 8, or wider to fit)")
     p.add_argument("--backend", choices=tuple(LEARN_BACKENDS), default="model", help="default: model")
+    add_ecc(p)
     p.add_argument("--netlist", metavar="FILE",
                    help="gate backend: the learner's flat OSU018 netlist (asic_flat.v of `qaccel synth --learn` "
                         "or the flow's synth_learn/, built for this map size, --q-bits, --actions and counter "
@@ -109,7 +110,7 @@ def make_config(args, grid, init=None):
         return LearnConfig.make(args.episodes, args.max_steps, algo=args.algo, rewards=rewards,
                                 q_bits=args.q_bits, q_frac=args.q_frac, seed=args.seed, slippery=args.slippery,
                                 n_actions=n_actions, episode_bits=args.episode_bits, step_bits=args.step_bits,
-                                grid=grid, **{k: v for k, v in given.items() if v is not None})
+                                grid=grid, ecc=args.ecc, **{k: v for k, v in given.items() if v is not None})
     except FieldError as err:
         name = err.field.partition(".")[2]
         if err.field.startswith("rewards.") and getattr(args, REWARD_FLAGS[name]) is None:
@@ -142,6 +143,8 @@ def run(args):
         out = {"npy": paths["npy"], "curve": paths["curve"]}
         _check_writable(list(out.values()))
 
+    if args.ecc != "none" and args.backend == "model":
+        raise UserError(f"--ecc {args.ecc}: the model has no memories to protect; give a hardware --backend")
     options = {}
     if args.netlist is not None:
         if args.backend != "gate":
@@ -184,6 +187,10 @@ def run(args):
               f"{result.updates} updates in {result.steps} steps")
         if cycles is not None:
             print(f"{cycles} clock cycles ({args.backend} backend)")
+        if result.ecc is not None:
+            e = result.ecc
+            print(f"ECC ({e['mode']}): {e['corrected']} corrected, {e['detected']} uncorrectable uses; "
+                  f"error flag {e['error']}")
         if args.backend != "model" and not args.no_check and status == 0:
             print("records, Q-table, policy and saturation equal the reference model")
         if out:

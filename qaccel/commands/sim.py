@@ -7,7 +7,8 @@ from ..errors import UserError
 from ..report_table import format_records
 from ..simulate import BACKENDS, first_difference, run_model, simulate
 from ..pack import pack, saturation_warning
-from .common import add_agents, add_arch, add_map, add_qtable, add_run, get_map, get_qtable, get_run, int_arg
+from .common import (add_agents, add_arch, add_ecc, add_map, add_qtable, add_run, get_map, get_qtable, get_run,
+                     int_arg)
 
 HELP = "simulate a trained policy (model, amaranth, iverilog, gate or verilator backend)"
 
@@ -18,6 +19,7 @@ def add_arguments(p):
     add_run(p)
     add_arch(p)
     add_agents(p)
+    add_ecc(p)
     p.add_argument("--backend", choices=tuple(BACKENDS), default="model", help="default: model")
     p.add_argument("--json", action="store_true", help='print {"episodes": [...], "cycles": ..., "backend": ...}')
     p.add_argument("--vcd", metavar="FILE", help="write a waveform (amaranth backend)")
@@ -41,6 +43,8 @@ def run(args):
         except OSError as err:
             raise UserError(f"--vcd {args.vcd}: cannot write the waveform ({err.strerror})") from None
         options["vcd"] = args.vcd
+    if args.ecc != "none" and args.backend == "model":
+        raise UserError(f"--ecc {args.ecc}: the model has no memories to protect; give a hardware --backend")
     if args.backend != "model":
         image = options["image"] = pack(grid, q)
         if saturation_warning(image):
@@ -61,6 +65,8 @@ def run(args):
         if result.cycles is not None:
             print(f"{result.cycles} clock cycles for {sum(r.steps for r in result.records)} steps "
                   f"({args.backend} backend)")
+        if result.ecc_summary():
+            print(result.ecc_summary())
         if args.backend != "model" and not args.no_check and status == 0:
             print("records equal the reference model")
     return status
