@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from string import Template
 
+from amaranth.lib import data
 from amaranth.sim import Simulator
 
 from .sim_amaranth import CLOCK_PERIOD, build, run_job
@@ -50,6 +51,17 @@ def _zero_status():
     return {"corrected": 0, "detected": 0, "error": 0}
 
 
+def flip_word(ctx, memory, address, flips):
+    """XOR the stored word ``address`` of the ``lib.memory.Memory`` ``memory`` with ``flips`` from an
+    ``amaranth.sim`` testbench (a word of a layout, such as a Q row of several entries, as its bits)."""
+    row = memory.data[address]
+    value = ctx.get(row)
+    if isinstance(memory.shape, data.Layout):
+        ctx.set(row, data.Const(memory.shape, value.as_value().value ^ flips))
+    else:
+        ctx.set(row, value ^ flips)
+
+
 def runs_amaranth(image, start, run, upsets):
     """Every upset of ``upsets`` on one simulated accelerator (``run`` with each upset's seed)."""
     dut = build(image, run.episode_bits, run.step_bits, trace=False, arch=run.arch, ecc=run.ecc)
@@ -57,18 +69,18 @@ def runs_amaranth(image, start, run, upsets):
 
     async def bench(ctx):
         for u in upsets:
-            data = None if u.memory is None else dut.instances[MEMORIES[u.memory]].memory.data[u.address]
+            mem = None if u.memory is None else dut.instances[MEMORIES[u.memory]].memory
 
-            def flip(ctx, cycle, u=u, data=data):
-                if data is not None and cycle == u.cycle:
-                    ctx.set(data, ctx.get(data) ^ u.flips)
+            def flip(ctx, cycle, u=u, mem=mem):
+                if mem is not None and cycle == u.cycle:
+                    flip_word(ctx, mem, u.address, u.flips)
             status = {}
             records, cycles = await run_job(ctx, dut, start, replace(run, seed=u.seed), status=status,
                                             before_cycle=flip)
-            if data is not None:
+            if mem is not None:
                 if cycles <= u.cycle:
                     raise RuntimeError(f"upset at cycle {u.cycle} of a run of {cycles} cycles")
-                ctx.set(data, ctx.get(data) ^ u.flips)        # restore the word for the next run
+                flip_word(ctx, mem, u.address, u.flips)      # restore the word for the next run
             out.append((records, status or _zero_status()))
 
     sim = Simulator(dut)
