@@ -16,12 +16,11 @@ import numpy as np
 from sw.model import run as model_run
 
 from . import ecc as code
+from .ecc_report import OUTCOMES
 from .errors import UserError
 from .faults_sim import MEMORIES, Upset, runs_amaranth, runs_verilator
 from .runconfig import RUN_LATENCY
 
-#: The outcomes of an injected run, in the order of the tables.
-OUTCOMES = ("masked", "corrected", "detected", "silent")
 #: ``--backend`` of ``qaccel faults``: verilator (fast) first.
 FAULT_BACKENDS = ("verilator", "amaranth")
 #: The inference tops' memories, and the memory names ``--memory`` knows of (the learner's ``qtable``).

@@ -21,6 +21,8 @@ from sw.gym_ref import gymnasium_success
 from sw.train import TrainConfig, save_run, train
 
 from . import learn_flow, thesis
+from .ecc_flow import flow_campaigns, inference_costs
+from .ecc_report import campaign_metrics
 from .errors import UserError
 from .layout.outputs import layout_stage
 from .learn_report import learning_runs
@@ -76,14 +78,14 @@ def train_table(grid, out, episodes, seed):
                                 curve=f"{stem}.curve.png", path_plot=f"{stem}.path.png")
 
 
-def flow_runs(sim_episodes, max_steps, user_run=None):
+def flow_runs(sim_episodes, max_steps, user_run=None, ecc="none"):
     """The runs every backend makes: 5 greedy episodes (the thesis's test), ``sim_episodes``
     slippery ones, ``sim_episodes`` with epsilon 0.1, and ``user_run`` if given; all with
-    the counter widths of the widest, since one netlist serves them all. Returns
-    (runs by label, the RunConfig whose widths the hardware gets)."""
+    the counter widths of the widest, since one netlist serves them all, and the memory code ``ecc``.
+    Returns (runs by label, the RunConfig whose widths the hardware gets)."""
     episodes = max(5, sim_episodes, user_run.episodes if user_run else 1)
-    widths = RunConfig.make(episodes, max_steps)
-    bits = {"episode_bits": widths.episode_bits, "step_bits": widths.step_bits}
+    widths = RunConfig.make(episodes, max_steps, ecc=ecc)
+    bits = {"episode_bits": widths.episode_bits, "step_bits": widths.step_bits, "ecc": ecc}
     runs = {
         "greedy": RunConfig.make(5, max_steps, **bits),
         "slippery": RunConfig.make(sim_episodes, max_steps, seed=FLOW_SEED, slippery=True, **bits),
@@ -104,11 +106,11 @@ def write_checked_verilog(image, widths, vdir):
                        lint_command=" ".join(argv))
 
 
-def backends_check(grid, q, image, outdir, fpga, liberty, sim_episodes, max_steps, user_run=None):
+def backends_check(grid, q, image, outdir, fpga, liberty, sim_episodes, max_steps, user_run=None, ecc="none"):
     """Simulate ``image`` (``pack(grid, q)``) on every backend against the model, write the
     Verilog, synthesise. Returns (SimulationSummary, VerilogInfo, SynthReport)."""
     write_image(image, outdir / "image")
-    runs, widths = flow_runs(sim_episodes, max_steps, user_run)
+    runs, widths = flow_runs(sim_episodes, max_steps, user_run, ecc)
     model = {label: run_model(grid, q, run) for label, run in runs.items()}  # once per run, for every backend
     sim = SimulationSummary(amaranth={}, iverilog={}, gate={}, greedy_records=[])
     for label, run in runs.items():
@@ -130,9 +132,12 @@ def backends_check(grid, q, image, outdir, fpga, liberty, sim_episodes, max_step
                                                      "or slip (the thesis's static greedy design)")
     synth.pipelined_variant = pipelined_check(grid, q, image, outdir, fpga, liberty, runs["slippery"],
                                               model["slippery"], widths)
-    two = replace(runs["slippery"], arch="pipelined", agents=2)
+    two = replace(runs["slippery"], arch="pipelined", agents=2, ecc="none")   # no memory code on two agents
     synth.interleaved_variant = pipelined_check(grid, q, image, outdir, fpga, liberty, two,
                                                 run_model(grid, q, two), widths, agents=2)
+    if ecc != "none":
+        say("synthesis under every memory code, for their cost (docs/spec.md section 10) ...")
+        synth.ecc_costs = inference_costs(image, widths, outdir, liberty, done={ecc: synth})
     for label in [k for k in ("greedy", "slippery", "user") if k in runs]:
         say(f"gate-level netlist (OSU018 cells) vs model ({label}) ...")
         _, sim.gate[label] = compare("gate", grid, q, image, runs[label], model[label], netlist=synth.netlist,
@@ -147,13 +152,13 @@ def pipelined_check(grid, q, image, outdir, fpga, liberty, run, want, widths, ag
     records ``want`` of ``run``. Returns its :class:`~qaccel.synth.VariantSummary` with ``backends``."""
     name = "pipelined" if agents == 1 else "interleaved"
     say(f"the {name} top: synthesis" + (f", {', '.join(fpga)}" if fpga else "") + " ...")
-    design = replace(widths, arch="pipelined", agents=agents)
+    design = replace(widths, arch="pipelined", agents=agents, ecc=widths.ecc if agents == 1 else "none")
     rep = synthesize(build_top(image, design), TOP, outdir / f"synth_{name}", liberty=liberty, fpga=fpga)
     variant = VariantSummary.of(rep, "PipelinedAccelerator (--arch pipelined): block-RAM reads at the next "
                                      "position, two-stage step (docs/spec.md section 4.2)" if agents == 1 else
                                 "InterleavedAccelerator (--arch pipelined --agents 2): two agents, a step "
                                 "every second cycle each (docs/spec.md section 4.3)")
-    prun = replace(run, arch="pipelined", agents=agents)
+    prun = replace(run, arch="pipelined", agents=agents, ecc=run.ecc if agents == 1 else "none")
     for backend in ("iverilog", "verilator", "gate"):
         say(f"the {name} top on the {backend} backend vs model (slippery) ...")
         options = {"netlist": rep.netlist} if backend == "gate" else {}
@@ -162,23 +167,24 @@ def pipelined_check(grid, q, image, outdir, fpga, liberty, run, want, widths, ag
     return variant
 
 
-def _thesis_table(grid, q, image, run, rows):
+def _thesis_table(grid, q, image, run, rows, ecc="none"):
+    run = replace(run, ecc=ecc)
     records, result = compare("amaranth", grid, q, image, run, run_model(grid, q, run))
     return RecordTable(records=as_dicts(records), cycles=result.cycles, thesis=rows,
                        equal_to_model=result.equal_to_model, difference=result.difference)
 
 
-def thesis_reproduction(outdir, max_steps=100, episodes=10000):
+def thesis_reproduction(outdir, max_steps=100, episodes=10000, ecc="none"):
     """Thesis Fig 3.9 on thesis4x4: Tables 3.3 and 3.2 from hardware, and the
     10,000-episode slippery success of hardware (Icarus, bit-exact), model and Gymnasium."""
     grid = load_map("thesis4x4")
     q = from_gymnasium(thesis.FIG_3_9_GYM)
     image = pack(grid, q)
     say("thesis Fig 3.9 table: Table 3.3 (greedy) and Table 3.2 (slippery) on the amaranth backend ...")
-    t33 = _thesis_table(grid, q, image, RunConfig.make(5, max_steps), thesis.TABLE_3_3)
+    t33 = _thesis_table(grid, q, image, RunConfig.make(5, max_steps), thesis.TABLE_3_3, ecc)
     t32 = _thesis_table(grid, q, image, RunConfig.make(5, max_steps, seed=FLOW_SEED, slippery=True),
-                        thesis.TABLE_3_2)
-    run = RunConfig.make(episodes, max_steps, seed=FLOW_SEED, slippery=True)
+                        thesis.TABLE_3_2, ecc)
+    run = RunConfig.make(episodes, max_steps, seed=FLOW_SEED, slippery=True, ecc=ecc)
     model = run_model(grid, q, run)
     say(f"thesis Fig 3.9 table: {episodes} slippery episodes on {LONG_RUN_BACKEND} (bit-exact) vs model ...")
     hw, hw_run = compare(LONG_RUN_BACKEND, grid, q, image, run, model,
@@ -242,6 +248,7 @@ def flow_metrics(rep):
         m["qaccel__thesis__gymnasium_success"] = ss.gymnasium
         m["qaccel__thesis__equal_to_model"] = ss.hardware_equals_model
     m.update(learning_metrics(rep.learning, rep.dynamic))
+    m.update(campaign_metrics(rep.faults or []))
     return m
 
 
@@ -274,11 +281,11 @@ def learning_metrics(ocl, dyn):
     return m
 
 
-def layout_figures(grid, q, image, synth, outdir, sim_episodes, max_steps, user_run):
+def layout_figures(grid, q, image, synth, outdir, sim_episodes, max_steps, user_run, ecc="none"):
     """The layout stage (:func:`qaccel.layout.outputs.layout_stage`) on the flow's netlist, with the
     power of its slippery run; return the place-and-route metrics the flow does not have already."""
     say("layout: placement, routing, DRC, LVS, post-route timing, power (qflow, magic, netgen, OpenSTA) ...")
-    runs, _ = flow_runs(sim_episodes, max_steps, user_run)
+    runs, _ = flow_runs(sim_episodes, max_steps, user_run, ecc)
     res, m = layout_stage(synth, outdir / "layout", f"qaccel flow: {grid.name}, the layout of qaccel_top", grid, q,
                           image, runs["slippery"], f"{grid.name}, the flow's slippery run (seed {FLOW_SEED})")
     if res.drc.errors or res.lvs.errors:
@@ -291,7 +298,7 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
              fpga=("ice40-up5k", "ecp5-25k"), liberty=None, train_episodes=10000, train_seed=0,
              sim_episodes=200, max_steps=100, user_run=None, learn_episodes=learn_flow.LEARN_EPISODES,
              dynamic_episodes=learn_flow.DYNAMIC_EPISODES, gate_learn_episodes=learn_flow.GATE_EPISODES,
-             learn_eval_episodes=learn_flow.EVAL_EPISODES, layout=False):
+             learn_eval_episodes=learn_flow.EVAL_EPISODES, layout=False, ecc="none"):
     """The whole pipeline on ``map_name``; returns the :class:`~qaccel.report.FlowReport`
     (written to ``outdir/report.json``, ``report.md`` and ``metrics.json``).
 
@@ -303,7 +310,9 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
     synthesised in a second process while the simulations run. ``layout`` (``qaccel flow --layout``,
     about a minute on thesis4x4) also places, routes and checks the synthesised netlist into
     ``outdir/layout`` (:mod:`qaccel.layout`), with the power of the flow's slippery run, and adds its
-    figures to ``metrics.json``.
+    figures to ``metrics.json``. ``ecc`` (docs/spec.md section 10) is the memory code of every
+    inference artefact; with a code the flow also synthesises the other codes for their cost and
+    runs a short fault campaign (:func:`qaccel.ecc_flow.flow_campaigns`) into ``outdir/faults``.
 
     Raises :class:`~qaccel.simulate.BackendMismatch` after writing them if any hardware
     run disagreed with the model.
@@ -331,10 +340,13 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
                                         liberty=liberty)
     try:
         sim, verilog, synth = backends_check(grid, q, image, outdir, list(fpga or ()), liberty, sim_episodes,
-                                             max_steps, user_run)
-        th = learning = dynamic = None
+                                             max_steps, user_run, ecc)
+        th = learning = dynamic = faults = None
+        if ecc != "none":
+            say("fault campaign on the memories (Verilator; docs/spec.md section 10.4) ...")
+            faults = flow_campaigns(grid, q, image, workdir=outdir / "faults")
         if thesis_case:
-            th = thesis_reproduction(outdir)  # FrozenLake 4x4: 100 steps, whatever --max-steps
+            th = thesis_reproduction(outdir, ecc=ecc)  # FrozenLake 4x4: 100 steps, whatever --max-steps
         if learner is not None:
             label = "float trainer (q.npy)" if qinfo.source == "trained" else f"given table ({qinfo.source})"
             learning, first, cfg = learn_flow.on_chip_learning(grid, outdir, q, learner, episodes=learn_episodes,
@@ -351,11 +363,11 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
         map=MapInfo(grid.name, grid.rows, grid.cols, list(grid.start), grid.letters()),
         qtable=qinfo, image=image.meta, simulation=sim, verilog=verilog, synthesis=synth, thesis=th,
         speed=speed(grid, q, max_steps, sim.amaranth["greedy"], synth.timing.fmax_mhz),
-        seconds=time.perf_counter() - t_start, learning=learning, dynamic=dynamic)
+        seconds=time.perf_counter() - t_start, learning=learning, dynamic=dynamic, ecc=ecc, faults=faults)
     write_report(report, outdir)
     m = flow_metrics(report)
     if layout:
-        m.update(layout_figures(grid, q, image, synth, outdir, sim_episodes, max_steps, user_run))
+        m.update(layout_figures(grid, q, image, synth, outdir, sim_episodes, max_steps, user_run, ecc))
     write_metrics(outdir / "metrics.json", m)
     diffs = report.differences()
     if diffs:

@@ -35,6 +35,7 @@ from sw.env import GridWorld
 from sw.gym_ref import gymnasium_success
 from sw.plots import success_curve, success_per_block
 
+from .ecc_report import EccCost, learner_words
 from .learn_report import DynamicEnvironment, LearnRun, LearnThroughput, OnChipLearning, PolicySuccess
 from .learn_verilog import TOP as LEARNER_TOP
 from .learn_verilog import build_learner
@@ -84,6 +85,10 @@ def synthesize_learner(grid, cfg, outdir, liberty=None, fpga=None, clock_ns=None
     outdir = Path(outdir)
     rep = synthesize(build_learner(grid, cfg), LEARNER_TOP, outdir, liberty=liberty, fpga=fpga, clock_ns=clock_ns,
                      generic_abc_script=FAST_GENERIC_ABC_SCRIPT)
+    if cfg.ecc != "none":            # docs/spec.md section 10: next to the learner without a code
+        base = synthesize(build_learner(grid, replace(cfg, ecc="none")), LEARNER_TOP, outdir / "synth_ecc_none",
+                          liberty=liberty, clock_ns=clock_ns, generic_abc_script=FAST_GENERIC_ABC_SCRIPT)
+        rep.ecc_costs = [EccCost.of(mode, r, learner_words(cfg)) for mode, r in (("none", base), (cfg.ecc, rep))]
     write_json(outdir / "report.json", rep)
     title = title or (f"qaccel synth --learn: {grid.name} ({grid.rows}x{grid.cols}, {cfg.n_actions} actions, "
                       f"W = {cfg.q_bits}), learner {LEARNER_TOP}")

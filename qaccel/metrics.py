@@ -14,6 +14,8 @@ add a figure, add its row here (and to ``docs/metrics.md``).
 import json
 from pathlib import Path
 
+from .ecc import MODES as ECC_MODES
+from .ecc_report import cost_metrics
 from .synth import FPGA_DEVICES
 
 #: Accelerator steps per clock cycle with a consumer that is always ready
@@ -35,6 +37,23 @@ def _fpga_rows():
         rows[f"qaccel__pipelined__{d}__bram__count"] = ("count", f"{device}: block RAMs of the pipelined top (flow)")
         rows[f"qaccel__interleaved__{d}__fmax__mhz"] = ("MHz", f"{device}: nextpnr's Fmax of the two-agent top (flow)")
         rows[f"qaccel__interleaved__{d}__bram__count"] = ("count", f"{device}: block RAMs of the two-agent top (flow)")
+    return rows
+
+
+def _ecc_rows():
+    """Memory protection (docs/spec.md section 10): each code's cost, and the fault campaigns' rates."""
+    rows = {"qaccel__ecc__mode": ("code", "the code of this design's memories: 0 none, 1 parity, 2 secded")}
+    for mode in ECC_MODES:
+        for prefix, what in (("qaccel__ecc", "the accelerator"), ("qaccel__learn__ecc", "the learner")):
+            rows[f"{prefix}__{mode}__instance__area"] = ("um^2", f"OSU018 cell area of {what} with code {mode}")
+            rows[f"{prefix}__{mode}__flip_flop__count"] = ("count", f"flip-flops of {what} with code {mode}")
+            rows[f"{prefix}__{mode}__fmax__mhz"] = ("MHz", f"OpenSTA Fmax of {what} with code {mode}")
+        for bits in (1, 2):
+            for outcome in ("masked", "corrected", "detected", "silent"):
+                rows[f"qaccel__faults__{mode}__{bits}bit__{outcome}__rate"] = (
+                    "fraction", f"flow's fault campaign, code {mode}, {bits}-bit upsets: share {outcome}")
+            rows[f"qaccel__faults__{mode}__{bits}bit__unexpected__count"] = (
+                "count", f"flow's fault campaign, code {mode}, {bits}-bit upsets: outcomes the code cannot give")
     return rows
 
 
@@ -63,6 +82,7 @@ METRICS = {
     "qaccel__steps_per_second": ("steps/s", "steps per cycle x Fmax"),
     "qaccel__synth__seconds": ("s", "wall time of the synthesis run"),
     **_fpga_rows(),
+    **_ecc_rows(),
     # qaccel flow
     "qaccel__backends__equal_to_model": ("bool", "1 if every hardware run of the flow gave the model's records "
                                                  "(learning runs included)"),
@@ -202,6 +222,11 @@ def metrics_from_synth(report):
     for f in report.fpga:
         m.update({fpga_metric(f.device, "lut"): f.luts_design, fpga_metric(f.device, "ff"): f.ffs_design,
                   fpga_metric(f.device, "bram"): f.brams, fpga_metric(f.device, "fmax"): f.fmax_mhz})
+    mode = getattr(report, "ecc", "none")
+    if mode != "none":
+        m["qaccel__ecc__mode"] = ECC_MODES.index(mode)
+    learner = report.design.component == "QLearner"
+    m.update(cost_metrics(getattr(report, "ecc_costs", []), "qaccel__learn__ecc" if learner else "qaccel__ecc"))
     return m
 
 

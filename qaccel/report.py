@@ -15,6 +15,7 @@ from pathlib import Path
 
 from .arch_report import architectures_section
 from . import thesis
+from .ecc_report import campaign_lines, cost_lines
 from .learn_report import (DynamicEnvironment, OnChipLearning, dynamic_markdown, learning_markdown,
                            summary_lines)
 from .learn_report import differences as learning_differences
@@ -172,6 +173,8 @@ class FlowReport:
     seconds: float
     learning: OnChipLearning | None = None   # qaccel.learn_flow: thesis4x4 only
     dynamic: DynamicEnvironment | None = None
+    ecc: str = "none"                        # the memory code of every inference artefact (--ecc)
+    faults: list | None = None               # qaccel flow --ecc: qaccel.faults.Campaign of each code and flip count
 
     def differences(self):
         """``(where, difference)`` for every comparison with the model that failed."""
@@ -272,6 +275,8 @@ def synthesis_sections(syn):
         out += _area_section(syn) + _timing_section(syn.timing)
     if syn.fpga:
         out += _fpga_section(syn.fpga)
+    if getattr(syn, "ecc_costs", None):
+        out += cost_lines(syn.ecc_costs, "learner" if syn.design.component == "QLearner" else "accelerator")
     return out
 
 
@@ -380,6 +385,11 @@ def markdown(rep):
     if rep.thesis is not None:
         out += _thesis_section(rep.thesis)
     out += synthesis_sections(rep.synthesis)
+    if rep.faults:
+        out += campaign_lines(rep.faults) + [
+            f"Every inference artefact above (simulations, Verilog, netlists) has the code `{rep.ecc}`; the "
+            "on-chip learning sections run the learner without one (`qaccel learn --ecc`, `qaccel synth --learn "
+            "--ecc` measure it).", ""]
     out += _speed_section(rep.speed)
     if rep.learning is not None:
         out += learning_markdown(rep.learning, rep.synthesis.asic.total_um2, rep.synthesis.timing.fmax_mhz)
@@ -424,6 +434,11 @@ def summary(rep, outdir):
         lines.append(f"  {name}: Fmax {_fmt(pv.fmax_mhz, 1)} MHz"
                      + (f"; {fp}" if fp else "") + f"; {'equal to' if ok else 'DIFFERS from'} the model on "
                      f"{', '.join(pv.backends)}")
+    for c in rep.faults or []:
+        lines.append(f"  faults, ecc {c.ecc}, {c.bits}-bit: {c.injected} upsets: "
+                     + ", ".join(f"{k} {100 * c.rates.get(k, 0):.1f} %" for k in ("masked", "corrected", "detected",
+                                                                                   "silent"))
+                     + (f"; {c.unexpected} UNEXPECTED" if c.unexpected else ""))
     lines += summary_lines(rep.learning, rep.dynamic)
     lines.append(f"  report: {Path(outdir) / 'report.md'} ({rep.seconds:.0f} s)")
     return "\n".join(lines)

@@ -32,6 +32,8 @@ from tqdm import tqdm
 from gateware.learner import QLearner
 from gateware.learner_blocks import LearnerBlocks
 
+from .ecc_flow import inference_costs
+from .ecc_report import cost_metrics, sweep_lines
 from .layout.outputs import layout_stage
 from .learn_verilog import TOP as LEARNER_TOP
 from .maps import random_map
@@ -103,6 +105,7 @@ class SweepRow:
     arch: str = "thesis"
     devices: list = field(default_factory=list)   # a SweepFpga per FPGA device (``fpga`` is the first)
     agents: int = 1                               # docs/spec.md section 4.3; steps per cycle stay 1
+    ecc: list | None = None   # with --ecc MODE: [EccCost of no code, EccCost of MODE] (qaccel.ecc_report)
 
 
 @dataclass
@@ -204,12 +207,13 @@ def _fpga_build(image, run, outdir, device):
 
 
 def sweep_point(rows, cols, n_actions, outdir, fpga=None, liberty=None, seed=1, learner=False,
-                ff_bits=LEARNER_FF_BITS, layout=False, arch="thesis", agents=1):
+                ff_bits=LEARNER_FF_BITS, layout=False, arch="thesis", agents=1, ecc="none"):
     """Check one configuration under Icarus and synthesise it; return its :class:`SweepRow`
     (and write its ``metrics.json`` beside ``synth/``). ``learner`` also synthesises the on-chip
     learner of that size into ``synth_learn/`` (:func:`sweep_learner`); ``layout`` also places, routes and
     checks the netlist into ``layout/`` (:mod:`qaccel.layout`, no power: the sweep's tables are random) and
-    adds the place-and-route figures to ``metrics.json``."""
+    adds the place-and-route figures to ``metrics.json``; ``ecc`` (a code other than ``"none"``) also
+    synthesises the configuration with that memory code into ``synth_ecc_MODE/`` (docs/spec.md section 10)."""
     rng = np.random.default_rng(seed)
     grid = random_map(rows, cols, rng)
     q = rng.normal(size=(grid.n_states, n_actions))
@@ -228,6 +232,10 @@ def sweep_point(rows, cols, n_actions, outdir, fpga=None, liberty=None, seed=1, 
             key = d.device.replace("-", "_")
             metrics.update({f"fpga__{key}__lut__count": d.luts, f"fpga__{key}__ff__count": d.ffs,
                             f"fpga__{key}__bram__count": d.brams, f"fpga__{key}__fmax__mhz": d.fmax_mhz})
+    costs = None
+    if ecc != "none" and agents == 1:    # the two-agent top has no memory code (docs/spec.md section 10.1)
+        costs = inference_costs(image, design, outdir, liberty, ("none", ecc), {"none": rep})
+        metrics.update(cost_metrics(costs))
     if layout:
         _, lm = layout_stage(rep, outdir / "layout", f"qaccel sweep: {rows}x{cols}, {n_actions} actions")
         metrics.update({k: v for k, v in lm.items() if k not in metrics})
@@ -241,7 +249,7 @@ def sweep_point(rows, cols, n_actions, outdir, fpga=None, liberty=None, seed=1, 
                     critical_path=timing.critical_path, verilog_equals_model=diff is None, difference=diff,
                     fpga=devices[0] if devices else None,
                     learner=sweep_learner(grid, n_actions, outdir / "synth_learn", liberty, ff_bits) if learner
-                    else None, arch=arch, devices=devices, agents=agents)
+                    else None, arch=arch, devices=devices, agents=agents, ecc=costs)
 
 
 def _num(x, fmt, scale=1.0):
@@ -330,7 +338,7 @@ def plot(rows, path):
 
 
 def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), liberty=None, learner=False,
-              ff_bits=LEARNER_FF_BITS, layout=False, tops=SWEPT_TOPS):
+              ff_bits=LEARNER_FF_BITS, layout=False, tops=SWEPT_TOPS, ecc="none"):
     """Run :func:`sweep_point` for each ``(rows, cols, actions)``; write sweep.json/.md/.png; return the
     table's text. ``learner`` adds each configuration's on-chip learner (a second table; minutes per
     configuration). Raises :class:`~qaccel.simulate.BackendMismatch` after writing them if a
@@ -343,13 +351,16 @@ def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), libert
         name = f"{r}x{c}_{n}" + ("" if arch == "thesis" else f"_{arch}") + ("" if agents == 1 else f"_x{agents}")
         rows.append(sweep_point(r, c, n, outdir / name, tuple(fpga), liberty,
                                 learner=learner and arch == "thesis", ff_bits=ff_bits, layout=layout, arch=arch,
-                                agents=agents))
+                                agents=agents, ecc=ecc))
         # partial results survive
         (outdir / "sweep.json").write_text(json.dumps([asdict(x) for x in rows], indent=1) + "\n")
     md = table_md(rows)
     learners = learner_table_md(rows, liberty, ff_bits)
     if learners:
         md += "\n\nThe on-chip learner of each configuration (OSU018 cells, OpenSTA):\n\n" + learners
+    protection = "\n".join(sweep_lines(rows))
+    if protection:
+        md += "\n\n" + protection
     (outdir / "sweep.md").write_text("# qaccel sweep: thesis Table 3.1\n\n" + table_md(rows) + "\n\n"
                                      "Area: OSU018 180 nm cell area, memories as flip-flops. Fmax: OpenSTA, typical "
                                      "corner, ideal clock, no wire load. One step per cycle (one agent), so steps/s = "
@@ -360,7 +371,8 @@ def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), libert
                                      "together still one step per cycle. "
                                      "Each row's generated Verilog was run under Icarus and compared with the "
                                      "model (last column).\n"
-                                     + ("\n## The on-chip learner\n\n" + learners + "\n" if learners else ""))
+                                     + ("\n## The on-chip learner\n\n" + learners + "\n" if learners else "")
+                                     + ("\n" + protection if protection else ""))
     plot([r for r in rows if r.arch == "thesis"], outdir / "sweep.png")
     bad = [r for r in rows if not r.verilog_equals_model]
     if bad:

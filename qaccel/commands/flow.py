@@ -8,7 +8,7 @@ from ..qtable import ORDERS
 from ..report import summary
 from ..runconfig import RunConfig
 from ..synth import FPGA_DEVICES
-from .common import int_arg
+from .common import add_ecc, int_arg
 
 HELP = "run the whole pipeline (train, pack, simulate, Verilog, synthesis, report); default: thesis4x4"
 
@@ -39,6 +39,7 @@ def add_arguments(p):
                         "about a minute on thesis4x4) into DIR/layout; with --sweep, each configuration's")
     p.add_argument("--sweep", action="store_true",
                    help="instead: synthesise the eight thesis Table 3.1 configurations and plot area and Fmax")
+    add_ecc(p)
 
 
 def _fpgas(text):
@@ -60,7 +61,8 @@ def run(args):
     fpga = _fpgas(args.fpga)
     if args.sweep:
         out = Path(args.out or "build/sweep")
-        print(run_sweep(out, fpga=fpga, liberty=args.liberty, learner=args.learn_episodes != 0, layout=args.layout))
+        print(run_sweep(out, fpga=fpga, liberty=args.liberty, learner=args.learn_episodes != 0, layout=args.layout,
+                        ecc=args.ecc))
         return 0
     if args.train_episodes < 1:
         raise UserError(f"--train-episodes {args.train_episodes}: expected at least 1")
@@ -77,7 +79,8 @@ def run(args):
                                   1 if args.seed is None else args.seed, args.slippery)
     rep = run_flow(args.map, start, args.qtable, args.qtable_order, args.out, fpga, args.liberty,
                    args.train_episodes, args.train_seed, args.episodes, args.max_steps, user_run,
-                   learn_episodes=args.learn_episodes, dynamic_episodes=args.dynamic_episodes, layout=args.layout)
+                   learn_episodes=args.learn_episodes, dynamic_episodes=args.dynamic_episodes, layout=args.layout,
+                   ecc=args.ecc)
     out = Path(args.out) if args.out else Path("build") / build_name(args.map)
     print(summary(rep, out))
     return 0

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..ecc_flow import inference_costs
 from ..errors import UserError
 from ..learn_flow import synthesize_learner
 from ..learn_verilog import TOP as LEARNER_TOP
@@ -18,7 +19,7 @@ from ..runconfig import DEFAULT_COUNTER_BITS, RunConfig
 from ..synth import FPGA_DEVICES, synthesize
 from ..verilog import TOP, build_top
 from ..word import DEFAULT_VALUE_BITS
-from .common import add_agents, add_arch, add_map, add_qtable, get_map, get_qtable, int_arg
+from .common import add_agents, add_arch, add_ecc, add_map, add_qtable, get_map, get_qtable, int_arg
 
 HELP = ("synthesise the accelerator for a map: cells, transistors, 180 nm area, timing, FPGA "
         "(build/NAME/report.json, report.md and metrics.json); --learn: the on-chip learner")
@@ -35,6 +36,7 @@ def add_arguments(p):
     p.add_argument("--clock-ns", type=float, default=None, help="STA clock period in ns (Fmax does not depend on it)")
     add_arch(p)
     add_agents(p)
+    add_ecc(p)
     p.add_argument("--value-bits", type=int_arg, default=None, help=f"value width V (default {DEFAULT_VALUE_BITS})")
     p.add_argument("--episode-bits", type=int_arg, default=DEFAULT_COUNTER_BITS,
                    help=f"episode counter width (default {DEFAULT_COUNTER_BITS})")
@@ -72,6 +74,18 @@ def _print_areas(asic):
           f"  ({asic.total_mm2:.4f} mm2, OSU018 180 nm cells)")
 
 
+def _print_costs(rep):
+    """The memory code's cost next to no code (docs/spec.md section 10), when it was measured."""
+    base = next((c for c in rep.ecc_costs if c.mode == "none"), None)
+    for c in rep.ecc_costs:
+        if base is None or c is base:
+            continue
+        print(f"ecc {c.mode}: {c.area_um2:,.0f} um2 ({c.area_um2 - base.area_um2:+,.0f}, "
+              f"{100 * (c.area_um2 - base.area_um2) / base.area_um2:+.0f} % vs none), Fmax "
+              f"{c.fmax_mhz} MHz (none: {base.fmax_mhz} MHz); stored bits per word "
+              + ", ".join(f"{k} {v}" for k, v in c.stored_bits.items()))
+
+
 def _print_timing_fpga(rep):
     t = rep.timing
     if t.fmax_mhz is None:
@@ -93,7 +107,7 @@ def run_learn(args, grid):
     q_bits = DEFAULT_Q_BITS if args.q_bits is None else args.q_bits
     # The design depends on the sizes only; episodes, steps, F and the rewards are inputs of the run.
     cfg = LearnConfig.make(1, 1, q_bits=q_bits, n_actions=args.actions or 4, episode_bits=args.episode_bits,
-                           step_bits=args.step_bits)
+                           step_bits=args.step_bits, ecc=args.ecc)
     _check_common(args)
     out = _outdir(Path(args.out or Path("build") / build_name(args.map) / "synth_learn"))
     rep = synthesize_learner(grid, cfg, out, liberty=args.liberty, fpga=args.fpga, clock_ns=args.clock_ns)
@@ -102,6 +116,7 @@ def run_learn(args, grid):
     _print_areas(rep.asic)
     print(f"transistors (stat -tech cmos): {rep.transistors.total:,}")
     _print_timing_fpga(rep)
+    _print_costs(rep)
     print("one Q update per step; updates per cycle (steps / cycles, bubbles included) are measured by "
           "qaccel flow on a hardware learning run")
     print(f"wrote {out / 'report.json'}, {out / 'report.md'} and {out / 'metrics.json'}")
@@ -122,7 +137,7 @@ def run(args):
     else:
         q = np.zeros((grid.n_states, args.actions or 4))
     widths = RunConfig.make(1, 1, episode_bits=args.episode_bits, step_bits=args.step_bits, arch=args.arch,
-                            agents=args.agents)
+                            agents=args.agents, ecc=args.ecc)
     image = pack(grid, q, DEFAULT_VALUE_BITS if args.value_bits is None else args.value_bits)
     if saturation_warning(image):
         print(saturation_warning(image))
@@ -131,6 +146,8 @@ def run(args):
     _outdir(out)
     rep = synthesize(build_top(image, widths), TOP, out, liberty=args.liberty, fpga=args.fpga,
                      clock_ns=args.clock_ns)
+    if args.ecc != "none":            # docs/spec.md section 10: next to the same design without a code
+        rep.ecc_costs = inference_costs(image, widths, out, args.liberty, ("none", args.ecc), {args.ecc: rep})
     write_json(out / "report.json", rep)
     title = f"qaccel synth: {grid.name} ({grid.rows}x{grid.cols}, {image.n_actions} actions)"
     (out / "report.md").write_text(synth_markdown(rep, title) + "\n")
@@ -139,5 +156,6 @@ def run(args):
     _print_areas(rep.asic)
     print(f"transistors (stat -tech cmos): {rep.transistors.total:,}")
     _print_timing_fpga(rep)
+    _print_costs(rep)
     print(f"wrote {out / 'report.json'}, {out / 'report.md'} and {out / 'metrics.json'}")
     return 0

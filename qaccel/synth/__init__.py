@@ -107,7 +107,10 @@ class VariantSummary:
 class SynthReport:
     """Everything :func:`synthesize` measured. ``generic``, ``transistors``, ``asic`` and
     ``timing`` are None when the ASIC part was skipped; ``fpga`` has one entry per device;
-    ``static_variant`` is filled by callers that also synthesise a variant (``qaccel flow``)."""
+    ``static_variant`` is filled by callers that also synthesise a variant (``qaccel flow``);
+    ``ecc`` is the memory code of the component (its ``ecc`` attribute, docs/spec.md section 10),
+    ``ecc_costs`` filled by callers that synthesise it under other codes too
+    (:class:`qaccel.ecc_report.EccCost` rows)."""
 
     design: DesignInfo
     generic: GenericReport | None
@@ -121,6 +124,8 @@ class SynthReport:
     static_variant: VariantSummary | None = None
     pipelined_variant: VariantSummary | None = None
     interleaved_variant: VariantSummary | None = None
+    ecc: str = "none"
+    ecc_costs: list = field(default_factory=list)
 
     @property
     def netlist(self):
@@ -256,7 +261,8 @@ def synthesize(component, name, outdir, liberty=None, fpga=None, clock_ns=None,
     tools["amaranth"] = getattr(amaranth, "__version__", None)
     seconds.total = round(time.monotonic() - t_start, 3)
     report = SynthReport(design=design, generic=generic, transistors=transistors, asic=asic_rep, timing=timing,
-                         fpga=fpgas, tools=tools, seconds=seconds, outdir=outdir)
+                         fpga=fpgas, tools=tools, seconds=seconds, outdir=outdir,
+                         ecc=getattr(component, "ecc", "none"))
     write_json(report.as_json(), os.path.join(outdir, "synth.json"))
     return report
 
