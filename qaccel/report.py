@@ -192,6 +192,8 @@ class FlowReport:
             if pv is not None:
                 out += [(f"{name} top, {b} backend, slippery run", r.difference) for b, r in pv.backends.items()
                         if not r.equal_to_model]
+        out += [(f"fault campaign, ecc {c.ecc}, {c.bits}-bit upsets", f"{c.unexpected} unexpected outcomes: "
+                 f"{c.problems[0] if c.problems else ''}") for c in self.faults or [] if c.unexpected]
         return out + learning_differences(self.learning, self.dynamic)
 
     @property

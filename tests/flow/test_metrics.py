@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from qaccel.ecc import MODES as ECC_MODES
 from qaccel.metrics import METRICS, fpga_metric, write_metrics
 from qaccel.synth import FPGA_DEVICES
 
@@ -43,9 +44,11 @@ def test_docs_list_every_metric_with_its_unit():
     rows = dict(re.findall(r"^\| `([^`]+)` \| ([^|]+?) \|", text, re.M))
     table = {name: unit for name, (unit, _) in METRICS.items()}
     documented = {}
+    placeholders = {"<device>": [d.replace("-", "_") for d in FPGA_DEVICES], "<mode>": list(ECC_MODES),
+                    "<bits>": ["1", "2"]}
     for name, unit in rows.items():
-        if "<device>" in name:
-            documented.update({name.replace("<device>", d.replace("-", "_")): unit for d in FPGA_DEVICES})
-        else:
-            documented[name] = unit
+        names = [name]
+        for key, values in placeholders.items():
+            names = [n.replace(key, v) for n in names for v in values] if key in name else names
+        documented.update({n: unit for n in names})
     assert documented == table

@@ -15,7 +15,7 @@ from amaranth.back import verilog
 from amaranth.lib import wiring
 
 import gateware
-from gateware import (board, counters, epsilon_schedule, frames, host_link, learner, q_update, qtable_memory,
+from gateware import (board, counters, ecc, epsilon_schedule, frames, host_link, learner, q_update, qtable_memory,
                       row_argmax, serial_io, uart)
 from gateware.formal import broken, learner_broken
 
@@ -47,6 +47,8 @@ FACTORIES = {
     "FrameSender": lambda: frames.FrameSender(),
     "HostLink": lambda: host_link.HostLink(gateware.QAccelerator(4, 4, 4, 14, trace=False), 12_000_000, 104, 1000),
     "BoardDesign": lambda: board.BoardDesign(4, 4, 4, 14, clk_hz=12_000_000, divisor=104, timeout=1000),
+    "EccEncoder": lambda: ecc.EccEncoder("secded", 16),
+    "EccDecoder": lambda: ecc.EccDecoder("secded", 16),
     # The deliberately broken blocks of the formal proofs (gateware/formal/broken.py).
     "NoBumpCoordUnit": lambda: broken.NoBumpCoordUnit(5, 7, 8),
     "LateComparator": lambda: broken.LateComparator(8),

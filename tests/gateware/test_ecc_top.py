@@ -10,7 +10,9 @@ from amaranth.sim import Simulator
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gateware import TOPS
+from gateware import TOPS, ActionSRAM, EnvSRAM
+from gateware.learner import QLearner
+from gateware.qtable_memory import QTableMemory
 from qaccel import ecc as code
 from qaccel.faults_sim import Upset, flip_word, runs_amaranth
 from qaccel.learn_amaranth import build as build_learner
@@ -131,6 +133,16 @@ def test_ecc_none_has_no_status_and_no_mark(arch):
     # ...and the flip, with no code, is a silent wrong run.
     records, status = one_upset(arch, "none", "policy", ADDR_01, ACTION_HIGH)
     assert records == HOLE and status == {"corrected": 0, "detected": 0, "error": 0}
+
+
+@pytest.mark.parametrize("make", [
+    lambda: EnvSRAM(3, 5, sync_read=True, ecc="secded"), lambda: ActionSRAM(4, 4, 8, 14, ecc="parity"),
+    lambda: QTableMemory(3, 5, 4, 9, ecc="secded"), lambda: TOPS["pipelined"](5, 7, 8, 14, ecc="parity"),
+    lambda: QLearner(4, 4, 4, 16, ecc="secded")], ids=["env", "policy", "q", "pipelined", "learner"])
+def test_coded_blocks_convert_alone(make):
+    """Port directions of the status members: a block converted alone (the simulator does not check them)."""
+    dut = make()
+    assert "ecc" in verilog.convert(dut, name="blk", emit_src=False)
 
 
 def test_bad_mode_is_refused():
