@@ -24,14 +24,25 @@ def _saturating_sum(count, uses):
     return Mux(total > top, top, total)
 
 
-def drive_ecc_status(m, top, clear, corrected, uncorrectable):
+def drive_ecc_status(m, top, clear, corrected, uncorrectable, registered=False):
     """Drive ``top.ecc_error``, ``top.ecc_corrected``, ``top.ecc_detected`` (registers).
 
     ``clear`` (an accepted start) zeroes them at the clock edge; otherwise each edge adds the
     number of 1s among the 1-bit values ``corrected`` (uses of a corrected word in this cycle)
     and ``uncorrectable`` (uses of an uncorrectable one) to the counters, saturating, and sets
     ``ecc_error`` if any use was uncorrectable. A counter at 2**16 - 1 stays there.
+
+    ``registered``: the uses are first registered and counted at the next edge, which keeps the
+    counters' adders off the path from the memories' read addresses (the inference tops: their
+    ``done`` comes two cycles after the last step, so the counts are final by then).
     """
+    if registered:
+        regs = []
+        for i, use in enumerate(list(corrected) + list(uncorrectable)):
+            r = Signal(name=f"ecc_use_{i}")
+            m.d.sync += r.eq(Mux(clear, 0, use))
+            regs.append(r)
+        corrected, uncorrectable = regs[:len(corrected)], regs[len(corrected):]
     err = Signal(name="ecc_error_flag")
     ce = Signal(ECC_COUNT_BITS, name="ecc_corrected_count")
     ue = Signal(ECC_COUNT_BITS, name="ecc_detected_count")

@@ -235,7 +235,7 @@ class PipelinedAccelerator(QAccelerator):
             uses = [check, take & ~ends, take & ends]   # stage 2, stage 1 from the position, from the start
             corrected = [u & f for u, f in zip(uses, (env.ecc_corrected, act.ecc_corrected, start_flags[0]))]
             bad = [u & f for u, f in zip(uses, (env.ecc_uncorrectable, act.ecc_uncorrectable, start_flags[1]))]
-            drive_ecc_status(m, self, accept, corrected, bad)
+            drive_ecc_status(m, self, accept, corrected, bad, registered=True)
             mark = drive_episode_mark(m, accept, bad[0] | bad[1], check & ends, bad[2])
         drive_record_register(m, results, check & ends, ec.count, tile, sc.next, cmp_e.eq, mark)
         drive_write_ports_and_status(m, self, env, act, busy, started, wr_ignored)

@@ -437,7 +437,7 @@ class QAccelerator(wiring.Component):
         if self.ecc != "none":          # docs/spec.md section 10.2: both words are used by every step
             bad = step & (act.ecc_uncorrectable | env.ecc_uncorrectable)
             drive_ecc_status(m, self, accept, [step & act.ecc_corrected, step & env.ecc_corrected],
-                             [step & act.ecc_uncorrectable, step & env.ecc_uncorrectable])
+                             [step & act.ecc_uncorrectable, step & env.ecc_uncorrectable], registered=True)
             mark = drive_episode_mark(m, accept, bad, step & ends)
         drive_record_register(m, results, step & ends, ec.count, tile, sc.next, cmp_e.eq, mark)
 

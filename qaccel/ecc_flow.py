@@ -30,9 +30,11 @@ FLOW_UPSETS = {1: 1000, 2: 200}
 FLOW_CAMPAIGN_EPISODES, FLOW_CAMPAIGN_STEPS, FLOW_CAMPAIGN_EPSILON = 10, 100, 6554
 
 
-def flow_campaigns(grid, q, image, arch="thesis", upsets=FLOW_UPSETS, workdir=None):
+def flow_campaigns(grid, q, image, arch="thesis", upsets=None, workdir=None):
     """The flow's fault campaign on its map and table (Verilator): every code, ``upsets[bits]`` upsets of
-    1 and 2 bits, slippery runs with epsilon 0.1. Returns the :class:`qaccel.faults.Campaign` list."""
+    1 and 2 bits (default :data:`FLOW_UPSETS`), slippery runs with epsilon 0.1. Returns the
+    :class:`qaccel.faults.Campaign` list."""
+    upsets = FLOW_UPSETS if upsets is None else upsets
     base = RunConfig.make(FLOW_CAMPAIGN_EPISODES, FLOW_CAMPAIGN_STEPS, FLOW_CAMPAIGN_EPSILON, slippery=True, arch=arch)
     wants = reference(grid, q, base, max(upsets.values()))
     out = []

@@ -65,17 +65,34 @@ def check_abc_script(abc_script):
 FAST_GENERIC_ABC_SCRIPT = "+strash;dretime;map"
 
 
-def asic_script(name, liberty, abc_script, generic_abc_script=None):
+#: Before ``synth``, for a design whose memories carry a code (docs/spec.md section 10): map the
+#: memories to flip-flops and keep every one of them. Some stored bits of a coded word equal
+#: others (SECDED of a 2-bit tile code stores two check bits that copy the data bits), and Yosys
+#: would merge those flip-flops into one, a single physical bit whose upset then flips two bits
+#: of the word; a coded memory keeps every stored bit, as the code (and the fault campaign)
+#: assume. Nothing else is kept.
+KEEP_MEMORY_BITS = """\
+proc
+opt -nodffe -nosdff
+memory -nomap
+memory_map
+setattr -set keep 1 c:$memory*
+"""
+
+
+def asic_script(name, liberty, abc_script, generic_abc_script=None, keep_memory_bits=False):
     """The Yosys script for ``design.il``: statistics of the three views, the netlists.
-    ``generic_abc_script`` replaces Yosys's default script of the generic ``abc`` step."""
+    ``generic_abc_script`` replaces Yosys's default script of the generic ``abc`` step;
+    ``keep_memory_bits`` maps the memories first and keeps their flip-flops (:data:`KEEP_MEMORY_BITS`)."""
     lib = os.path.basename(liberty)
     generic_abc = "abc" if generic_abc_script is None else f"abc -script {generic_abc_script}"
+    keep = KEEP_MEMORY_BITS if keep_memory_bits else ""
     return f"""\
 # qaccel synthesis: generic statistics, CMOS transistor estimate, OSU018 mapping
 read_rtlil design.il
 hierarchy -check -top {name}
 tee -q -o stat_rtl.json stat -json
-# synth without its ABC step: Yosys 0.70's abc runs once per (clock, enable)
+{keep}# synth without its ABC step: Yosys 0.70's abc runs once per (clock, enable)
 # domain, i.e. once per memory word after memory_map (minutes in WebAssembly).
 # Lowering the flip-flops to plain D flip-flops first leaves one domain.
 synth -top {name} -noabc
