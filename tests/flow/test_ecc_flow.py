@@ -56,12 +56,19 @@ def test_synth_learn_ecc(tmp_path):
 def test_sweep_with_a_code(tmp_path):
     from qaccel.sweep import run_sweep
     text = run_sweep(tmp_path, configs=[(2, 2, 4)], fpga=(), ecc="secded")
-    [row] = json.loads((tmp_path / "sweep.json").read_text())
-    base, coded = row["ecc"]
-    assert base["area_um2"] == row["area_um2"] and coded["mode"] == "secded" and coded["area_um2"] > row["area_um2"]
-    metrics = json.loads((tmp_path / "2x2_4" / "metrics.json").read_text())
-    assert metrics["qaccel__ecc__secded__instance__area"] == coded["area_um2"]
-    assert "Memory protection: secded next to no code" in text and "| 4 | 2x2 | 4 |" in text
+    rows = {(r["arch"], r["agents"]): r for r in json.loads((tmp_path / "sweep.json").read_text())}
+    assert rows["pipelined", 2]["ecc"] is None                   # the two-agent top has no code
+    for (arch, agents), row in rows.items():
+        if agents == 2:
+            continue
+        base, coded = row["ecc"]
+        assert base["area_um2"] == row["area_um2"] and coded["mode"] == "secded"
+        assert coded["area_um2"] > row["area_um2"] and coded["flip_flops"] > row["flip_flops"]
+        name = "2x2_4" + ("" if arch == "thesis" else f"_{arch}")
+        metrics = json.loads((tmp_path / name / "metrics.json").read_text())
+        assert metrics["qaccel__ecc__secded__instance__area"] == coded["area_um2"]
+        assert f"| 4 | 2x2 | 4 | {arch} |" in text
+    assert "Memory protection: secded next to no code" in text
     assert "Memory protection" in (tmp_path / "sweep.md").read_text()
 
 
@@ -100,6 +107,6 @@ def test_an_unexpected_campaign_outcome_is_a_flow_difference():
     rep = FlowReport.__new__(FlowReport)
     rep.faults, rep.thesis, rep.learning, rep.dynamic = [bad], None, None, None
     rep.simulation = type("S", (), {"runs": lambda self: []})()
-    rep.synthesis = type("Y", (), {"pipelined_variant": None})()
+    rep.synthesis = type("Y", (), {"pipelined_variant": None, "interleaved_variant": None})()
     [(where, what)] = rep.differences()
     assert where == "fault campaign, ecc secded, 1-bit upsets" and what.startswith("2 unexpected outcomes: Upset")

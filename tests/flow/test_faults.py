@@ -152,6 +152,9 @@ def test_ecc_on_model_backend_is_refused(qfile):
     rc, _, err = cli("sim", "--map", "thesis4x4", "--qtable", qfile, "--episodes", 2, "--max-steps", 5,
                      "--ecc", "hamming", "--backend", "amaranth")
     assert rc == 2 and "--ecc" in err
+    rc, _, err = cli("sim", "--map", "thesis4x4", "--qtable", qfile, "--episodes", 2, "--max-steps", 5,
+                     "--ecc", "parity", "--arch", "pipelined", "--agents", "2", "--backend", "amaranth")
+    assert rc == 2 and "--ecc parity: expected none with --agents 2" in err
 
 
 # --- the coded designs on the Verilog backends ----------------------------------------------------------

@@ -81,7 +81,7 @@ def test_secded_corrects_a_single_flip_at_every_use(arch):
 
 @pytest.mark.parametrize("arch", ARCHS)
 def test_uncorrectable_words_are_used_as_read_and_mark_every_episode(arch):
-    want = [Record(r.episode, r.last_tile, r.steps, r.reward, 1) for r in HOLE]
+    want = [Record(r.episode, r.last_tile, r.steps, r.reward, ecc_error=1) for r in HOLE]
     records, status = one_upset(arch, "parity", "policy", ADDR_01, ACTION_HIGH)
     assert records == want and status == {"corrected": 0, "detected": EPISODES, "error": 1}
     records, status = one_upset(arch, "secded", "policy", ADDR_01, ACTION_HIGH | 1)   # two flips
@@ -115,7 +115,7 @@ def test_an_upset_mid_run_touches_only_the_episodes_after_it(arch):
     cycle = RUN_LATENCY[arch] - 1 + 2 * 10 + 2 + 1      # after the steps of episodes 0, 1 and two of 2
     records, status = one_upset(arch, "parity", "policy", ADDR_01, ACTION_HIGH, cycle)
     assert records[:3] == GOOD[:3]
-    assert records[3:] == [Record(i, Tile.O, 2, 0, 1) for i in range(3, EPISODES)]
+    assert records[3:] == [Record(i, Tile.O, 2, 0, ecc_error=1) for i in range(3, EPISODES)]
     assert status == {"corrected": 0, "detected": 3, "error": 1}
 
 
