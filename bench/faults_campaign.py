@@ -11,7 +11,7 @@ the six campaigns of that map.
 
     python bench/faults_campaign.py [--single N] [--double N] [--out DIR] [--arch thesis|pipelined]
 
-A report, not a test: it exits 1 if a campaign counted an ``unexpected`` outcome (tests/flow/test_faults.py
+A report, not a test: it exits 1 if a campaign counted an ``unexpected`` outcome (tests/flow/test_fault_campaign.py
 runs small campaigns).
 """
 
