@@ -15,6 +15,7 @@ from pathlib import Path
 
 from .arch_report import architectures_section
 from . import thesis
+from .ecc_report import campaign_lines, cost_lines
 from .learn_report import (DynamicEnvironment, OnChipLearning, dynamic_markdown, learning_markdown,
                            summary_lines)
 from .learn_report import differences as learning_differences
@@ -175,6 +176,8 @@ class FlowReport:
     learning: OnChipLearning | None = None   # qaccel.learn_flow: thesis4x4 only
     dynamic: DynamicEnvironment | None = None
     pictures: object = None                  # qaccel.pictures.flow_pictures.FlowPictures
+    ecc: str = "none"                        # the memory code of every inference artefact (--ecc)
+    faults: list | None = None               # qaccel flow --ecc: qaccel.faults.Campaign of each code and flip count
 
     def differences(self):
         """``(where, difference)`` for every comparison with the model that failed."""
@@ -192,6 +195,8 @@ class FlowReport:
             if pv is not None:
                 out += [(f"{name} top, {b} backend, slippery run", r.difference) for b, r in pv.backends.items()
                         if not r.equal_to_model]
+        out += [(f"fault campaign, ecc {c.ecc}, {c.bits}-bit upsets", f"{c.unexpected} unexpected outcomes: "
+                 f"{c.problems[0] if c.problems else ''}") for c in self.faults or [] if c.unexpected]
         return out + learning_differences(self.learning, self.dynamic) + picture_differences(self.pictures)
 
     @property
@@ -275,6 +280,8 @@ def synthesis_sections(syn):
         out += _area_section(syn) + _timing_section(syn.timing)
     if syn.fpga:
         out += _fpga_section(syn.fpga)
+    if getattr(syn, "ecc_costs", None):
+        out += cost_lines(syn.ecc_costs, "learner" if syn.design.component == "QLearner" else "accelerator")
     return out
 
 
@@ -386,6 +393,11 @@ def markdown(rep):
         out += _thesis_section(rep.thesis)
         out += thesis_markdown(rep.pictures)
     out += synthesis_sections(rep.synthesis)
+    if rep.faults:
+        out += campaign_lines(rep.faults) + [
+            f"Every inference artefact above (simulations, Verilog, netlists) has the code `{rep.ecc}`; the "
+            "on-chip learning sections run the learner without one (`qaccel learn --ecc`, `qaccel synth --learn "
+            "--ecc` measure it).", ""]
     out += _speed_section(rep.speed)
     if rep.learning is not None:
         out += learning_markdown(rep.learning, rep.synthesis.asic.total_um2, rep.synthesis.timing.fmax_mhz)
@@ -431,6 +443,11 @@ def summary(rep, outdir):
         lines.append(f"  {name}: Fmax {_fmt(pv.fmax_mhz, 1)} MHz"
                      + (f"; {fp}" if fp else "") + f"; {'equal to' if ok else 'DIFFERS from'} the model on "
                      f"{', '.join(pv.backends)}")
+    for c in rep.faults or []:
+        lines.append(f"  faults, ecc {c.ecc}, {c.bits}-bit: {c.injected} upsets: "
+                     + ", ".join(f"{k} {100 * c.rates.get(k, 0):.1f} %" for k in ("masked", "corrected", "detected",
+                                                                                   "silent"))
+                     + (f"; {c.unexpected} UNEXPECTED" if c.unexpected else ""))
     lines += summary_lines(rep.learning, rep.dynamic)
     if rep.pictures is not None:
         lines.append(f"  pictures (policy maps, hardware episodes, visits, waveforms + VCD): {outdir}/pictures "
