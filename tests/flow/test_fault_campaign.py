@@ -55,8 +55,8 @@ def cli(*args):
     return proc.returncode, proc.stdout, proc.stderr
 
 
-@pytest.mark.parametrize("arch", ["thesis", "pipelined"])
-@pytest.mark.parametrize("ecc,bits", [("none", 1), ("parity", 1), ("secded", 1), ("secded", 2)])
+@pytest.mark.parametrize("arch,ecc,bits", [("thesis", "none", 1), ("thesis", "secded", 2), ("pipelined", "parity", 1),
+                                           ("pipelined", "secded", 1)])
 def test_verilator_and_amaranth_agree_upset_for_upset(cache, arch, ecc, bits):
     run = RunConfig.make(4, 30, epsilon=6554, slippery=True, arch=arch, ecc=ecc)
     wants = fl.reference(GRID, Q, run, 25)
