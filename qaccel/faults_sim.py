@@ -27,7 +27,7 @@ from amaranth.sim import Simulator
 from .sim_amaranth import CLOCK_PERIOD, build, run_job
 from .sim_verilator import record_print
 from .sim_verilog import record_line
-from .verilator import HARNESS_LIB, build as verilator_build, cpp_name, mask, model_includes
+from .verilator import HARNESS_LIB, HARNESS_MAIN_OPENING, build as verilator_build, cpp_name, mask, model_includes
 from .verilator import run as run_binary
 from .verilog import TOP, build_top, convert
 
@@ -99,27 +99,12 @@ def mark_memories(verilog):
     return text
 
 
-_MAIN = Template(r"""
-${includes}
-int main(int argc, char** argv) {
-  qh::init(argc, argv);
-  VerilatedContext* ctx = new VerilatedContext;
-  ctx->commandArgs(argc, argv);
-  V${top}* top = new V${top}{ctx};
-  auto& env = top->rootp->${top}__DOT__env_sram__DOT__mem;
+_MAIN = Template(HARNESS_MAIN_OPENING + r"""  auto& env = top->rootp->${top}__DOT__env_sram__DOT__mem;
   auto& pol = top->rootp->${top}__DOT__action_sram__DOT__mem;
   auto flip = [&](int memory, uint64_t addr, uint64_t flips) {
     if (memory == 0) env[addr] ^= static_cast<std::remove_reference_t<decltype(env[0])>>(flips);
     if (memory == 1) pol[addr] ^= static_cast<std::remove_reference_t<decltype(pol[0])>>(flips);
   };
-  auto tick = [&]() {
-    top->clk = 1;
-    top->eval();
-    top->clk = 0;
-    if (!QH_FALL(top)) top->eval();
-  };
-  top->clk = 0;
-  top->rst = 1;
   top->episodes = qh::arg("episodes", 1) & ${m_episodes};
   top->max_steps = qh::arg("max_steps", 1) & ${m_steps};
   top->start_a = qh::arg("start_a", 0) & ${m_row};

@@ -29,25 +29,10 @@ from gateware.learner import QLearner
 from .learn_verilog import TOP, parse_output, plusargs, write_learner_verilog
 from .memmap import MemMap
 from .sim_verilator import record_print
-from .verilator import HARNESS_LIB, build, cpp_name, mask, model_includes
+from .verilator import HARNESS_LIB, HARNESS_MAIN_OPENING, build, cpp_name, mask, model_includes
 from .verilator import run as run_binary
 
-_MAIN = Template(r"""
-${includes}
-int main(int argc, char** argv) {
-  qh::init(argc, argv);
-  VerilatedContext* ctx = new VerilatedContext;
-  ctx->commandArgs(argc, argv);
-  V${top}* top = new V${top}{ctx};
-  auto tick = [&]() {  // from one falling edge to the next: the rising edge sees the inputs set before
-    top->clk = 1;
-    top->eval();
-    top->clk = 0;
-    if (!QH_FALL(top)) top->eval();
-  };
-  top->clk = 0;
-  top->rst = 1;
-  top->mode = 0;
+_MAIN = Template(HARNESS_MAIN_OPENING + r"""  top->mode = 0;
   top->start = 0;
   top->${ready} = 1;
   top->${q_rd_en} = 1;

@@ -27,26 +27,11 @@ from gateware import top_class
 
 from .record import field_slices
 from .sim_verilog import parse_output, plusargs
-from .verilator import HARNESS_LIB, build, cpp_name, mask, model_includes
+from .verilator import HARNESS_LIB, HARNESS_MAIN_OPENING, build, cpp_name, mask, model_includes
 from .verilator import run as run_binary
 from .verilog import TOP, convert, write_verilog
 
-_MAIN = Template(r"""
-${includes}
-int main(int argc, char** argv) {
-  qh::init(argc, argv);
-  VerilatedContext* ctx = new VerilatedContext;
-  ctx->commandArgs(argc, argv);
-  V${top}* top = new V${top}{ctx};
-  auto tick = [&]() {  // from one falling edge to the next: the rising edge sees the inputs set before
-    top->clk = 1;
-    top->eval();
-    top->clk = 0;
-    if (!QH_FALL(top)) top->eval();
-  };
-  top->clk = 0;
-  top->rst = 1;
-  top->episodes = qh::arg("episodes", 1) & ${m_episodes};
+_MAIN = Template(HARNESS_MAIN_OPENING + r"""  top->episodes = qh::arg("episodes", 1) & ${m_episodes};
   top->max_steps = qh::arg("max_steps", 1) & ${m_steps};
   top->start_a = qh::arg("start_a", 0) & ${m_row};
   top->start_b = qh::arg("start_b", 0) & ${m_col};

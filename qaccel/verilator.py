@@ -175,6 +175,26 @@ def mask(bits):
 
 
 #: C++ shared by the harnesses (namespace ``qh``).
+#: The opening of every harness's ``main`` (a ``string.Template`` fragment: ``${includes}`` from
+#: :func:`model_includes`, ``${top}``): the Verilated model, and ``tick()``, one clock cycle from one
+#: falling edge to the next, so that the rising edge sees the inputs set before it; reset asserted.
+HARNESS_MAIN_OPENING = r"""
+${includes}
+int main(int argc, char** argv) {
+  qh::init(argc, argv);
+  VerilatedContext* ctx = new VerilatedContext;
+  ctx->commandArgs(argc, argv);
+  V${top}* top = new V${top}{ctx};
+  auto tick = [&]() {  // from one falling edge to the next: the rising edge sees the inputs set before
+    top->clk = 1;
+    top->eval();
+    top->clk = 0;
+    if (!QH_FALL(top)) top->eval();
+  };
+  top->clk = 0;
+  top->rst = 1;
+"""
+
 HARNESS_LIB = r"""
 #include <chrono>
 #include <cstdint>
