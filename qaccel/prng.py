@@ -38,8 +38,11 @@ AGENT_SEED_XOR = 0x9E3779B9
 
 
 def agent_seed(seed, agent):
-    """The PRNG seed of ``agent`` (0 or 1) in a run seeded with ``seed`` (docs/spec.md section 4.3)."""
+    """The PRNG seed of ``agent`` (0, 1, ...) in a run seeded with ``seed``: ``seed`` for agent 0,
+    otherwise ``seed ^ (agent * 0x9E3779B9 mod 2^32)``, or that multiple itself if the XOR is 0
+    (docs/spec.md sections 4.3 and 9.7; never 0, since 0x9E3779B9 is odd)."""
     if agent == 0:
         return seed
-    s = (seed ^ AGENT_SEED_XOR) & 0xFFFF_FFFF
-    return s or AGENT_SEED_XOR
+    k = (agent * AGENT_SEED_XOR) & MASK32
+    s = (seed ^ k) & MASK32
+    return s or k

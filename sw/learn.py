@@ -6,13 +6,13 @@ equal what :func:`learn` gives, bit for bit. Keep it simple rather than fast:
 it follows docs/spec.md section 9.2 step by step, on Python's exact integers.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from qaccel.actions import action_set
 from qaccel.learnconfig import next_epsilon, policy_words, update_value
-from qaccel.prng import explores, random_action, xorshift32
+from qaccel.prng import agent_seed, explores, random_action, xorshift32
 from qaccel.record import Record
 from qaccel.tiles import Tile
 
@@ -149,3 +149,13 @@ def learn(grid, cfg, q_init=None, trace=None):
 
     table = np.array(q, dtype=np.int64).reshape(grid.n_states, cfg.n_actions)
     return LearnResult(records, table, policy_words(table, cfg.q_bits), saturated, n_updates, n_steps)
+
+
+def learn_agents(grid, cfg, agents, q_init=None):
+    """The model of an ``agents``-learner run (docs/spec.md section 9.7): ``agents`` independent
+    :func:`learn` runs, learner k seeded :func:`qaccel.prng.agent_seed` (cfg.seed, k), all from
+    ``q_init``. Returns the list of their :class:`LearnResult`, learner order, each record carrying its ``agent``."""
+    results = [learn(grid, replace(cfg, seed=agent_seed(cfg.seed, k)), q_init=q_init) for k in range(agents)]
+    for k, res in enumerate(results):
+        res.records = [replace(r, agent=k) for r in res.records]
+    return results
