@@ -96,10 +96,10 @@ class InterleavedLearner(wiring.Component):
 
     Timing
     ------
-    Cycle 0 has ``start`` = 1; learner k enters stage 0 in cycle k + 1. With a consumer
-    that is always ready, ``cycles = 8 * max_k N_k + 9`` (docs/spec.md section 9.7). While
-    the output holds a record that is not taken, every register of the ring and both Q
-    reads hold.
+    Cycle 0 has ``start`` = 1; learner k enters stage 0 in cycle k + 2. With a consumer
+    that is always ready, ``cycles = max_k (8 N_k + k) + 4`` to the first cycle with ``done``
+    (docs/spec.md section 9.7). While the output holds a record that is not taken, every
+    register of the ring and both Q reads hold.
     """
 
     def __init__(self, rows, cols, n_actions, q_bits, *, episode_bits=DEFAULT_COUNTER_BITS,

@@ -25,6 +25,8 @@ from .ecc_flow import flow_campaigns, inference_costs
 from .ecc_report import campaign_metrics
 from .errors import UserError
 from .layout.outputs import layout_stage
+from .learn8_flow import eight_learners, synthesize_eight
+from .learn8_report import eight_metrics
 from .learn_report import learning_runs
 from .maps import build_name, load_map
 from .metrics import metrics_from_synth, write_metrics
@@ -276,6 +278,8 @@ def learning_metrics(ocl, dyn):
             m["qaccel__learn__policy_gymnasium_success"] = ocl.learned_policy.gymnasium
         if ocl.trainer_policy is not None:
             m["qaccel__learn__trainer_policy_success"] = ocl.trainer_policy.hardware
+        if ocl.eight is not None:
+            m.update(eight_metrics(ocl.eight))
     if dyn is not None:
         m.update({"qaccel__dynamic__target": dyn.target, "qaccel__dynamic__best_success": dyn.best_success,
                   "qaccel__dynamic__continued__episodes": dyn.continued_episodes,
@@ -336,10 +340,12 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
     thesis_case = grid.name == "thesis4x4" and tuple(grid.start) == (0, 0)
     learner = None
     if thesis_case and learn_episodes:
-        say("synthesis of the learner (Yosys, OSU018, OpenSTA), in the background ...")
+        say("synthesis of the learner and of the eight-learner top (Yosys, OSU018, OpenSTA), in the background ...")
         learner = learn_flow.Background(learn_flow.synthesize_learner, grid,
                                         learn_flow.learn_config(grid, learn_episodes), outdir / "synth_learn",
                                         liberty=liberty)
+        eight_synth = learn_flow.Background(synthesize_eight, grid, learn_flow.learn_config(grid, learn_episodes),
+                                            outdir / "synth_learn8", liberty=liberty)
     try:
         sim, verilog, synth = backends_check(grid, q, image, outdir, list(fpga or ()), liberty, sim_episodes,
                                              max_steps, user_run, ecc)
@@ -355,6 +361,8 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
                                                                gate_episodes=gate_learn_episodes,
                                                                eval_episodes=learn_eval_episodes,
                                                                eval_seed=FLOW_SEED, trainer_label=label)
+            learning.eight = eight_learners(grid, cfg, outdir, eight_synth, LONG_RUN_BACKEND, learn_eval_episodes,
+                                            FLOW_SEED, learn_flow.policy_success, say)
             if dynamic_episodes:
                 dynamic = learn_flow.dynamic_environment(first.q, cfg, outdir, dynamic_episodes)
         say("pictures: policy maps; episodes, visits and waveforms from the hardware's trace and VCD ...")
@@ -367,6 +375,7 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
     except BaseException:
         if learner is not None:
             learner.cancel()
+            eight_synth.cancel()
         raise
     report = FlowReport(
         map=MapInfo(grid.name, grid.rows, grid.cols, list(grid.start), grid.letters()),

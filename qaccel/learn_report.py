@@ -8,6 +8,8 @@
 
 from dataclasses import dataclass
 
+from .learn8_report import eight_markdown, eight_summary
+
 #: Published FPGA Q-learning accelerators, as they report themselves (training throughput).
 PUBLISHED = [
     ("QTAccel (Meng et al., IPDPSW 2020)", "FPGA", "180 M samples/s", "Q-learning and SARSA",
@@ -87,6 +89,7 @@ class OnChipLearning:
     throughput: LearnThroughput
     synthesis: object       # qaccel.synth.SynthReport of the learner (synth_learn/)
     gate: LearnRun | None   # a short run of the learner's netlist
+    eight: object = None    # qaccel.learn8_report.EightLearners: the eight-learner top (docs/spec.md 9.7)
 
 
 @dataclass
@@ -121,6 +124,13 @@ def differences(learning, dynamic):
         pols = [learning.learned_policy] + ([learning.trainer_policy] if learning.trainer_policy else [])
         out += [(f"{p.backend} backend, {p.table}, {p.episodes} slippery episodes", p.difference)
                 for p in pols if not p.equal_to_model]
+        e = learning.eight
+        if e is not None:
+            if not e.equal_to_model:
+                out.append((f"{e.backend} eight-learner top, {e.episodes} episodes per learner", e.difference))
+            bp = e.best_policy
+            if not bp.equal_to_model:
+                out.append((f"{bp.backend} backend, {bp.table}, {bp.episodes} slippery episodes", bp.difference))
     if dynamic is not None:
         for label, x in (("learning on from the first table", dynamic.continued),
                          ("learning from zero", dynamic.scratch)):
@@ -133,7 +143,7 @@ def learning_runs(learning, dynamic):
     """The number of hardware runs these sections compared with the model."""
     n = 0
     if learning is not None:
-        n += 2 + (learning.gate is not None) + (learning.trainer_policy is not None)
+        n += 2 + (learning.gate is not None) + (learning.trainer_policy is not None) + 2 * (learning.eight is not None)
     if dynamic is not None:
         n += 2
     return n
@@ -231,7 +241,10 @@ def learning_markdown(ocl, inference_area_um2=None, inference_fmax_mhz=None):
     if inference_area_um2 is not None:
         out[-1] += (f" The inference accelerator above: {inference_area_um2:,.0f} µm² at "
                     f"{_fmt(inference_fmax_mhz)} MHz.")
-    return out + [""] + _area_lines(syn) + [""]
+    out += [""] + _area_lines(syn) + [""]
+    if ocl.eight is not None:
+        out += eight_markdown(ocl.eight, t.fmax_mhz, t.cycles, t.steps)
+    return out
 
 
 def dynamic_markdown(dyn):
@@ -286,6 +299,8 @@ def summary_lines(ocl, dyn):
         ups = None if t.updates_per_second is None else t.updates_per_second / 1e6
         lines.append(f"    learner: {a.total_um2:,.0f} um2, Fmax {_fmt(t.fmax_mhz)} MHz, "
                      f"{t.updates_per_cycle:.5f} updates/cycle, {_fmt(ups)} M updates/s")
+        if ocl.eight is not None:
+            lines += eight_summary(ocl.eight)
     if dyn is not None:
         def n(x):
             return f"{x:,}" if x is not None else f"not in {dyn.continued.episodes:,}"

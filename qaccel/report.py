@@ -305,16 +305,25 @@ def synth_markdown(syn, title):
     return "\n".join([f"# {title}", ""] + synthesis_sections(syn) + methods_section())
 
 
-def learner_synth_markdown(syn, title):
+def learner_synth_markdown(syn, title, agents=1):
     """``report.md`` of ``qaccel synth --learn``: the synthesis sections of :mod:`qaccel.report` and
-    the learner's method notes."""
-    return "\n".join([f"# {title}", ""] + synthesis_sections(syn) + [
-        "## Notes", "",
-        "- The learner (`QLearner`, docs/spec.md section 9) takes one step and applies one exact Q update per "
-        "cycle; cycles without a step (bubbles) and the policy write-back are counted in `qaccel flow`, which "
-        "measures updates per cycle on a hardware run (docs/spec.md section 9.6).",
-        "- The Q memory (one row of n_actions W-bit values per cell, two write ports, one asynchronous read) "
-        "and the policy memory are flip-flops and multiplexers: there is no SRAM macro in this flow.",
+    the learner's method notes (``agents`` 8: the eight-learner top of docs/spec.md section 9.7)."""
+    if agents == 1:
+        notes = [
+            "- The learner (`QLearner`, docs/spec.md section 9) takes one step and applies one exact Q update per "
+            "cycle; cycles without a step (bubbles) and the policy write-back are counted in `qaccel flow`, which "
+            "measures updates per cycle on a hardware run (docs/spec.md section 9.6).",
+            "- The Q memory (one row of n_actions W-bit values per cell, two write ports, one asynchronous read) "
+            "and the policy memory are flip-flops and multiplexers: there is no SRAM macro in this flow."]
+    else:
+        notes = [
+            f"- The eight-learner top (`InterleavedLearner`, docs/spec.md section 9.7): {agents} independent "
+            "Q-learners in an eight-stage register ring, each a step every eighth cycle, together one exact "
+            "update per cycle; `qaccel flow` measures updates per cycle on a hardware run.",
+            f"- The Q memory ({agents} banks of one row of n_actions W-bit values per cell, two synchronous "
+            "reads, one entry write per cycle) is flip-flops and multiplexers: there is no SRAM macro in this "
+            "flow."]
+    return "\n".join([f"# {title}", ""] + synthesis_sections(syn) + ["## Notes", ""] + notes + [
         "- Areas are OSU018 cell areas without placement, wires or pads; Fmax is OpenSTA at the typical "
         "corner with an ideal clock and no wire load.", ""])
 

@@ -16,6 +16,8 @@ import sys
 from pathlib import Path
 
 from ..errors import FieldError, UserError
+from ..prng import agent_seed
+from ..learn_agents import check_agents
 from ..learning import LEARN_BACKENDS
 from ..qtable import read_npy
 from ..rewards import PRESETS, Rewards
@@ -71,6 +73,10 @@ def add_arguments(p):
     p.add_argument("--episode-bits", type=int_arg, help="episode counter width (default: 8, or wider to fit)")
     p.add_argument("--step-bits", type=int_arg, help="step counter width (default: 8, or wider to fit)")
     p.add_argument("--backend", choices=tuple(LEARN_BACKENDS), default="model", help="default: model")
+    p.add_argument("--agents", type=int_arg, default=1,
+                   help="learners: 1 (QLearner, default) or 8 independent Q-learners interleaved over one "
+                        "pipelined datapath, each seeded from --seed (docs/spec.md section 9.7; backends "
+                        "model, amaranth, verilator)")
     add_ecc(p)
     p.add_argument("--netlist", metavar="FILE",
                    help="gate backend: the learner's flat OSU018 netlist (asic_flat.v of `qaccel synth --learn` "
@@ -144,6 +150,11 @@ def run(args):
         out = {"npy": paths["npy"], "curve": paths["curve"], "policy": paths["policy"]}
         _check_writable(list(out.values()))
 
+    check_agents(args.agents, cfg, args.backend)
+    if args.agents != 1:
+        if args.netlist is not None:
+            raise UserError(f"--netlist {args.netlist}: only with --backend gate and --agents 1")
+        return run_agents(args, grid, cfg, q_init, out)
     if args.ecc != "none" and args.backend == "model":
         raise UserError(f"--ecc {args.ecc}: the model has no memories to protect; give a hardware --backend")
     options = {}
@@ -200,4 +211,55 @@ def run(args):
             print("records, Q-table, policy and saturation equal the reference model")
         if out:
             print(f"wrote {out['npy']}, {out['curve']}, {out['policy']}")
+    return status
+
+
+def run_agents(args, grid, cfg, q_init, out):
+    """``qaccel learn --agents 8``: the eight-learner top (docs/spec.md section 9.7)."""
+    import numpy as np
+
+    from ..learn_agents import agents_json, first_agents_difference, learn_agents_on, updates_per_cycle
+
+    results, cycles = learn_agents_on(args.backend, grid, cfg, q_init)
+    status = 0
+    if args.backend != "model" and not args.no_check:
+        want, _ = learn_agents_on("model", grid, cfg, q_init)
+        diff = first_agents_difference(results, want)
+        if diff:
+            print(f"qaccel learn: MISMATCH with the reference model: {diff}", file=sys.stderr)
+            status = 1
+    if out:
+        from sw.plots import success_curve
+
+        from ..pictures.policy_map import policy_map
+        title = (f"Q-learning on {grid.name}, {'slippery' if cfg.slippery else 'deterministic'}, "
+                 f"W={cfg.q_bits} F={cfg.q_frac}, {args.backend}, learner 0 of {len(results)}")
+        tables = np.stack([np.asarray(r.q, dtype=np.float64) / 2.0 ** cfg.q_frac for r in results])
+        agents_npy = out["npy"].with_name(out["npy"].stem + ".agents.npy")
+        try:
+            np.save(out["npy"], tables[0])
+            np.save(agents_npy, tables)
+            success_curve(results[0].records, out["curve"], title)
+            policy_map(grid, tables[0], out["policy"], f"learned: {title}")
+        except OSError as err:
+            raise UserError(f"-o: cannot write {err.filename or args.out}: {err.strerror or err}") from None
+    clamped = [k for k, r in enumerate(results) if r.saturated]
+    if clamped:
+        print(f"qaccel learn: warning: updates of learner(s) {', '.join(map(str, clamped))} clamped at the "
+              f"{cfg.q_bits}-bit range ({cfg.q_frac} fraction bits); those tables are distorted: give more "
+              f"--q-bits or a smaller --q-frac", file=sys.stderr)
+    if args.json:
+        print(json.dumps(agents_json(results, cycles, args.backend)))
+        return status
+    for k, r in enumerate(results):
+        n, wins = len(r.records), sum(x.reward for x in r.records)
+        print(f"learner {k} (seed {agent_seed(cfg.seed, k)}): success rate {wins / n:.4f} ({wins}/{n}), "
+              f"{r.steps} updates, saturated: {str(bool(r.saturated)).lower()}")
+    if cycles is not None:
+        print(f"{cycles} clock cycles ({args.backend} backend): {updates_per_cycle(results, cycles):.5f} "
+              f"updates per cycle")
+    if args.backend != "model" and not args.no_check and status == 0:
+        print("records and Q-tables of all eight learners equal the reference model")
+    if out:
+        print(f"wrote {out['npy']} (learner 0), {agents_npy} (all), {out['curve']}, {out['policy']}")
     return status

@@ -24,7 +24,7 @@ from qaccel.record import Record
 from qaccel.report import summary
 from qaccel.thesis import FIG_3_9_GYM
 from qaccel.tiles import Tile
-from sw.learn import learn
+from sw.learn import learn, learn_agents
 from sw.model import run as model_run
 from sw.plots import success_per_block
 
@@ -237,8 +237,20 @@ def test_flow_learning_sections_and_a_disagreeing_learner(tiny, tmp_path, capsys
     assert "QTAccel" in md and "Spanò" in md and "FAQ" in md and "learning on from the first table" in md
     assert (out / "learn.curve.png").exists() and (out / "dynamic.curve.png").exists()
     assert "| NO |" in md and "record 1 differs" in md
+    e = lr["eight"]                                      # docs/spec.md 9.7, on Verilator against eight model runs
+    cfg = learn_flow.learn_config(load_map("thesis4x4"), 1200)
+    want = learn_agents(load_map("thesis4x4"), cfg, 8)
+    assert e["equal_to_model"] is True and e["steps"] == [w.steps for w in want]
+    assert e["updates_per_cycle"] == sum(e["steps"]) / e["cycles"] and e["idle_cycles"] == e["cycles"] - sum(e["steps"])
+    assert e["cycles"] == max(8 * w.steps + k for k, w in enumerate(want)) + 4        # docs/spec.md 9.7 timing
+    assert e["best"] == int(np.argmax(e["greedy_success"])) and e["best_policy"]["equal_to_model"] is True
+    assert metrics["qaccel__learn8__updates_per_cycle"] == e["updates_per_cycle"]
+    assert metrics["qaccel__learn8__policy_success"] == e["best_policy"]["hardware"]
+    assert "### Eight learners on one pipelined datapath" in md
+    assert np.load(out / "learn8.npy").shape == (8, 16, 4)
     text = summary(info.value.report, out)
     assert "on-chip learning, 1200 slippery episodes on verilator: = model" in text
+    assert "eight learners, 1200 slippery episodes each on verilator: = model" in text
     assert "dynamic environment thesis4x4-moved-goal" in text and "(NOT = model)" in text
 
 
