@@ -94,6 +94,9 @@ class InterleavedLearner(wiring.Component):
     results : ``Out(stream.Signature(record.layout(episode_bits, step_bits, 3)))``
         One record per episode of every learner, ``agent`` the learner.
 
+    After ``elaborate``, ``q_write`` is the Q memory's write port (``addr`` = learner * depth +
+    cell address, one ``en`` bit per entry), a hook for tests that watch the update sequence.
+
     Timing
     ------
     Cycle 0 has ``start`` = 1; learner k enters stage 0 in cycle k + 2. With a consumer
@@ -163,6 +166,7 @@ class InterleavedLearner(wiring.Component):
         rd_a = qmem.read_port()
         rd_b = qmem.read_port()
         wr = qmem.write_port(granularity=1)
+        self.q_write = wr   # verification hook: the Q write port of the last elaborate (tests watch it)
         m.d.comb += [env.wr.addr.eq(self.env_wr.addr), env.wr.data.eq(self.env_wr.data),
                      env.wr.en.eq(self.env_wr.en & ~busy),
                      rd_a.en.eq(run | ~busy), rd_b.en.eq(run), env.rd.en.eq(run)]

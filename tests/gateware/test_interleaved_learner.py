@@ -1,0 +1,237 @@
+"""The eight-learner top (gateware/interleaved_learner.py) against eight runs of the fixed-point model
+(docs/spec.md section 9.7).
+
+Every run compares each learner's records, final Q bank (read back through the host port) and
+saturation flag with the model run of its seed, the sequence of Q writes of each learner (watched
+on the memory's write port) with the model's updates in order, and the cycle count with
+cycles = max_k (8 N_k + k) + 4. The hazard cases of the one learner are named here too: for this
+top they are not hazards (a learner's update is written before its next read), and these tests
+show it computes them exactly.
+"""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from amaranth.sim import Simulator
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gateware.interleaved_learner import AGENTS, InterleavedLearner
+from qaccel.cli import main
+from qaccel.learn_interleaved import build, config_values, learn_interleaved_amaranth
+from qaccel.learnconfig import LearnConfig, q_range
+from qaccel.learning import first_learn_difference
+from qaccel.maps import load_map, parse_map, random_map
+from qaccel.memmap import MemMap
+from qaccel.prng import AGENT_SEED_XOR, agent_seed
+from qaccel.record import decode
+from sw.learn import learn, learn_agents
+
+
+def watch_writes(grid, cfg, q_init=None):
+    """Run the top in amaranth.sim with an always-ready consumer; return (writes per learner as
+    (state, action, value) lists, records, cycles)."""
+    dut = build(grid, cfg, q_init)
+    mm = MemMap(grid.rows, grid.cols)
+    state = {mm.address(a, b): grid.state(a, b) for a in range(grid.rows) for b in range(grid.cols)}
+    out = {"writes": [[] for _ in range(AGENTS)], "records": []}
+
+    async def bench(ctx):
+        for name, value in config_values(grid, cfg, dut.q_bits).items():
+            ctx.set(getattr(dut, name), value)
+        ctx.set(dut.results.ready, 1)
+        ctx.set(dut.start, 1)
+        await ctx.tick()
+        ctx.set(dut.start, 0)
+        wr = dut.q_write
+        cycle = 0
+        while True:
+            cycle += 1
+            en, addr, data, done, valid, payload = (ctx.get(wr.en), ctx.get(wr.addr), ctx.get(wr.data), ctx.get(dut.done),
+                                                    ctx.get(dut.results.valid), ctx.get(dut.results.payload.as_value()))
+            if done:
+                break
+            if valid:
+                out["records"].append(decode(payload, dut.episode_bits, dut.step_bits, 3))
+            for c in range(cfg.n_actions):
+                if en >> c & 1:
+                    k, cell = addr >> mm.addr_bits, addr & (mm.depth - 1)
+                    out["writes"][k].append((state[cell], c, int(data[c])))
+            await ctx.tick()
+        out["cycles"] = cycle
+
+    sim = Simulator(dut)
+    sim.add_clock(1e-8)
+    sim.add_testbench(bench)
+    sim.run()
+    return out["writes"], out["records"], out["cycles"]
+
+
+def check(grid, cfg, q_init=None, ready=None):
+    """The top against eight model runs in every respect; returns (results, cycles)."""
+    want = learn_agents(grid, cfg, AGENTS, q_init)
+    got, cycles = learn_interleaved_amaranth(grid, cfg, q_init, ready=ready)
+    for k in range(AGENTS):
+        diff = first_learn_difference(got[k], want[k])
+        assert diff is None, f"learner {k}: {diff}"
+    if ready is None:
+        assert cycles == max(8 * w.steps + k for k, w in enumerate(want)) + 4
+        writes, _, _ = watch_writes(grid, cfg, q_init)
+        for k in range(AGENTS):
+            trace = []
+            learn(grid, replace(cfg, seed=agent_seed(cfg.seed, k)), q_init, trace=trace)
+            assert writes[k] == [u for t in trace for u in t.updates], f"learner {k}: update sequence"
+    return got, cycles
+
+
+def fixed(cfg, x):
+    return int(round(x * 2 ** cfg.q_frac))
+
+
+def test_seeds_of_the_learners():
+    """docs/spec.md section 9.7: seed, then seed ^ (k * 0x9E3779B9 mod 2^32), or that multiple if 0."""
+    assert [agent_seed(1, k) for k in range(3)] == [1, 1 ^ AGENT_SEED_XOR, 1 ^ ((2 * AGENT_SEED_XOR) & 0xFFFFFFFF)]
+    k3 = (3 * AGENT_SEED_XOR) & 0xFFFFFFFF
+    assert agent_seed(k3, 3) == k3                     # the XOR is 0: the multiple itself
+    grid = parse_map("STE")                            # and the hardware seeds learner 3 with it too
+    check(grid, LearnConfig.make(3, 6, seed=k3, slippery=True, grid=grid))
+
+
+def test_bump_on_every_step():
+    """The one learner's worst hazard (each choice depends on the update of the step before, in the
+    same row): here each learner's next pass reads its row after the write."""
+    grid = parse_map("SO\nOE")
+    cfg = LearnConfig.make(3, 40, epsilon_start=0, epsilon_min=0, seed=5, grid=grid)
+    cfg = LearnConfig(**{**cfg.as_dict(), "r_step": -fixed(cfg, 0.25)})
+    q0 = np.zeros((grid.n_states, 4), dtype=np.int64)
+    q0[0] = [fixed(cfg, 1.0), -fixed(cfg, 1.0), fixed(cfg, 1.0), -fixed(cfg, 1.0)]
+    check(grid, cfg, q0)
+
+
+def test_corridor_start_next_to_goal_and_step_limit_of_one():
+    check(parse_map("STTTTE"), LearnConfig.make(20, 20, epsilon_decay=0.9, seed=11, grid=parse_map("STTTTE")))
+    for text in ("SE", "OSE", "S\nE"):
+        grid = parse_map(text)
+        check(grid, LearnConfig.make(12, 7, seed=3, slippery=True, grid=grid))
+    grid = load_map("thesis4x4")
+    got, _ = check(grid, LearnConfig.make(15, 1, seed=9, slippery=True))
+    assert all(r.steps == 1 for res in got for r in res.records)
+
+
+def test_stalling_consumer_changes_nothing_but_time():
+    grid = load_map("thesis4x4")
+    cfg = LearnConfig.make(12, 30, seed=4, slippery=True)
+    _, free = check(grid, cfg)
+    _, stalled = check(grid, cfg, ready=0.3)
+    assert stalled > free
+
+
+def test_saturation_is_reported_per_learner():
+    grid = parse_map("STE")
+    cfg = LearnConfig(episodes=20, max_steps=9, q_bits=4, q_frac=0, r_goal=7, r_step=-8, r_obstacle=0,
+                      alpha_q=65535, gamma_q=65535, seed=3, slippery=True)
+    got, _ = check(grid, cfg)
+    assert any(r.saturated for r in got)
+
+
+def test_eight_actions_and_a_starting_table():
+    rng = np.random.default_rng(5)
+    grid = random_map(4, 5, rng, 0.2)
+    cfg = LearnConfig.make(10, 15, seed=7, slippery=True, n_actions=8, grid=grid, rewards="warehouse")
+    lo, hi = q_range(cfg.q_bits)
+    check(grid, cfg, rng.integers(lo // 4, hi // 4, size=(grid.n_states, 8)))
+
+
+def test_host_ports_write_and_read_banks_and_drop_writes_while_busy():
+    """q_wr writes a row of one bank while idle (read back a cycle later); a write while busy is
+    dropped and flags wr_ignored; the next run starts from the tables the banks hold."""
+    grid = parse_map("ST\nTE")
+    cfg = LearnConfig.make(2, 4, seed=6, grid=grid)
+    dut = InterleavedLearner(2, 2, 4, cfg.q_bits, episode_bits=cfg.episode_bits, step_bits=cfg.step_bits,
+                             env_init=[1, 0, 0, 3])
+    mm = MemMap(2, 2)
+    seen = {}
+
+    async def bench(ctx):
+        ctx.set(dut.q_wr.addr, (5 << mm.addr_bits) | 3)
+        ctx.set(dut.q_wr.data, [1, -2, 3, -4])
+        ctx.set(dut.q_wr.en, 1)
+        await ctx.tick()
+        ctx.set(dut.q_wr.en, 0)
+        ctx.set(dut.q_rd.addr, (5 << mm.addr_bits) | 3)
+        await ctx.tick()
+        seen["row"] = [int(v) for v in ctx.get(dut.q_rd.data)]
+        for name, value in config_values(grid, cfg, dut.q_bits).items():
+            ctx.set(getattr(dut, name), value)
+        ctx.set(dut.results.ready, 1)
+        ctx.set(dut.start, 1)
+        await ctx.tick()
+        ctx.set(dut.start, 0)
+        ctx.set(dut.q_wr.addr, 0)
+        ctx.set(dut.q_wr.data, [7, 7, 7, 7])
+        ctx.set(dut.q_wr.en, 1)
+        await ctx.tick()
+        ctx.set(dut.q_wr.en, 0)
+        seen["ignored"] = ctx.get(dut.wr_ignored)
+        while not ctx.get(dut.done):
+            await ctx.tick()
+        ctx.set(dut.q_rd.addr, 0)
+        await ctx.tick()
+        seen["row0"] = [int(v) for v in ctx.get(dut.q_rd.data)]
+
+    sim = Simulator(dut)
+    sim.add_clock(1e-8)
+    sim.add_testbench(bench)
+    sim.run()
+    assert seen["row"] == [1, -2, 3, -4] and seen["ignored"] == 1 and seen["row0"] != [7, 7, 7, 7]
+
+
+@settings(max_examples=30, deadline=None)
+@given(rows=st.integers(1, 4), cols=st.integers(1, 4), n=st.sampled_from([4, 8]), slippery=st.booleans(),
+       map_seed=st.integers(0, 2**32 - 1), episodes=st.integers(1, 5), max_steps=st.integers(1, 12),
+       q_bits=st.integers(3, 16), alpha=st.integers(1, 65535), gamma=st.integers(0, 65535),
+       eps0=st.integers(0, 65535), eps_min=st.integers(0, 65535), decay=st.integers(0, 65535),
+       seed=st.integers(1, 2**32 - 1), with_init=st.booleans(), data=st.data())
+def test_random_runs_equal_eight_model_runs(rows, cols, n, slippery, map_seed, episodes, max_steps, q_bits, alpha,
+                                            gamma, eps0, eps_min, decay, seed, with_init, data):
+    if rows * cols < 2:
+        return
+    rng = np.random.default_rng(map_seed)
+    grid = random_map(rows, cols, rng, 0.25)
+    lo, hi = q_range(q_bits)
+    rewards = [data.draw(st.integers(lo, hi)) for _ in range(3)]
+    cfg = LearnConfig(episodes=episodes, max_steps=max_steps, n_actions=n, q_bits=q_bits, q_frac=q_bits - 2,
+                      alpha_q=alpha, gamma_q=gamma, eps0=eps0, eps_min=eps_min, decay_q=decay, r_step=rewards[0],
+                      r_obstacle=rewards[1], r_goal=rewards[2], seed=seed, slippery=slippery)
+    q_init = rng.integers(lo, hi + 1, size=(grid.n_states, n)) if with_init else None
+    check(grid, cfg, q_init)
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--agents", "4"], "--agents 4: expected 1 or 8"),
+    (["--agents", "8", "--algo", "sarsa"], "Q-learning only"),
+    (["--agents", "8", "--ecc", "parity", "--backend", "amaranth"], "no memory code"),
+    (["--agents", "8", "--backend", "iverilog"], "--backend iverilog with --agents 8"),
+])
+def test_learn_agents_bad_options_exit_2(argv, needle, capsys):
+    assert main(["learn", "--map", "thesis4x4", "--episodes", "3"] + argv) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err
+
+
+def test_learn_agents_command_json_and_outputs(capsys, tmp_path):
+    import json
+    out = tmp_path / "q.npy"
+    assert main(["learn", "--map", "thesis4x4", "--episodes", "6", "--max-steps", "20", "--slippery",
+                 "--agents", "8", "--backend", "amaranth", "--json", "-o", str(out)]) == 0
+    d = json.loads(capsys.readouterr().out)
+    grid = load_map("thesis4x4")
+    want = learn_agents(grid, LearnConfig.make(6, 20, slippery=True), 8)
+    assert d["agents"] == 8 and len(d["q"]) == 8 and d["saturated"] == [False] * 8
+    assert d["q"] == [w.q.tolist() for w in want] and d["policy"] == [w.policy for w in want]
+    assert [e["agent"] for e in d["episodes"]] == sorted(e["agent"] for e in d["episodes"])
+    assert len(d["episodes"]) == 48 and d["cycles"] == max(8 * w.steps + k for k, w in enumerate(want)) + 4
+    tables = np.load(tmp_path / "q.agents.npy")
+    assert tables.shape == (8, 16, 4) and (np.load(out) == tables[0]).all()
+    assert (tables * 2 ** 14 == np.array([w.q for w in want])).all()
