@@ -8,6 +8,8 @@ import numpy as np
 
 from ..ecc_flow import inference_costs
 from ..errors import UserError
+from ..learn8_flow import EIGHT_TOP, synthesize_eight
+from ..learn_agents import AGENTS
 from ..learn_flow import synthesize_learner
 from ..learn_verilog import TOP as LEARNER_TOP
 from ..learnconfig import DEFAULT_Q_BITS, MAX_Q_BITS, MIN_Q_BITS, LearnConfig
@@ -44,7 +46,8 @@ def add_arguments(p):
                    help=f"step counter width (default {DEFAULT_COUNTER_BITS})")
     p.add_argument("--learn", action="store_true",
                    help="synthesise the on-chip learner (qlearner_top) instead, sized by --actions, --q-bits, "
-                        "--episode-bits and --step-bits (default output build/NAME/synth_learn)")
+                        "--episode-bits and --step-bits (default output build/NAME/synth_learn); with --agents 8 "
+                        "the eight-learner top (ilearner_top, docs/spec.md section 9.7; build/NAME/synth_learn8)")
     p.add_argument("--q-bits", metavar="W", type=int_arg, default=None,
                    help=f"--learn: width of a Q value, {MIN_Q_BITS}..{MAX_Q_BITS} (default {DEFAULT_Q_BITS})")
     p.add_argument("-o", "--out", metavar="DIR", help="output directory (default build/NAME, with --learn "
@@ -109,9 +112,20 @@ def run_learn(args, grid):
     cfg = LearnConfig.make(1, 1, q_bits=q_bits, n_actions=args.actions or 4, episode_bits=args.episode_bits,
                            step_bits=args.step_bits, ecc=args.ecc)
     _check_common(args)
-    out = _outdir(Path(args.out or Path("build") / build_name(args.map) / "synth_learn"))
-    rep = synthesize_learner(grid, cfg, out, liberty=args.liberty, fpga=args.fpga, clock_ns=args.clock_ns)
-    print(f"{grid.name}: {grid.rows}x{grid.cols}, {cfg.n_actions} actions, learner {LEARNER_TOP} "
+    if args.agents not in (1, AGENTS):
+        raise UserError(f"--agents {args.agents} with --learn: expected 1 or {AGENTS} (docs/spec.md section 9.7)")
+    if args.agents != 1 and args.ecc != "none":
+        raise UserError(f"--ecc {args.ecc} with --learn --agents {args.agents}: the eight-learner top has no "
+                        "memory code")
+    if args.arch != "thesis":
+        raise UserError(f"--arch {args.arch}: not used with --learn (give --agents 8 for the pipelined learners)")
+    eight = args.agents == AGENTS
+    out = _outdir(Path(args.out or Path("build") / build_name(args.map) / ("synth_learn8" if eight else "synth_learn")))
+    synth_fn = synthesize_eight if eight else synthesize_learner
+    rep = synth_fn(grid, cfg, out, liberty=args.liberty, fpga=args.fpga, clock_ns=args.clock_ns)
+    top = EIGHT_TOP if eight else LEARNER_TOP
+    print(f"{grid.name}: {grid.rows}x{grid.cols}, {cfg.n_actions} actions, "
+          f"{'eight-learner top' if eight else 'learner'} {top} "
           f"(W = {cfg.q_bits}, {cfg.episode_bits}-bit episode and {cfg.step_bits}-bit step counters)")
     _print_areas(rep.asic)
     print(f"transistors (stat -tech cmos): {rep.transistors.total:,}")

@@ -1,0 +1,69 @@
+"""The eight-learner top (docs/spec.md section 9.7) on Verilator and through ``qaccel synth --learn
+--agents 8``: Verilator's records and banks equal eight model runs and the amaranth simulation's
+cycle count; the synthesis report names the top and its metrics are consistent with it."""
+
+import json
+
+import numpy as np
+import pytest
+
+from qaccel.cli import main
+from qaccel.learn_agents import first_agents_difference
+from qaccel.learn_agents_verilator import learn_agents_verilator
+from qaccel.learn_interleaved import learn_interleaved_amaranth
+from qaccel.learnconfig import LearnConfig
+from qaccel.maps import load_map, random_map
+from sw.learn import learn_agents
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("verilator-cache-learn8")
+
+
+def test_verilator_equals_the_model_on_the_thesis_map(cache, tmp_path):
+    grid = load_map("thesis4x4")
+    cfg = LearnConfig.make(1000, slippery=True, grid=grid, seed=3)
+    got, cycles = learn_agents_verilator(grid, cfg, workdir=tmp_path, cache=cache)
+    want = learn_agents(grid, cfg, 8)
+    assert first_agents_difference(got, want) is None
+    assert cycles == max(8 * w.steps + k for k, w in enumerate(want)) + 4
+
+
+@pytest.mark.parametrize("n_actions, seed", [(4, 1), (8, 2)])
+def test_verilator_and_amaranth_agree_cycle_for_cycle(cache, n_actions, seed):
+    rng = np.random.default_rng(seed)
+    grid = random_map(5, 3, rng, 0.2)
+    cfg = LearnConfig.make(8, 25, slippery=True, grid=grid, seed=seed, n_actions=n_actions, rewards="warehouse")
+    q_init = rng.integers(-200, 200, size=(grid.n_states, n_actions))
+    vl, vl_cycles = learn_agents_verilator(grid, cfg, q_init, cache=cache)
+    am, am_cycles = learn_interleaved_amaranth(grid, cfg, q_init)
+    assert first_agents_difference(vl, learn_agents(grid, cfg, 8, q_init)) is None
+    assert first_agents_difference(am, vl) is None and vl_cycles == am_cycles
+
+
+def test_learn_command_on_verilator(cache, capsys, monkeypatch):
+    monkeypatch.setenv("QACCEL_VERILATOR_CACHE", str(cache))
+    assert main(["learn", "--map", "thesis4x4", "--episodes", "50", "--slippery", "--agents", "8",
+                 "--backend", "verilator"]) == 0
+    out = capsys.readouterr().out
+    assert "records and Q-tables of all eight learners equal the reference model" in out
+    assert out.count("learner ") >= 8 and "updates per cycle" in out
+
+
+def test_synth_learn_agents_8(tmp_path, capsys):
+    """The smallest case (2x2, W = 4): ilearner_top's report and metrics."""
+    (tmp_path / "tiny.txt").write_text("SF\nHG\n")
+    out = tmp_path / "s"
+    assert main(["synth", "--learn", "--agents", "8", "--map", str(tmp_path / "tiny.txt"), "--q-bits", "4",
+                 "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "ilearner_top" in text and "Fmax" in text
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["design"]["name"] == "ilearner_top"
+    assert rep["asic"]["total_flip_flops"] >= 8 * 4 * 4 * 4       # eight banks of 4 cells x 4 actions x W
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["qaccel__learn__agents"] == 8
+    assert metrics["qaccel__learn__fmax__mhz"] == rep["timing"]["fmax_mhz"] > 0
+    assert metrics["design__instance__area"] == rep["asic"]["total_um2"]
+    assert "eight-learner top" in (out / "report.md").read_text()
