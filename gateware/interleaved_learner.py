@@ -1,5 +1,5 @@
-"""InterleavedLearner: eight Q-learners over one pipelined datapath, one exact update per cycle
-(docs/spec.md section 9.7)."""
+"""InterleavedLearner: eight Q-learning or SARSA learners over one pipelined datapath, one exact
+update per cycle (docs/spec.md section 9.7)."""
 
 from amaranth.hdl import Cat, Const, Module, Mux, Signal, signed
 from amaranth.lib import data, memory, stream, wiring
@@ -23,8 +23,10 @@ from .slip import drive_slipped_action
 #: Learners in the ring: one per pipeline stage (docs/spec.md section 9.7).
 AGENTS = 8
 AGENT_BITS = 3
+#: The kinds of update a SARSA learner owes to its next pass (docs/spec.md section 9.7).
+PENDING, ZERO, MAX = 0, 1, 2
 #: The inputs latched at ``start`` (``cfg_<name>`` registers).
-CONFIG = ("episodes", "max_steps", "start_a", "start_b", "seed", "slippery", "alpha", "gamma",
+CONFIG = ("sarsa", "episodes", "max_steps", "start_a", "start_b", "seed", "slippery", "alpha", "gamma",
           "eps0", "eps_min", "decay", "r_step", "r_obstacle", "r_goal")
 
 
@@ -35,7 +37,11 @@ class InterleavedLearner(wiring.Component):
     step every eighth cycle and the eight together one step and one exact update per cycle.
     A learner's update is written in its pass's last cycle and its next pass reads the table
     in the cycle after, so no value is ever in flight for the learner that reads it: no
-    forwarding, no stall, no bubble (docs/spec.md section 9.7).
+    forwarding and no stall (docs/spec.md section 9.7). Q-learning applies each step's update
+    in its own pass. SARSA carries the update a step owes (``u_*`` in the learner's context:
+    the pending update, or the episode's terminal or step-limit update) to the next pass, whose
+    one update lane applies it; a pass without a step (a bubble) applies an end-of-episode
+    update owed on the start row, and the last one after the last episode.
 
     The stages of one pass (each a clock cycle; ``Pi`` the registers in front of stage i):
 
@@ -71,6 +77,8 @@ class InterleavedLearner(wiring.Component):
 
     Members
     -------
+    sarsa : ``In(1)``
+        0 Q-learning, 1 SARSA.
     episodes, max_steps, start_a, start_b, seed, slippery :
         As for :class:`~gateware.learner.QLearner`; learner k is seeded
         :func:`qaccel.prng.agent_seed` (seed, k).
@@ -101,6 +109,7 @@ class InterleavedLearner(wiring.Component):
     ------
     Cycle 0 has ``start`` = 1; learner k enters stage 0 in cycle k + 2. With a consumer
     that is always ready, ``cycles = max_k (8 N_k + k) + 4`` to the first cycle with ``done``
+    for Q-learning, ``max_k (8 (N_k + B_k) + k) + 3`` for SARSA with B_k bubbles
     (docs/spec.md section 9.7). While the output holds a record that is not taken, every
     register of the ring and both Q reads hold.
     """
@@ -129,7 +138,7 @@ class InterleavedLearner(wiring.Component):
         ab, fb = mm.addr_bits, FRACTION_BITS
         qab = AGENT_BITS + ab
         super().__init__({
-            "episodes": In(episode_bits), "max_steps": In(step_bits),
+            "sarsa": In(1), "episodes": In(episode_bits), "max_steps": In(step_bits),
             "start_a": In(mm.row_bits), "start_b": In(mm.col_bits), "seed": In(32), "slippery": In(1),
             "alpha": In(fb), "gamma": In(fb), "eps0": In(fb), "eps_min": In(fb), "decay": In(fb),
             "r_step": In(q_bits), "r_obstacle": In(q_bits), "r_goal": In(q_bits),
@@ -181,11 +190,14 @@ class InterleavedLearner(wiring.Component):
             with m.If(run):
                 m.d.sync += [regs_[k].eq(v) for k, v in values.items()]
 
-        # The context a learner carries around the ring.
-        ctx_shape = dict(live=1, agent=AGENT_BITS, a=rb, b=cb, steps=sb, ep=eb, x=32, e=fb)
+        # The context a learner carries around the ring; u_* is the update a SARSA learner owes
+        # (docs/spec.md section 9.7): its kind, entry, reward, old value and the row of its maximum.
+        ctx_shape = dict(live=1, agent=AGENT_BITS, a=rb, b=cb, steps=sb, ep=eb, x=32, e=fb,
+                         u_valid=1, u_kind=2, u_s=ab, u_c=abits, u_rho=w, u_q=signed(w), u_s2=ab, owing=1)
         p = [None] * 8
         p[0] = regs(0, **ctx_shape)
         ctx_fields = tuple(ctx_shape)
+        sarsa = cfg["sarsa"]
 
         def carry(stage, **extra):
             """Registers of stage ``stage``: the context of ``stage - 1`` plus ``extra``."""
@@ -195,18 +207,23 @@ class InterleavedLearner(wiring.Component):
 
         # --- stage 0: draw, targets, limit tests, Q row read at the position -------------------
         c0 = p[0]
+        pos0 = Cat(c0["b"], c0["a"])
         targets = []
         for code in range(acts.n):
             m.submodules[f"coord_{code}"] = cu = CoordUnit(self.rows, self.cols, acts.n)
             t = Signal(ab, name=f"s0_target_{code}")
             m.d.comb += [cu.a.eq(c0["a"]), cu.b.eq(c0["b"]), cu.action.eq(code),
-                         t.eq(Mux(cu.bump, Cat(c0["b"], c0["a"]), Cat(cu.tb, cu.ta)))]
+                         t.eq(Mux(cu.bump, pos0, Cat(cu.tb, cu.ta)))]
             targets.append(t)
         tnames = {f"t{k}": ab for k in range(acts.n)}
-        m.d.comb += rd_a.addr.eq(Mux(busy, Cat(c0["b"], c0["a"], c0["agent"]), self.q_rd.addr))
+        # A bubble: an end-of-episode update owed on the start row, or after the last episode.
+        bub = Signal(name="s0_bubble")
+        m.d.comb += bub.eq(c0["u_valid"] & (c0["u_kind"] != PENDING) & ((c0["u_s"] == pos0) | c0["owing"]))
+        m.d.comb += rd_a.addr.eq(Mux(busy, Cat(pos0, c0["agent"]), self.q_rd.addr))
         m.d.comb += self.q_rd.data.eq(rd_a.data)
-        p[1] = carry(1, cut=1, last=1, e_lo=24, e_hi=24, **tnames)
-        load(p[1], x=xorshift32_expr(c0["x"]), cut=(c0["steps"] + 1) == cfg["max_steps"],
+        p[1] = carry(1, bub=1, cut=1, last=1, e_lo=24, e_hi=24, **tnames)
+        load(p[1], x=Mux(bub, c0["x"], xorshift32_expr(c0["x"])), bub=bub,
+             cut=(c0["steps"] + 1) == cfg["max_steps"],
              last=c0["ep"] == last_episode, e_lo=c0["e"] * cfg["decay"][:8], e_hi=c0["e"] * cfg["decay"][8:],
              **{f"t{k}": targets[k] for k in range(acts.n)})
 
@@ -215,12 +232,12 @@ class InterleavedLearner(wiring.Component):
         m.submodules.argmax_a = am_a = RowArgmax(acts.n, w)
         m.d.comb += am_a.row.eq(rd_a.data)
         explore = c1["x"][:16] < c1["e"]
-        p[2] = carry(2, cut=1, last=1, row=self.row_layout, chosen=abits, k=2, e_prod=fb, **tnames)
-        load(p[2], cut=c1["cut"], last=c1["last"], row=rd_a.data,
+        p[2] = carry(2, bub=1, cut=1, last=1, row=self.row_layout, chosen=abits, k=2, e_prod=fb, **tnames)
+        load(p[2], bub=c1["bub"], cut=c1["cut"], last=c1["last"], row=rd_a.data,
              chosen=Mux(explore, c1["x"][16:16 + abits], am_a.argmax), k=(c1["x"][19:32] * 3) >> 13,
              e_prod=(c1["e_lo"] + (c1["e_hi"] << 8)) >> fb, **{k: c1[k] for k in tnames})
 
-        # --- stage 2: slip, the target, q_old; environment and Q row reads at the target ---------
+        # --- stage 2: slip, the target, the entries; environment and Q row reads ---------------
         c2 = p[2]
         executed = Signal(abits, name="s2_executed")
         drive_slipped_action(m, acts, c2["chosen"], c2["k"], cfg["slippery"], executed)
@@ -228,32 +245,41 @@ class InterleavedLearner(wiring.Component):
         for code in range(1, acts.n):
             target = Mux(executed == code, c2[f"t{code}"], target)
         target_s = Signal(ab, name="s2_target")
+        pos2 = Cat(c2["b"], c2["a"])
         m.d.comb += [target_s.eq(target), env.rd.addr.eq(target_s),
-                     rd_b.addr.eq(Cat(target_s, c2["agent"]))]
-        keep = dict(cut=1, last=1, chosen=abits, target=ab, q_old=signed(w), e_dec=fb)
+                     rd_b.addr.eq(Cat(Mux(sarsa & (c2["u_kind"] == MAX), c2["u_s2"], target_s), c2["agent"]))]
+        q_step = c2["row"][c2["chosen"]]
+        keep = dict(bub=1, cut=1, last=1, chosen=abits, target=ab, q_step=signed(w), q_old=signed(w), e_dec=fb,
+                    same=1, pend=1, w_addr=ab, w_c=abits, w_en=1)
         p[3] = carry(3, **keep)
-        load(p[3], cut=c2["cut"], last=c2["last"], chosen=c2["chosen"], target=target_s,
-             q_old=c2["row"][c2["chosen"]],
-             e_dec=Mux(c2["e_prod"] < cfg["eps_min"], cfg["eps_min"], c2["e_prod"]))
+        load(p[3], bub=c2["bub"], cut=c2["cut"], last=c2["last"], chosen=c2["chosen"], target=target_s,
+             q_step=q_step, q_old=Mux(sarsa, c2["u_q"], q_step),
+             e_dec=Mux(c2["e_prod"] < cfg["eps_min"], cfg["eps_min"], c2["e_prod"]),
+             same=c2["u_valid"] & (c2["u_s"] == pos2) & (c2["u_c"] == c2["chosen"]),
+             pend=sarsa & (c2["u_kind"] == PENDING),
+             w_addr=Mux(sarsa, c2["u_s"], pos2), w_c=Mux(sarsa, c2["u_c"], c2["chosen"]),
+             w_en=Mux(sarsa, c2["u_valid"], ~c2["bub"]))
 
-        # --- stage 3: tile, reward, the target row's maximum -----------------------------------
+        # --- stage 3: tile, reward, the bootstrap value before its last choice ------------------
         c3 = p[3]
         tile = env.rd.data
         m.submodules.argmax_b = am_b = RowArgmax(acts.n, w)
         m.d.comb += am_b.row.eq(rd_b.data)
         rho = Mux(tile == Tile.E, cfg["r_goal"], Mux(tile == Tile.O, cfg["r_obstacle"], cfg["r_step"]))
-        keep.update(tile=TILE_BITS, terminal=1)
-        p[4] = carry(4, **keep, rho=w, m_max=signed(w))
-        load(p[4], **{k: c3[k] for k in keep if k in c3}, tile=tile,
-             terminal=(tile == Tile.O) | (tile == Tile.E), rho=rho, m_max=am_b.max)
+        terminal = (tile == Tile.O) | (tile == Tile.E)
+        keep.update(tile=TILE_BITS, terminal=1, rho=w)
+        p[4] = carry(4, **keep, rho_lane=w, zero=1, m_sel=signed(w))
+        load(p[4], **{k: c3[k] for k in keep if k in c3}, tile=tile, terminal=terminal, rho=rho,
+             rho_lane=Mux(sarsa, c3["u_rho"], rho), zero=Mux(sarsa, c3["u_kind"] == ZERO, terminal),
+             m_sel=Mux(c3["pend"], c3["q_step"], am_b.max))
 
         # --- stage 4: m, gamma_q * m as two partial products, rho - q_old -----------------------
         c4 = p[4]
-        m_val = Mux(c4["terminal"], 0, c4["m_max"])
+        m_val = Mux(c4["zero"], 0, c4["m_sel"])
         g_lo, g_hi = Signal(signed(9), name="s4_g_lo"), Signal(signed(9), name="s4_g_hi")
         m.d.comb += [g_lo.eq(cfg["gamma"][:8]), g_hi.eq(cfg["gamma"][8:])]
         p[5] = carry(5, **keep, rq=signed(w + 1), gm_lo=signed(w + 9), gm_hi=signed(w + 9))
-        load(p[5], **{k: c4[k] for k in keep}, rq=c4["rho"].as_signed() - c4["q_old"],
+        load(p[5], **{k: c4[k] for k in keep}, rq=c4["rho_lane"].as_signed() - c4["q_old"],
              gm_lo=g_lo * m_val, gm_hi=g_hi * m_val)
 
         # --- stage 5: t - q_old = ((rho - q_old) << 16 + gamma_q * m) >> 16 ------------------------
@@ -278,16 +304,17 @@ class InterleavedLearner(wiring.Component):
         clamped = Signal(name="s7_clamped")
         m.d.comb += [clamped.eq((raw > hi) | (raw < lo)),
                      new.eq(Mux(raw > hi, hi, Mux(raw < lo, lo, raw)))]
-        live = Signal(name="s7_live")
-        end = Signal(name="s7_end")
-        m.d.comb += [live.eq(c7["live"] & busy), end.eq(c7["terminal"] | c7["cut"])]
-        m.d.comb += wr.addr.eq(Mux(busy, Cat(c7["b"], c7["a"], c7["agent"]), self.q_wr.addr))
+        live, end, step = Signal(name="s7_live"), Signal(name="s7_end"), Signal(name="s7_step")
+        m.d.comb += [live.eq(c7["live"] & busy), step.eq(live & ~c7["bub"]),
+                     end.eq(step & (c7["terminal"] | c7["cut"]))]
+        writes = live & c7["w_en"]
+        m.d.comb += wr.addr.eq(Mux(busy, Cat(c7["w_addr"], c7["agent"]), self.q_wr.addr))
         for code in range(acts.n):
             m.d.comb += [wr.data[code].eq(Mux(busy, new, self.q_wr.data[code])),
-                         wr.en[code].eq(Mux(busy, live & run & (c7["chosen"] == code), self.q_wr.en))]
-        drive_record_register(m, self.results, live & run & end, c7["ep"], c7["tile"], c7["steps"] + 1,
+                         wr.en[code].eq(Mux(busy, writes & run & (c7["w_c"] == code), self.q_wr.en))]
+        drive_record_register(m, self.results, end & run, c7["ep"], c7["tile"], c7["steps"] + 1,
                               c7["tile"] == Tile.E)
-        with m.If(live & run & end):
+        with m.If(end & run):
             m.d.sync += self.results.payload.agent.eq(c7["agent"])
 
         # The ring back into stage 0, or a fresh learner while the ring fills (learner ``fill``,
@@ -301,26 +328,34 @@ class InterleavedLearner(wiring.Component):
         m.d.comb += seed_x.eq(cfg["seed"] ^ mult)
         sat_bits = Signal(AGENTS, name="saturated_bits")
         c_in = p[0]
+        last_end = end & c7["last"]
+        done_now = Mux(sarsa, live & c7["bub"] & c7["owing"], last_end)   # the learner's run is over
         with m.If(run & busy):
             with m.If(fill != AGENTS):
                 m.d.sync += [fill.eq(fill + 1), c_in["live"].eq(1), c_in["agent"].eq(fill),
                              c_in["a"].eq(cfg["start_a"]), c_in["b"].eq(cfg["start_b"]),
-                             c_in["steps"].eq(0), c_in["ep"].eq(0),
+                             c_in["steps"].eq(0), c_in["ep"].eq(0), c_in["u_valid"].eq(0), c_in["owing"].eq(0),
                              c_in["x"].eq(Mux(seed_x == 0, mult, seed_x)), c_in["e"].eq(cfg["eps0"])]
             with m.Else():
-                m.d.sync += [
-                    c_in["live"].eq(live & ~(end & c7["last"])),
-                    c_in["agent"].eq(c7["agent"]),
-                    c_in["a"].eq(Mux(end, cfg["start_a"], c7["target"][cb:])),
-                    c_in["b"].eq(Mux(end, cfg["start_b"], c7["target"][:cb])),
-                    c_in["steps"].eq(Mux(end, 0, c7["steps"] + 1)),
-                    c_in["ep"].eq(Mux(end, c7["ep"] + 1, c7["ep"])),
-                    c_in["x"].eq(c7["x"]),
-                    c_in["e"].eq(Mux(end, c7["e_dec"], c7["e"])),
-                ]
-            with m.If(live & clamped):
+                pos7 = Cat(c7["b"], c7["a"])
+                m.d.sync += [c_in[k].eq(c7[k]) for k in ctx_fields]     # a bubble changes only the owed update
+                m.d.sync += [c_in["live"].eq(live & ~done_now), c_in["u_valid"].eq(0)]
+                with m.If(step):
+                    m.d.sync += [
+                        c_in["a"].eq(Mux(end, cfg["start_a"], c7["target"][cb:])),
+                        c_in["b"].eq(Mux(end, cfg["start_b"], c7["target"][:cb])),
+                        c_in["steps"].eq(Mux(end, 0, c7["steps"] + 1)),
+                        c_in["ep"].eq(Mux(end, c7["ep"] + 1, c7["ep"])),
+                        c_in["e"].eq(Mux(end, c7["e_dec"], c7["e"])),
+                        c_in["u_valid"].eq(sarsa),
+                        c_in["u_kind"].eq(Mux(c7["terminal"], ZERO, Mux(c7["cut"], MAX, PENDING))),
+                        c_in["u_s"].eq(pos7), c_in["u_c"].eq(c7["chosen"]), c_in["u_rho"].eq(c7["rho"]),
+                        c_in["u_q"].eq(Mux(c7["same"] & writes, new, c7["q_step"])), c_in["u_s2"].eq(c7["target"]),
+                        c_in["owing"].eq(sarsa & last_end),
+                    ]
+            with m.If(writes & clamped):
                 m.d.sync += sat_bits.bit_select(c7["agent"], 1).eq(1)
-            with m.If(live & end & c7["last"]):
+            with m.If(done_now):
                 m.d.sync += finished.eq(finished + 1)
         with m.If(busy & (finished == AGENTS) & ~self.results.valid):
             m.d.sync += busy.eq(0)

@@ -53,7 +53,7 @@ def eight_markdown(e, one_fmax_mhz=None, one_cycles=None, one_steps=None):
     out = ["### Eight learners on one pipelined datapath (docs/spec.md section 9.7)", "",
            f"The one learner's clock is set by one whole step (the update feeds the next choice at every wall "
            f"bump). `InterleavedLearner` (`gateware/interleaved_learner.py`, `{EIGHT_TOP}`) cuts that step into "
-           f"eight pipeline stages and runs **eight independent Q-learners** through them in a ring: each takes "
+           f"eight pipeline stages and runs **eight independent learners** (Q-learning or SARSA) through them in a ring: each takes "
            f"a step every eighth cycle, the eight together one exact update per cycle; a learner's update is "
            f"written in its pass's last cycle and its next pass reads the table in the cycle after, so nothing "
            f"is forwarded and nothing stalls. Each learner is a section 9 run with its own seed "
@@ -72,7 +72,7 @@ def eight_markdown(e, one_fmax_mhz=None, one_cycles=None, one_steps=None):
             f"({'equal to' if bp.equal_to_model else 'NOT equal to'} the model"
             + (f"; Gymnasium {bp.gymnasium:.4f}" if bp.gymnasium is not None else "") + ").", "",
             f"Throughput: {sum(e.steps):,} updates in {e.cycles:,} cycles = **{e.updates_per_cycle:.5f} updates "
-            f"per cycle**. Every pass of a running learner is a step with its update (no bubble); the "
+            f"per cycle**. With Q-learning every pass of a running learner is a step with its update (no bubble); the "
             f"{e.idle_cycles:,} cycles without one are the ring's fill and the passes of learners whose "
             f"{e.episodes:,} episodes were done while others still ran (the runs differ in length: "
             f"{min(e.steps):,} to {max(e.steps):,} steps). At the OpenSTA Fmax of **{_mhz(e.fmax_mhz)} MHz** "

@@ -37,9 +37,6 @@ def check_agents(agents, cfg, backend):
         raise UserError(f"--agents {agents}: expected 1 or {AGENTS}")
     if agents == 1:
         return
-    if cfg.algo != "q":
-        raise UserError(f"--algo {cfg.algo} with --agents {agents}: the eight-learner top runs Q-learning only "
-                        f"(docs/spec.md section 9.7); use --agents 1 for SARSA")
     if cfg.ecc != "none":
         raise UserError(f"--ecc {cfg.ecc} with --agents {agents}: the eight-learner top has no memory code; "
                         f"use --agents 1")

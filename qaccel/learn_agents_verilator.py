@@ -79,7 +79,7 @@ RECORD_FIELDS = ("episode", "last_tile", "steps", "reward", "agent")
 def harness(grid, cfg):
     """C++ text of the harness for the eight-learner top of ``grid``'s geometry and ``cfg``'s widths."""
     mm = MemMap(grid.rows, grid.cols)
-    widths = {"episodes": cfg.episode_bits, "max_steps": cfg.step_bits, "start_a": mm.row_bits,
+    widths = {"sarsa": 1, "episodes": cfg.episode_bits, "max_steps": cfg.step_bits, "start_a": mm.row_bits,
               "start_b": mm.col_bits, "seed": 32, "slippery": 1, "r_step": cfg.q_bits,
               "r_obstacle": cfg.q_bits, "r_goal": cfg.q_bits}
     config = "\n".join(f'  top->{name} = qh::arg("{name}", 0) & {mask(widths.get(name, 16))};'
@@ -98,7 +98,7 @@ def harness(grid, cfg):
 def plusargs(grid, cfg):
     """The harness's plusargs for the run ``cfg`` from ``grid``'s start (a time-out past the longest run)."""
     values = config_values(grid, cfg, cfg.q_bits)
-    timeout = AGENTS * cfg.episodes * cfg.max_steps + 4 * AGENTS + 16
+    timeout = AGENTS * (cfg.episodes * (cfg.max_steps + 1) + 1) + 4 * AGENTS + 16  # a bubble per episode at most
     return [f"+{k}={v}" for k, v in values.items()] + [f"+timeout={timeout}"]
 
 

@@ -32,7 +32,7 @@ def build(grid, cfg, q_init=None):
 def config_values(grid, cfg, q_bits):
     """Every configuration input of the learner for ``cfg`` (rewards in two's complement)."""
     mask = (1 << q_bits) - 1
-    return {"episodes": cfg.episodes, "max_steps": cfg.max_steps, "start_a": grid.start[0],
+    return {"sarsa": int(cfg.algo == "sarsa"), "episodes": cfg.episodes, "max_steps": cfg.max_steps, "start_a": grid.start[0],
             "start_b": grid.start[1], "seed": cfg.seed, "slippery": int(cfg.slippery),
             "alpha": cfg.alpha_q, "gamma": cfg.gamma_q, "eps0": cfg.eps0, "eps_min": cfg.eps_min,
             "decay": cfg.decay_q, "r_step": cfg.r_step & mask, "r_obstacle": cfg.r_obstacle & mask,
@@ -66,7 +66,7 @@ def learn_interleaved_amaranth(grid, cfg, q_init=None, ready=None):
         await ctx.tick()
         ctx.set(dut.start, 0)
         records, edge, stalls = [], 0, 0
-        limit = AGENTS * cfg.episodes * cfg.max_steps + 4 * AGENTS + 16
+        limit = AGENTS * (cfg.episodes * (cfg.max_steps + 1) + 1) + 4 * AGENTS + 16  # a bubble per episode at most
         tick = ctx.tick().sample(dut.done, dut.results.valid, dut.results.ready, dut.results.payload.as_value())
         while True:
             edge += 1

@@ -318,7 +318,7 @@ def learner_synth_markdown(syn, title, agents=1):
     else:
         notes = [
             f"- The eight-learner top (`InterleavedLearner`, docs/spec.md section 9.7): {agents} independent "
-            "Q-learners in an eight-stage register ring, each a step every eighth cycle, together one exact "
+            "learners (Q-learning or SARSA) in an eight-stage register ring, each a step every eighth cycle, together one exact "
             "update per cycle; `qaccel flow` measures updates per cycle on a hardware run.",
             f"- The Q memory ({agents} banks of one row of n_actions W-bit values per cell, two synchronous "
             "reads, one entry write per cycle) is flip-flops and multiplexers: there is no SRAM macro in this "

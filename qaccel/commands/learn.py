@@ -74,7 +74,7 @@ def add_arguments(p):
     p.add_argument("--step-bits", type=int_arg, help="step counter width (default: 8, or wider to fit)")
     p.add_argument("--backend", choices=tuple(LEARN_BACKENDS), default="model", help="default: model")
     p.add_argument("--agents", type=int_arg, default=1,
-                   help="learners: 1 (QLearner, default) or 8 independent Q-learners interleaved over one "
+                   help="learners: 1 (QLearner, default) or 8 independent learners interleaved over one "
                         "pipelined datapath, each seeded from --seed (docs/spec.md section 9.7; backends "
                         "model, amaranth, verilator)")
     add_ecc(p)
@@ -232,7 +232,7 @@ def run_agents(args, grid, cfg, q_init, out):
         from sw.plots import success_curve
 
         from ..pictures.policy_map import policy_map
-        title = (f"Q-learning on {grid.name}, {'slippery' if cfg.slippery else 'deterministic'}, "
+        title = (f"{'Q-learning' if cfg.algo == 'q' else 'SARSA'} on {grid.name}, {'slippery' if cfg.slippery else 'deterministic'}, "
                  f"W={cfg.q_bits} F={cfg.q_frac}, {args.backend}, learner 0 of {len(results)}")
         tables = np.stack([np.asarray(r.q, dtype=np.float64) / 2.0 ** cfg.q_frac for r in results])
         agents_npy = out["npy"].with_name(out["npy"].stem + ".agents.npy")

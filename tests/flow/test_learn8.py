@@ -21,13 +21,17 @@ def cache(tmp_path_factory):
     return tmp_path_factory.mktemp("verilator-cache-learn8")
 
 
-def test_verilator_equals_the_model_on_the_thesis_map(cache, tmp_path):
+@pytest.mark.parametrize("algo", ["q", "sarsa"])
+def test_verilator_equals_the_model_on_the_thesis_map(cache, tmp_path, algo):
     grid = load_map("thesis4x4")
-    cfg = LearnConfig.make(1000, slippery=True, grid=grid, seed=3)
+    cfg = LearnConfig.make(1000, slippery=True, grid=grid, seed=3, algo=algo)
     got, cycles = learn_agents_verilator(grid, cfg, workdir=tmp_path, cache=cache)
     want = learn_agents(grid, cfg, 8)
     assert first_agents_difference(got, want) is None
-    assert cycles == max(8 * w.steps + k for k, w in enumerate(want)) + 4
+    if algo == "q":
+        assert cycles == max(8 * w.steps + k for k, w in enumerate(want)) + 4
+    else:   # SARSA's bubbles (docs/spec.md 9.7) only add passes
+        assert max(8 * w.steps + k for k, w in enumerate(want)) + 3 < cycles
 
 
 @pytest.mark.parametrize("n_actions, seed", [(4, 1), (8, 2)])

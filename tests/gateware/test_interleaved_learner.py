@@ -26,6 +26,7 @@ from qaccel.maps import load_map, parse_map, random_map
 from qaccel.memmap import MemMap
 from qaccel.prng import AGENT_SEED_XOR, agent_seed
 from qaccel.record import decode
+from qaccel.tiles import Tile
 from sw.learn import learn, learn_agents
 
 
@@ -68,21 +69,40 @@ def watch_writes(grid, cfg, q_init=None):
     return out["writes"], out["records"], out["cycles"]
 
 
+def bubbles(grid, cfg, trace):
+    """A SARSA learner's passes without a step (docs/spec.md section 9.7), from the model's trace: one
+    for each episode end but the last whose step was taken from the start cell, one after the last."""
+    if cfg.algo == "q":
+        return 0
+    start, pos, n, ends = tuple(grid.start), tuple(grid.start), 0, []
+    for t in trace:
+        if t.tile in (Tile.O, Tile.E) or t.step == cfg.max_steps:
+            ends.append(pos == start)
+            pos = start
+        else:
+            pos = (t.a, t.b)
+    return sum(ends[:-1]) + 1
+
+
 def check(grid, cfg, q_init=None, ready=None):
-    """The top against eight model runs in every respect; returns (results, cycles)."""
+    """The top against eight model runs in every respect; returns (results, cycles, bubbles per learner)."""
     want = learn_agents(grid, cfg, AGENTS, q_init)
     got, cycles = learn_interleaved_amaranth(grid, cfg, q_init, ready=ready)
     for k in range(AGENTS):
         diff = first_learn_difference(got[k], want[k])
         assert diff is None, f"learner {k}: {diff}"
+    traces = []
+    for k in range(AGENTS):
+        traces.append([])
+        learn(grid, replace(cfg, seed=agent_seed(cfg.seed, k)), q_init, trace=traces[-1])
+    bub = [bubbles(grid, cfg, t) for t in traces]
     if ready is None:
-        assert cycles == max(8 * w.steps + k for k, w in enumerate(want)) + 4
+        tail = 4 if cfg.algo == "q" else 3
+        assert cycles == max(8 * (w.steps + b) + k for k, (w, b) in enumerate(zip(want, bub))) + tail
         writes, _, _ = watch_writes(grid, cfg, q_init)
         for k in range(AGENTS):
-            trace = []
-            learn(grid, replace(cfg, seed=agent_seed(cfg.seed, k)), q_init, trace=trace)
-            assert writes[k] == [u for t in trace for u in t.updates], f"learner {k}: update sequence"
-    return got, cycles
+            assert writes[k] == [u for t in traces[k] for u in t.updates], f"learner {k}: update sequence"
+    return got, cycles, bub
 
 
 def fixed(cfg, x):
@@ -98,32 +118,43 @@ def test_seeds_of_the_learners():
     check(grid, LearnConfig.make(3, 6, seed=k3, slippery=True, grid=grid))
 
 
-def test_bump_on_every_step():
+@pytest.mark.parametrize("algo", ["q", "sarsa"])
+def test_bump_on_every_step(algo):
     """The one learner's worst hazard (each choice depends on the update of the step before, in the
     same row): here each learner's next pass reads its row after the write."""
     grid = parse_map("SO\nOE")
-    cfg = LearnConfig.make(3, 40, epsilon_start=0, epsilon_min=0, seed=5, grid=grid)
+    cfg = LearnConfig.make(3, 40, algo=algo, epsilon_start=0, epsilon_min=0, seed=5, grid=grid)
     cfg = LearnConfig(**{**cfg.as_dict(), "r_step": -fixed(cfg, 0.25)})
     q0 = np.zeros((grid.n_states, 4), dtype=np.int64)
     q0[0] = [fixed(cfg, 1.0), -fixed(cfg, 1.0), fixed(cfg, 1.0), -fixed(cfg, 1.0)]
     check(grid, cfg, q0)
 
 
-def test_corridor_start_next_to_goal_and_step_limit_of_one():
-    check(parse_map("STTTTE"), LearnConfig.make(20, 20, epsilon_decay=0.9, seed=11, grid=parse_map("STTTTE")))
+@pytest.mark.parametrize("algo", ["q", "sarsa"])
+def test_corridor_start_next_to_goal_and_step_limit_of_one(algo):
+    grid = parse_map("STTTTE")
+    check(grid, LearnConfig.make(20, 20, algo=algo, epsilon_decay=0.9, seed=11, grid=grid))
     for text in ("SE", "OSE", "S\nE"):
         grid = parse_map(text)
-        check(grid, LearnConfig.make(12, 7, seed=3, slippery=True, grid=grid))
+        _, _, bub = check(grid, LearnConfig.make(12, 7, algo=algo, seed=3, slippery=True, grid=grid))
+        assert algo == "q" or max(bub) > 1       # SARSA: end-of-episode updates on the start row
     grid = load_map("thesis4x4")
-    got, _ = check(grid, LearnConfig.make(15, 1, seed=9, slippery=True))
+    got, _, _ = check(grid, LearnConfig.make(15, 1, algo=algo, seed=9, slippery=True))
     assert all(r.steps == 1 for res in got for r in res.records)
+
+
+def test_sarsa_across_episode_ends():
+    """Many short episodes on a map full of holes: each learner's owed updates cross every episode end."""
+    grid = parse_map("STOT\nTOTT\nTTTO\nOTTE")
+    for seed in (1, 2):
+        check(grid, LearnConfig.make(25, 12, algo="sarsa", seed=seed, slippery=True, grid=grid))
 
 
 def test_stalling_consumer_changes_nothing_but_time():
     grid = load_map("thesis4x4")
     cfg = LearnConfig.make(12, 30, seed=4, slippery=True)
-    _, free = check(grid, cfg)
-    _, stalled = check(grid, cfg, ready=0.3)
+    _, free, _ = check(grid, cfg)
+    _, stalled, _ = check(grid, cfg, ready=0.3)
     assert stalled > free
 
 
@@ -131,7 +162,7 @@ def test_saturation_is_reported_per_learner():
     grid = parse_map("STE")
     cfg = LearnConfig(episodes=20, max_steps=9, q_bits=4, q_frac=0, r_goal=7, r_step=-8, r_obstacle=0,
                       alpha_q=65535, gamma_q=65535, seed=3, slippery=True)
-    got, _ = check(grid, cfg)
+    got, _, _ = check(grid, cfg)
     assert any(r.saturated for r in got)
 
 
@@ -189,11 +220,12 @@ def test_host_ports_write_and_read_banks_and_drop_writes_while_busy():
 
 @settings(max_examples=30, deadline=None)
 @given(rows=st.integers(1, 4), cols=st.integers(1, 4), n=st.sampled_from([4, 8]), slippery=st.booleans(),
+       algo=st.sampled_from(["q", "sarsa"]),
        map_seed=st.integers(0, 2**32 - 1), episodes=st.integers(1, 5), max_steps=st.integers(1, 12),
        q_bits=st.integers(3, 16), alpha=st.integers(1, 65535), gamma=st.integers(0, 65535),
        eps0=st.integers(0, 65535), eps_min=st.integers(0, 65535), decay=st.integers(0, 65535),
        seed=st.integers(1, 2**32 - 1), with_init=st.booleans(), data=st.data())
-def test_random_runs_equal_eight_model_runs(rows, cols, n, slippery, map_seed, episodes, max_steps, q_bits, alpha,
+def test_random_runs_equal_eight_model_runs(rows, cols, n, slippery, algo, map_seed, episodes, max_steps, q_bits, alpha,
                                             gamma, eps0, eps_min, decay, seed, with_init, data):
     if rows * cols < 2:
         return
@@ -201,7 +233,7 @@ def test_random_runs_equal_eight_model_runs(rows, cols, n, slippery, map_seed, e
     grid = random_map(rows, cols, rng, 0.25)
     lo, hi = q_range(q_bits)
     rewards = [data.draw(st.integers(lo, hi)) for _ in range(3)]
-    cfg = LearnConfig(episodes=episodes, max_steps=max_steps, n_actions=n, q_bits=q_bits, q_frac=q_bits - 2,
+    cfg = LearnConfig(algo=algo, episodes=episodes, max_steps=max_steps, n_actions=n, q_bits=q_bits, q_frac=q_bits - 2,
                       alpha_q=alpha, gamma_q=gamma, eps0=eps0, eps_min=eps_min, decay_q=decay, r_step=rewards[0],
                       r_obstacle=rewards[1], r_goal=rewards[2], seed=seed, slippery=slippery)
     q_init = rng.integers(lo, hi + 1, size=(grid.n_states, n)) if with_init else None
@@ -210,7 +242,6 @@ def test_random_runs_equal_eight_model_runs(rows, cols, n, slippery, map_seed, e
 
 @pytest.mark.parametrize("argv, needle", [
     (["--agents", "4"], "--agents 4: expected 1 or 8"),
-    (["--agents", "8", "--algo", "sarsa"], "Q-learning only"),
     (["--agents", "8", "--ecc", "parity", "--backend", "amaranth"], "no memory code"),
     (["--agents", "8", "--backend", "iverilog"], "--backend iverilog with --agents 8"),
 ])
