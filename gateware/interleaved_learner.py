@@ -25,6 +25,11 @@ AGENTS = 8
 AGENT_BITS = 3
 #: The kinds of update a SARSA learner owes to its next pass (docs/spec.md section 9.7).
 PENDING, ZERO, MAX = 0, 1, 2
+#: Broken variants of the design for the formal checks (gateware/formal/ilearner_harness.py), each a
+#: one-line change the proofs must refute: two ring slots given one learner, the step limit tested
+#: one step late, the epsilon floor dropped, the grid edge ignored, the output's back-pressure
+#: ignored, a learner's update written into another learner's bank.
+MUTATIONS = ("agent_reused", "limit_late", "floor_missing", "bump_ignored", "stall_ignored", "other_bank")
 #: The inputs latched at ``start`` (``cfg_<name>`` registers).
 CONFIG = ("sarsa", "episodes", "max_steps", "start_a", "start_b", "seed", "slippery", "alpha", "gamma",
           "eps0", "eps_min", "decay", "r_step", "r_obstacle", "r_goal")
@@ -74,6 +79,8 @@ class InterleavedLearner(wiring.Component):
         Initial environment SRAM (tile codes in address order).
     q_init : list of list of int, optional
         Initial Q rows in address order, the same for every bank (default all zero).
+    mutation : str, optional
+        Verification only: a name of :data:`MUTATIONS`, the broken variant to build.
 
     Members
     -------
@@ -103,7 +110,8 @@ class InterleavedLearner(wiring.Component):
         One record per episode of every learner, ``agent`` the learner.
 
     After ``elaborate``, ``q_write`` is the Q memory's write port (``addr`` = learner * depth +
-    cell address, one ``en`` bit per entry), a hook for tests that watch the update sequence.
+    cell address, one ``en`` bit per entry), a hook for tests that watch the update sequence, and
+    ``registers`` the ring's stage registers and counters (for the formal harness).
 
     Timing
     ------
@@ -115,7 +123,11 @@ class InterleavedLearner(wiring.Component):
     """
 
     def __init__(self, rows, cols, n_actions, q_bits, *, episode_bits=DEFAULT_COUNTER_BITS,
-                 step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None):
+                 step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None, mutation=None):
+        if mutation is not None and mutation not in MUTATIONS:
+            raise ValueError(f"InterleavedLearner: mutation {mutation!r}; expected one of {', '.join(MUTATIONS)}")
+        self.mutation = mutation
+        self.registers = {}
         self.memmap = mm = MemMap(rows, cols)
         self.rows, self.cols = rows, cols
         self.actions = action_set(n_actions)
@@ -166,7 +178,7 @@ class InterleavedLearner(wiring.Component):
             m.d.sync += last_episode.eq(self.episodes - 1)
         # The whole ring waits while the output holds a record that is not taken.
         run = Signal()
-        m.d.comb += run.eq(~(self.results.valid & ~self.results.ready))
+        m.d.comb += run.eq(1 if self.mutation == "stall_ignored" else ~(self.results.valid & ~self.results.ready))
 
         # Memories: the environment (shared) and eight Q banks, both read synchronously.
         m.submodules.env = env = EnvSRAM(self.rows, self.cols, init=self.env_init, sync_read=True)
@@ -213,7 +225,8 @@ class InterleavedLearner(wiring.Component):
             m.submodules[f"coord_{code}"] = cu = CoordUnit(self.rows, self.cols, acts.n)
             t = Signal(ab, name=f"s0_target_{code}")
             m.d.comb += [cu.a.eq(c0["a"]), cu.b.eq(c0["b"]), cu.action.eq(code),
-                         t.eq(Mux(cu.bump, pos0, Cat(cu.tb, cu.ta)))]
+                         t.eq(Cat(cu.tb, cu.ta) if self.mutation == "bump_ignored"
+                              else Mux(cu.bump, pos0, Cat(cu.tb, cu.ta)))]
             targets.append(t)
         tnames = {f"t{k}": ab for k in range(acts.n)}
         # A bubble: an end-of-episode update owed on the start row, or after the last episode.
@@ -223,7 +236,8 @@ class InterleavedLearner(wiring.Component):
         m.d.comb += self.q_rd.data.eq(rd_a.data)
         p[1] = carry(1, bub=1, cut=1, last=1, e_lo=24, e_hi=24, **tnames)
         load(p[1], x=Mux(bub, c0["x"], xorshift32_expr(c0["x"])), bub=bub,
-             cut=(c0["steps"] + 1) == cfg["max_steps"],
+             cut=(c0["steps"] == cfg["max_steps"]) if self.mutation == "limit_late"
+             else (c0["steps"] + 1) == cfg["max_steps"],
              last=c0["ep"] == last_episode, e_lo=c0["e"] * cfg["decay"][:8], e_hi=c0["e"] * cfg["decay"][8:],
              **{f"t{k}": targets[k] for k in range(acts.n)})
 
@@ -254,7 +268,8 @@ class InterleavedLearner(wiring.Component):
         p[3] = carry(3, **keep)
         load(p[3], bub=c2["bub"], cut=c2["cut"], last=c2["last"], chosen=c2["chosen"], target=target_s,
              q_step=q_step, q_old=Mux(sarsa, c2["u_q"], q_step),
-             e_dec=Mux(c2["e_prod"] < cfg["eps_min"], cfg["eps_min"], c2["e_prod"]),
+             e_dec=c2["e_prod"] if self.mutation == "floor_missing"
+             else Mux(c2["e_prod"] < cfg["eps_min"], cfg["eps_min"], c2["e_prod"]),
              same=c2["u_valid"] & (c2["u_s"] == pos2) & (c2["u_c"] == c2["chosen"]),
              pend=sarsa & (c2["u_kind"] == PENDING),
              w_addr=Mux(sarsa, c2["u_s"], pos2), w_c=Mux(sarsa, c2["u_c"], c2["chosen"]),
@@ -308,7 +323,8 @@ class InterleavedLearner(wiring.Component):
         m.d.comb += [live.eq(c7["live"] & busy), step.eq(live & ~c7["bub"]),
                      end.eq(step & (c7["terminal"] | c7["cut"]))]
         writes = live & c7["w_en"]
-        m.d.comb += wr.addr.eq(Mux(busy, Cat(c7["w_addr"], c7["agent"]), self.q_wr.addr))
+        bank = c7["agent"] ^ 1 if self.mutation == "other_bank" else c7["agent"]
+        m.d.comb += wr.addr.eq(Mux(busy, Cat(c7["w_addr"], bank), self.q_wr.addr))
         for code in range(acts.n):
             m.d.comb += [wr.data[code].eq(Mux(busy, new, self.q_wr.data[code])),
                          wr.en[code].eq(Mux(busy, writes & run & (c7["w_c"] == code), self.q_wr.en))]
@@ -332,7 +348,8 @@ class InterleavedLearner(wiring.Component):
         done_now = Mux(sarsa, live & c7["bub"] & c7["owing"], last_end)   # the learner's run is over
         with m.If(run & busy):
             with m.If(fill != AGENTS):
-                m.d.sync += [fill.eq(fill + 1), c_in["live"].eq(1), c_in["agent"].eq(fill),
+                m.d.sync += [fill.eq(fill + 1), c_in["live"].eq(1),
+                             c_in["agent"].eq(fill & 0b110 if self.mutation == "agent_reused" else fill),
                              c_in["a"].eq(cfg["start_a"]), c_in["b"].eq(cfg["start_b"]),
                              c_in["steps"].eq(0), c_in["ep"].eq(0), c_in["u_valid"].eq(0), c_in["owing"].eq(0),
                              c_in["x"].eq(Mux(seed_x == 0, mult, seed_x)), c_in["e"].eq(cfg["eps0"])]
@@ -364,4 +381,7 @@ class InterleavedLearner(wiring.Component):
                          self.results.valid.eq(0)]
         m.d.comb += [self.busy.eq(busy), self.done.eq(started & ~busy), self.wr_ignored.eq(wr_ignored),
                      self.saturated.eq(sat_bits)]
+        # verification hook: the ring's registers and counters, for gateware/formal/ilearner_harness.py
+        self.registers = {"stages": p, "fill": fill, "finished": finished, "run": run, "cfg": cfg,
+                          "write_enable": writes & run, "write_agent": c7["agent"]}
         return m

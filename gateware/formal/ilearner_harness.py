@@ -1,0 +1,213 @@
+"""The formal harness of the eight-learner top :class:`gateware.interleaved_learner.InterleavedLearner`.
+
+For formal verification only; the runner is :func:`qaccel.formal.prove_eight` (bounded model
+checking from reset); see docs/formal.md, "The eight-learner top".
+
+What is checked
+---------------
+``ring``
+    Once the ring is full, its eight stage registers hold eight different learners, in ring
+    order (stage i holds the learner of stage 0 minus i, mod 8): a learner's next pass
+    starts only after its pass left stage 7, where its update is written -- the reason no
+    learner ever reads a value still in flight.
+``own_bank``
+    Every write of the learners goes into the bank of the learner in stage 7, one entry.
+``position``
+    Every stage's position, and every target computed, lies inside the grid.
+``step_bound``
+    Every running learner's step count is below ``max_steps`` before its step; every record's
+    ``steps`` is in 1..max_steps.
+``records``
+    Each learner's records come in episode order 0, 1, ... below ``episodes``; when ``done``,
+    every learner has delivered exactly ``episodes`` records.
+``stream``
+    No record is lost or changed under back-pressure: after a cycle with ``valid & ~ready``,
+    ``valid`` is still 1 and the payload unchanged.
+``epsilon_floor``
+    A running learner's threshold is ``e0`` until its first episode ends and at least
+    ``e_min`` after.
+
+Assumptions: only at an accepted ``start``: ``episodes >= 1``, ``max_steps >= 1``, the start
+inside the grid, ``seed != 0``. Every other input is free in every cycle (``sarsa``, the
+hyperparameters, rewards, ``slippery``, ``ready``, both host write ports -- so at a start the
+map and the eight tables are arbitrary -- and the read-back address).
+"""
+
+from dataclasses import dataclass
+
+from amaranth.hdl import Assert, Assume, Cat, Cover, Elaboratable, Fragment, Module, Signal, Value
+from amaranth.lib.wiring import In
+
+from ..interleaved_learner import AGENTS, MUTATIONS, InterleavedLearner
+
+__all__ = ["EIGHT_PROPERTIES", "EIGHT_DEFAULT_MUTATION", "EightFormalConfig", "EIGHT_DEFAULT_CONFIG",
+           "EightHarness"]
+
+EIGHT_PROPERTIES = ("ring", "own_bank", "position", "step_bound", "records", "stream", "epsilon_floor")
+#: The broken variant (:data:`gateware.interleaved_learner.MUTATIONS`) each property must refute.
+EIGHT_DEFAULT_MUTATION = {"ring": "agent_reused", "own_bank": "other_bank", "position": "bump_ignored",
+                          "step_bound": "limit_late", "records": "agent_reused", "stream": "stall_ignored",
+                          "epsilon_floor": "floor_missing"}
+
+
+@dataclass(frozen=True)
+class EightFormalConfig:
+    """The instance a check is about: ``rows`` x ``cols`` grid, ``n_actions``, W = ``q_bits``,
+    the counter widths."""
+
+    rows: int = 2
+    cols: int = 3
+    n_actions: int = 4
+    q_bits: int = 3
+    episode_bits: int = 2
+    step_bits: int = 2
+
+    @property
+    def name(self):
+        return f"{self.rows}x{self.cols}_a{self.n_actions}_w{self.q_bits}_e{self.episode_bits}_s{self.step_bits}"
+
+
+EIGHT_DEFAULT_CONFIG = EightFormalConfig()
+
+
+class EightHarness(Elaboratable):
+    """Free inputs, assumptions, monitors and assertions around an :class:`InterleavedLearner`.
+
+    ``props`` names of :data:`EIGHT_PROPERTIES`; ``mutation`` a name of
+    :data:`gateware.interleaved_learner.MUTATIONS` or None; ``covers`` adds the non-vacuity
+    covers. ``asserts`` lists (group, message, src_loc) after elaboration, for :meth:`describe`.
+    """
+
+    def __init__(self, props, config=EIGHT_DEFAULT_CONFIG, mutation=None, covers=False):
+        for p in props:
+            if p not in EIGHT_PROPERTIES:
+                raise ValueError(f"unknown property {p!r}; expected one of {', '.join(EIGHT_PROPERTIES)}")
+        if mutation is not None and mutation not in MUTATIONS:
+            raise ValueError(f"unknown mutation {mutation!r}; expected one of {', '.join(MUTATIONS)}")
+        self.props, self.config, self.mutation, self.covers = tuple(props), config, mutation, covers
+        self.dut = InterleavedLearner(config.rows, config.cols, config.n_actions, config.q_bits,
+                                      episode_bits=config.episode_bits, step_bits=config.step_bits,
+                                      mutation=mutation)
+        self.inputs = {}
+        for path, member, _ in self.dut.signature.flatten(self.dut):
+            if member.flow == In:
+                self.inputs[path] = Signal(member.shape, name="_".join(path))
+        self.asserts = []
+
+    def ports(self):
+        return [Value.cast(sig) for sig in self.inputs.values()]
+
+    def describe(self, src_loc):
+        """``"group: message"`` of the assertion at ``src_loc`` (file, line), or None."""
+        for group, message, loc in self.asserts:
+            if tuple(loc) == tuple(src_loc):
+                return f"{group}: {message}"
+        return None
+
+    def elaborate(self, platform):
+        m = Module()
+        cfg, dut = self.config, self.dut
+        eb = cfg.episode_bits
+        m.submodules.dut = Fragment.get(dut, platform)
+        reg = dut.registers
+        stages, fill = reg["stages"], reg["fill"]
+        res = dut.results
+        inp = {"_".join(path): sig for path, sig in self.inputs.items()}
+        for path, sig in self.inputs.items():
+            target = dut
+            for part in path:
+                target = getattr(target, part)
+            m.d.comb += target.eq(sig)
+        ready = inp["results_ready"]
+
+        def check(group, cond, message):
+            prop = Assert(cond, f"{group}: {message}", src_loc_at=1)
+            self.asserts.append((group, message, prop.src_loc))
+            m.d.comb += prop
+
+        accept = Signal()
+        m.d.comb += accept.eq(inp["start"] & ~dut.busy)
+        legal = ((inp["episodes"] >= 1) & (inp["max_steps"] >= 1) & (inp["start_a"] < cfg.rows)
+                 & (inp["start_b"] < cfg.cols) & (inp["seed"] != 0))
+        m.d.comb += Assume(~accept | legal, "legal configuration at start")
+        latched = ("episodes", "max_steps", "eps0", "eps_min")
+        w = {name: Signal.like(inp[name], name=f"w_{name}") for name in latched}
+        started = Signal()
+        with m.If(accept):
+            m.d.sync += [started.eq(1)] + [w[name].eq(inp[name]) for name in latched]
+
+        # --- monitors --------------------------------------------------------------------------
+        xfer = Signal()
+        m.d.comb += xfer.eq(res.valid & ready)
+        stall_q = Signal()
+        payload_q = Signal.like(res.payload.as_value())
+        m.d.sync += [stall_q.eq(res.valid & ~ready), payload_q.eq(res.payload.as_value())]
+        count = [Signal(eb + 1, name=f"records_{k}") for k in range(AGENTS)]   # records per learner
+        agent = res.payload.agent
+        for k in range(AGENTS):
+            with m.If(accept):
+                m.d.sync += count[k].eq(0)
+            with m.Elif(xfer & (agent == k) & (count[k] != (1 << (eb + 1)) - 1)):
+                m.d.sync += count[k].eq(count[k] + 1)
+        this_count = Signal(eb + 1)
+        for k in range(AGENTS):
+            with m.If(agent == k):
+                m.d.comb += this_count.eq(count[k])
+        full = started & dut.busy & (fill == AGENTS)
+
+        def inside(addr):
+            mm = dut.memmap
+            return (addr[mm.col_bits:] < cfg.rows) & (addr[:mm.col_bits] < cfg.cols)
+
+        props = set(self.props)
+        if "ring" in props:
+            for i in range(1, 8):
+                check("ring", ~full | (stages[i]["agent"] == (stages[0]["agent"] - i)[:3]),
+                      f"stage {i} holds the learner of stage 0 minus {i}")
+        if "own_bank" in props:
+            wr = dut.q_write
+            en = wr.en
+            check("own_bank", ~(dut.busy & (en != 0)) | (wr.addr[dut.memmap.addr_bits:] == reg["write_agent"]),
+                  "a learner's write goes into its own bank")
+            check("own_bank", ~dut.busy | ((en & (en - 1))[:cfg.n_actions] == 0), "one entry per write")
+        if "position" in props:
+            for i, st in enumerate(stages):
+                check("position", ~started | ((st["a"] < cfg.rows) & (st["b"] < cfg.cols)),
+                      f"stage {i} position inside the grid")
+                if "target" in st:
+                    check("position", ~(started & st["live"]) | inside(st["target"]),
+                          f"stage {i} target inside the grid")
+            for i in (1, 2):
+                for code in range(cfg.n_actions):
+                    check("position", ~(started & stages[i]["live"]) | inside(stages[i][f"t{code}"]),
+                          f"stage {i} target of action {code} inside the grid")
+        if "step_bound" in props:
+            for i, st in enumerate(stages):
+                check("step_bound", ~(started & dut.busy & st["live"]) | (st["steps"] < w["max_steps"]),
+                      f"stage {i}: steps before the step < max_steps")
+            check("step_bound", ~(started & res.valid) | ((res.payload.steps >= 1)
+                                                         & (res.payload.steps <= w["max_steps"])),
+                  "record steps in 1..max_steps")
+        if "records" in props:
+            check("records", ~xfer | ((res.payload.episode == this_count[:eb]) & (this_count < w["episodes"])),
+                  "each learner's records are its episodes 0, 1, ... < episodes, in order")
+            check("records", ~(started & dut.done) | Cat(*[count[k] == w["episodes"] for k in range(AGENTS)]).all(),
+                  "when done, every learner delivered exactly episodes records")
+        if "stream" in props:
+            check("stream", ~stall_q | (res.valid & (res.payload.as_value() == payload_q)),
+                  "valid and payload held while valid & ~ready")
+        if "epsilon_floor" in props:
+            for i, st in enumerate(stages):
+                check("epsilon_floor", ~(full & st["live"] & (st["ep"] == 0)) | (st["e"] == w["eps0"]),
+                      f"stage {i}: e == e0 in the first episode")
+                check("epsilon_floor", ~(full & st["live"] & (st["ep"] != 0)) | (st["e"] >= w["eps_min"]),
+                      f"stage {i}: e >= e_min after the first episode")
+        if self.covers:
+            m.d.comb += [
+                Cover(started & dut.done & (w["episodes"] >= 2), "a run of two episodes per learner done"),
+                Cover(xfer & (res.payload.steps == w["max_steps"]) & (w["max_steps"] >= 2), "a record cut by the limit"),
+                Cover(full & stages[0]["live"] & (stages[0]["ep"] != 0) & (stages[0]["e"] != w["eps0"]),
+                      "a decayed threshold"),
+                Cover(stall_q & started, "a stalled record"),
+            ]
+        return m
