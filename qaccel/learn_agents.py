@@ -8,6 +8,7 @@ order (records carrying ``agent``), ``cycles`` from start to done (None for the 
 from sw.learn import learn_agents
 
 from .errors import UserError
+from .learn_agents_iverilog import learn_agents_iverilog
 from .learn_agents_verilator import learn_agents_verilator
 from .learn_interleaved import learn_interleaved_amaranth
 from .learning import first_learn_difference
@@ -27,6 +28,7 @@ def learn_agents_model(grid, cfg, q_init=None, **options):
 AGENT_BACKENDS = {
     "model": learn_agents_model,
     "amaranth": learn_interleaved_amaranth,
+    "iverilog": learn_agents_iverilog,
     "verilator": learn_agents_verilator,
 }
 

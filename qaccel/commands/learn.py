@@ -76,7 +76,7 @@ def add_arguments(p):
     p.add_argument("--agents", type=int_arg, default=1,
                    help="learners: 1 (QLearner, default) or 8 independent learners interleaved over one "
                         "pipelined datapath, each seeded from --seed (docs/spec.md section 9.7; backends "
-                        "model, amaranth, verilator)")
+                        "model, amaranth, iverilog, verilator)")
     add_ecc(p)
     p.add_argument("--netlist", metavar="FILE",
                    help="gate backend: the learner's flat OSU018 netlist (asic_flat.v of `qaccel synth --learn` "

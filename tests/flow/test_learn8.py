@@ -1,6 +1,7 @@
-"""The eight-learner top (docs/spec.md section 9.7) on Verilator and through ``qaccel synth --learn
---agents 8``: Verilator's records and banks equal eight model runs and the amaranth simulation's
-cycle count; the synthesis report names the top and its metrics are consistent with it."""
+"""The eight-learner top (docs/spec.md section 9.7) on Verilator and Icarus and through ``qaccel synth
+--learn --agents 8``: both simulators' records and banks equal eight model runs and each other's,
+and the amaranth simulation's cycle count; the synthesis report names the top and its metrics are
+consistent with it."""
 
 import json
 
@@ -9,6 +10,7 @@ import pytest
 
 from qaccel.cli import main
 from qaccel.learn_agents import first_agents_difference
+from qaccel.learn_agents_iverilog import learn_agents_iverilog
 from qaccel.learn_agents_verilator import learn_agents_verilator
 from qaccel.learn_interleaved import learn_interleaved_amaranth
 from qaccel.learnconfig import LearnConfig
@@ -44,6 +46,17 @@ def test_verilator_and_amaranth_agree_cycle_for_cycle(cache, n_actions, seed):
     am, am_cycles = learn_interleaved_amaranth(grid, cfg, q_init)
     assert first_agents_difference(vl, learn_agents(grid, cfg, 8, q_init)) is None
     assert first_agents_difference(am, vl) is None and vl_cycles == am_cycles
+
+
+@pytest.mark.parametrize("algo", ["q", "sarsa"])
+def test_icarus_equals_the_model_and_verilator(cache, tmp_path, algo):
+    """Icarus, the second simulator: the same records, banks and cycles as Verilator and the model."""
+    grid = load_map("thesis4x4")
+    cfg = LearnConfig.make(60, slippery=True, grid=grid, seed=5, algo=algo)
+    iv, iv_cycles = learn_agents_iverilog(grid, cfg, workdir=tmp_path)
+    vl, vl_cycles = learn_agents_verilator(grid, cfg, cache=cache)
+    assert first_agents_difference(iv, learn_agents(grid, cfg, 8)) is None
+    assert first_agents_difference(iv, vl) is None and iv_cycles == vl_cycles
 
 
 def test_learn_command_on_verilator(cache, capsys, monkeypatch):

@@ -243,7 +243,7 @@ def test_random_runs_equal_eight_model_runs(rows, cols, n, slippery, algo, map_s
 @pytest.mark.parametrize("argv, needle", [
     (["--agents", "4"], "--agents 4: expected 1 or 8"),
     (["--agents", "8", "--ecc", "parity", "--backend", "amaranth"], "no memory code"),
-    (["--agents", "8", "--backend", "iverilog"], "--backend iverilog with --agents 8"),
+    (["--agents", "8", "--backend", "gate"], "--backend gate with --agents 8"),
 ])
 def test_learn_agents_bad_options_exit_2(argv, needle, capsys):
     assert main(["learn", "--map", "thesis4x4", "--episodes", "3"] + argv) == 2
