@@ -27,7 +27,8 @@ from amaranth.sim import Simulator
 from .sim_amaranth import CLOCK_PERIOD, build, run_job
 from .sim_verilator import record_print
 from .sim_verilog import record_line
-from .verilator import HARNESS_LIB, HARNESS_MAIN_OPENING, build as verilator_build, cpp_name, mask, model_includes
+from .verilator import (HARNESS_LIB, HARNESS_MAIN_END, HARNESS_MAIN_OPENING, build as verilator_build,
+                        cpp_name, mask, model_includes)
 from .verilator import run as run_binary
 from .verilog import TOP, build_top, convert
 
@@ -146,13 +147,7 @@ _MAIN = Template(HARNESS_MAIN_OPENING + r"""  auto& env = top->rootp->${top}__DO
     flip(memory, addr, flips);  // restore the word
   }
   std::printf("SECONDS %.6f\nEND\n", qh::seconds_since(t0));
-  std::fflush(stdout);
-  top->final();
-  delete top;
-  delete ctx;
-  return 0;
-}
-""")
+""" + HARNESS_MAIN_END)
 
 
 def harness(image, run):

@@ -21,6 +21,7 @@ from .learn_interleaved import config_values
 from .memmap import MemMap
 from .record import field_slices
 from .tools import require, run_tool
+from .verilog import testbench_run_loop
 
 TB = "tb_ilearner"
 
@@ -76,35 +77,14 @@ module {TB};
     // Inputs change on falling edges, so every rising edge sees settled values.
     repeat (3) @(negedge clk);
     rst = 1'b0;
-    @(negedge clk);
-    start = 1'b1;                 // cycle 0
-    cycle = 0;
-    @(negedge clk);
-    start = 1'b0;
-    forever begin
-      cycle = cycle + 1;          // values seen here are those of cycle `cycle`
-      if (done) begin
+""" + testbench_run_loop(f"""
         $display("CYCLES %0d", cycle);
         $display("SATURATED %0d", saturated);
         for (i = 0; i < {AGENTS * mm.depth}; i = i + 1) begin
           q_rd__addr = i;
           @(negedge clk);
           $display("Q %0d %h", i, q_rd__data);
-        end
-        $display("END");
-        $finish;
-      end
-      if (results__valid && results__ready)
-        $display("RECORD %0d %0d %0d %0d %0d", {fields});
-      if (cycle > timeout) begin
-        $display("TIMEOUT");
-        $finish;
-      end
-      @(negedge clk);
-    end
-  end
-endmodule
-"""
+        end""", "RECORD %0d %0d %0d %0d %0d", fields)
 
 
 def learn_agents_iverilog(grid, cfg, q_init=None, workdir=None):

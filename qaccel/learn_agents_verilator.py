@@ -24,7 +24,8 @@ from .learn_interleaved import config_values, split_results
 from .memmap import MemMap
 from .record import Record, field_slices
 from .tiles import Tile
-from .verilator import HARNESS_LIB, HARNESS_MAIN_OPENING, build, cpp_name, mask, model_includes
+from .verilator import (HARNESS_LIB, HARNESS_MAIN_END, HARNESS_MAIN_OPENING, HARNESS_RECORD_OR_TIMEOUT,
+                        build, cpp_name, mask, model_includes)
 from .verilator import run as run_binary
 
 TOP = "ilearner_top"
@@ -56,21 +57,9 @@ ${config}
       std::printf("END\n");
       break;
     }
-    if (top->${valid} && top->${ready})
-      std::printf("${record_fmt}\n", ${fields});
-    if (cycle > timeout) {
-      std::printf("TIMEOUT\n");
-      break;
-    }
-    tick();
+""" + HARNESS_RECORD_OR_TIMEOUT + r"""    tick();
   }
-  std::fflush(stdout);
-  top->final();
-  delete top;
-  delete ctx;
-  return 0;
-}
-""")
+""" + HARNESS_MAIN_END)
 
 #: The record fields a RECORD line carries, in order.
 RECORD_FIELDS = ("episode", "last_tile", "steps", "reward", "agent")

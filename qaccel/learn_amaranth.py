@@ -27,7 +27,7 @@ from sw.learn import LearnResult
 from .memmap import MemMap
 from .pack import env_words
 from .record import decode
-from .sim_amaranth import CLOCK_PERIOD, ready_function
+from .sim_amaranth import CLOCK_PERIOD, drive_ready, ready_function
 from .tiles import Tile
 
 
@@ -108,10 +108,7 @@ async def run_learner(ctx, dut, grid, cfg, ready=None, trace=None, mode=0):
     limit = cfg.episodes * (cfg.max_steps + 1) + MemMap(grid.rows, grid.cols).depth + 8
     while True:
         edge += 1
-        if ready_fn is not None:
-            r = int(bool(ready_fn(edge)))
-            stalls += not r
-            ctx.set(dut.results.ready, r)
+        stalls += drive_ready(ctx, dut.results.ready, ready_fn, edge)
         _, _, done, valid, rdy, payload, *tv = await tick
         if done:
             break

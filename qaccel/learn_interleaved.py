@@ -19,7 +19,7 @@ from .learnconfig import policy_words
 from .memmap import MemMap
 from .pack import env_words
 from .record import decode
-from .sim_amaranth import CLOCK_PERIOD, ready_function
+from .sim_amaranth import CLOCK_PERIOD, drive_ready, ready_function
 
 
 def build(grid, cfg, q_init=None):
@@ -70,10 +70,7 @@ def learn_interleaved_amaranth(grid, cfg, q_init=None, ready=None):
         tick = ctx.tick().sample(dut.done, dut.results.valid, dut.results.ready, dut.results.payload.as_value())
         while True:
             edge += 1
-            if ready_fn is not None:
-                r = int(bool(ready_fn(edge)))
-                stalls += not r
-                ctx.set(dut.results.ready, r)
+            stalls += drive_ready(ctx, dut.results.ready, ready_fn, edge)
             _, _, done, valid, rdy, payload = await tick
             if done:
                 break

@@ -29,7 +29,8 @@ from gateware.learner import QLearner
 from .learn_verilog import TOP, parse_output, plusargs, write_learner_verilog
 from .memmap import MemMap
 from .sim_verilator import record_print
-from .verilator import HARNESS_LIB, HARNESS_MAIN_OPENING, build, cpp_name, mask, model_includes
+from .verilator import (HARNESS_LIB, HARNESS_MAIN_END, HARNESS_MAIN_OPENING, HARNESS_RECORD_OR_TIMEOUT,
+                        build, cpp_name, mask, model_includes)
 from .verilator import run as run_binary
 
 _MAIN = Template(HARNESS_MAIN_OPENING + r"""  top->mode = 0;
@@ -79,21 +80,9 @@ ${config}
       std::printf("END\n");
       break;
     }
-    if (top->${valid} && top->${ready})
-      std::printf("${record_fmt}\n", ${fields});
-    if (cycle > timeout) {
-      std::printf("TIMEOUT\n");
-      break;
-    }
-    tick();
+""" + HARNESS_RECORD_OR_TIMEOUT + r"""    tick();
   }
-  std::fflush(stdout);
-  top->final();
-  delete top;
-  delete ctx;
-  return 0;
-}
-""")
+""" + HARNESS_MAIN_END)
 
 _PORTS = {"ready": "results__ready", "valid": "results__valid", "env_en": "env_wr__en", "env_addr": "env_wr__addr",
           "env_data": "env_wr__data", "q_en": "q_wr__en", "q_addr": "q_wr__addr", "q_data": "q_wr__data",

@@ -34,7 +34,7 @@ from .learn_amaranth import rows_in_address_order
 from .pack import env_words
 from .record import field_slices
 from .sim_verilog import record_line
-from .verilog import ecc_testbench_parts
+from .verilog import ecc_testbench_parts, testbench_run_loop
 from .synth import FAST_GENERIC_ABC_SCRIPT, synthesize
 from .tools import require, run_tool
 
@@ -129,35 +129,14 @@ module {TB};
       @(negedge clk);
       env_wr__en = 1'b0; q_wr__en = 1'b0;
     end
-    @(negedge clk);
-    start = 1'b1;                 // cycle 0
-    cycle = 0;
-    @(negedge clk);
-    start = 1'b0;
-    forever begin
-      cycle = cycle + 1;          // values seen here are those of cycle `cycle`
-      if (done) begin{ecc_line}
+""" + testbench_run_loop(ecc_line + """
         $display("CYCLES %0d", cycle);
         $display("SATURATED %0d", saturated);
         for (i = 0; i < DEPTH; i = i + 1) begin
           q_rd__addr = i; policy_rd__addr = i;
           #1 $display("Q %0d %h", i, q_rd__data);
           $display("POLICY %0d %h", i, policy_rd__data);
-        end
-        $display("END");
-        $finish;
-      end
-      if (results__valid && results__ready)
-        $display("{record_fmt}", {record_args});
-      if (cycle > timeout) begin
-        $display("TIMEOUT");
-        $finish;
-      end
-      @(negedge clk);
-    end
-  end
-endmodule
-"""
+        end""", record_fmt, record_args)
 
 
 def _hex(words, bits):

@@ -84,6 +84,16 @@ def build(image, episode_bits=8, step_bits=8, trace=True, dynamic=True, arch="th
                                    dynamic=dynamic, **options)
 
 
+def drive_ready(ctx, ready, ready_fn, edge):
+    """Set the consumer's ``ready`` signal for cycle ``edge`` from ``ready_fn`` (None: always ready,
+    left as it is); returns 1 if the consumer stalls in that cycle, else 0."""
+    if ready_fn is None:
+        return 0
+    r = int(bool(ready_fn(edge)))
+    ctx.set(ready, r)
+    return 1 - r
+
+
 def ready_function(ready):
     if ready is None:
         return None
@@ -172,10 +182,7 @@ async def run_job(ctx, dut, start, run, ready=None, trace=None, progress=None, s
     edge = 0
     while True:
         edge += 1
-        if ready_fn is not None:
-            r = int(bool(ready_fn(edge)))
-            stalls += not r
-            ctx.set(dut.results.ready, r)
+        stalls += drive_ready(ctx, dut.results.ready, ready_fn, edge)
         if before_cycle is not None:
             before_cycle(ctx, edge)
         _, _, done, valid, rdy, payload, *tv = await tick

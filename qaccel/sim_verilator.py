@@ -27,7 +27,8 @@ from gateware import top_class
 
 from .record import field_slices
 from .sim_verilog import parse_output, plusargs
-from .verilator import HARNESS_LIB, HARNESS_MAIN_OPENING, build, cpp_name, mask, model_includes
+from .verilator import (HARNESS_LIB, HARNESS_MAIN_END, HARNESS_MAIN_OPENING, HARNESS_RECORD_OR_TIMEOUT,
+                        build, cpp_name, mask, model_includes)
 from .verilator import run as run_binary
 from .verilog import TOP, convert, write_verilog
 
@@ -74,25 +75,13 @@ _MAIN = Template(HARNESS_MAIN_OPENING + r"""  top->episodes = qh::arg("episodes"
       std::printf("CYCLES %llu\nSECONDS %.6f\nEND\n", static_cast<unsigned long long>(cycle), s);
       break;
     }
-    if (top->${valid} && top->${ready})
-      std::printf("${record_fmt}\n", ${fields});
-    if (cycle > timeout) {
-      std::printf("TIMEOUT\n");
-      break;
-    }
-    tick();
+""" + HARNESS_RECORD_OR_TIMEOUT + r"""    tick();
     if (ready_pct < 100) {
       rnd = qh::xorshift(rnd);
       top->${ready} = (rnd & 0x7fffffffU) % 100U < static_cast<uint32_t>(ready_pct);
     }
   }
-  std::fflush(stdout);
-  top->final();
-  delete top;
-  delete ctx;
-  return 0;
-}
-""")
+""" + HARNESS_MAIN_END)
 
 
 def record_print(run):

@@ -195,6 +195,25 @@ int main(int argc, char** argv) {
   top->rst = 1;
 """
 
+#: Inside a harness's cycle loop (a ``string.Template`` fragment: ``${valid}``, ``${ready}``,
+#: ``${record_fmt}``, ``${fields}``): print the record taken in this cycle, stop at the time-out.
+HARNESS_RECORD_OR_TIMEOUT = r"""    if (top->${valid} && top->${ready})
+      std::printf("${record_fmt}\n", ${fields});
+    if (cycle > timeout) {
+      std::printf("TIMEOUT\n");
+      break;
+    }
+"""
+
+#: The end of every harness's ``main``: flush, finish and free the model.
+HARNESS_MAIN_END = r"""  std::fflush(stdout);
+  top->final();
+  delete top;
+  delete ctx;
+  return 0;
+}
+"""
+
 HARNESS_LIB = r"""
 #include <chrono>
 #include <cstdint>

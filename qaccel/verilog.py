@@ -70,6 +70,35 @@ def ecc_testbench_parts(ecc, sl, shown=("episode", "last_tile", "steps", "reward
     return wires, ports, line, "RECORD" + " %0d" * len(fields), ", ".join(sl(k) for k in fields)
 
 
+def testbench_run_loop(done_lines, record_fmt, record_args, after_edge=""):
+    """The end of every testbench's ``initial`` block (Verilog text): ``start`` in cycle 0, then one
+    iteration per cycle: at ``done`` the ``done_lines`` and ``END``; a record taken is displayed with
+    ``record_fmt``/``record_args``; ``TIMEOUT`` past ``timeout``; ``after_edge`` after each falling
+    edge (a random consumer's ready)."""
+    return f"""    @(negedge clk);
+    start = 1'b1;                 // cycle 0
+    cycle = 0;
+    @(negedge clk);
+    start = 1'b0;
+    forever begin
+      cycle = cycle + 1;          // values seen here are those of cycle `cycle`
+      if (done) begin{done_lines}
+        $display("END");
+        $finish;
+      end
+      if (results__valid && results__ready)
+        $display("{record_fmt}", {record_args});
+      if (cycle > timeout) begin
+        $display("TIMEOUT");
+        $finish;
+      end
+      @(negedge clk);{after_edge}
+    end
+  end
+endmodule
+"""
+
+
 def testbench(image, run):
     """Verilog text of the testbench for the accelerator of ``image`` with ``run``'s counter widths."""
     mm = image.memmap
@@ -154,33 +183,12 @@ module tb_qaccel;
       @(negedge clk);
       env_wr__en = 1'b0; policy_wr__en = 1'b0;
     end
-    @(negedge clk);
-    start = 1'b1;                 // cycle 0
-    cycle = 0;
-    @(negedge clk);
-    start = 1'b0;
-    forever begin
-      cycle = cycle + 1;          // values seen here are those of cycle `cycle`
-      if (done) begin{ecc_line}
-        $display("CYCLES %0d", cycle);
-        $display("END");
-        $finish;
-      end
-      if (results__valid && results__ready)
-        $display("{record_fmt}", {record_args});
-      if (cycle > timeout) begin
-        $display("TIMEOUT");
-        $finish;
-      end
-      @(negedge clk);
+""" + testbench_run_loop(ecc_line + """
+        $display("CYCLES %0d", cycle);""", record_fmt, record_args, """
       if (ready_pct < 100) begin
         rnd = rnd ^ (rnd << 13); rnd = rnd ^ (rnd >>> 17); rnd = rnd ^ (rnd << 5);
         results__ready = ((rnd & 32'h7fffffff) % 100) < ready_pct;
-      end
-    end
-  end
-endmodule
-"""
+      end""")
 
 
 def write_verilog(image, run, outdir, design=True):

@@ -127,6 +127,42 @@ def make_config(args, grid, init=None):
         raise
 
 
+def run_title(args, grid, cfg):
+    """The title of a run's pictures."""
+    return (f"{'Q-learning' if cfg.algo == 'q' else 'SARSA'} on {grid.name}, "
+            f"{'slippery' if cfg.slippery else 'deterministic'}, W={cfg.q_bits} F={cfg.q_frac}, {args.backend}")
+
+
+def model_check(args, learn_fn, diff_fn, grid, cfg, q_init, got):
+    """1 (and the first difference on stderr) if a hardware backend's ``got`` differs from the
+    model's run (``learn_fn("model", ...)``, compared by ``diff_fn``), else 0."""
+    if args.backend == "model" or args.no_check:
+        return 0
+    want, _ = learn_fn("model", grid, cfg, q_init)
+    diff = diff_fn(got, want)
+    if diff:
+        print(f"qaccel learn: MISMATCH with the reference model: {diff}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def write_outputs(args, out, grid, table, records, title, extra=None):
+    """``-o``: the float ``table``, the learning curve of ``records``, the policy map, and each
+    ``extra`` path -> array; a file that cannot be written is exit 2."""
+    import numpy as np
+    from sw.plots import success_curve
+
+    from ..pictures.policy_map import policy_map
+    try:
+        np.save(out["npy"], table)
+        for path, array in (extra or {}).items():
+            np.save(path, array)
+        success_curve(records, out["curve"], title)
+        policy_map(grid, table, out["policy"], f"learned: {title}")
+    except OSError as err:
+        raise UserError(f"-o: cannot write {err.filename or args.out}: {err.strerror or err}") from None
+
+
 def run(args):
     import numpy as np
 
@@ -165,28 +201,10 @@ def run(args):
             raise UserError(f"--netlist {args.netlist}: no such file")
         options["netlist"] = args.netlist
     result, cycles = learn_on(args.backend, grid, cfg, q_init, **options)
-    status = 0
-    if args.backend != "model" and not args.no_check:
-        want, _ = learn_on("model", grid, cfg, q_init)
-        diff = first_learn_difference(result, want)
-        if diff:
-            print(f"qaccel learn: MISMATCH with the reference model: {diff}", file=sys.stderr)
-            status = 1
-
+    status = model_check(args, learn_on, first_learn_difference, grid, cfg, q_init, result)
     if out:
-        from sw.plots import success_curve
-
-        from ..pictures.policy_map import policy_map
-        algo = "Q-learning" if cfg.algo == "q" else "SARSA"
-        title = (f"{algo} on {grid.name}, {'slippery' if cfg.slippery else 'deterministic'}, "
-                 f"W={cfg.q_bits} F={cfg.q_frac}, {args.backend}")
-        try:
-            learned = np.asarray(result.q, dtype=np.float64) / 2.0 ** cfg.q_frac
-            np.save(out["npy"], learned)
-            success_curve(result.records, out["curve"], title)
-            policy_map(grid, learned, out["policy"], f"learned: {title}")
-        except OSError as err:
-            raise UserError(f"-o: cannot write {err.filename or args.out}: {err.strerror or err}") from None
+        learned = np.asarray(result.q, dtype=np.float64) / 2.0 ** cfg.q_frac
+        write_outputs(args, out, grid, learned, result.records, run_title(args, grid, cfg))
 
     if result.saturated:
         print(f"qaccel learn: warning: updates clamped at the {cfg.q_bits}-bit range "
@@ -221,28 +239,12 @@ def run_agents(args, grid, cfg, q_init, out):
     from ..learn_agents import agents_json, first_agents_difference, learn_agents_on, updates_per_cycle
 
     results, cycles = learn_agents_on(args.backend, grid, cfg, q_init)
-    status = 0
-    if args.backend != "model" and not args.no_check:
-        want, _ = learn_agents_on("model", grid, cfg, q_init)
-        diff = first_agents_difference(results, want)
-        if diff:
-            print(f"qaccel learn: MISMATCH with the reference model: {diff}", file=sys.stderr)
-            status = 1
+    status = model_check(args, learn_agents_on, first_agents_difference, grid, cfg, q_init, results)
     if out:
-        from sw.plots import success_curve
-
-        from ..pictures.policy_map import policy_map
-        title = (f"{'Q-learning' if cfg.algo == 'q' else 'SARSA'} on {grid.name}, {'slippery' if cfg.slippery else 'deterministic'}, "
-                 f"W={cfg.q_bits} F={cfg.q_frac}, {args.backend}, learner 0 of {len(results)}")
         tables = np.stack([np.asarray(r.q, dtype=np.float64) / 2.0 ** cfg.q_frac for r in results])
         agents_npy = out["npy"].with_name(out["npy"].stem + ".agents.npy")
-        try:
-            np.save(out["npy"], tables[0])
-            np.save(agents_npy, tables)
-            success_curve(results[0].records, out["curve"], title)
-            policy_map(grid, tables[0], out["policy"], f"learned: {title}")
-        except OSError as err:
-            raise UserError(f"-o: cannot write {err.filename or args.out}: {err.strerror or err}") from None
+        write_outputs(args, out, grid, tables[0], results[0].records,
+                      run_title(args, grid, cfg) + f", learner 0 of {len(results)}", {agents_npy: tables})
     clamped = [k for k, r in enumerate(results) if r.saturated]
     if clamped:
         print(f"qaccel learn: warning: updates of learner(s) {', '.join(map(str, clamped))} clamped at the "
