@@ -25,7 +25,7 @@ from .memmap import MemMap
 from .record import Record, field_slices
 from .tiles import Tile
 from .verilator import (HARNESS_LIB, HARNESS_MAIN_END, HARNESS_MAIN_OPENING, HARNESS_RECORD_OR_TIMEOUT,
-                        build, cpp_name, mask, model_includes)
+                        HARNESS_START_LOOP, build, cpp_name, mask, model_includes)
 from .verilator import run as run_binary
 
 TOP = "ilearner_top"
@@ -37,16 +37,7 @@ ${config}
   top->eval();
   for (int i = 0; i < 3; ++i) tick();
   top->rst = 0;
-  tick();
-  top->start = 1;  // cycle 0
-  uint64_t cycle = 0;
-  const auto t0 = std::chrono::steady_clock::now();
-  tick();
-  top->start = 0;
-  for (;;) {
-    ++cycle;  // the outputs seen here are those of cycle `cycle`
-    if (top->done) {
-      const double s = qh::seconds_since(t0);
+""" + HARNESS_START_LOOP + r"""
       std::printf("CYCLES %llu\nSECONDS %.6f\nSATURATED %llu\n", static_cast<unsigned long long>(cycle), s,
                   static_cast<unsigned long long>(top->saturated));
       for (int i = 0; i < ${rows}; ++i) {

@@ -30,7 +30,7 @@ from .learn_verilog import TOP, parse_output, plusargs, write_learner_verilog
 from .memmap import MemMap
 from .sim_verilator import record_print
 from .verilator import (HARNESS_LIB, HARNESS_MAIN_END, HARNESS_MAIN_OPENING, HARNESS_RECORD_OR_TIMEOUT,
-                        build, cpp_name, mask, model_includes)
+                        HARNESS_START_LOOP, build, cpp_name, mask, model_includes)
 from .verilator import run as run_binary
 
 _MAIN = Template(HARNESS_MAIN_OPENING + r"""  top->mode = 0;
@@ -58,16 +58,7 @@ ${config}
     top->${env_en} = 0;
     top->${q_en} = 0;
   }
-  tick();
-  top->start = 1;  // cycle 0
-  uint64_t cycle = 0;
-  const auto t0 = std::chrono::steady_clock::now();
-  tick();
-  top->start = 0;
-  for (;;) {
-    ++cycle;  // the outputs seen here are those of cycle `cycle`
-    if (top->done) {
-      const double s = qh::seconds_since(t0);${ecc_print}
+""" + HARNESS_START_LOOP + r"""${ecc_print}
       std::printf("CYCLES %llu\nSECONDS %.6f\nSATURATED %d\n", static_cast<unsigned long long>(cycle), s,
                   static_cast<int>(top->saturated));
       for (int i = 0; i < ${depth}; ++i) {

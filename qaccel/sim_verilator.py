@@ -28,7 +28,7 @@ from gateware import top_class
 from .record import field_slices
 from .sim_verilog import parse_output, plusargs
 from .verilator import (HARNESS_LIB, HARNESS_MAIN_END, HARNESS_MAIN_OPENING, HARNESS_RECORD_OR_TIMEOUT,
-                        build, cpp_name, mask, model_includes)
+                        HARNESS_START_LOOP, build, cpp_name, mask, model_includes)
 from .verilator import run as run_binary
 from .verilog import TOP, convert, write_verilog
 
@@ -62,16 +62,7 @@ _MAIN = Template(HARNESS_MAIN_OPENING + r"""  top->episodes = qh::arg("episodes"
     top->${env_en} = 0;
     top->${pol_en} = 0;
   }
-  tick();
-  top->start = 1;  // cycle 0
-  uint64_t cycle = 0;
-  const auto t0 = std::chrono::steady_clock::now();
-  tick();
-  top->start = 0;
-  for (;;) {
-    ++cycle;  // the outputs seen here are those of cycle `cycle`
-    if (top->done) {
-      const double s = qh::seconds_since(t0);${ecc_print}
+""" + HARNESS_START_LOOP + r"""${ecc_print}
       std::printf("CYCLES %llu\nSECONDS %.6f\nEND\n", static_cast<unsigned long long>(cycle), s);
       break;
     }

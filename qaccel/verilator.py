@@ -195,6 +195,19 @@ int main(int argc, char** argv) {
   top->rst = 1;
 """
 
+#: A harness's start and the head of its cycle loop: ``start`` in cycle 0, the wall clock ``t0``,
+#: and ``s``, the seconds from start to done, defined inside ``if (top->done) {``.
+HARNESS_START_LOOP = r"""  tick();
+  top->start = 1;  // cycle 0
+  uint64_t cycle = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  tick();
+  top->start = 0;
+  for (;;) {
+    ++cycle;  // the outputs seen here are those of cycle `cycle`
+    if (top->done) {
+      const double s = qh::seconds_since(t0);"""
+
 #: Inside a harness's cycle loop (a ``string.Template`` fragment: ``${valid}``, ``${ready}``,
 #: ``${record_fmt}``, ``${fields}``): print the record taken in this cycle, stop at the time-out.
 HARNESS_RECORD_OR_TIMEOUT = r"""    if (top->${valid} && top->${ready})
