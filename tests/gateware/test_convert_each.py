@@ -15,8 +15,8 @@ from amaranth.back import verilog
 from amaranth.lib import wiring
 
 import gateware
-from gateware import (board, counters, ecc, epsilon_schedule, frames, host_link, learner, q_update, qtable_memory,
-                      row_argmax, serial_io, uart)
+from gateware import (board, counters, ecc, epsilon_schedule, frames, host_link, interleaved_learner, learner,
+                      q_update, qtable_memory, row_argmax, serial_io, uart)
 from gateware.formal import broken, learner_broken
 
 #: class name -> a function building a representative instance.
@@ -40,6 +40,7 @@ FACTORIES = {
     "EpsilonSchedule": lambda: epsilon_schedule.EpsilonSchedule(),
     "QTableMemory": lambda: qtable_memory.QTableMemory(3, 5, 4, 9),
     "QLearner": lambda: learner.QLearner(4, 4, 4, 16),
+    "InterleavedLearner": lambda: interleaved_learner.InterleavedLearner(3, 5, 8, 12, episode_bits=9, step_bits=6),
     # The board design (issue 13): UART, frames, the host link, the whole board core.
     "UARTRx": lambda: uart.UARTRx(104),
     "UARTTx": lambda: uart.UARTTx(104),
