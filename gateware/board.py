@@ -11,7 +11,7 @@ from amaranth.lib.cdc import ResetSynchronizer
 from amaranth.lib.wiring import In, Out
 
 from .host_link import HostLink
-from .top import QAccelerator
+from .tops import top_class
 from .uart import UARTRx, UARTTx
 
 
@@ -42,12 +42,13 @@ class BoardDesign(wiring.Component):
     """
 
     def __init__(self, rows, cols, n_actions, value_bits, *, episode_bits=8, step_bits=8,
-                 clk_hz, divisor, timeout, env_init=None, policy_init=None):
-        self.accel = QAccelerator(rows, cols, n_actions, value_bits, episode_bits=episode_bits,
+                 clk_hz, divisor, timeout, env_init=None, policy_init=None, arch="pipelined", agents=1):
+        self.arch, self.agents = arch, agents
+        self.accel = top_class(arch, agents)(rows, cols, n_actions, value_bits, episode_bits=episode_bits,
                                   step_bits=step_bits, env_init=env_init, policy_init=policy_init,
                                   trace=False)
         self.link = HostLink(self.accel, clk_hz, divisor, timeout)
-        self.clk_hz, self.divisor, self.timeout = clk_hz, divisor, timeout
+        self.clk_hz, self.divisor, self.timeout = clk_hz, divisor, self.link.timeout
         super().__init__({"rx": In(1, init=1), "tx": Out(1, init=1), "busy": Out(1), "done": Out(1)})
 
     def elaborate(self, platform):

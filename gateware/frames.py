@@ -9,7 +9,7 @@ XOR) of ``TYPE LEN PAYLOAD``, most significant byte first.
 
 import enum
 
-from amaranth.hdl import Module, Mux, Signal, unsigned
+from amaranth.hdl import Cat, Module, Mux, Signal, unsigned
 from amaranth.lib import data, memory, stream, wiring
 from amaranth.lib.crc import catalog
 from amaranth.lib.wiring import In, Out
@@ -49,16 +49,18 @@ class FrameReceiver(wiring.Component):
     ----------
     timeout : int
         The frame time-out in clock cycles (>= 1): a frame whose next byte
-        does not come within ``timeout`` cycles of the previous one is
-        abandoned (error TIMEOUT); bytes outside a frame are reported (error
-        JUNK, or LINE if a character was lost on the line) once no byte has
-        come for ``timeout`` cycles.
+        does not come within the time-out of the previous one is abandoned
+        (error TIMEOUT); bytes outside a frame are reported (error JUNK, or
+        LINE if a character was lost on the line) once no byte has come for
+        the time-out. The time-out is :class:`QuietTimer`'s, ``timeout`` or
+        up to 1/256 more (attribute ``timeout``: the cycles it is).
 
     Members
     -------
     rx : ``In(stream.Signature(8))``
-        Received bytes (from :class:`gateware.uart.UARTRx`); taken one per
-        cycle except while ``event`` is full.
+        Received bytes (from :class:`gateware.uart.UARTRx`); each is taken in
+        its second cycle of ``valid`` (its comparisons are registered first),
+        except while ``event`` is full.
     rx_error : ``In(1)``
         A character was lost on the line (the UART's ``error`` pulse). A
         frame being received is abandoned, and its rest is skipped as junk.
@@ -74,13 +76,12 @@ class FrameReceiver(wiring.Component):
         (with ``en``).
 
     Timing: a good frame's event is valid 2 cycles after its last CRC byte is
-    taken; a time-out's event in the cycle after the counter runs out.
+    taken; a time-out's event in the cycle after the timer's ``quiet`` rises.
     """
 
     def __init__(self, timeout):
-        if not isinstance(timeout, int) or timeout < 1:
-            raise ValueError(f"FrameReceiver timeout {timeout!r}: expected clock cycles >= 1")
-        self.timeout = timeout
+        self.asked_timeout = timeout
+        self.timeout = QuietTimer.plan(timeout)[2]
         super().__init__({
             "rx": In(stream.Signature(8)), "rx_error": In(1),
             "event": Out(stream.Signature(EVENT_LAYOUT)),
@@ -98,23 +99,26 @@ class FrameReceiver(wiring.Component):
         ev = self.event
         byte = self.rx.payload
         got = Signal()                   # a byte is taken this cycle
+        # A byte is taken from its second cycle on, when these registers describe it.
+        seen = Signal()
+        is_sync, is_zero, is_one = Signal(), Signal(), Signal()
+        m.d.sync += [seen.eq(self.rx.valid & ~got),
+                     is_sync.eq(byte == SYNC), is_zero.eq(byte == 0), is_one.eq(byte == 1)]
         count = Signal(8)                # payload bytes received
+        left = Signal(8)                 # payload bytes still to come
+        last = Signal()                  # the next payload byte is the last (left == 1)
         m.d.comb += [
-            self.rx.ready.eq(~ev.valid),
+            self.rx.ready.eq(~ev.valid & seen),
             got.eq(self.rx.valid & self.rx.ready),
             crc.data.eq(byte),
             wr.addr.eq(count),
             wr.data.eq(byte),
         ]
-        timer = Signal(range(self.timeout + 1))   # cycles left before the line counts as quiet
-        quiet = Signal()
+        m.submodules.timer = timer = QuietTimer(self.asked_timeout)
+        quiet = timer.quiet
         junk = Signal()                  # bytes outside a frame since the last event
         lost = Signal()                  # ... and a character among them was lost on the line
-        with m.If(got | self.rx_error):
-            m.d.sync += timer.eq(self.timeout)
-        with m.Elif(timer != 0):
-            m.d.sync += timer.eq(timer - 1)
-        m.d.comb += quiet.eq(timer == 0)
+        m.d.comb += timer.restart.eq(got | self.rx_error)
         with m.If(ev.ready):
             m.d.sync += ev.valid.eq(0)
 
@@ -123,7 +127,7 @@ class FrameReceiver(wiring.Component):
 
         with m.FSM():
             with m.State("HUNT"):
-                with m.If(got & (byte == SYNC)):
+                with m.If(got & is_sync):
                     m.d.comb += crc.start.eq(1)
                     m.d.sync += [ev.payload.cmd.eq(0), ev.payload.length.eq(0)]
                     m.next = "CMD"
@@ -145,15 +149,15 @@ class FrameReceiver(wiring.Component):
                             m.d.sync += ev.payload.cmd.eq(byte)
                             m.next = "LEN"
                         elif state == "LEN":
-                            m.d.sync += [ev.payload.length.eq(byte), count.eq(0)]
-                            with m.If(byte == 0):
+                            m.d.sync += [ev.payload.length.eq(byte), count.eq(0), left.eq(byte), last.eq(is_one)]
+                            with m.If(is_zero):
                                 m.next = "CRC_HI"
                             with m.Else():
                                 m.next = "DATA"
                         elif state == "DATA":
                             m.d.comb += wr.en.eq(1)
-                            m.d.sync += count.eq(count + 1)
-                            with m.If(count + 1 == ev.payload.length):
+                            m.d.sync += [count.eq(count + 1), left.eq(left - 1), last.eq(left == 2)]
+                            with m.If(last):
                                 m.next = "CRC_HI"
                         elif state == "CRC_HI":
                             m.next = "CRC_LO"
@@ -168,6 +172,72 @@ class FrameReceiver(wiring.Component):
         return m
 
 
+
+class QuietTimer(wiring.Component):
+    """How long the line has been quiet: ``quiet`` rises ``timeout`` cycles after the last ``restart``.
+
+    Parameters
+    ----------
+    timeout : int
+        Clock cycles (>= 1). The timer counts ticks of ``P = 2**k`` cycles, the
+        smallest power of two that keeps the tick count at most 256, so that
+        no carry chain is longer than max(k, 8) bits; the time-out it makes,
+        attribute ``timeout``, is ``N P + 1`` cycles (``N P`` when ``P`` is 1)
+        with ``N = ceil(timeout / P)``: exactly ``timeout`` up to 256 cycles,
+        at most ``P`` (1/256) more above.
+
+    Members
+    -------
+    restart : ``In(1)``
+        Start again from 0 (a byte was received).
+    quiet : ``Out(1)``
+        A register: 1 from ``timeout`` cycles after the cycle after the last ``restart`` (and from reset).
+
+    Timing: ``restart`` in cycle 0 makes ``quiet`` 0 from cycle 1 to cycle
+    ``timeout`` and 1 from cycle ``timeout + 1`` (until the next ``restart``).
+    The prescaler's carry is registered (``tick``), and so is ``quiet``
+    (set at the N-th tick): both counters count up from a synchronous reset
+    to 0, so no path has more than one short carry chain or an 8-input AND.
+    """
+
+    #: Largest tick count: the tick counter is 8 bits.
+    MAX_TICKS = 256
+
+    @classmethod
+    def plan(cls, timeout):
+        """``(k, N, cycles)``: prescaler bits, ticks, and the time-out they make, for ``timeout`` cycles."""
+        if not isinstance(timeout, int) or timeout < 1:
+            raise ValueError(f"frame timeout {timeout!r}: expected clock cycles >= 1")
+        k = 0
+        while -(-timeout // (1 << k)) > cls.MAX_TICKS:
+            k += 1
+        n = -(-timeout // (1 << k))
+        return k, n, (n << k) + (1 if k else 0)
+
+    def __init__(self, timeout):
+        self.k, self.n, self.timeout = self.plan(timeout)
+        super().__init__({"restart": In(1), "quiet": Out(1, init=1)})
+
+    def elaborate(self, platform):
+        m = Module()
+        count = Signal(range(self.n))               # ticks since the restart (while not quiet)
+        quiet = Signal(init=1)
+        m.d.comb += self.quiet.eq(quiet)
+        if self.k:
+            pre = Signal(self.k)
+            tick = Signal()                          # pre wrapped round at the last edge
+            with m.If(self.restart):
+                m.d.sync += [pre.eq(0), tick.eq(0)]
+            with m.Else():
+                m.d.sync += Cat(pre, tick).eq(pre + 1)
+        else:
+            tick = 1
+        with m.If(self.restart):
+            m.d.sync += [count.eq(0), quiet.eq(0)]
+        with m.Elif(tick & ~quiet):
+            m.d.sync += [count.eq(count + 1), quiet.eq(count == self.n - 1)]
+        return m
+
 class FrameSender(wiring.Component):
     """Sends one frame: ``SYNC TYPE LEN PAYLOAD CRC_HI CRC_LO``.
 
@@ -176,24 +246,36 @@ class FrameSender(wiring.Component):
     frame : ``In(stream.Signature(FRAME_LAYOUT))``
         The frame to send: ``type`` and ``length``. Its source must hold
         ``valid``, the payload and the bytes it shows on ``byte`` until the
-        transfer, which happens in the cycle the last CRC byte is taken by
-        ``tx``: ``ready`` marks the end of the frame, not its start.
+        transfer, which happens in the cycle after the last CRC byte is taken
+        by ``tx``: ``ready`` (a state of the sender, no logic) marks the end of
+        the frame, not its start.
     index : ``Out(8)``
-        The payload byte wanted now (0 .. length - 1).
+        The payload byte wanted (0 .. length - 1), a register.
     byte : ``In(8)``
-        Payload byte ``index``, from the source, combinationally.
+        Payload byte ``index``, from the source; it is read 2 cycles after
+        ``index`` changes (so it may be a register of ``index``, or a shift
+        register shifted on ``advance``).
+    advance : ``Out(1)``
+        A pulse (a state, no logic) in the cycle after a payload byte other
+        than the last was taken, ``index`` having moved on: a source that shifts
+        its bytes out shifts then.
     tx : ``Out(stream.Signature(8))``
-        The frame's bytes, to :class:`gateware.uart.UARTTx`.
+        The frame's bytes, to :class:`gateware.uart.UARTTx`; ``payload`` is a register.
 
-    Timing: the SYNC byte is offered in the cycle after ``frame.valid`` is
-    seen; then one byte per ``tx`` transfer, so a frame of ``length`` payload
-    bytes is ``length + 5`` characters with no gap between them.
+    Timing: each byte is chosen into the output register in one cycle (from
+    ``type``, ``length``, ``byte`` or the CRC register) and offered on ``tx``
+    from the next; 3 cycles after the previous byte was taken (the payload
+    bytes: ``index`` moves on when a byte is taken, ``byte`` is read 2 cycles
+    later). With :class:`gateware.uart.UARTTx`, which takes a byte while the
+    previous one is on the line, a frame of ``length`` payload bytes is
+    ``length + 5`` characters with no gap between them. The CRC register takes
+    each byte from the output register as it is sent.
     """
 
     def __init__(self):
         super().__init__({
             "frame": In(stream.Signature(FRAME_LAYOUT)),
-            "index": Out(8), "byte": In(8),
+            "index": Out(8), "byte": In(8), "advance": Out(1),
             "tx": Out(stream.Signature(8)),
         })
 
@@ -204,41 +286,64 @@ class FrameSender(wiring.Component):
         length = self.frame.payload.length
         index = self.index
         sent = Signal()
+        last = Signal()                   # the byte in the output register is the last payload byte
         m.d.comb += [sent.eq(tx.valid & tx.ready), crc.data.eq(tx.payload)]
+
+        def choose(state, value, then):
+            with m.State(state):
+                m.d.sync += tx.payload.eq(value)
+                m.next = then
+
+        def offer(state, then, checked=True):
+            with m.State(state):
+                m.d.comb += [tx.valid.eq(1), crc.valid.eq(sent & checked)]
+                with m.If(sent):
+                    then()
+
+        def goto(name):
+            return lambda: setattr(m, "next", name)
+
         with m.FSM():
             with m.State("IDLE"):
                 with m.If(self.frame.valid):
-                    m.d.sync += index.eq(0)
+                    m.d.sync += [index.eq(0), tx.payload.eq(SYNC)]
                     m.d.comb += crc.start.eq(1)
                     m.next = "SYNC"
-            with m.State("SYNC"):
-                m.d.comb += [tx.valid.eq(1), tx.payload.eq(SYNC)]
-                with m.If(sent):
-                    m.next = "TYPE"
-            with m.State("TYPE"):
-                m.d.comb += [tx.valid.eq(1), tx.payload.eq(self.frame.payload.type), crc.valid.eq(sent)]
-                with m.If(sent):
-                    m.next = "LEN"
-            with m.State("LEN"):
-                m.d.comb += [tx.valid.eq(1), tx.payload.eq(length), crc.valid.eq(sent)]
-                with m.If(sent):
-                    with m.If(length == 0):
-                        m.next = "CRC_HI"
-                    with m.Else():
-                        m.next = "DATA"
-            with m.State("DATA"):
-                m.d.comb += [tx.valid.eq(1), tx.payload.eq(self.byte), crc.valid.eq(sent)]
-                with m.If(sent):
-                    m.d.sync += index.eq(index + 1)
-                    with m.If(index + 1 == length):
-                        m.next = "CRC_HI"
-            with m.State("CRC_HI"):
-                m.d.comb += [tx.valid.eq(1), tx.payload.eq(crc.crc[8:])]
-                with m.If(sent):
-                    m.next = "CRC_LO"
-            with m.State("CRC_LO"):
-                m.d.comb += [tx.valid.eq(1), tx.payload.eq(crc.crc[:8])]
-                with m.If(sent):
-                    m.d.comb += self.frame.ready.eq(1)
-                    m.next = "IDLE"
+            offer("SYNC", goto("C_TYPE"), checked=False)
+            choose("C_TYPE", self.frame.payload.type, "TYPE")
+            offer("TYPE", goto("C_LEN"))
+            choose("C_LEN", length, "LEN")
+
+            def after_len():
+                with m.If(length == 0):
+                    m.next = "C_CRC_HI"
+                with m.Else():
+                    m.next = "C_DATA"
+            offer("LEN", after_len)
+            with m.State("C_DATA"):           # byte is byte[index] from this cycle on
+                m.d.sync += [tx.payload.eq(self.byte), last.eq(index + 1 == length)]
+                m.next = "DATA"
+
+            def after_data():
+                m.d.sync += index.eq(index + 1)
+                with m.If(last):
+                    m.next = "C_CRC_HI"
+                with m.Else():
+                    m.next = "WAIT"
+            offer("DATA", after_data)
+            with m.State("WAIT"):             # index has moved on; byte follows it next cycle
+                m.d.comb += self.advance.eq(1)
+                m.next = "C_DATA"
+            with m.State("C_CRC_HI"):         # the CRC register has taken the last byte
+                m.d.sync += tx.payload.eq(crc.crc[8:])
+                m.next = "CRC_HI"
+            offer("CRC_HI", goto("C_CRC_LO"), checked=False)
+            with m.State("C_CRC_LO"):
+                m.d.sync += tx.payload.eq(crc.crc[:8])
+                m.next = "CRC_LO"
+
+            offer("CRC_LO", goto("DONE"), checked=False)
+            with m.State("DONE"):
+                m.d.comb += self.frame.ready.eq(1)
+                m.next = "IDLE"
         return m

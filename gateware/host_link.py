@@ -86,7 +86,8 @@ class HostLink(wiring.Component):
     divisor : int
         The UART's clock cycles per bit, reported by INFO.
     timeout : int
-        The frame time-out in clock cycles (:class:`~gateware.frames.FrameReceiver`).
+        The frame time-out in clock cycles (:class:`~gateware.frames.FrameReceiver`;
+        attribute ``timeout`` is the one it makes, which INFO reports).
 
     Members
     -------
@@ -118,8 +119,9 @@ class HostLink(wiring.Component):
         if getattr(accel, "has_trace", False):
             raise ValueError("HostLink: build the accelerator with trace=False")
         self.accel = accel
-        self.clk_hz, self.divisor, self.timeout = int(clk_hz), int(divisor), int(timeout)
-        self.info = info_payload(accel, clk_hz, divisor, timeout)
+        self.receiver = FrameReceiver(int(timeout))
+        self.clk_hz, self.divisor, self.timeout = int(clk_hz), int(divisor), self.receiver.timeout
+        self.info = info_payload(accel, clk_hz, divisor, self.timeout)
         self.record_bytes = record_bytes(accel)
         super().__init__({
             "rx": In(stream.Signature(8)), "rx_error": In(1),
@@ -131,7 +133,7 @@ class HostLink(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         acc, accel = self.acc, self.accel
-        m.submodules.receiver = rcv = FrameReceiver(self.timeout)
+        m.submodules.receiver = rcv = self.receiver
         m.submodules.sender = snd = FrameSender()
         wiring.connect(m, wiring.flipped(self.rx), rcv.rx)
         m.d.comb += rcv.rx_error.eq(self.rx_error)
@@ -149,30 +151,42 @@ class HostLink(wiring.Component):
         credits = Signal(16)
         records = Signal(32)
         cycles = Signal(32)
-        cycles_snap = Signal(32)
         with m.If(acc.start):
             m.d.sync += cycles.eq(1)
         with m.Elif(acc.busy):
             m.d.sync += cycles.eq(cycles + 1)
 
         # --- the reply being built and the sender's arbitration -----------------------------
+        # A reply's payload is loaded whole into a shift register (INFO's bytes, a STATUS
+        # snapshot, an error's two bytes) and goes out from its low byte, shifted on each
+        # byte the sender takes: no multiplexer between a register and the UART.
         reply_pending = Signal()
-        reply_kind = Signal(_Reply)
         reply_type = Signal(8)
         reply_len = Signal(8)
-        err_code = Signal(8)
-        err_cmd = Signal(8)
+        reply_sh = Signal(8 * max(len(self.info), STATUS_BYTES, 2))
+        status = Cat(acc.busy, acc.done, acc.wr_ignored, configured, Const(0, 4), credits, records, cycles)
+        info_bits = int.from_bytes(self.info, "little")
 
-        def reply(kind, rtype, rlen, code=0):
-            m.d.sync += [reply_pending.eq(1), reply_kind.eq(kind), reply_type.eq(rtype), reply_len.eq(rlen)]
-            if kind == _Reply.ERROR:
-                m.d.sync += [err_code.eq(code), err_cmd.eq(cmd)]
+        # The record register: the accelerator's record is taken into it when it is empty and the
+        # host has granted a credit (both registers, so results.ready is a register's AND); the
+        # credit is spent then, and the register is emptied when the record's frame is sent.
+        rec = Signal(8 * self.record_bytes)
+        rec_full = Signal()
+        has_credit = Signal()      # credits != 0, a cycle late: safe, since a record taken fills rec
+        record_taken = Signal()
+        m.d.comb += [acc.results.ready.eq(~rec_full & has_credit),
+                     record_taken.eq(acc.results.valid & acc.results.ready)]
+        adding = Signal()          # credits are being added to in this cycle: no record is taken
+        with m.If(~adding):
+            m.d.sync += has_credit.eq(credits != 0)
+        with m.If(record_taken):
+            m.d.sync += [rec.eq(acc.results.payload.as_value()), rec_full.eq(1)]
 
         owner = Signal(2)          # 0 none, 1 a reply, 2 a record
         with m.If(owner == 0):
             with m.If(reply_pending):
                 m.d.sync += owner.eq(1)
-            with m.Elif(acc.results.valid & (credits != 0)):
+            with m.Elif(rec_full):
                 m.d.sync += owner.eq(2)
         m.d.comb += snd.frame.valid.eq(owner != 0)
         with m.If(owner == 1):
@@ -181,187 +195,209 @@ class HostLink(wiring.Component):
             m.d.comb += [snd.frame.payload.type.eq(Reply.RECORD),
                          snd.frame.payload.length.eq(self.record_bytes)]
         record_sent = Signal()
-        m.d.comb += [record_sent.eq((owner == 2) & snd.frame.ready), acc.results.ready.eq(record_sent)]
+        m.d.comb += record_sent.eq((owner == 2) & snd.frame.ready)
         with m.If(snd.frame.ready):
             m.d.sync += owner.eq(0)
             with m.If(owner == 1):
                 m.d.sync += reply_pending.eq(0)
         with m.If(record_sent):
-            m.d.sync += records.eq(records + 1)
+            m.d.sync += [records.eq(records + 1), rec_full.eq(0)]
 
-        # payload bytes for the sender
-        rec_bits = Cat(acc.results.payload.as_value(), Const(0, 8 * self.record_bytes))
-        status = Cat(acc.busy, acc.done, acc.wr_ignored, configured, Const(0, 4), credits, records, cycles_snap)
-        with m.If(owner == 2):
-            with m.Switch(snd.index):
-                for i in range(self.record_bytes):
-                    with m.Case(i):
-                        m.d.comb += snd.byte.eq(rec_bits[8 * i:8 * i + 8])
-        with m.Else():
-            with m.Switch(reply_kind):
-                with m.Case(_Reply.INFO):
-                    with m.Switch(snd.index):
-                        for i, b in enumerate(self.info):
-                            with m.Case(i):
-                                m.d.comb += snd.byte.eq(b)
-                with m.Case(_Reply.STATUS):
-                    with m.Switch(snd.index):
-                        for i in range(STATUS_BYTES):
-                            with m.Case(i):
-                                m.d.comb += snd.byte.eq(status[8 * i:8 * i + 8])
-                with m.Case(_Reply.ERROR):
-                    m.d.comb += snd.byte.eq(Mux(snd.index == 0, err_code, err_cmd))
+        # the payload byte for the sender: the low byte of the reply's or the record's register
+        m.d.comb += snd.byte.eq(Mux(owner == 2, rec[:8], reply_sh[:8]))
+        with m.If(snd.advance & (owner == 2)):
+            m.d.sync += rec.eq(rec >> 8)
+        with m.If(snd.advance & (owner == 1)):
+            m.d.sync += reply_sh.eq(reply_sh >> 8)
 
         # --- credits: granted by START and CREDIT, one spent per record ------------------------
+        # START and CREDIT act through registers (start pulse, set, add) one cycle after the
+        # decision; CREDIT first clears has_credit, so that no record is taken while adding.
+        start = Signal()
         credit_set = Signal()
-        credit_add = Signal()
         arg = Signal(16)           # payload bytes 0 and 1, little-endian
+        m.d.sync += [start.eq(0), credit_set.eq(0), adding.eq(0)]
+        m.d.comb += acc.start.eq(start)
         with m.If(credit_set):
             m.d.sync += credits.eq(arg)
-        with m.Elif(credit_add):
-            m.d.sync += credits.eq(credits + arg - record_sent)
-        with m.Elif(record_sent):
+        with m.Elif(adding):
+            m.d.sync += credits.eq(credits + arg)
+        with m.Elif(record_taken):
             m.d.sync += credits.eq(credits - 1)
 
         # --- the executor: two passes over the payload (check, then commit) -----------------
+        running = Signal()         # busy, or a record still to send: a register, a cycle late
+        m.d.sync += running.eq(acc.busy | start | rec_full)
         mm = accel.memmap
         ptr = Signal(8)
         commit = Signal()
         bad = Signal()             # a field out of range (VALUE)
+        short = Signal()           # a write with a part of a word at its end (LENGTH)
+        cfg_wrong = Signal()       # the staged configuration is out of range (VALUE)
+        overflow = Signal()        # the credits granted would pass 65535 (VALUE)
         wb_env, wb_pol = word_bytes(2), word_bytes(accel.word_bits)
         word = Signal(8 * max(wb_env, wb_pol))
         sub = Signal(range(max(wb_env, wb_pol) + 1))
         waddr = Signal(16)
-        nonzero = {name: Signal(name=f"nz_{name}") for name in ("episodes", "max_steps", "seed")}
         m.d.comb += [rcv.buf.addr.eq(ptr), rcv.buf.en.eq(1)]
-        is_write = (cmd == Command.WRITE_ENV) | (cmd == Command.WRITE_POLICY)
+
+        # The command decoded into registers, from the event (held until taken): valid from the
+        # cycle after IDLE sees the event on.
+        is_ = {c: Signal(name=f"is_{c.name.lower()}") for c in Command}
+        m.d.sync += [is_[c].eq(cmd == c) for c in Command]
+        len_is = {n: Signal(name=f"len_is_{n}") for n in (0, 2, CONFIG_BYTES)}
+        len_ge2 = Signal()
+        m.d.sync += [sig.eq(length == n) for n, sig in len_is.items()] + [len_ge2.eq(length >= 2)]
+        known = Signal()           # these four registered in DECODE, from the decoded command
+        ok_len = Signal()
+        busy_now = Signal()
+        unconfigured = Signal()
+        known_c = Cat(*is_.values()).any()
+        ok_len_c = Cat(
+            (is_[Command.INFO] | is_[Command.STATUS]) & len_is[0],
+            (is_[Command.WRITE_ENV] | is_[Command.WRITE_POLICY]) & len_ge2,
+            is_[Command.CONFIG] & len_is[CONFIG_BYTES],
+            (is_[Command.START] | is_[Command.CREDIT]) & len_is[2],
+        ).any()
+        is_write = is_[Command.WRITE_ENV] | is_[Command.WRITE_POLICY]
+        needs_idle = is_write | is_[Command.CONFIG] | is_[Command.START]
+
+        # the write ports, driven from registers (the word's check and address a cycle earlier)
+        wr_regs = {}
+        for name, port in (("env", acc.env_wr), ("policy", acc.policy_wr)):
+            r = {"addr": Signal.like(port.addr), "data": Signal.like(port.data), "en": Signal()}
+            m.d.comb += [port.addr.eq(r["addr"]), port.data.eq(r["data"]), port.en.eq(r["en"])]
+            m.d.sync += r["en"].eq(0)
+            wr_regs[name] = r
 
         def begin_pass(m, second):
             m.d.sync += [ptr.eq(0), commit.eq(second), bad.eq(0), sub.eq(0)]
-            m.d.sync += [nz.eq(0) for nz in nonzero.values()]
 
         def word_step(m, wbytes, bits, port):
             shifted = Cat(word[8:8 * wbytes], byte)       # the word with this byte shifted in
             with m.If(sub == wbytes - 1):
                 m.d.sync += [sub.eq(0), waddr.eq(waddr + 1)]
-                ok = (waddr < mm.depth) & ((shifted >> bits) == 0 if bits < 8 * wbytes else 1)
+                ok = addr_ok & ((shifted >> bits) == 0 if bits < 8 * wbytes else 1)
                 with m.If(~ok):
                     m.d.sync += bad.eq(1)
-                m.d.comb += [port.addr.eq(waddr), port.data.eq(shifted[:bits]), port.en.eq(commit & ok)]
+                r = wr_regs[port]
+                m.d.sync += [r["addr"].eq(waddr), r["data"].eq(shifted[:bits]), r["en"].eq(commit & ok)]
             with m.Else():
                 m.d.sync += [sub.eq(sub + 1), word[:8 * wbytes].eq(shifted)]
 
-        def config_step(m):
-            offset = 0
-            with m.Switch(ptr):
-                for name, nbytes in CONFIG_FIELDS:
-                    sig = cfg[name]
-                    for k in range(nbytes):
-                        with m.Case(offset + k):
-                            lo = 8 * k
-                            if lo >= len(sig):
-                                with m.If(byte != 0):
-                                    m.d.sync += bad.eq(1)
-                            else:
-                                width = min(8, len(sig) - lo)
-                                with m.If((byte >> width) != 0):
-                                    m.d.sync += bad.eq(1)
-                                with m.If(commit):
-                                    m.d.sync += sig[lo:lo + width].eq(byte[:width])
-                            if name in nonzero:
-                                with m.If(byte != 0):
-                                    m.d.sync += nonzero[name].eq(1)
-                            if name in ("start_a", "start_b"):
-                                limit = accel.rows if name == "start_a" else accel.cols
-                                with m.If(byte >= limit):
-                                    m.d.sync += bad.eq(1)
-                    offset += nbytes
+        # CONFIG: the payload is shifted into a staging register and checked there as a whole
+        # at the end of the pass; the commit copies it into the run configuration.
+        stage = Signal(8 * CONFIG_BYTES)
+        fields, offset = {}, 0
+        for name, nbytes in CONFIG_FIELDS:
+            fields[name] = stage[8 * offset:8 * (offset + nbytes)]
+            offset += nbytes
+
+        def config_bad():
+            """The staged configuration is out of range (VALUE)."""
+            wrong = [(v >> len(cfg[name])) != 0 for name, v in fields.items() if len(cfg[name]) < len(v)]
+            wrong += [fields[name] == 0 for name in ("episodes", "max_steps", "seed")]
+            wrong += [fields["start_a"] >= accel.rows, fields["start_b"] >= accel.cols]
+            return Cat(*wrong).any()
+
+        # Every verdict goes into ``code`` (0: OK) and ``kind`` first; ANSWER builds the reply
+        # from those registers alone.
+        code = Signal(4)
+        kind = Signal(_Reply)
+        at_last = Signal()         # ptr is the payload's last byte
+        in_words = Signal()        # ptr is past a write's address
+        addr_ok = Signal()         # waddr is inside the memory
+
+        def answer(m, c, k=_Reply.EMPTY):
+            m.d.sync += [code.eq(c), kind.eq(k)]
+            m.next = "ANSWER"
 
         with m.FSM():
             with m.State("IDLE"):
+                begin_pass(m, False)
                 with m.If(ev.valid & ~reply_pending):
-                    begin_pass(m, False)
                     with m.If(ev.payload.error != 0):
-                        reply(_Reply.ERROR, Reply.ERROR, 2, ev.payload.error)
-                        m.next = "RELEASE"
+                        answer(m, ev.payload.error)
                     with m.Else():
-                        m.next = "DISPATCH"
+                        m.next = "DECODE"
+            with m.State("DECODE"):
+                m.d.sync += [known.eq(known_c), ok_len.eq(ok_len_c), busy_now.eq(needs_idle & running),
+                             unconfigured.eq(is_[Command.START] & ~configured)]
+                m.next = "DISPATCH"
             with m.State("DISPATCH"):
-                legal = {
-                    Command.INFO: length == 0, Command.STATUS: length == 0,
-                    Command.WRITE_ENV: length >= 2, Command.WRITE_POLICY: length >= 2,
-                    Command.CONFIG: length == CONFIG_BYTES,
-                    Command.START: length == 2, Command.CREDIT: length == 2,
-                }
-                known = Signal()
-                ok_len = Signal()
-                with m.Switch(cmd):
-                    for c, cond in legal.items():
-                        with m.Case(c):
-                            m.d.comb += [known.eq(1), ok_len.eq(cond)]
-                needs_idle = is_write | (cmd == Command.CONFIG) | (cmd == Command.START)
                 with m.If(~known):
-                    reply(_Reply.ERROR, Reply.ERROR, 2, Error.UNKNOWN)
-                    m.next = "RELEASE"
+                    answer(m, Error.UNKNOWN)
                 with m.Elif(~ok_len):
-                    reply(_Reply.ERROR, Reply.ERROR, 2, Error.LENGTH)
-                    m.next = "RELEASE"
-                with m.Elif(needs_idle & acc.busy):
-                    reply(_Reply.ERROR, Reply.ERROR, 2, Error.BUSY)
-                    m.next = "RELEASE"
-                with m.Elif((cmd == Command.START) & ~configured):
-                    reply(_Reply.ERROR, Reply.ERROR, 2, Error.STATE)
-                    m.next = "RELEASE"
-                with m.Elif(cmd == Command.INFO):
-                    reply(_Reply.INFO, Reply.OK | Command.INFO, len(self.info))
-                    m.next = "RELEASE"
-                with m.Elif(cmd == Command.STATUS):
-                    m.d.sync += cycles_snap.eq(cycles)
-                    reply(_Reply.STATUS, Reply.OK | Command.STATUS, STATUS_BYTES)
-                    m.next = "RELEASE"
+                    answer(m, Error.LENGTH)
+                with m.Elif(busy_now):
+                    answer(m, Error.BUSY)
+                with m.Elif(unconfigured):
+                    answer(m, Error.STATE)
+                with m.Elif(is_[Command.INFO]):
+                    answer(m, 0, _Reply.INFO)
+                with m.Elif(is_[Command.STATUS]):
+                    answer(m, 0, _Reply.STATUS)
                 with m.Else():
                     m.next = "READ"
             with m.State("READ"):          # the buffer's read port shows byte ptr in the next cycle
+                m.d.sync += [at_last.eq(ptr + 1 == length), in_words.eq(ptr >= 2), addr_ok.eq(waddr < mm.depth)]
                 m.next = "USE"
             with m.State("USE"):
                 with m.If(ptr == 0):
                     m.d.sync += arg[:8].eq(byte)
                 with m.If(ptr == 1):
                     m.d.sync += [arg[8:].eq(byte), waddr.eq(Cat(arg[:8], byte))]
-                with m.If(cmd == Command.CONFIG):
-                    config_step(m)
-                with m.If((cmd == Command.WRITE_ENV) & (ptr >= 2)):
-                    word_step(m, wb_env, 2, acc.env_wr)
-                with m.If((cmd == Command.WRITE_POLICY) & (ptr >= 2)):
-                    word_step(m, wb_pol, accel.word_bits, acc.policy_wr)
+                with m.If(is_[Command.CONFIG]):
+                    m.d.sync += stage.eq(Cat(stage[8:], byte))
+                with m.If(is_[Command.WRITE_ENV] & in_words):
+                    word_step(m, wb_env, 2, "env")
+                with m.If(is_[Command.WRITE_POLICY] & in_words):
+                    word_step(m, wb_pol, accel.word_bits, "policy")
                 m.d.sync += ptr.eq(ptr + 1)
-                with m.If(ptr + 1 == length):
+                with m.If(at_last):
                     m.next = "END"
                 with m.Else():
                     m.next = "READ"
-            with m.State("END"):
-                nz_ok = nonzero["episodes"] & nonzero["max_steps"] & nonzero["seed"]
-                credit_overflow = (credits + arg)[16]
-                with m.If(is_write & (sub != 0)):
-                    reply(_Reply.ERROR, Reply.ERROR, 2, Error.LENGTH)
-                    m.next = "RELEASE"
-                with m.Elif(bad | ((cmd == Command.CONFIG) & ~nz_ok)
-                            | ((cmd == Command.CREDIT) & credit_overflow)):
-                    reply(_Reply.ERROR, Reply.ERROR, 2, Error.VALUE)
-                    m.next = "RELEASE"
+            with m.State("END"):           # the pass's verdicts, registered
+                m.d.sync += [
+                    short.eq(is_write & (sub != 0)),
+                    cfg_wrong.eq(config_bad()),
+                    overflow.eq((credits + arg)[16]),
+                ]
+                m.next = "DECIDE"
+            with m.State("DECIDE"):
+                with m.If(short):
+                    answer(m, Error.LENGTH)
+                with m.Elif(bad | (is_[Command.CONFIG] & cfg_wrong) | (is_[Command.CREDIT] & overflow)):
+                    answer(m, Error.VALUE)
                 with m.Elif(~commit):
-                    begin_pass(m, True)
-                    m.next = "READ"
+                    m.next = "PASS2"
                 with m.Else():
-                    with m.If(cmd == Command.CONFIG):
+                    with m.If(is_[Command.CONFIG]):
                         m.d.sync += configured.eq(1)
-                    with m.If(cmd == Command.START):
-                        m.d.comb += [acc.start.eq(1), credit_set.eq(1)]
-                        m.d.sync += records.eq(0)
-                    with m.If(cmd == Command.CREDIT):
-                        m.d.comb += credit_add.eq(1)
-                    reply(_Reply.EMPTY, Reply.OK | cmd, 0)
-                    m.next = "RELEASE"
+                        m.d.sync += [sig.eq(fields[name]) for name, sig in cfg.items()]
+                    with m.If(is_[Command.START]):
+                        m.d.sync += [start.eq(1), credit_set.eq(1), records.eq(0)]
+                    with m.If(is_[Command.CREDIT]):
+                        m.d.sync += [adding.eq(1), has_credit.eq(0)]
+                    answer(m, 0)
+            with m.State("PASS2"):
+                begin_pass(m, True)
+                m.next = "READ"
+            with m.State("ANSWER"):        # the reply, from code and kind
+                m.d.sync += reply_pending.eq(1)
+                with m.If(code != 0):
+                    m.d.sync += [reply_type.eq(Reply.ERROR), reply_len.eq(2), reply_sh.eq(Cat(code, Const(0, 4), cmd))]
+                with m.Else():
+                    m.d.sync += reply_type.eq(Reply.OK | cmd)
+                    with m.Switch(kind):
+                        with m.Case(_Reply.INFO):
+                            m.d.sync += [reply_len.eq(len(self.info)), reply_sh.eq(info_bits)]
+                        with m.Case(_Reply.STATUS):
+                            m.d.sync += [reply_len.eq(STATUS_BYTES), reply_sh.eq(status)]
+                        with m.Default():
+                            m.d.sync += reply_len.eq(0)
+                m.next = "RELEASE"
             with m.State("RELEASE"):       # the reply is queued: free the receiver for the next frame
                 m.d.comb += ev.ready.eq(1)
                 m.next = "IDLE"

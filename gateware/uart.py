@@ -44,7 +44,8 @@ class UARTRx(wiring.Component):
     ``divisor // 2`` cycles after the edge (the middle of the start bit; a
     start bit that is 1 again there is taken for a glitch and ignored). The
     stop bit is sampled in its middle; the receiver is ready for the next start
-    bit from that cycle on, so back-to-back characters are received.
+    bit from that cycle on, so back-to-back characters are received. The bit
+    timer counts down to -1, its sign bit marking a sample.
     """
 
     def __init__(self, divisor):
@@ -56,7 +57,7 @@ class UARTRx(wiring.Component):
         m = Module()
         rx = Signal(init=1)
         m.submodules.sync_rx = FFSynchronizer(self.rx, rx, init=1)
-        timer = Signal(range(self.divisor))
+        timer = Signal(range(-1, self.divisor - 1))   # cycles to the next sample - 1: -1 samples
         bit = Signal(range(10))          # 0 start, 1..8 data, 9 stop
         shreg = Signal(8)
         with m.If(self.data.ready):
@@ -65,13 +66,13 @@ class UARTRx(wiring.Component):
         with m.FSM():
             with m.State("IDLE"):
                 with m.If(~rx):
-                    m.d.sync += [timer.eq(self.divisor // 2 - 1), bit.eq(0)]
+                    m.d.sync += [timer.eq(self.divisor // 2 - 2), bit.eq(0)]
                     m.next = "BITS"
             with m.State("BITS"):
-                with m.If(timer != 0):
+                with m.If(~timer[-1]):
                     m.d.sync += timer.eq(timer - 1)
                 with m.Else():
-                    m.d.sync += [timer.eq(self.divisor - 1), bit.eq(bit + 1)]
+                    m.d.sync += [timer.eq(self.divisor - 2), bit.eq(bit + 1)]
                     with m.If(bit == 0):
                         with m.If(rx):           # the start bit did not last: a glitch
                             m.next = "IDLE"
@@ -97,17 +98,20 @@ class UARTTx(wiring.Component):
     Members
     -------
     data : ``In(stream.Signature(8))``
-        The character to send. It is taken (``ready`` 1) in the last cycle of
-        the previous character's stop bit (or at once when idle), so
-        characters offered back to back leave the pin with no gap.
+        The character to send. ``ready`` is a register: it is 1 while the
+        one-byte holding register is empty, so a character is taken while the
+        previous one is still on the line, and characters offered back to back
+        leave the pin with no gap.
     tx : ``Out(1)``
         The serial line, a register (no glitches); 1 when idle.
     busy : ``Out(1)``
-        A character is on the line.
+        A character is on the line or waiting in the holding register.
 
-    Timing: the start bit begins in the cycle after the byte is taken and
-    every bit lasts exactly ``divisor`` cycles: a character is ``10 * divisor``
-    cycles long.
+    Timing: a character taken while the line is idle starts its start bit 2
+    cycles later (one cycle in the holding register); every bit lasts exactly
+    ``divisor`` cycles: a character is ``10 * divisor`` cycles long. The bit
+    timer counts down to -1, its sign bit ending the bit, so no path is longer
+    than one short carry chain.
     """
 
     def __init__(self, divisor):
@@ -117,28 +121,23 @@ class UARTTx(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        timer = Signal(range(self.divisor))
-        bits = Signal(range(11))          # bits still to send, the current one included
+        hold = Signal(8)
+        full = Signal()                   # hold has a character
+        timer = Signal(range(-1, self.divisor - 1), init=-1)   # cycles of this bit left - 1: -1 in its last
         shreg = Signal(10, init=0x3FF)   # bit 0 is on the line
-        m.d.comb += [
-            self.tx.eq(shreg[0]),
-            self.busy.eq(bits != 0),
-            # ready in the last cycle of a stop bit too: the next start bit follows with no gap
-            self.data.ready.eq((bits == 0) | ((bits == 1) & (timer == 0))),
-        ]
-        with m.If(self.data.valid & self.data.ready):
-            m.d.sync += [
-                shreg.eq(Cat(0, self.data.payload, 1)),
-                bits.eq(10),
-                timer.eq(self.divisor - 1),
-            ]
-        with m.Elif(bits != 0):
-            with m.If(timer != 0):
-                m.d.sync += timer.eq(timer - 1)
+        stop = Signal(10)                 # one-hot: bit 0 set while the stop bit is on the line
+        active = Signal()                 # a character is on the line
+        m.d.comb += [self.tx.eq(shreg[0]), self.busy.eq(active | full), self.data.ready.eq(~full)]
+        with m.If(self.data.valid & ~full):
+            m.d.sync += [hold.eq(self.data.payload), full.eq(1)]
+        with m.If(~active | (timer[-1] & stop[0])):      # the line is free from the next cycle
+            with m.If(full):
+                m.d.sync += [shreg.eq(Cat(0, hold, 1)), stop.eq(1 << 9), timer.eq(self.divisor - 2),
+                             active.eq(1), full.eq(0)]
             with m.Else():
-                m.d.sync += [
-                    timer.eq(self.divisor - 1),
-                    shreg.eq(Cat(shreg[1:], 1)),
-                    bits.eq(bits - 1),
-                ]
+                m.d.sync += active.eq(0)
+        with m.Elif(timer[-1]):
+            m.d.sync += [timer.eq(self.divisor - 2), shreg.eq(Cat(shreg[1:], 1)), stop.eq(stop >> 1)]
+        with m.Else():
+            m.d.sync += timer.eq(timer - 1)
         return m

@@ -23,6 +23,7 @@ from amaranth_boards.ulx3s import ULX3S_12F_Platform, ULX3S_25F_Platform, ULX3S_
 from gateware.board import BoardDesign, BoardTop
 
 from ..errors import UserError
+from ..synth.fpga import PRE_SYNTH
 from ..tools import require, run_tool
 from .pll import ecp5_pll, ice40_pll
 from .protocol import LinkFigures
@@ -159,7 +160,7 @@ def _nextpnr_report(out):
 
 
 def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=None, baud=DEFAULT_BAUD,
-                timeout_ms=DEFAULT_TIMEOUT_MS, map_name="", seed=1, timeout=3600):
+                timeout_ms=DEFAULT_TIMEOUT_MS, map_name="", seed=1, timeout=3600, arch="pipelined", agents=1):
     """Build the bitstream of ``image`` (a :class:`qaccel.pack.Image`: the memories' initial
     contents and the sizes) for ``board`` into ``out``; return the :class:`BuildReport`
     (also written to ``out/report.json``). Raises :class:`TimingFailed` when timing is not met."""
@@ -173,7 +174,7 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
     design = BoardDesign(mm.rows, mm.cols, image.n_actions, image.value_bits, episode_bits=episode_bits,
                          step_bits=step_bits, clk_hz=round(clk_hz), divisor=divisor,
                          timeout=max(1, round(timeout_ms * 1e-3 * clk_hz)),
-                         env_init=image.env, policy_init=image.policy)
+                         env_init=image.env, policy_init=image.policy, arch=arch, agents=agents)
     top = BoardTop(design, pll, spec.leds)
     out = Path(out)
     t0 = time.monotonic()
@@ -182,6 +183,7 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
     os.environ["AMARANTH_USE_YOSYS"] = "builtin"      # the debug Verilog, written while preparing
     try:
         plan = platform.build(top, name=NAME, build_dir=str(out), do_build=False,
+                              script_after_read=PRE_SYNTH.get(spec.family, ""),
                               nextpnr_opts=f"--timing-allow-fail --seed {seed} --report nextpnr_report.json")
     finally:
         if old is None:
