@@ -104,6 +104,12 @@ class FrameReceiver(wiring.Component):
         is_sync, is_zero, is_one = Signal(), Signal(), Signal()
         m.d.sync += [seen.eq(self.rx.valid & ~got),
                      is_sync.eq(byte == SYNC), is_zero.eq(byte == 0), is_one.eq(byte == 1)]
+        # The type and length bytes, each written in its state only; the event shows 0 for one
+        # not received (yet) in this frame.
+        cmd_rx, len_rx = Signal(8), Signal(8)
+        have_cmd, have_len = Signal(), Signal()
+        m.d.comb += [ev.payload.cmd.eq(cmd_rx & have_cmd.replicate(8)),
+                     ev.payload.length.eq(len_rx & have_len.replicate(8))]
         count = Signal(8)                # payload bytes received
         left = Signal(8)                 # payload bytes still to come
         last = Signal()                  # the next payload byte is the last (left == 1)
@@ -129,7 +135,7 @@ class FrameReceiver(wiring.Component):
             with m.State("HUNT"):
                 with m.If(got & is_sync):
                     m.d.comb += crc.start.eq(1)
-                    m.d.sync += [ev.payload.cmd.eq(0), ev.payload.length.eq(0)]
+                    m.d.sync += [have_cmd.eq(0), have_len.eq(0)]
                     m.next = "CMD"
                 with m.Elif(got | self.rx_error):
                     m.d.sync += junk.eq(1)
@@ -137,7 +143,7 @@ class FrameReceiver(wiring.Component):
                         m.d.sync += lost.eq(1)
                 with m.Elif(junk & quiet & ~ev.valid):
                     emit(Mux(lost, Error.LINE, Error.JUNK))
-                    m.d.sync += [junk.eq(0), lost.eq(0), ev.payload.cmd.eq(0), ev.payload.length.eq(0)]
+                    m.d.sync += [junk.eq(0), lost.eq(0), have_cmd.eq(0), have_len.eq(0)]
             for state in ("CMD", "LEN", "DATA", "CRC_HI", "CRC_LO"):
                 with m.State(state):
                     with m.If(self.rx_error):    # the rest of this frame is junk now
@@ -146,10 +152,10 @@ class FrameReceiver(wiring.Component):
                     with m.Elif(got):
                         m.d.comb += crc.valid.eq(1)
                         if state == "CMD":
-                            m.d.sync += ev.payload.cmd.eq(byte)
+                            m.d.sync += [cmd_rx.eq(byte), have_cmd.eq(1)]
                             m.next = "LEN"
                         elif state == "LEN":
-                            m.d.sync += [ev.payload.length.eq(byte), count.eq(0), left.eq(byte), last.eq(is_one)]
+                            m.d.sync += [len_rx.eq(byte), have_len.eq(1), count.eq(0), left.eq(byte), last.eq(is_one)]
                             with m.If(is_zero):
                                 m.next = "CRC_HI"
                             with m.Else():

@@ -15,8 +15,9 @@ from amaranth.lib.wiring import In, Out
 
 from .frames import Error, FrameReceiver, FrameSender
 
-#: docs/uart.md version this engine implements (the first byte of the INFO reply).
-PROTOCOL_VERSION = 1
+#: docs/uart.md version this engine implements (the first byte of the INFO reply); 2 added the
+#: agents byte at the end of INFO.
+PROTOCOL_VERSION = 2
 
 
 class Command(enum.IntEnum):
@@ -55,10 +56,11 @@ def word_bytes(bits):
 def info_payload(accel, clk_hz, divisor, timeout):
     """The INFO reply's bytes: version, rows, cols, actions, policy word bits, episode bits,
     step bits, record bytes, then the clock in Hz, the UART divisor and the frame time-out in
-    cycles (each 4 bytes, little-endian)."""
+    cycles (each 4 bytes, little-endian), then the number of agents (1 byte)."""
     head = [PROTOCOL_VERSION, accel.rows, accel.cols, accel.n_actions, accel.word_bits,
             accel.episode_bits, accel.step_bits, record_bytes(accel)]
-    return bytes(head) + b"".join(int(v).to_bytes(4, "little") for v in (clk_hz, divisor, timeout))
+    return (bytes(head) + b"".join(int(v).to_bytes(4, "little") for v in (clk_hz, divisor, timeout))
+            + bytes([getattr(accel, "agents", 1)]))
 
 
 def record_bytes(accel):
@@ -230,6 +232,7 @@ class HostLink(wiring.Component):
         m.d.sync += running.eq(acc.busy | start | rec_full)
         mm = accel.memmap
         ptr = Signal(8)
+        left = Signal(8)           # payload bytes from ptr on
         commit = Signal()
         bad = Signal()             # a field out of range (VALUE)
         short = Signal()           # a write with a part of a word at its end (LENGTH)
@@ -271,7 +274,7 @@ class HostLink(wiring.Component):
             wr_regs[name] = r
 
         def begin_pass(m, second):
-            m.d.sync += [ptr.eq(0), commit.eq(second), bad.eq(0), sub.eq(0)]
+            m.d.sync += [ptr.eq(0), left.eq(length), commit.eq(second), bad.eq(0), sub.eq(0)]
 
         def word_step(m, wbytes, bits, port):
             shifted = Cat(word[8:8 * wbytes], byte)       # the word with this byte shifted in
@@ -300,24 +303,34 @@ class HostLink(wiring.Component):
             wrong += [fields["start_a"] >= accel.rows, fields["start_b"] >= accel.cols]
             return Cat(*wrong).any()
 
-        # Every verdict goes into ``code`` (0: OK) and ``kind`` first; ANSWER builds the reply
-        # from those registers alone.
+        # Every verdict goes into a code register (0: OK) of its stage -- the receiver's event,
+        # ``code_disp`` of DISPATCH, ``code_exec`` of DECIDE; at most one is not 0 -- and ``kind``;
+        # ANSWER builds the reply from those registers alone.
+        code_disp = Signal(4)
+        code_exec = Signal(4)
         code = Signal(4)
+        m.d.comb += code.eq(ev.payload.error | code_disp | code_exec)
         kind = Signal(_Reply)
+        failed, as_info, as_status = Signal(), Signal(), Signal()
+        code_r = Signal(4)
+        status_r = Signal(8 * STATUS_BYTES)
         at_last = Signal()         # ptr is the payload's last byte
         in_words = Signal()        # ptr is past a write's address
         addr_ok = Signal()         # waddr is inside the memory
 
-        def answer(m, c, k=_Reply.EMPTY):
-            m.d.sync += [code.eq(c), kind.eq(k)]
+        def answer(m, c, k=None, reg=code_disp):
+            m.d.sync += reg.eq(c)
+            if k is not None:
+                m.d.sync += kind.eq(k)
             m.next = "ANSWER"
 
         with m.FSM():
             with m.State("IDLE"):
                 begin_pass(m, False)
+                m.d.sync += [code_disp.eq(0), code_exec.eq(0), kind.eq(_Reply.EMPTY)]
                 with m.If(ev.valid & ~reply_pending):
                     with m.If(ev.payload.error != 0):
-                        answer(m, ev.payload.error)
+                        m.next = "ANSWER"
                     with m.Else():
                         m.next = "DECODE"
             with m.State("DECODE"):
@@ -340,7 +353,7 @@ class HostLink(wiring.Component):
                 with m.Else():
                     m.next = "READ"
             with m.State("READ"):          # the buffer's read port shows byte ptr in the next cycle
-                m.d.sync += [at_last.eq(ptr + 1 == length), in_words.eq(ptr >= 2), addr_ok.eq(waddr < mm.depth)]
+                m.d.sync += [at_last.eq(left == 1), in_words.eq(ptr >= 2), addr_ok.eq(waddr < mm.depth)]
                 m.next = "USE"
             with m.State("USE"):
                 with m.If(ptr == 0):
@@ -353,7 +366,7 @@ class HostLink(wiring.Component):
                     word_step(m, wb_env, 2, "env")
                 with m.If(is_[Command.WRITE_POLICY] & in_words):
                     word_step(m, wb_pol, accel.word_bits, "policy")
-                m.d.sync += ptr.eq(ptr + 1)
+                m.d.sync += [ptr.eq(ptr + 1), left.eq(left - 1)]
                 with m.If(at_last):
                     m.next = "END"
                 with m.Else():
@@ -364,12 +377,15 @@ class HostLink(wiring.Component):
                     cfg_wrong.eq(config_bad()),
                     overflow.eq((credits + arg)[16]),
                 ]
+                m.next = "VERDICT"
+            with m.State("VERDICT"):
+                m.d.sync += bad.eq(bad | (is_[Command.CONFIG] & cfg_wrong) | (is_[Command.CREDIT] & overflow))
                 m.next = "DECIDE"
             with m.State("DECIDE"):
                 with m.If(short):
-                    answer(m, Error.LENGTH)
-                with m.Elif(bad | (is_[Command.CONFIG] & cfg_wrong) | (is_[Command.CREDIT] & overflow)):
-                    answer(m, Error.VALUE)
+                    answer(m, Error.LENGTH, reg=code_exec)
+                with m.Elif(bad):
+                    answer(m, Error.VALUE, reg=code_exec)
                 with m.Elif(~commit):
                     m.next = "PASS2"
                 with m.Else():
@@ -380,23 +396,26 @@ class HostLink(wiring.Component):
                         m.d.sync += [start.eq(1), credit_set.eq(1), records.eq(0)]
                     with m.If(is_[Command.CREDIT]):
                         m.d.sync += [adding.eq(1), has_credit.eq(0)]
-                    answer(m, 0)
+                    m.next = "ANSWER"
             with m.State("PASS2"):
                 begin_pass(m, True)
                 m.next = "READ"
-            with m.State("ANSWER"):        # the reply, from code and kind
+            with m.State("ANSWER"):        # the verdict and the STATUS snapshot, registered
+                m.d.sync += [failed.eq(code != 0), code_r.eq(code), status_r.eq(status),
+                             as_info.eq(kind == _Reply.INFO), as_status.eq(kind == _Reply.STATUS)]
+                m.next = "REPLY"
+            with m.State("REPLY"):         # the reply, from those registers
                 m.d.sync += reply_pending.eq(1)
-                with m.If(code != 0):
-                    m.d.sync += [reply_type.eq(Reply.ERROR), reply_len.eq(2), reply_sh.eq(Cat(code, Const(0, 4), cmd))]
+                with m.If(failed):
+                    m.d.sync += [reply_type.eq(Reply.ERROR), reply_len.eq(2), reply_sh.eq(Cat(code_r, Const(0, 4), cmd))]
                 with m.Else():
                     m.d.sync += reply_type.eq(Reply.OK | cmd)
-                    with m.Switch(kind):
-                        with m.Case(_Reply.INFO):
-                            m.d.sync += [reply_len.eq(len(self.info)), reply_sh.eq(info_bits)]
-                        with m.Case(_Reply.STATUS):
-                            m.d.sync += [reply_len.eq(STATUS_BYTES), reply_sh.eq(status)]
-                        with m.Default():
-                            m.d.sync += reply_len.eq(0)
+                    with m.If(as_info):
+                        m.d.sync += [reply_len.eq(len(self.info)), reply_sh.eq(info_bits)]
+                    with m.Elif(as_status):
+                        m.d.sync += [reply_len.eq(STATUS_BYTES), reply_sh.eq(status_r)]
+                    with m.Else():
+                        m.d.sync += reply_len.eq(0)
                 m.next = "RELEASE"
             with m.State("RELEASE"):       # the reply is queued: free the receiver for the next frame
                 m.d.comb += ev.ready.eq(1)

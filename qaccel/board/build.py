@@ -32,6 +32,10 @@ from .protocol import LinkFigures
 NAME = "qaccel_board"
 DEFAULT_BAUD = 115200
 DEFAULT_TIMEOUT_MS = 20.0
+#: Yosys recodes the Amaranth FSMs' state registers one-hot (fsm_detect passes over a register with an
+#: initial value; the sync domain's reset sets the state all the same): no state decoding on the
+#: host link's paths.
+FSM_ONE_HOT = 'setattr -unset init w:*fsm_state\nsetattr -set fsm_encoding "one-hot" w:*fsm_state\n'
 #: Largest baud-rate error (clock / divisor against the asked rate) the build accepts.
 MAX_BAUD_ERROR = 0.02
 
@@ -183,7 +187,7 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
     os.environ["AMARANTH_USE_YOSYS"] = "builtin"      # the debug Verilog, written while preparing
     try:
         plan = platform.build(top, name=NAME, build_dir=str(out), do_build=False,
-                              script_after_read=PRE_SYNTH.get(spec.family, ""),
+                              script_after_read=PRE_SYNTH.get(spec.family, "") + FSM_ONE_HOT,
                               nextpnr_opts=f"--timing-allow-fail --seed {seed} --report nextpnr_report.json")
     finally:
         if old is None:

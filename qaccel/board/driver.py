@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import serial
 
 from ..errors import UserError
-from ..record import decode
+from ..record import by_agent, decode
 from .protocol import (Command, Error, FrameParser, Info, Reply, Status, config_payload, encode,
                        write_payloads)
 
@@ -201,19 +201,23 @@ class Board:
 
     def run(self, image, start, run, window=WINDOW, load=True):
         """Load ``image`` (unless ``load`` is False), run ``run`` from ``start`` and collect every
-        record: a :class:`BoardRun`. At most ``window`` credits are outstanding."""
+        record: a :class:`BoardRun`, the records of a two-agent bitstream agent 0's first
+        (:func:`qaccel.record.by_agent`, as the model gives them). At most ``window`` credits
+        are outstanding."""
         if not 2 <= window <= 0xFFFF:
             raise ValueError(f"window {window}: expected 2..65535")
         self.check_fits(image, run, start)
         if load:
             self.load(image)
         self.configure(run, start)
-        granted = min(run.episodes, window)
+        info = self._info
+        total = run.episodes * info.agents            # every agent runs the episodes (docs/spec.md 4.3)
+        granted = min(total, window)
         self.start(granted)
-        while len(self._records) < run.episodes:
+        while len(self._records) < total:
             outstanding = granted - len(self._records)
-            if granted < run.episodes and outstanding <= window // 2:
-                n = min(window - outstanding, run.episodes - granted)
+            if granted < total and outstanding <= window // 2:
+                n = min(window - outstanding, total - granted)
                 self.credit(n)           # records that come meanwhile are kept
                 granted += n
                 continue
@@ -223,12 +227,11 @@ class Board:
                 else:
                     raise LinkError(f"{self.name}: unexpected frame type 0x{f.type:02x} during the run")
         status = self.status()
-        info = self._info
-        records = [decode(int.from_bytes(p, "little"), info.episode_bits, info.step_bits)
-                   for p in self._records[:run.episodes]]
-        if len(self._records) != run.episodes or status.records != run.episodes or not status.done:
-            raise LinkError(f"{self.name}: {len(self._records)} records for {run.episodes} episodes; the board "
-                            f"says {status.records} sent, done = {status.done}")
+        records = by_agent([decode(int.from_bytes(p, "little"), info.episode_bits, info.step_bits, info.agent_bits)
+                            for p in self._records[:total]])
+        if len(self._records) != total or status.records != total or not status.done:
+            raise LinkError(f"{self.name}: {len(self._records)} records for {run.episodes} episodes x "
+                            f"{info.agents} agents; the board says {status.records} sent, done = {status.done}")
         return BoardRun(records, status.cycles, status)
 
 

@@ -98,13 +98,20 @@ class Info:
     clk_hz: int
     divisor: int
     timeout_cycles: int
+    agents: int = 1
 
     @classmethod
     def parse(cls, payload):
-        if len(payload) != 20:
-            raise ValueError(f"INFO reply of {len(payload)} bytes, expected 20")
+        if len(payload) != 21 or payload[0] != PROTOCOL_VERSION:
+            raise ValueError(f"INFO reply of {len(payload)} bytes, version {payload[:1].hex() or '-'}: expected "
+                             f"21 bytes of version {PROTOCOL_VERSION} (rebuild the bitstream)")
         words = [int.from_bytes(payload[i:i + 4], "little") for i in (8, 12, 16)]
-        return cls(*payload[:8], *words)
+        return cls(*payload[:8], *words, payload[20])
+
+    @property
+    def agent_bits(self):
+        """Bits of the record's ``agent`` field (docs/spec.md section 4.3)."""
+        return 1 if self.agents == 2 else 0
 
     @property
     def baud(self):

@@ -1,6 +1,7 @@
 """``qaccel board``: build a bitstream for a real board (``build``) and run a policy on it over
 the UART (``run``); docs/board.md and docs/uart.md."""
 
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -18,7 +19,7 @@ from ..metrics import write_metrics
 from ..pack import pack, saturation_warning
 from ..record import as_dicts
 from ..report_table import format_records
-from ..runconfig import DEFAULT_COUNTER_BITS, RunConfig
+from ..runconfig import ARCHS, DEFAULT_COUNTER_BITS, RunConfig
 from ..simulate import first_difference, run_model
 from ..word import DEFAULT_VALUE_BITS
 from .common import add_map, add_qtable, add_run, float_arg, get_map, get_qtable, get_run, int_arg
@@ -50,6 +51,7 @@ def add_arguments(p):
                    help=f"episode counter width (default {DEFAULT_COUNTER_BITS})")
     b.add_argument("--step-bits", type=int_arg, default=DEFAULT_COUNTER_BITS,
                    help=f"step counter width (default {DEFAULT_COUNTER_BITS})")
+    add_board_top(b)
     b.add_argument("--seed", type=int_arg, default=1, help="nextpnr placement seed (default 1)")
     b.add_argument("-o", "--out", metavar="DIR", help="output directory (default build/NAME/board_BOARD)")
     b.set_defaults(_board=run_build)
@@ -66,6 +68,7 @@ def add_arguments(p):
     r.add_argument("--baud", type=float_arg, default=DEFAULT_BAUD, help=f"UART rate (default {DEFAULT_BAUD})")
     r.add_argument("--value-bits", type=int_arg, default=None,
                    help="value width V of the policy words (default: the bitstream's, from INFO)")
+    add_board_top(r, " (with --port sim: the design simulated; a real board runs its bitstream's, INFO says how many agents)")
     r.add_argument("--window", type=int_arg, default=WINDOW, help=f"records in flight at most (default {WINDOW})")
     r.add_argument("--timeout", type=float_arg, default=1.0, help="seconds to wait for a reply (default 1)")
     r.add_argument("--no-load", action="store_true", help="use the memories as they are on the board")
@@ -73,6 +76,20 @@ def add_arguments(p):
     r.add_argument("--no-check", action="store_true", help="do not compare with the reference model")
     r.add_argument("--rows", type=int_arg, default=20, help="table rows to print without --json (default: 20)")
     r.set_defaults(_board=run_run)
+
+
+def add_board_top(p, note=""):
+    """``--arch`` and ``--agents`` of the board design: the pipelined top by default (docs/board.md)."""
+    p.add_argument("--arch", choices=ARCHS, default="pipelined",
+                   help="inference top: pipelined (block-RAM reads, docs/spec.md 4.2; the default) or thesis" + note)
+    p.add_argument("--agents", type=int_arg, default=1,
+                   help="agents: 1, or 2 interleaved with --arch pipelined (docs/spec.md 4.3); default 1")
+
+
+def board_top(args):
+    """The checked ``(arch, agents)`` of ``args`` (exit 2 naming the flag)."""
+    RunConfig.make(1, 1, arch=args.arch, agents=args.agents)
+    return args.arch, args.agents
 
 
 def run(args):
@@ -96,6 +113,7 @@ def run_build(args):
     else:
         q = np.zeros((grid.n_states, args.actions or 4))
     RunConfig.make(1, 1, episode_bits=args.episode_bits, step_bits=args.step_bits)   # checks the widths
+    arch, agents = board_top(args)
     image = pack(grid, q, args.value_bits)
     if saturation_warning(image):
         print(saturation_warning(image), file=sys.stderr)
@@ -105,7 +123,7 @@ def run_build(args):
     try:
         rep = build_board(args.board, image, out, episode_bits=args.episode_bits, step_bits=args.step_bits,
                           clock_mhz=args.clock_mhz, baud=args.baud, timeout_ms=args.frame_timeout_ms,
-                          map_name=grid.name, seed=args.seed)
+                          map_name=grid.name, seed=args.seed, arch=arch, agents=agents)
     except UserError as err:
         if (out / "report.json").is_file():
             _write_metrics(out, json.loads((out / "report.json").read_text()))
@@ -146,7 +164,8 @@ def _open(args, image, cfg):
         design = BoardDesign(mm.rows, mm.cols, image.n_actions, image.value_bits,
                              episode_bits=max(DEFAULT_COUNTER_BITS, cfg.episode_bits),
                              step_bits=max(DEFAULT_COUNTER_BITS, cfg.step_bits),
-                             clk_hz=SIM_CLOCK_HZ, divisor=SIM_DIVISOR, timeout=SIM_TIMEOUT_CYCLES)
+                             clk_hz=SIM_CLOCK_HZ, divisor=SIM_DIVISOR, timeout=SIM_TIMEOUT_CYCLES,
+                             arch=args.arch, agents=args.agents)
         return Board(SimSerial(design), timeout=0.05, name="--port sim")
     if not args.baud > 0:
         raise UserError(f"--baud {args.baud}: expected a positive rate")
@@ -157,6 +176,7 @@ def run_run(args):
     grid = get_map(args)
     q = get_qtable(args, grid)
     cfg = get_run(args)
+    board_top(args)
     if args.rows < 0:
         raise UserError(f"--rows {args.rows}: expected 0 or more")
     if not 2 <= args.window <= 0xFFFF:
@@ -172,6 +192,8 @@ def run_run(args):
         if saturation_warning(image):
             print(saturation_warning(image), file=sys.stderr)
         result = board.run(image, grid.start, cfg, window=args.window, load=not args.no_load)
+        if info.agents != cfg.agents:          # the bitstream's agents, for the model
+            cfg = dataclasses.replace(cfg, arch="pipelined", agents=info.agents)
     status = 0
     if not args.no_check:
         diff = first_difference(result.records, run_model(grid, q, cfg))
@@ -179,7 +201,8 @@ def run_run(args):
             print(f"qaccel board run: MISMATCH with the reference model: {diff}", file=sys.stderr)
             status = 1
     if args.json:
-        print(json.dumps({"episodes": as_dicts(result.records), "cycles": result.cycles, "backend": "board"}))
+        print(json.dumps({"episodes": as_dicts(result.records, agent=cfg.agents == 2), "cycles": result.cycles,
+                          "backend": "board"}))
     else:
         print(format_records(result.records, args.rows))
         print(f"{result.cycles} clock cycles on the board for {sum(r.steps for r in result.records)} steps "

@@ -4,6 +4,7 @@ Amaranth simulator, bit by bit on the UART pins: records equal the reference mod
 loses nothing, and load times agree with the protocol's byte counts."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -22,10 +23,11 @@ from conftest import random_q
 CLK, DIVISOR, TIMEOUT = 1_000_000, 4, 400
 
 
-def board_for(image, divisor=DIVISOR, episode_bits=8, step_bits=8, **port):
+def board_for(image, divisor=DIVISOR, episode_bits=8, step_bits=8, arch="pipelined", agents=1, **port):
     mm = image.memmap
     design = BoardDesign(mm.rows, mm.cols, image.n_actions, image.value_bits, episode_bits=episode_bits,
-                         step_bits=step_bits, clk_hz=CLK, divisor=divisor, timeout=TIMEOUT)
+                         step_bits=step_bits, clk_hz=CLK, divisor=divisor, timeout=TIMEOUT, arch=arch,
+                         agents=agents)
     sim = SimSerial(design, **port)
     return Board(sim, timeout=0.02), sim
 
@@ -110,3 +112,18 @@ def test_load_time_is_the_byte_count_at_the_baud_rate():
             frames = len(write_payloads(words, bits))
             assert abs(link.load_seconds(len(words), bits) * CLK - wire) < 1e-6
             assert wire <= cycles <= wire + frames * (4 * 255 + 30 + 25 * DIVISOR), (cycles, wire)
+
+
+@pytest.mark.parametrize("arch,agents", [("thesis", 1), ("pipelined", 2)])
+def test_other_tops_behind_the_link_equal_the_model(arch, agents):
+    """The thesis top and the two-agent top (docs/spec.md 4.3) behind the same link: INFO says the
+    agents, and the records, agent 0's then agent 1's, equal the model's."""
+    grid = random_map(4, 5, np.random.default_rng(21))
+    q = random_q(grid, 4, 8)
+    image = pack(grid, q)
+    run = RunConfig.make(4, 25, 20000, 77, True, arch=arch, agents=agents)
+    board, sim = board_for(image, arch=arch, agents=agents)
+    assert board.info().agents == agents
+    result = board.run(image, grid.start, run, window=3)
+    assert result.records == run_model(grid, q, run)
+    assert result.status.records == agents * run.episodes and sim.framing_errors == 0
