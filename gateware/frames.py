@@ -75,8 +75,8 @@ class FrameReceiver(wiring.Component):
         ``data`` is byte ``addr`` of the payload one cycle after ``addr``
         (with ``en``).
 
-    Timing: a good frame's event is valid 2 cycles after its last CRC byte is
-    taken; a time-out's event in the cycle after the timer's ``quiet`` rises.
+    Timing: a good frame's event is valid 3 cycles after its last CRC byte is
+    taken; a time-out's event 2 cycles after the timer's ``quiet`` rises.
     """
 
     def __init__(self, timeout):
@@ -116,7 +116,6 @@ class FrameReceiver(wiring.Component):
         m.d.comb += [
             self.rx.ready.eq(~ev.valid & seen),
             got.eq(self.rx.valid & self.rx.ready),
-            crc.data.eq(byte),
             wr.addr.eq(count),
             wr.data.eq(byte),
         ]
@@ -131,26 +130,38 @@ class FrameReceiver(wiring.Component):
         def emit(error):
             m.d.sync += [ev.valid.eq(1), ev.payload.error.eq(error)]
 
+        # the CRC register takes each byte a cycle after it is taken, from registers
+        crc_start, crc_valid = Signal(), Signal()
+        m.d.sync += [crc.start.eq(crc_start), crc.valid.eq(crc_valid), crc.data.eq(byte)]
+        # The type and length shown by the event are forgotten when the event is taken (or the
+        # frame is abandoned), not at the next SYNC, which may come while an event is out.
+        with m.If(ev.ready):
+            m.d.sync += [have_cmd.eq(0), have_len.eq(0)]
+
+        def hunt():
+            """A byte or a lost character outside a frame."""
+            with m.If(got & is_sync):
+                m.d.comb += crc_start.eq(1)
+                m.next = "CMD"
+            with m.Elif(got | self.rx_error):
+                m.d.sync += junk.eq(1)
+                with m.If(self.rx_error):
+                    m.d.sync += lost.eq(1)
+
+        # A byte can come in any state but CRC_WAIT and CHECK (the UART needs 10 bit times for the
+        # next, these are the 2 cycles after a CRC byte was taken).
         with m.FSM():
             with m.State("HUNT"):
-                with m.If(got & is_sync):
-                    m.d.comb += crc.start.eq(1)
-                    m.d.sync += [have_cmd.eq(0), have_len.eq(0)]
-                    m.next = "CMD"
-                with m.Elif(got | self.rx_error):
-                    m.d.sync += junk.eq(1)
-                    with m.If(self.rx_error):
-                        m.d.sync += lost.eq(1)
-                with m.Elif(junk & quiet & ~ev.valid):
-                    emit(Mux(lost, Error.LINE, Error.JUNK))
-                    m.d.sync += [junk.eq(0), lost.eq(0), have_cmd.eq(0), have_len.eq(0)]
+                with m.If(junk & quiet & ~ev.valid & ~got & ~self.rx_error):
+                    m.next = "JUNK_OUT"
+                hunt()
             for state in ("CMD", "LEN", "DATA", "CRC_HI", "CRC_LO"):
                 with m.State(state):
                     with m.If(self.rx_error):    # the rest of this frame is junk now
-                        m.d.sync += [junk.eq(1), lost.eq(1)]
+                        m.d.sync += [junk.eq(1), lost.eq(1), have_cmd.eq(0), have_len.eq(0)]
                         m.next = "HUNT"
                     with m.Elif(got):
-                        m.d.comb += crc.valid.eq(1)
+                        m.d.comb += crc_valid.eq(1)
                         if state == "CMD":
                             m.d.sync += [cmd_rx.eq(byte), have_cmd.eq(1)]
                             m.next = "LEN"
@@ -168,10 +179,20 @@ class FrameReceiver(wiring.Component):
                         elif state == "CRC_HI":
                             m.next = "CRC_LO"
                         else:
-                            m.next = "CHECK"
+                            m.next = "CRC_WAIT"
                     with m.Elif(quiet):
-                        emit(Error.TIMEOUT)
-                        m.next = "HUNT"
+                        m.next = "TIMED_OUT"
+            with m.State("JUNK_OUT"):
+                emit(Mux(lost, Error.LINE, Error.JUNK))
+                m.d.sync += [junk.eq(0), lost.eq(0)]
+                m.next = "HUNT"
+                hunt()
+            with m.State("TIMED_OUT"):
+                emit(Error.TIMEOUT)
+                m.next = "HUNT"
+                hunt()
+            with m.State("CRC_WAIT"):        # the last CRC byte is in the CRC's input registers
+                m.next = "CHECK"
             with m.State("CHECK"):           # the CRC register has taken the last CRC byte
                 emit(Mux(crc.match_detected, 0, Error.CRC))
                 m.next = "HUNT"

@@ -176,7 +176,9 @@ class HostLink(wiring.Component):
         rec_full = Signal()
         has_credit = Signal()      # credits != 0, a cycle late: safe, since a record taken fills rec
         record_taken = Signal()
-        m.d.comb += [acc.results.ready.eq(~rec_full & has_credit),
+        ready = Signal()           # results.ready, one register: a cycle behind its terms, which is safe
+        m.d.sync += ready.eq(~rec_full & has_credit & ~record_taken)   # (a record taken fills rec at once)
+        m.d.comb += [acc.results.ready.eq(ready),
                      record_taken.eq(acc.results.valid & acc.results.ready)]
         adding = Signal()          # credits are being added to in this cycle: no record is taken
         with m.If(~adding):
@@ -395,7 +397,7 @@ class HostLink(wiring.Component):
                     with m.If(is_[Command.START]):
                         m.d.sync += [start.eq(1), credit_set.eq(1), records.eq(0)]
                     with m.If(is_[Command.CREDIT]):
-                        m.d.sync += [adding.eq(1), has_credit.eq(0)]
+                        m.d.sync += [adding.eq(1), has_credit.eq(0), ready.eq(0)]
                     m.next = "ANSWER"
             with m.State("PASS2"):
                 begin_pass(m, True)

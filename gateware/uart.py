@@ -33,7 +33,8 @@ class UARTRx(wiring.Component):
         One received character. ``valid`` rises about half a bit time after the
         middle of the stop bit and stays 1 until the byte is taken (``ready``).
         The receiver holds one byte: a character completed while the previous
-        one has not been taken is dropped and flagged on ``error``.
+        one has not been taken (by the cycle before) is dropped and flagged on
+        ``error``.
     error : ``Out(1)``
         A one-cycle pulse when a character is lost: its stop bit was 0
         (a framing error: noise, a baud-rate mismatch or a break) or it
@@ -80,7 +81,7 @@ class UARTRx(wiring.Component):
                         m.d.sync += shreg.eq(Cat(shreg[1:], rx))
                     with m.Else():               # the middle of the stop bit
                         m.next = "IDLE"
-                        with m.If(~rx | (self.data.valid & ~self.data.ready)):
+                        with m.If(~rx | self.data.valid):   # (valid: not taken by the cycle before)
                             m.d.sync += self.error.eq(1)
                         with m.Else():
                             m.d.sync += [self.data.payload.eq(shreg), self.data.valid.eq(1)]
