@@ -139,18 +139,14 @@ class FrameReceiver(wiring.Component):
             m.d.sync += [have_cmd.eq(0), have_len.eq(0)]
 
         def hunt():
-            """A byte or a lost character outside a frame."""
+            """A byte outside a frame: a SYNC starts one (anything else is junk, below)."""
             with m.If(got & is_sync):
                 m.d.comb += crc_start.eq(1)
                 m.next = "CMD"
-            with m.Elif(got | self.rx_error):
-                m.d.sync += junk.eq(1)
-                with m.If(self.rx_error):
-                    m.d.sync += lost.eq(1)
 
         # A byte can come in any state but CRC_WAIT and CHECK (the UART needs 10 bit times for the
         # next, these are the 2 cycles after a CRC byte was taken).
-        with m.FSM():
+        with m.FSM() as fsm:
             with m.State("HUNT"):
                 with m.If(junk & quiet & ~ev.valid & ~got & ~self.rx_error):
                     m.next = "JUNK_OUT"
@@ -158,7 +154,7 @@ class FrameReceiver(wiring.Component):
             for state in ("CMD", "LEN", "DATA", "CRC_HI", "CRC_LO"):
                 with m.State(state):
                     with m.If(self.rx_error):    # the rest of this frame is junk now
-                        m.d.sync += [junk.eq(1), lost.eq(1), have_cmd.eq(0), have_len.eq(0)]
+                        m.d.sync += [have_cmd.eq(0), have_len.eq(0)]
                         m.next = "HUNT"
                     with m.Elif(got):
                         m.d.comb += crc_valid.eq(1)
@@ -184,7 +180,6 @@ class FrameReceiver(wiring.Component):
                         m.next = "TIMED_OUT"
             with m.State("JUNK_OUT"):
                 emit(Mux(lost, Error.LINE, Error.JUNK))
-                m.d.sync += [junk.eq(0), lost.eq(0)]
                 m.next = "HUNT"
                 hunt()
             with m.State("TIMED_OUT"):
@@ -196,6 +191,18 @@ class FrameReceiver(wiring.Component):
             with m.State("CHECK"):           # the CRC register has taken the last CRC byte
                 emit(Mux(crc.match_detected, 0, Error.CRC))
                 m.next = "HUNT"
+        # junk and lost, each set and cleared by one simple rule: a lost character anywhere
+        # makes both (it abandons a frame being received); a byte outside a frame that is no
+        # SYNC makes junk; JUNK_OUT reports them and clears them.
+        hunting = fsm.ongoing("HUNT") | fsm.ongoing("JUNK_OUT") | fsm.ongoing("TIMED_OUT")
+        with m.If(self.rx_error | (got & ~is_sync & hunting)):
+            m.d.sync += junk.eq(1)
+        with m.Elif(fsm.ongoing("JUNK_OUT")):
+            m.d.sync += junk.eq(0)
+        with m.If(self.rx_error):
+            m.d.sync += lost.eq(1)
+        with m.Elif(fsm.ongoing("JUNK_OUT")):
+            m.d.sync += lost.eq(0)
         return m
 
 
@@ -287,7 +294,7 @@ class FrameSender(wiring.Component):
         than the last was taken, ``index`` having moved on: a source that shifts
         its bytes out shifts then.
     tx : ``Out(stream.Signature(8))``
-        The frame's bytes, to :class:`gateware.uart.UARTTx`; ``payload`` is a register.
+        The frame's bytes, to :class:`gateware.uart.UARTTx`; ``payload`` and ``valid`` are registers.
 
     Timing: each byte is chosen into the output register in one cycle (from
     ``type``, ``length``, ``byte`` or the CRC register) and offered on ``tx``
@@ -316,15 +323,20 @@ class FrameSender(wiring.Component):
         last = Signal()                   # the byte in the output register is the last payload byte
         m.d.comb += [sent.eq(tx.valid & tx.ready), crc.data.eq(tx.payload)]
 
+        # tx.valid is a register: set with the byte, cleared when the byte is taken
+        def load(value):
+            m.d.sync += [tx.payload.eq(value), tx.valid.eq(1)]
+
         def choose(state, value, then):
             with m.State(state):
-                m.d.sync += tx.payload.eq(value)
+                load(value)
                 m.next = then
 
         def offer(state, then, checked=True):
             with m.State(state):
-                m.d.comb += [tx.valid.eq(1), crc.valid.eq(sent & checked)]
+                m.d.comb += crc.valid.eq(sent & checked)
                 with m.If(sent):
+                    m.d.sync += tx.valid.eq(0)
                     then()
 
         def goto(name):
@@ -333,7 +345,8 @@ class FrameSender(wiring.Component):
         with m.FSM():
             with m.State("IDLE"):
                 with m.If(self.frame.valid):
-                    m.d.sync += [index.eq(0), tx.payload.eq(SYNC)]
+                    m.d.sync += index.eq(0)
+                    load(SYNC)
                     m.d.comb += crc.start.eq(1)
                     m.next = "SYNC"
             offer("SYNC", goto("C_TYPE"), checked=False)
@@ -348,7 +361,8 @@ class FrameSender(wiring.Component):
                     m.next = "C_DATA"
             offer("LEN", after_len)
             with m.State("C_DATA"):           # byte is byte[index] from this cycle on
-                m.d.sync += [tx.payload.eq(self.byte), last.eq(index + 1 == length)]
+                load(self.byte)
+                m.d.sync += last.eq(index + 1 == length)
                 m.next = "DATA"
 
             def after_data():
@@ -361,14 +375,9 @@ class FrameSender(wiring.Component):
             with m.State("WAIT"):             # index has moved on; byte follows it next cycle
                 m.d.comb += self.advance.eq(1)
                 m.next = "C_DATA"
-            with m.State("C_CRC_HI"):         # the CRC register has taken the last byte
-                m.d.sync += tx.payload.eq(crc.crc[8:])
-                m.next = "CRC_HI"
+            choose("C_CRC_HI", crc.crc[8:], "CRC_HI")   # the CRC register has taken the last byte
             offer("CRC_HI", goto("C_CRC_LO"), checked=False)
-            with m.State("C_CRC_LO"):
-                m.d.sync += tx.payload.eq(crc.crc[:8])
-                m.next = "CRC_LO"
-
+            choose("C_CRC_LO", crc.crc[:8], "CRC_LO")
             offer("CRC_LO", goto("DONE"), checked=False)
             with m.State("DONE"):
                 m.d.comb += self.frame.ready.eq(1)

@@ -14,6 +14,7 @@ from amaranth.lib import stream, wiring
 from amaranth.lib.wiring import In, Out
 
 from .frames import Error, FrameReceiver, FrameSender
+from .wide_counter import WideCounter
 
 #: docs/uart.md version this engine implements (the first byte of the INFO reply); 2 added the
 #: agents byte at the end of INFO.
@@ -150,13 +151,16 @@ class HostLink(wiring.Component):
         m.d.comb += [getattr(acc, name).eq(sig) for name, sig in cfg.items()]
         configured = Signal()
         m.d.comb += self.configured.eq(configured)
-        credits = Signal(16)
-        records = Signal(32)
-        cycles = Signal(32)
-        with m.If(acc.start):
-            m.d.sync += cycles.eq(1)
-        with m.Elif(acc.busy):
-            m.d.sync += cycles.eq(cycles + 1)
+        # credits left = granted - spent (mod 2**16; never over 65535): the commands change
+        # granted, the records spent, so no register has two adders on its input
+        granted = Signal(16)
+        spent = Signal(16)
+        credits = Signal(16)       # credits left, a register a cycle behind (STATUS, the overflow check)
+        m.d.sync += credits.eq(granted - spent)
+        m.submodules.records = records_ctr = WideCounter(32)          # record frames sent since START
+        m.submodules.cycles = cycles_ctr = WideCounter(32, restart_value=1)   # docs/spec.md 8.2
+        records, cycles = records_ctr.value, cycles_ctr.value
+        m.d.comb += [cycles_ctr.restart.eq(acc.start), cycles_ctr.inc.eq(acc.busy), records_ctr.restart.eq(acc.start)]
 
         # --- the reply being built and the sender's arbitration -----------------------------
         # A reply's payload is loaded whole into a shift register (INFO's bytes, a STATUS
@@ -174,15 +178,13 @@ class HostLink(wiring.Component):
         # credit is spent then, and the register is emptied when the record's frame is sent.
         rec = Signal(8 * self.record_bytes)
         rec_full = Signal()
-        has_credit = Signal()      # credits != 0, a cycle late: safe, since a record taken fills rec
+        has_credit = Signal()      # granted != spent, a cycle late: safe, since a record taken fills rec
         record_taken = Signal()
         ready = Signal()           # results.ready, one register: a cycle behind its terms, which is safe
         m.d.sync += ready.eq(~rec_full & has_credit & ~record_taken)   # (a record taken fills rec at once)
         m.d.comb += [acc.results.ready.eq(ready),
                      record_taken.eq(acc.results.valid & acc.results.ready)]
-        adding = Signal()          # credits are being added to in this cycle: no record is taken
-        with m.If(~adding):
-            m.d.sync += has_credit.eq(credits != 0)
+        m.d.sync += has_credit.eq(granted != spent)
         with m.If(record_taken):
             m.d.sync += [rec.eq(acc.results.payload.as_value()), rec_full.eq(1)]
 
@@ -204,8 +206,9 @@ class HostLink(wiring.Component):
             m.d.sync += owner.eq(0)
             with m.If(owner == 1):
                 m.d.sync += reply_pending.eq(0)
+        m.d.comb += records_ctr.inc.eq(record_sent)
         with m.If(record_sent):
-            m.d.sync += [records.eq(records + 1), rec_full.eq(0)]
+            m.d.sync += rec_full.eq(0)
 
         # the payload byte for the sender: the low byte of the reply's or the record's register
         m.d.comb += snd.byte.eq(Mux(owner == 2, rec[:8], reply_sh[:8]))
@@ -215,19 +218,20 @@ class HostLink(wiring.Component):
             m.d.sync += reply_sh.eq(reply_sh >> 8)
 
         # --- credits: granted by START and CREDIT, one spent per record ------------------------
-        # START and CREDIT act through registers (start pulse, set, add) one cycle after the
-        # decision; CREDIT first clears has_credit, so that no record is taken while adding.
+        # START and CREDIT act through registers (start pulse, set, add) one cycle after the decision.
         start = Signal()
         credit_set = Signal()
         arg = Signal(16)           # payload bytes 0 and 1, little-endian
+        adding = Signal()
         m.d.sync += [start.eq(0), credit_set.eq(0), adding.eq(0)]
         m.d.comb += acc.start.eq(start)
         with m.If(credit_set):
-            m.d.sync += credits.eq(arg)
-        with m.Elif(adding):
-            m.d.sync += credits.eq(credits + arg)
-        with m.Elif(record_taken):
-            m.d.sync += credits.eq(credits - 1)
+            m.d.sync += [granted.eq(arg), spent.eq(0)]
+        with m.Else():
+            with m.If(adding):
+                m.d.sync += granted.eq(granted + arg)
+            with m.If(record_taken):
+                m.d.sync += spent.eq(spent + 1)
 
         # --- the executor: two passes over the payload (check, then commit) -----------------
         running = Signal()         # busy, or a record still to send: a register, a cycle late
@@ -238,7 +242,6 @@ class HostLink(wiring.Component):
         commit = Signal()
         bad = Signal()             # a field out of range (VALUE)
         short = Signal()           # a write with a part of a word at its end (LENGTH)
-        cfg_wrong = Signal()       # the staged configuration is out of range (VALUE)
         overflow = Signal()        # the credits granted would pass 65535 (VALUE)
         wb_env, wb_pol = word_bytes(2), word_bytes(accel.word_bits)
         word = Signal(8 * max(wb_env, wb_pol))
@@ -298,12 +301,13 @@ class HostLink(wiring.Component):
             fields[name] = stage[8 * offset:8 * (offset + nbytes)]
             offset += nbytes
 
-        def config_bad():
-            """The staged configuration is out of range (VALUE)."""
-            wrong = [(v >> len(cfg[name])) != 0 for name, v in fields.items() if len(cfg[name]) < len(v)]
-            wrong += [fields[name] == 0 for name in ("episodes", "max_steps", "seed")]
-            wrong += [fields["start_a"] >= accel.rows, fields["start_b"] >= accel.cols]
-            return Cat(*wrong).any()
+        # Each check of the staged configuration in a register of its own (every cycle; they are
+        # read in VERDICT, two cycles after the last byte is staged), ORed there.
+        wrong = [(v >> len(cfg[name])) != 0 for name, v in fields.items() if len(cfg[name]) < len(v)]
+        wrong += [fields[name] == 0 for name in ("episodes", "max_steps", "seed")]
+        wrong += [fields["start_a"] >= accel.rows, fields["start_b"] >= accel.cols]
+        checks = Signal(len(wrong))
+        m.d.sync += checks.eq(Cat(*wrong))
 
         # Every verdict goes into a code register (0: OK) of its stage -- the receiver's event,
         # ``code_disp`` of DISPATCH, ``code_exec`` of DECIDE; at most one is not 0 -- and ``kind``;
@@ -376,12 +380,11 @@ class HostLink(wiring.Component):
             with m.State("END"):           # the pass's verdicts, registered
                 m.d.sync += [
                     short.eq(is_write & (sub != 0)),
-                    cfg_wrong.eq(config_bad()),
                     overflow.eq((credits + arg)[16]),
                 ]
                 m.next = "VERDICT"
             with m.State("VERDICT"):
-                m.d.sync += bad.eq(bad | (is_[Command.CONFIG] & cfg_wrong) | (is_[Command.CREDIT] & overflow))
+                m.d.sync += bad.eq(bad | (is_[Command.CONFIG] & checks.any()) | (is_[Command.CREDIT] & overflow))
                 m.next = "DECIDE"
             with m.State("DECIDE"):
                 with m.If(short):
@@ -395,9 +398,9 @@ class HostLink(wiring.Component):
                         m.d.sync += configured.eq(1)
                         m.d.sync += [sig.eq(fields[name]) for name, sig in cfg.items()]
                     with m.If(is_[Command.START]):
-                        m.d.sync += [start.eq(1), credit_set.eq(1), records.eq(0)]
+                        m.d.sync += [start.eq(1), credit_set.eq(1)]
                     with m.If(is_[Command.CREDIT]):
-                        m.d.sync += [adding.eq(1), has_credit.eq(0), ready.eq(0)]
+                        m.d.sync += adding.eq(1)
                     m.next = "ANSWER"
             with m.State("PASS2"):
                 begin_pass(m, True)

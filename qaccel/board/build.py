@@ -92,6 +92,8 @@ class BuildReport:
     board: str
     device: str
     map: str
+    arch: str
+    agents: int
     rows: int
     cols: int
     n_actions: int
@@ -117,6 +119,7 @@ class BuildReport:
     seconds: float
     leds: dict = field(default_factory=dict)
     pins: dict = field(default_factory=dict)
+    critical_path: dict = field(default_factory=dict)   # nextpnr's: {"from", "to"} cells, "block"s they are in
 
 
 def check_board(name):
@@ -214,7 +217,8 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
         bitstream.replace(failed)
         bitstream = failed
     report = BuildReport(
-        board=board, device=f"{platform.device} {platform.package}", map=map_name, rows=mm.rows, cols=mm.cols,
+        board=board, device=f"{platform.device} {platform.package}", map=map_name, arch=arch, agents=agents,
+        rows=mm.rows, cols=mm.cols,
         n_actions=image.n_actions, word_bits=image.word_bits, episode_bits=episode_bits, step_bits=step_bits,
         board_clock_mhz=platform.default_clk_frequency / 1e6, clock_mhz=round(clk_hz / 1e6, 6),
         pll=None if pll is None else {k: v for k, v in asdict(pll).items()},
@@ -228,13 +232,26 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
                       "policy": link.load_seconds(mm.depth, image.word_bits)},
         bitstream=bitstream.name, seconds=round(time.monotonic() - t0, 3),
         leds={"busy": spec.led_names[0], "done": spec.led_names[1]},
-        pins=uart_pins(platform))
+        pins=uart_pins(platform), critical_path=critical_path(rep))
     (out / "report.json").write_text(json.dumps(asdict(report), indent=1) + "\n")
     if not met:
         raise TimingFailed(f"timing not met on {board}: the design reaches {achieved:.1f} MHz, the clock is "
                            f"{clk_hz / 1e6:.2f} MHz; give a lower --clock-mhz (bitstream kept as {bitstream}, "
                            f"report {out / 'report.json'})")
     return report
+
+
+def critical_path(rep):
+    """The start and end cells of nextpnr's critical path of the design's clock, and the blocks of
+    :class:`gateware.board.BoardDesign` they are in (``accel``, ``link``, ``uart_rx``, ...)."""
+    for path in rep.get("critical_paths", []):
+        steps = path.get("path", [])
+        if path.get("from", "").startswith("posedge") and path.get("to", "").startswith("posedge") and steps:
+            ends = {"from": steps[0]["from"]["cell"], "to": steps[-1]["to"]["cell"]}
+            blocks = {k: v.split(".")[1] if v.startswith("design.") and v.count(".") > 1 else "top"
+                      for k, v in ends.items()}
+            return {**ends, "blocks": [blocks["from"], blocks["to"]]}
+    return {}
 
 
 def uart_pins(platform):

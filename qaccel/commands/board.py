@@ -133,7 +133,9 @@ def run_build(args):
     print(f"{rep.board} ({rep.device}): {rep.logic_cells} of {rep.logic_cells_available} logic cells, "
           f"{rep.brams} block RAMs; " + ", ".join(f"{k} {v['used']}/{v['available']}" for k, v in sorted(u.items())))
     pll = "board clock, no PLL" if rep.pll is None else f"PLL from {rep.board_clock_mhz:g} MHz"
-    print(f"clock {rep.clock_mhz:.3f} MHz ({pll}); achieved Fmax {rep.fmax_mhz:.2f} MHz: timing met")
+    print(f"clock {rep.clock_mhz:.3f} MHz ({pll}); achieved Fmax {rep.fmax_mhz:.2f} MHz: timing met"
+          + (" (critical path: {} -> {})".format(*rep.critical_path["blocks"]) if rep.critical_path else ""))
+    print(f"top: {rep.arch}, {rep.agents} agent(s)")
     print(f"UART {rep.baud:.0f} baud (divisor {rep.divisor}, {rep.baud_error:+.2%}): {rep.records_per_second:.0f} "
           f"records/s; loading the environment {rep.load_seconds['env'] * 1e3:.1f} ms, the policy "
           f"{rep.load_seconds['policy'] * 1e3:.1f} ms (wire time)")

@@ -4,7 +4,9 @@
 import pytest
 from amaranth.sim import Simulator
 
+from gateware.frames import QuietTimer
 from gateware.uart import UARTRx, UARTTx
+from gateware.wide_counter import WideCounter
 
 
 def line_bits(byte):
@@ -102,3 +104,64 @@ def test_rx_framing_error_drops_the_character():
 def test_rx_overrun_keeps_the_first_and_flags_the_rest():
     got, errors = run_rx(8, [0x11, 0x22, 0x33], ready=False)
     assert got == [] and errors == 2
+
+
+@pytest.mark.parametrize("timeout", [1, 7, 256, 257, 1000, 1_250_000])
+def test_quiet_timer_plan(timeout):
+    """The prescaled time-out is the asked one, or at most 1/256 (and a cycle) longer, in at most
+    256 ticks of a power of two of cycles."""
+    k, n, cycles = QuietTimer.plan(timeout)
+    assert n <= QuietTimer.MAX_TICKS and timeout <= cycles <= timeout * (1 + 1 / 256) + 1
+    assert cycles == (timeout if timeout <= 256 else n * 2 ** k + 1)
+
+
+@pytest.mark.parametrize("timeout", [5, 300, 1000])
+def test_quiet_timer_rises_timeout_cycles_after_the_restart(timeout):
+    """Cycle by cycle: a restart in cycle 0 makes quiet 0 in cycles 1 .. T and 1 from T + 1 (T the
+    timer's ``timeout``), and a restart in the middle starts the count again."""
+    dut = QuietTimer(timeout)
+    t = dut.timeout
+    seen = []
+
+    async def bench(ctx):
+        assert ctx.get(dut.quiet) == 1                       # quiet from reset
+        for gap in (t + 5, t // 2, t + 3):
+            ctx.set(dut.restart, 1)
+            await ctx.tick()
+            ctx.set(dut.restart, 0)
+            for _ in range(gap):
+                seen.append(ctx.get(dut.quiet))
+                await ctx.tick()
+
+    sim = Simulator(dut)
+    sim.add_clock(1e-6)
+    sim.add_testbench(bench)
+    sim.run()
+    g1, g2 = t + 5, t // 2
+    first, second, third = seen[:g1], seen[g1:g1 + g2], seen[g1 + g2:]
+    assert first == [0] * t + [1] * 5            # cycles 1..T quiet 0, then 1
+    assert second == [0] * g2                    # restarted before the time-out: never quiet
+    assert third == [0] * t + [1] * 3
+
+
+def test_wide_counter_counts_exactly_across_the_halves():
+    """A 12-bit counter in halves of 4: every cycle's value equals a plain count of the pulses
+    (a restart to 1 included), across many carries from the low half."""
+    dut = WideCounter(12, restart_value=1, low_bits=4)
+    pattern = [1, 1, 0, 1, 1, 1, 0, 0, 1]
+
+    async def bench(ctx):
+        want = 0
+        for cycle in range(700):
+            restart = cycle == 300
+            inc = pattern[cycle % len(pattern)]
+            ctx.set(dut.restart, restart)
+            ctx.set(dut.inc, inc)
+            assert ctx.get(dut.value) == want, cycle
+            await ctx.tick()
+            want = 1 if restart else (want + inc) % 4096
+
+    sim = Simulator(dut)
+    sim.add_clock(1e-6)
+    sim.add_testbench(bench)
+    sim.run()

@@ -16,7 +16,7 @@ from amaranth.lib import wiring
 
 import gateware
 from gateware import (board, counters, ecc, epsilon_schedule, frames, host_link, interleaved_learner, learner,
-                      q_update, qtable_memory, row_argmax, serial_io, uart)
+                      q_update, qtable_memory, row_argmax, serial_io, uart, wide_counter)
 from gateware.formal import broken, learner_broken
 
 #: class name -> a function building a representative instance.
@@ -45,6 +45,8 @@ FACTORIES = {
     "UARTRx": lambda: uart.UARTRx(104),
     "UARTTx": lambda: uart.UARTTx(104),
     "FrameReceiver": lambda: frames.FrameReceiver(1000),
+    "QuietTimer": lambda: frames.QuietTimer(5000),
+    "WideCounter": lambda: wide_counter.WideCounter(32, 1),
     "FrameSender": lambda: frames.FrameSender(),
     "HostLink": lambda: host_link.HostLink(gateware.QAccelerator(4, 4, 4, 14, trace=False), 12_000_000, 104, 1000),
     "BoardDesign": lambda: board.BoardDesign(4, 4, 4, 14, clk_hz=12_000_000, divisor=104, timeout=1000),
