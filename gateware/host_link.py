@@ -301,13 +301,14 @@ class HostLink(wiring.Component):
             fields[name] = stage[8 * offset:8 * (offset + nbytes)]
             offset += nbytes
 
-        # Each check of the staged configuration in a register of its own (every cycle; they are
-        # read in VERDICT, two cycles after the last byte is staged), ORed there.
+        # Each check of the staged configuration in a register of its own, every cycle, and their
+        # OR in the next (read in VERDICT, three cycles after the last byte is staged).
         wrong = [(v >> len(cfg[name])) != 0 for name, v in fields.items() if len(cfg[name]) < len(v)]
         wrong += [fields[name] == 0 for name in ("episodes", "max_steps", "seed")]
         wrong += [fields["start_a"] >= accel.rows, fields["start_b"] >= accel.cols]
         checks = Signal(len(wrong))
-        m.d.sync += checks.eq(Cat(*wrong))
+        cfg_wrong = Signal()
+        m.d.sync += [checks.eq(Cat(*wrong)), cfg_wrong.eq(checks.any())]
 
         # Every verdict goes into a code register (0: OK) of its stage -- the receiver's event,
         # ``code_disp`` of DISPATCH, ``code_exec`` of DECIDE; at most one is not 0 -- and ``kind``;
@@ -382,9 +383,11 @@ class HostLink(wiring.Component):
                     short.eq(is_write & (sub != 0)),
                     overflow.eq((credits + arg)[16]),
                 ]
+                m.next = "SETTLE"
+            with m.State("SETTLE"):        # cfg_wrong follows the staged bytes
                 m.next = "VERDICT"
             with m.State("VERDICT"):
-                m.d.sync += bad.eq(bad | (is_[Command.CONFIG] & checks.any()) | (is_[Command.CREDIT] & overflow))
+                m.d.sync += bad.eq(bad | (is_[Command.CONFIG] & cfg_wrong) | (is_[Command.CREDIT] & overflow))
                 m.next = "DECIDE"
             with m.State("DECIDE"):
                 with m.If(short):
