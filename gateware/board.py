@@ -11,6 +11,7 @@ from amaranth.lib.cdc import ResetSynchronizer
 from amaranth.lib.wiring import In, Out
 
 from .host_link import HostLink
+from .learner import QLearner
 from .tops import top_class
 from .uart import UARTRx, UARTTx
 
@@ -30,6 +31,11 @@ class BoardDesign(wiring.Component):
         Frame time-out in clock cycles.
     env_init, policy_init : list of int, optional
         Initial memory contents (the bitstream's), as for QAccelerator.
+    arch, agents : str, int
+        The inference top (:func:`gateware.tops.top_class`): ``"pipelined"`` and 1 by default.
+    learn : bool
+        The on-chip learner :class:`~gateware.learner.QLearner` instead, with W = ``value_bits``
+        and its Q memory from ``q_init`` (rows in address order; default 0).
 
     Members
     -------
@@ -42,11 +48,16 @@ class BoardDesign(wiring.Component):
     """
 
     def __init__(self, rows, cols, n_actions, value_bits, *, episode_bits=8, step_bits=8,
-                 clk_hz, divisor, timeout, env_init=None, policy_init=None, arch="pipelined", agents=1):
-        self.arch, self.agents = arch, agents
-        self.accel = top_class(arch, agents)(rows, cols, n_actions, value_bits, episode_bits=episode_bits,
-                                  step_bits=step_bits, env_init=env_init, policy_init=policy_init,
-                                  trace=False)
+                 clk_hz, divisor, timeout, env_init=None, policy_init=None, arch="pipelined", agents=1,
+                 learn=False, q_init=None):
+        self.arch, self.agents, self.learn = arch, agents, learn
+        if learn:       # the on-chip learner, value_bits its W (docs/uart.md, "The learner bitstream")
+            self.accel = QLearner(rows, cols, n_actions, value_bits, episode_bits=episode_bits,
+                                  step_bits=step_bits, env_init=env_init, q_init=q_init, trace=False)
+        else:
+            self.accel = top_class(arch, agents)(rows, cols, n_actions, value_bits, episode_bits=episode_bits,
+                                                 step_bits=step_bits, env_init=env_init, policy_init=policy_init,
+                                                 trace=False)
         self.link = HostLink(self.accel, clk_hz, divisor, timeout)
         self.clk_hz, self.divisor, self.timeout = clk_hz, divisor, self.link.timeout
         super().__init__({"rx": In(1, init=1), "tx": Out(1, init=1), "busy": Out(1), "done": Out(1)})

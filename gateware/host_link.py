@@ -9,28 +9,20 @@ record frame per episode (:class:`gateware.frames.FrameSender`).
 
 import enum
 
-from amaranth.hdl import Cat, Const, Module, Mux, Signal
+from amaranth.hdl import Cat, Const, Module, Mux, Signal, Value
 from amaranth.lib import stream, wiring
 from amaranth.lib.wiring import In, Out
 
 from .frames import Error, FrameReceiver, FrameSender
+from .link_target import CONFIG_FIELDS, NONZERO, Command, target_of, word_bytes
 from .wide_counter import WideCounter
 
+__all__ = ["HostLink", "Command", "Reply", "CONFIG_FIELDS", "CONFIG_BYTES", "STATUS_BYTES", "PROTOCOL_VERSION",
+           "word_bytes", "info_payload", "record_bytes"]
+
 #: docs/uart.md version this engine implements (the first byte of the INFO reply); 2 added the
-#: agents byte at the end of INFO.
+#: agents and W bytes at the end of INFO and the learner's commands.
 PROTOCOL_VERSION = 2
-
-
-class Command(enum.IntEnum):
-    """Command frame types, host to board (docs/uart.md, "Commands")."""
-
-    INFO = 0x01
-    WRITE_ENV = 0x02
-    WRITE_POLICY = 0x03
-    CONFIG = 0x04
-    START = 0x05
-    CREDIT = 0x06
-    STATUS = 0x07
 
 
 class Reply(enum.IntEnum):
@@ -41,27 +33,20 @@ class Reply(enum.IntEnum):
     RECORD = 0xC1
 
 
-#: The CONFIG payload: (field, bytes), little-endian, in this order (17 bytes).
-CONFIG_FIELDS = (("episodes", 4), ("max_steps", 4), ("start_a", 1), ("start_b", 1),
-                 ("epsilon", 2), ("seed", 4), ("slippery", 1))
 CONFIG_BYTES = sum(n for _, n in CONFIG_FIELDS)
 #: Bytes of the STATUS reply: flags, credits (2), records sent (4), cycles (4).
 STATUS_BYTES = 11
 
 
-def word_bytes(bits):
-    """Bytes one memory word of ``bits`` bits takes in a WRITE frame (little-endian)."""
-    return (bits + 7) // 8
-
-
 def info_payload(accel, clk_hz, divisor, timeout):
     """The INFO reply's bytes: version, rows, cols, actions, policy word bits, episode bits,
     step bits, record bytes, then the clock in Hz, the UART divisor and the frame time-out in
-    cycles (each 4 bytes, little-endian), then the number of agents (1 byte)."""
+    cycles (each 4 bytes, little-endian), then the number of agents and W (1 byte each; W 0 for
+    an inference top)."""
     head = [PROTOCOL_VERSION, accel.rows, accel.cols, accel.n_actions, accel.word_bits,
             accel.episode_bits, accel.step_bits, record_bytes(accel)]
     return (bytes(head) + b"".join(int(v).to_bytes(4, "little") for v in (clk_hz, divisor, timeout))
-            + bytes([getattr(accel, "agents", 1)]))
+            + bytes([getattr(accel, "agents", 1), target_of(accel).q_bits]))
 
 
 def record_bytes(accel):
@@ -122,6 +107,7 @@ class HostLink(wiring.Component):
         if getattr(accel, "has_trace", False):
             raise ValueError("HostLink: build the accelerator with trace=False")
         self.accel = accel
+        self.target = target_of(accel)
         self.receiver = FrameReceiver(int(timeout))
         self.clk_hz, self.divisor, self.timeout = int(clk_hz), int(divisor), self.receiver.timeout
         self.info = info_payload(accel, clk_hz, divisor, self.timeout)
@@ -147,7 +133,8 @@ class HostLink(wiring.Component):
         byte = rcv.buf.data
 
         # --- run state: configuration, credits, counters ------------------------------------
-        cfg = {name: Signal.like(getattr(acc, name), name=f"cfg_{name}") for name, _ in CONFIG_FIELDS}
+        tgt = self.target
+        cfg = {name: Signal.like(getattr(acc, name), name=f"cfg_{name}") for name, _ in tgt.fields}
         m.d.comb += [getattr(acc, name).eq(sig) for name, sig in cfg.items()]
         configured = Signal()
         m.d.comb += self.configured.eq(configured)
@@ -169,8 +156,9 @@ class HostLink(wiring.Component):
         reply_pending = Signal()
         reply_type = Signal(8)
         reply_len = Signal(8)
-        reply_sh = Signal(8 * max(len(self.info), STATUS_BYTES, 2))
-        status = Cat(acc.busy, acc.done, acc.wr_ignored, configured, Const(0, 4), credits, records, cycles)
+        reply_sh = Signal(8 * max(len(self.info), STATUS_BYTES, 2, *(word_bytes(b) for _, _, b in tgt.reads)))
+        saturated = acc.saturated if tgt.saturated else Const(0, 1)
+        status = Cat(acc.busy, acc.done, acc.wr_ignored, configured, saturated, Const(0, 3), credits, records, cycles)
         info_bits = int.from_bytes(self.info, "little")
 
         # The record register: the accelerator's record is taken into it when it is empty and the
@@ -243,9 +231,9 @@ class HostLink(wiring.Component):
         bad = Signal()             # a field out of range (VALUE)
         short = Signal()           # a write with a part of a word at its end (LENGTH)
         overflow = Signal()        # the credits granted would pass 65535 (VALUE)
-        wb_env, wb_pol = word_bytes(2), word_bytes(accel.word_bits)
-        word = Signal(8 * max(wb_env, wb_pol))
-        sub = Signal(range(max(wb_env, wb_pol) + 1))
+        wb_max = max(word_bytes(bits) for _, _, bits in tgt.writes)
+        word = Signal(8 * wb_max)
+        sub = Signal(range(wb_max + 1))
         waddr = Signal(16)
         m.d.comb += [rcv.buf.addr.eq(ptr), rcv.buf.en.eq(1)]
 
@@ -253,30 +241,45 @@ class HostLink(wiring.Component):
         # cycle after IDLE sees the event on.
         is_ = {c: Signal(name=f"is_{c.name.lower()}") for c in Command}
         m.d.sync += [is_[c].eq(cmd == c) for c in Command]
-        len_is = {n: Signal(name=f"len_is_{n}") for n in (0, 2, CONFIG_BYTES)}
+        len_is = {n: Signal(name=f"len_is_{n}") for n in (0, 2, tgt.config_bytes)}
         len_ge2 = Signal()
         m.d.sync += [sig.eq(length == n) for n, sig in len_is.items()] + [len_ge2.eq(length >= 2)]
         known = Signal()           # these four registered in DECODE, from the decoded command
         ok_len = Signal()
         busy_now = Signal()
         unconfigured = Signal()
-        known_c = Cat(*is_.values()).any()
+        def any_of(commands):
+            return Cat(*(is_[c] for c in commands)).any()
+
+        known_c = any_of(tgt.commands)
+        is_write = any_of(c for c, _, _ in tgt.writes)
+        is_read = Signal()
+        m.d.sync += is_read.eq(any_of(c for c, _, _ in tgt.reads) if tgt.reads else 0)
+        is_config = is_[tgt.config]
         ok_len_c = Cat(
             (is_[Command.INFO] | is_[Command.STATUS]) & len_is[0],
-            (is_[Command.WRITE_ENV] | is_[Command.WRITE_POLICY]) & len_ge2,
-            is_[Command.CONFIG] & len_is[CONFIG_BYTES],
-            (is_[Command.START] | is_[Command.CREDIT]) & len_is[2],
+            is_write & len_ge2,
+            is_config & len_is[tgt.config_bytes],
+            (is_[Command.START] | is_[Command.CREDIT] | is_read) & len_is[2],
         ).any()
-        is_write = is_[Command.WRITE_ENV] | is_[Command.WRITE_POLICY]
-        needs_idle = is_write | is_[Command.CONFIG] | is_[Command.START]
+        needs_idle = is_write | is_config | is_[Command.START] | is_read
 
         # the write ports, driven from registers (the word's check and address a cycle earlier)
         wr_regs = {}
-        for name, port in (("env", acc.env_wr), ("policy", acc.policy_wr)):
+        for _, name, _ in tgt.writes:
+            port = getattr(acc, name)
             r = {"addr": Signal.like(port.addr), "data": Signal.like(port.data), "en": Signal()}
             m.d.comb += [port.addr.eq(r["addr"]), port.data.eq(r["data"]), port.en.eq(r["en"])]
             m.d.sync += r["en"].eq(0)
             wr_regs[name] = r
+
+        # the read ports (combinational, read while idle): the address of a READ, its word latched
+        read_ok = Signal()         # the READ's address is inside the memory
+        read_regs = []
+        for _, name, bits in tgt.reads:
+            port = getattr(acc, name)
+            m.d.comb += [port.addr.eq(waddr), port.en.eq(1)]
+            read_regs.append((port, {"as": Signal(name=f"as_{name}"), "data": Signal(bits, name=f"{name}_word")}))
 
         def begin_pass(m, second):
             m.d.sync += [ptr.eq(0), left.eq(length), commit.eq(second), bad.eq(0), sub.eq(0)]
@@ -295,16 +298,16 @@ class HostLink(wiring.Component):
 
         # CONFIG: the payload is shifted into a staging register and checked there as a whole
         # at the end of the pass; the commit copies it into the run configuration.
-        stage = Signal(8 * CONFIG_BYTES)
+        stage = Signal(8 * tgt.config_bytes)
         fields, offset = {}, 0
-        for name, nbytes in CONFIG_FIELDS:
+        for name, nbytes in tgt.fields:
             fields[name] = stage[8 * offset:8 * (offset + nbytes)]
             offset += nbytes
 
         # Each check of the staged configuration in a register of its own, every cycle, and their
         # OR in the next (read in VERDICT, three cycles after the last byte is staged).
         wrong = [(v >> len(cfg[name])) != 0 for name, v in fields.items() if len(cfg[name]) < len(v)]
-        wrong += [fields[name] == 0 for name in ("episodes", "max_steps", "seed")]
+        wrong += [fields[name] == 0 for name in NONZERO]
         wrong += [fields["start_a"] >= accel.rows, fields["start_b"] >= accel.cols]
         checks = Signal(len(wrong))
         cfg_wrong = Signal()
@@ -367,12 +370,11 @@ class HostLink(wiring.Component):
                     m.d.sync += arg[:8].eq(byte)
                 with m.If(ptr == 1):
                     m.d.sync += [arg[8:].eq(byte), waddr.eq(Cat(arg[:8], byte))]
-                with m.If(is_[Command.CONFIG]):
+                with m.If(is_config):
                     m.d.sync += stage.eq(Cat(stage[8:], byte))
-                with m.If(is_[Command.WRITE_ENV] & in_words):
-                    word_step(m, wb_env, 2, "env")
-                with m.If(is_[Command.WRITE_POLICY] & in_words):
-                    word_step(m, wb_pol, accel.word_bits, "policy")
+                for c, name, bits in tgt.writes:
+                    with m.If(is_[c] & in_words):
+                        word_step(m, word_bytes(bits), bits, name)
                 m.d.sync += [ptr.eq(ptr + 1), left.eq(left - 1)]
                 with m.If(at_last):
                     m.next = "END"
@@ -385,9 +387,10 @@ class HostLink(wiring.Component):
                 ]
                 m.next = "SETTLE"
             with m.State("SETTLE"):        # cfg_wrong follows the staged bytes
+                m.d.sync += read_ok.eq(waddr < mm.depth)
                 m.next = "VERDICT"
             with m.State("VERDICT"):
-                m.d.sync += bad.eq(bad | (is_[Command.CONFIG] & cfg_wrong) | (is_[Command.CREDIT] & overflow))
+                m.d.sync += bad.eq(bad | (is_config & cfg_wrong) | (is_[Command.CREDIT] & overflow) | (is_read & ~read_ok))
                 m.next = "DECIDE"
             with m.State("DECIDE"):
                 with m.If(short):
@@ -397,7 +400,7 @@ class HostLink(wiring.Component):
                 with m.Elif(~commit):
                     m.next = "PASS2"
                 with m.Else():
-                    with m.If(is_[Command.CONFIG]):
+                    with m.If(is_config):
                         m.d.sync += configured.eq(1)
                         m.d.sync += [sig.eq(fields[name]) for name, sig in cfg.items()]
                     with m.If(is_[Command.START]):
@@ -411,6 +414,8 @@ class HostLink(wiring.Component):
             with m.State("ANSWER"):        # the verdict and the STATUS snapshot, registered
                 m.d.sync += [failed.eq(code != 0), code_r.eq(code), status_r.eq(status),
                              as_info.eq(kind == _Reply.INFO), as_status.eq(kind == _Reply.STATUS)]
+                for (c, _, _), (port, r) in zip(tgt.reads, read_regs):   # the word read, and which
+                    m.d.sync += [r["as"].eq(is_[c]), r["data"].eq(Value.cast(port.data))]
                 m.next = "REPLY"
             with m.State("REPLY"):         # the reply, from those registers
                 m.d.sync += reply_pending.eq(1)
@@ -422,6 +427,9 @@ class HostLink(wiring.Component):
                         m.d.sync += [reply_len.eq(len(self.info)), reply_sh.eq(info_bits)]
                     with m.Elif(as_status):
                         m.d.sync += [reply_len.eq(STATUS_BYTES), reply_sh.eq(status_r)]
+                    for (_, _, bits), (_, r) in zip(tgt.reads, read_regs):
+                        with m.Elif(r["as"]):
+                            m.d.sync += [reply_len.eq(word_bytes(bits)), reply_sh.eq(r["data"])]
                     with m.Else():
                         m.d.sync += reply_len.eq(0)
                 m.next = "RELEASE"

@@ -12,12 +12,15 @@ design in the Amaranth simulator.
 import time
 from dataclasses import dataclass
 
+import numpy as np
 import serial
 
 from ..errors import UserError
+from ..memmap import MemMap
+from ..pack import env_words
 from ..record import by_agent, decode
 from .protocol import (Command, Error, FrameParser, Info, Reply, Status, config_payload, encode,
-                       write_payloads)
+                       learn_config_payload, q_row_values, q_row_word, write_payloads)
 
 #: Error codes of a frame damaged on the way: the board executed nothing, so the driver sends it again.
 RETRYABLE = (Error.CRC, Error.TIMEOUT, Error.JUNK, Error.LINE)
@@ -38,6 +41,20 @@ class BoardRun:
     """What :meth:`Board.run` returns: the records, the board's cycle count and its final status."""
 
     records: list
+    cycles: int
+    status: Status
+
+
+@dataclass
+class BoardLearn:
+    """What :meth:`Board.learn` returns: the records, the final Q-table (state order, int64), the
+    policy words (state order), the saturation flag, the board's cycle count and its final status
+    (the fields :func:`qaccel.learning.first_learn_difference` compares, as a ``LearnResult``)."""
+
+    records: list
+    q: np.ndarray
+    policy: list
+    saturated: bool
     cycles: int
     status: Status
 
@@ -211,7 +228,13 @@ class Board:
             self.load(image)
         self.configure(run, start)
         info = self._info
-        total = run.episodes * info.agents            # every agent runs the episodes (docs/spec.md 4.3)
+        records, status = self.collect(run.episodes * info.agents, window)   # every agent runs them (spec 4.3)
+        return BoardRun(by_agent(records), status.cycles, status)
+
+    def collect(self, total, window=WINDOW):
+        """START with credits and collect ``total`` records, granting more as they come (at most
+        ``window`` outstanding); ``(records, status)`` once the board says done."""
+        info = self._info
         granted = min(total, window)
         self.start(granted)
         while len(self._records) < total:
@@ -227,12 +250,50 @@ class Board:
                 else:
                     raise LinkError(f"{self.name}: unexpected frame type 0x{f.type:02x} during the run")
         status = self.status()
-        records = by_agent([decode(int.from_bytes(p, "little"), info.episode_bits, info.step_bits, info.agent_bits)
-                            for p in self._records[:total]])
+        records = [decode(int.from_bytes(p, "little"), info.episode_bits, info.step_bits, info.agent_bits)
+                   for p in self._records[:total]]
         if len(self._records) != total or status.records != total or not status.done:
-            raise LinkError(f"{self.name}: {len(self._records)} records for {run.episodes} episodes x "
-                            f"{info.agents} agents; the board says {status.records} sent, done = {status.done}")
-        return BoardRun(records, status.cycles, status)
+            raise LinkError(f"{self.name}: {len(self._records)} records for {total} episodes (all agents); the "
+                            f"board says {status.records} sent, done = {status.done}")
+        return records, status
+
+    # --- the learner bitstream (docs/uart.md, "The learner bitstream") --------------------------
+    def learn(self, grid, cfg, q_init=None, window=WINDOW):
+        """Learn on a learner bitstream: load ``grid``'s environment and the table ``q_init``
+        (W-bit integers in state order, default 0), run ``cfg`` (a
+        :class:`qaccel.learnconfig.LearnConfig`) from the grid's start, collect the records and
+        read back the Q-table and the policy memory: a :class:`BoardLearn`."""
+        info = self._info or self.info()
+        if not info.learner:
+            raise BoardMismatch(f"{self.name}: the bitstream is an inference top, not the learner: build one "
+                                "with qaccel board build --learn")
+        want = (grid.rows, grid.cols, cfg.n_actions, cfg.q_bits)
+        have = (info.rows, info.cols, info.n_actions, info.q_bits)
+        if want != have:
+            raise BoardMismatch(f"--map: the learner on {self.name} is for a {info.rows}x{info.cols} grid, "
+                                f"{info.n_actions} actions, W = {info.q_bits}; this run needs {want[0]}x{want[1]}, "
+                                f"{want[2]} actions, W = {want[3]}")
+        for flag, n, bits in (("--episodes", cfg.episodes, info.episode_bits),
+                              ("--max-steps", cfg.max_steps, info.step_bits)):
+            if n >= 1 << bits:
+                raise BoardMismatch(f"{flag} {n}: the bitstream's counter is {bits} bits wide")
+        mm = MemMap(grid.rows, grid.cols)
+        table = np.zeros((grid.n_states, cfg.n_actions), dtype=np.int64) if q_init is None else np.asarray(q_init)
+        rows = [0] * mm.depth
+        for s in range(grid.n_states):
+            rows[mm.address(*divmod(s, grid.cols))] = q_row_word(table[s], cfg.q_bits)
+        self.write_memory(Command.WRITE_ENV, env_words(grid), 2)
+        self.write_memory(Command.WRITE_Q, rows, cfg.n_actions * cfg.q_bits)
+        self.command(Command.LEARN_CONFIG, learn_config_payload(cfg, grid.start))
+        records, status = self.collect(cfg.episodes, window)
+        q = np.zeros((grid.n_states, cfg.n_actions), dtype=np.int64)
+        policy = [0] * grid.n_states
+        for s in range(grid.n_states):
+            addr = mm.address(*divmod(s, grid.cols)).to_bytes(2, "little")
+            q[s] = q_row_values(int.from_bytes(self.command(Command.READ_Q, addr), "little"), cfg.n_actions,
+                                cfg.q_bits)
+            policy[s] = int.from_bytes(self.command(Command.READ_POLICY, addr), "little")
+        return BoardLearn(records, q, policy, status.saturated, status.cycles, status)
 
 
 #: One phrase per error code, for messages.
@@ -245,5 +306,5 @@ ERROR_TEXT = {
     Error.LENGTH: "wrong payload length",
     Error.BUSY: "the accelerator is running",
     Error.VALUE: "a field out of range",
-    Error.STATE: "START before CONFIG",
+    Error.STATE: "START before CONFIG (LEARN_CONFIG on the learner)",
 }

@@ -9,10 +9,11 @@ from dataclasses import dataclass
 
 from gateware.frames import CRC, MAX_PAYLOAD, SYNC, Error
 from gateware.host_link import CONFIG_FIELDS, PROTOCOL_VERSION, STATUS_BYTES, Command, Reply, word_bytes
+from gateware.link_target import LEARN_CONFIG_FIELDS
 
 __all__ = ["SYNC", "CRC", "MAX_PAYLOAD", "Error", "Command", "Reply", "PROTOCOL_VERSION", "crc16", "encode",
            "FrameParser", "Info", "Status", "config_payload", "write_payloads", "LinkFigures",
-           "FRAME_OVERHEAD", "UART_BITS_PER_BYTE"]
+           "FRAME_OVERHEAD", "UART_BITS_PER_BYTE", "learn_config_payload", "q_row_word", "q_row_values"]
 
 #: Bytes a frame adds to its payload: SYNC, type, length, two CRC bytes.
 FRAME_OVERHEAD = 5
@@ -99,14 +100,20 @@ class Info:
     divisor: int
     timeout_cycles: int
     agents: int = 1
+    q_bits: int = 0               # W of a learner bitstream; 0: an inference top
 
     @classmethod
     def parse(cls, payload):
-        if len(payload) != 21 or payload[0] != PROTOCOL_VERSION:
+        if len(payload) != 22 or payload[0] != PROTOCOL_VERSION:
             raise ValueError(f"INFO reply of {len(payload)} bytes, version {payload[:1].hex() or '-'}: expected "
-                             f"21 bytes of version {PROTOCOL_VERSION} (rebuild the bitstream)")
+                             f"22 bytes of version {PROTOCOL_VERSION} (rebuild the bitstream)")
         words = [int.from_bytes(payload[i:i + 4], "little") for i in (8, 12, 16)]
-        return cls(*payload[:8], *words, payload[20])
+        return cls(*payload[:8], *words, payload[20], payload[21])
+
+    @property
+    def learner(self):
+        """The bitstream is the on-chip learner (docs/uart.md, "The learner bitstream")."""
+        return self.q_bits > 0
 
     @property
     def agent_bits(self):
@@ -130,6 +137,7 @@ class Status:
     done: bool
     wr_ignored: bool
     configured: bool
+    saturated: bool
     credits: int
     records: int
     cycles: int
@@ -139,7 +147,8 @@ class Status:
         if len(payload) != STATUS_BYTES:
             raise ValueError(f"STATUS reply of {len(payload)} bytes, expected {STATUS_BYTES}")
         f = payload[0]
-        return cls(bool(f & 1), bool(f & 2), bool(f & 4), bool(f & 8), int.from_bytes(payload[1:3], "little"),
+        return cls(bool(f & 1), bool(f & 2), bool(f & 4), bool(f & 8), bool(f & 16),
+                   int.from_bytes(payload[1:3], "little"),
                    int.from_bytes(payload[3:7], "little"), int.from_bytes(payload[7:11], "little"))
 
 
@@ -194,3 +203,28 @@ class LinkFigures:
         """Wire time of loading ``depth`` words of ``bits`` bits, requests and replies in turn."""
         out, back = self.load_bytes(depth, bits)
         return (out + back) * UART_BITS_PER_BYTE / self.baud
+
+
+def learn_config_payload(cfg, start, mode=0):
+    """The LEARN_CONFIG payload of ``cfg`` (a :class:`qaccel.learnconfig.LearnConfig`) from ``start``
+    (docs/uart.md, "The learner bitstream"): the rewards as W-bit two's complement."""
+    mask = (1 << cfg.q_bits) - 1
+    values = {"mode": mode, "sarsa": int(cfg.algo == "sarsa"), "episodes": cfg.episodes,
+              "max_steps": cfg.max_steps, "start_a": start[0], "start_b": start[1], "alpha": cfg.alpha_q,
+              "gamma": cfg.gamma_q, "eps0": cfg.eps0, "eps_min": cfg.eps_min, "decay": cfg.decay_q,
+              "r_step": cfg.r_step & mask, "r_obstacle": cfg.r_obstacle & mask, "r_goal": cfg.r_goal & mask,
+              "seed": cfg.seed, "slippery": int(cfg.slippery)}
+    return b"".join(int(values[name]).to_bytes(n, "little") for name, n in LEARN_CONFIG_FIELDS)
+
+
+def q_row_word(row, q_bits):
+    """A Q-table row (signed integers, entry 0 first) as the integer WRITE_Q sends: W-bit two's
+    complement entries, entry 0 in the least significant bits."""
+    mask = (1 << q_bits) - 1
+    return sum((int(v) & mask) << (q_bits * i) for i, v in enumerate(row))
+
+
+def q_row_values(word, n_actions, q_bits):
+    """The inverse of :func:`q_row_word`: the signed entries of a READ_Q word."""
+    mask, sign = (1 << q_bits) - 1, 1 << (q_bits - 1)
+    return [(((word >> (q_bits * i)) & mask) ^ sign) - sign for i in range(n_actions)]
