@@ -154,13 +154,15 @@ METRICS = {
                                         "and accelerator placed together)"),
     "qaccel__board__timing_met": ("bool", "board build: 1 if the Fmax is at least the clock"),
     "qaccel__board__logic_cell__count": ("count", "board build: logic cells used (ICESTORM_LC / TRELLIS_COMB)"),
-    "qaccel__board__bram__count": ("count", "board build: block RAMs used (the host link's frame buffer)"),
+    "qaccel__board__bram__count": ("count", "board build: block RAMs used (the host link's frame buffer and the "
+                                            "core's memories)"),
     "qaccel__board__uart__baud": ("baud", "board build: the UART's rate (clock / divisor)"),
     "qaccel__board__records_per_second": ("records/s", "board build: records the UART carries per second "
                                                        "(10 bits a byte, one record frame each)"),
     "qaccel__board__load_env__seconds": ("s", "board build: wire time of loading the environment memory "
                                               "(WRITE frames and their replies)"),
     "qaccel__board__load_policy__seconds": ("s", "board build: wire time of loading the policy memory"),
+    "qaccel__board__load_q__seconds": ("s", "learner board build: wire time of loading the Q-table (WRITE_Q)"),
     "qaccel__board__build__seconds": ("s", "board build: wall time of synthesis, place and route and packing"),
     # place and route (qaccel layout, qaccel/layout/)
     "design__die__area": ("um^2", "die area after placement (core plus the pin margin; no pad ring)"),

@@ -42,32 +42,42 @@ MAX_BAUD_ERROR = 0.02
 
 @dataclass(frozen=True)
 class BoardSpec:
-    """A board: its amaranth-boards platform, FPGA family, default clock, bitstream and LEDs."""
+    """A board: its amaranth-boards platform, FPGA family, default clocks, bitstream and LEDs."""
 
     platform: type
     family: str
-    clocks: tuple         # default clock: ((largest memory depth, MHz), ...), the last one for any depth
+    clocks: dict          # top -> ((largest memory depth or None, largest action count or None, MHz), ...)
     bitstream: str        # the file suffix the platform's build writes
     leds: tuple           # ``led`` resource indices showing busy, done
     led_names: tuple      # what the board's silkscreen or manual calls them
 
-    def default_clock_mhz(self, depth):
-        """The default clock for memories of ``depth`` words: the fastest that today's design met in
-        the measured builds of docs/board.md (the board clock itself when no PLL setting is slower)."""
-        for most, mhz in self.clocks:
-            if most is None or depth <= most:
+    def default_clock_mhz(self, depth, n_actions=4, top="pipelined-1"):
+        """The default clock of ``top`` (``thesis-1``, ``pipelined-1``, ``pipelined-2`` or ``learner``)
+        for memories of ``depth`` words and ``n_actions`` actions: the first entry of ``clocks`` that
+        takes them, chosen from the measured builds of docs/board.md."""
+        for most, actions, mhz in self.clocks[top]:
+            if (most is None or depth <= most) and (actions is None or n_actions <= actions):
                 return mhz
-        raise AssertionError("the last entry of BoardSpec.clocks takes any depth")
+        raise AssertionError("the last entry of BoardSpec.clocks takes any size")
 
 
-#: The boards ``--board`` takes. The default clocks are chosen from measured builds (docs/board.md).
+#: The boards ``--board`` takes. The default clocks are chosen from measured builds (docs/board.md):
+#: the fastest PLL setting below the Fmax of every size they cover, with a little margin.
 BOARDS = {
-    # iCE40: the PLL makes 16 MHz at the least; from 8x8 on the design meets 12 MHz, not 16
-    "icebreaker": BoardSpec(ICEBreakerPlatform, "ice40", ((16, 18.0), (None, 12.0)), "bin", (0, 1),
-                            ("red LED (pin 11)", "green LED (pin 37)")),
-    # ECP5: the thesis's 62.5 MHz up to 8x8, 56 MHz met at 16x16, 41.5 MHz at 32x32 (8 actions)
-    **{f"ulx3s-{n}f": BoardSpec(cls, "ecp5", ((64, 62.5), (256, 50.0), (None, 36.0)), "bit", (0, 1),
-                                ("LED D0 (B2)", "LED D1 (C2)"))
+    # iCE40 (the PLL makes 16 MHz at the least): thesis top 18 MHz up to 4x4, else the 12 MHz board clock
+    "icebreaker": BoardSpec(ICEBreakerPlatform, "ice40", {
+        "thesis-1": ((16, None, 18.0), (None, None, 12.0)),
+        "pipelined-1": ((None, 4, 36.0), (None, None, 32.0)),
+        "pipelined-2": ((None, None, 48.0),),
+        "learner": ((None, None, 16.5),),
+    }, "bin", (0, 1), ("red LED (pin 11)", "green LED (pin 37)")),
+    # ECP5: the thesis top 62.5 MHz up to 8x8, 50 MHz up to 16x16, 36 MHz at 32x32
+    **{f"ulx3s-{n}f": BoardSpec(cls, "ecp5", {
+        "thesis-1": ((64, None, 62.5), (256, None, 50.0), (None, None, 36.0)),
+        "pipelined-1": ((None, None, 62.5),),
+        "pipelined-2": ((None, None, 62.5),),
+        "learner": ((None, None, 40.0),),
+    }, "bit", (0, 1), ("LED D0 (B2)", "LED D1 (C2)"))
        for n, cls in ((12, ULX3S_12F_Platform), (25, ULX3S_25F_Platform), (45, ULX3S_45F_Platform),
                       (85, ULX3S_85F_Platform))},
 }
@@ -136,10 +146,11 @@ def toolchain_env(family):
     return env
 
 
-def clock_plan(spec, platform, clock_mhz, depth):
-    """``(pll or None, clock in Hz)`` for ``clock_mhz`` (None: the board's default for memories of ``depth``)."""
+def clock_plan(spec, platform, clock_mhz, depth, n_actions=4, top="pipelined-1"):
+    """``(pll or None, clock in Hz)`` for ``clock_mhz`` (None: the board's default for ``top`` and
+    memories of ``depth`` words, ``n_actions`` actions)."""
     board_hz = platform.default_clk_frequency
-    want = spec.default_clock_mhz(depth) if clock_mhz is None else clock_mhz
+    want = spec.default_clock_mhz(depth, n_actions, top) if clock_mhz is None else clock_mhz
     if not 0 < want < 1000:
         raise UserError(f"--clock-mhz {want}: expected a frequency in MHz")
     if abs(want * 1e6 - board_hz) < 1:
@@ -167,21 +178,25 @@ def _nextpnr_report(out):
 
 
 def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=None, baud=DEFAULT_BAUD,
-                timeout_ms=DEFAULT_TIMEOUT_MS, map_name="", seed=1, timeout=3600, arch="pipelined", agents=1):
+                timeout_ms=DEFAULT_TIMEOUT_MS, map_name="", seed=1, timeout=3600, arch="pipelined", agents=1,
+                learn=False, q_bits=16):
     """Build the bitstream of ``image`` (a :class:`qaccel.pack.Image`: the memories' initial
     contents and the sizes) for ``board`` into ``out``; return the :class:`BuildReport`
-    (also written to ``out/report.json``). Raises :class:`TimingFailed` when timing is not met."""
+    (also written to ``out/report.json``). Raises :class:`TimingFailed` when timing is not met.
+    ``learn`` builds the on-chip learner with W = ``q_bits`` instead (its Q memory starts at 0)."""
     spec = check_board(board)
     platform = spec.platform()
-    pll, clk_hz = clock_plan(spec, platform, clock_mhz, image.memmap.depth)
+    top_name = "learner" if learn else f"{arch}-{agents}"
+    pll, clk_hz = clock_plan(spec, platform, clock_mhz, image.memmap.depth, image.n_actions, top_name)
     divisor, baud_error = uart_divisor(clk_hz, baud)
     if not 0 < timeout_ms <= 10_000:
         raise UserError(f"--frame-timeout-ms {timeout_ms}: expected 0 < ms <= 10000")
     mm = image.memmap
-    design = BoardDesign(mm.rows, mm.cols, image.n_actions, image.value_bits, episode_bits=episode_bits,
-                         step_bits=step_bits, clk_hz=round(clk_hz), divisor=divisor,
-                         timeout=max(1, round(timeout_ms * 1e-3 * clk_hz)),
-                         env_init=image.env, policy_init=image.policy, arch=arch, agents=agents)
+    design = BoardDesign(mm.rows, mm.cols, image.n_actions, q_bits if learn else image.value_bits,
+                         episode_bits=episode_bits, step_bits=step_bits, clk_hz=round(clk_hz), divisor=divisor,
+                         timeout=max(1, round(timeout_ms * 1e-3 * clk_hz)), env_init=image.env,
+                         policy_init=None if learn else image.policy, arch=arch, agents=agents, learn=learn)
+    word_bits = design.accel.word_bits
     top = BoardTop(design, pll, spec.leds)
     out = Path(out)
     t0 = time.monotonic()
@@ -217,9 +232,10 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
         bitstream.replace(failed)
         bitstream = failed
     report = BuildReport(
-        board=board, device=f"{platform.device} {platform.package}", map=map_name, arch=arch, agents=agents,
+        board=board, device=f"{platform.device} {platform.package}", map=map_name,
+        arch="learner" if learn else arch, agents=agents,
         rows=mm.rows, cols=mm.cols,
-        n_actions=image.n_actions, word_bits=image.word_bits, episode_bits=episode_bits, step_bits=step_bits,
+        n_actions=image.n_actions, word_bits=word_bits, episode_bits=episode_bits, step_bits=step_bits,
         board_clock_mhz=platform.default_clk_frequency / 1e6, clock_mhz=round(clk_hz / 1e6, 6),
         pll=None if pll is None else {k: v for k, v in asdict(pll).items()},
         fmax_mhz=round(achieved, 3), timing_met=met, baud=clk_hz / divisor, baud_error=baud_error,
@@ -229,7 +245,8 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
         brams=int(util.get(ram, {}).get("used", 0)),
         records_per_second=link.records_per_second,
         load_seconds={"env": link.load_seconds(mm.depth, 2),
-                      "policy": link.load_seconds(mm.depth, image.word_bits)},
+                      **({"q": link.load_seconds(mm.depth, image.n_actions * q_bits)} if learn else
+                         {"policy": link.load_seconds(mm.depth, word_bits)})},
         bitstream=bitstream.name, seconds=round(time.monotonic() - t0, 3),
         leds={"busy": spec.led_names[0], "done": spec.led_names[1]},
         pins=uart_pins(platform), critical_path=critical_path(rep))

@@ -22,9 +22,10 @@ from ..report_table import format_records
 from ..runconfig import ARCHS, DEFAULT_COUNTER_BITS, RunConfig
 from ..simulate import first_difference, run_model
 from ..word import DEFAULT_VALUE_BITS
+from .board_learn import add_learn_parser
 from .common import add_map, add_qtable, add_run, float_arg, get_map, get_qtable, get_run, int_arg
 
-HELP = "real boards: build a bitstream (build), run a policy over the UART (run)"
+HELP = "real boards: build a bitstream (build), run a policy (run) or learn (learn) over the UART"
 
 #: ``--port sim``: the complete board design in the Amaranth simulator (clock, cycles per bit, time-out).
 SIM_CLOCK_HZ, SIM_DIVISOR, SIM_TIMEOUT_CYCLES = 1_000_000, 4, 400
@@ -52,6 +53,9 @@ def add_arguments(p):
     b.add_argument("--step-bits", type=int_arg, default=DEFAULT_COUNTER_BITS,
                    help=f"step counter width (default {DEFAULT_COUNTER_BITS})")
     add_board_top(b)
+    b.add_argument("--learn", action="store_true",
+                   help="the on-chip learner instead of an inference top (docs/uart.md; qaccel board learn)")
+    b.add_argument("--q-bits", metavar="W", type=int_arg, default=16, help="with --learn: Q value width (default 16)")
     b.add_argument("--seed", type=int_arg, default=1, help="nextpnr placement seed (default 1)")
     b.add_argument("-o", "--out", metavar="DIR", help="output directory (default build/NAME/board_BOARD)")
     b.set_defaults(_board=run_build)
@@ -76,6 +80,7 @@ def add_arguments(p):
     r.add_argument("--no-check", action="store_true", help="do not compare with the reference model")
     r.add_argument("--rows", type=int_arg, default=20, help="table rows to print without --json (default: 20)")
     r.set_defaults(_board=run_run)
+    add_learn_parser(sub, type(p))
 
 
 def add_board_top(p, note=""):
@@ -114,6 +119,8 @@ def run_build(args):
         q = np.zeros((grid.n_states, args.actions or 4))
     RunConfig.make(1, 1, episode_bits=args.episode_bits, step_bits=args.step_bits)   # checks the widths
     arch, agents = board_top(args)
+    if args.learn and not 2 <= args.q_bits <= 32:
+        raise UserError(f"--q-bits {args.q_bits}: expected 2..32")
     image = pack(grid, q, args.value_bits)
     if saturation_warning(image):
         print(saturation_warning(image), file=sys.stderr)
@@ -123,7 +130,8 @@ def run_build(args):
     try:
         rep = build_board(args.board, image, out, episode_bits=args.episode_bits, step_bits=args.step_bits,
                           clock_mhz=args.clock_mhz, baud=args.baud, timeout_ms=args.frame_timeout_ms,
-                          map_name=grid.name, seed=args.seed, arch=arch, agents=agents)
+                          map_name=grid.name, seed=args.seed, arch=arch, agents=agents, learn=args.learn,
+                          q_bits=args.q_bits)
     except UserError as err:
         if (out / "report.json").is_file():
             _write_metrics(out, json.loads((out / "report.json").read_text()))
@@ -137,8 +145,8 @@ def run_build(args):
           + (" (critical path: {} -> {})".format(*rep.critical_path["blocks"]) if rep.critical_path else ""))
     print(f"top: {rep.arch}, {rep.agents} agent(s)")
     print(f"UART {rep.baud:.0f} baud (divisor {rep.divisor}, {rep.baud_error:+.2%}): {rep.records_per_second:.0f} "
-          f"records/s; loading the environment {rep.load_seconds['env'] * 1e3:.1f} ms, the policy "
-          f"{rep.load_seconds['policy'] * 1e3:.1f} ms (wire time)")
+          f"records/s; loading " + ", ".join(f"the {'Q-table' if k == 'q' else k} {v * 1e3:.1f} ms"
+                                             for k, v in rep.load_seconds.items()) + " (wire time)")
     print(f"LEDs: busy = {rep.leds['busy']}, done = {rep.leds['done']}; UART pins rx {rep.pins.get('rx')}, "
           f"tx {rep.pins.get('tx')}")
     print(f"wrote {out / rep.bitstream}, {out / 'report.json'} and {out / 'metrics.json'}")
@@ -155,7 +163,8 @@ def _write_metrics(out, r):
         "qaccel__board__uart__baud": r["baud"],
         "qaccel__board__records_per_second": r["records_per_second"],
         "qaccel__board__load_env__seconds": r["load_seconds"]["env"],
-        "qaccel__board__load_policy__seconds": r["load_seconds"]["policy"],
+        **({"qaccel__board__load_q__seconds": r["load_seconds"]["q"]} if "q" in r["load_seconds"] else
+           {"qaccel__board__load_policy__seconds": r["load_seconds"]["policy"]}),
         "qaccel__board__build__seconds": r["seconds"],
     })
 

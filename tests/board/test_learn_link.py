@@ -3,6 +3,8 @@
 talks over the simulated serial port to the learner behind the UART and the host link; the
 records, the Q-table and the policy memory it reads back equal the fixed-point model's."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -68,3 +70,36 @@ def test_learner_commands_are_refused_where_they_do_not_belong():
     port = inference.port
     port.write(encode(Command.STATUS))                  # and it still answers
     assert inference._reply().type == 0x80 | Command.STATUS
+
+
+def test_board_learn_command_on_the_simulated_board(capsys):
+    """``qaccel board learn --port sim --json``: the command, the driver and the learner board
+    design; its JSON equals the model's run (records, table, policy)."""
+    from qaccel.cli import main
+    from qaccel.record import Record
+
+    status = main(["board", "learn", "--port", "sim", "--map", "thesis4x4", "--episodes", "6", "--max-steps", "25",
+                   "--slippery", "--seed", "11", "--rewards", "warehouse", "--json"])
+    assert status == 0
+    out = json.loads(capsys.readouterr().out)
+    grid = load_map("thesis4x4")
+    cfg = LearnConfig.make(6, 25, rewards=PRESETS["warehouse"], slippery=True, seed=11, grid=grid)
+    want = learn(grid, cfg)
+    assert [Record.from_dict(d) for d in out["episodes"]] == want.records and out["backend"] == "board"
+    assert out["q"] == want.q.tolist() and out["policy"] == list(want.policy)
+
+
+@pytest.mark.parametrize("argv,flag", [
+    (["--episodes", "0"], "--episodes"),
+    (["--episodes", "3", "--q-bits", "1"], "--q-bits"),
+    (["--episodes", "3", "--window", "1"], "--window"),
+    (["--episodes", "3", "--alpha", "2"], "--alpha"),
+    (["--episodes", "3", "--qtable-init", "no-such.npy"], "no-such.npy"),
+])
+def test_board_learn_bad_input_exits_2_naming_it(argv, flag, capsys):
+    from qaccel.cli import main
+
+    status = main(["board", "learn", "--port", "sim", "--map", "thesis4x4", *argv])
+    assert status == 2
+    err = capsys.readouterr().err
+    assert flag in err and "Traceback" not in err
