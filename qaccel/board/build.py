@@ -69,14 +69,14 @@ BOARDS = {
         "thesis-1": ((16, None, 18.0), (None, None, 12.0)),
         "pipelined-1": ((None, 4, 36.0), (None, None, 32.0)),
         "pipelined-2": ((None, None, 48.0),),
-        "learner": ((None, None, 16.5),),
+        # no "learner": it does not fit the UP5K (docs/board.md)
     }, "bin", (0, 1), ("red LED (pin 11)", "green LED (pin 37)")),
     # ECP5: the thesis top 62.5 MHz up to 8x8, 50 MHz up to 16x16, 36 MHz at 32x32
     **{f"ulx3s-{n}f": BoardSpec(cls, "ecp5", {
         "thesis-1": ((64, None, 62.5), (256, None, 50.0), (None, None, 36.0)),
         "pipelined-1": ((None, None, 62.5),),
         "pipelined-2": ((None, None, 62.5),),
-        "learner": ((None, None, 40.0),),
+        "learner": ((None, None, 16.0),),
     }, "bit", (0, 1), ("LED D0 (B2)", "LED D1 (C2)"))
        for n, cls in ((12, ULX3S_12F_Platform), (25, ULX3S_25F_Platform), (45, ULX3S_45F_Platform),
                       (85, ULX3S_85F_Platform))},
@@ -187,6 +187,10 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
     spec = check_board(board)
     platform = spec.platform()
     top_name = "learner" if learn else f"{arch}-{agents}"
+    if top_name not in spec.clocks:
+        raise UserError(f"--learn: the on-chip learner does not fit the {board}'s FPGA with the host link (its "
+                        "Q memory and update lanes need more logic cells than it has, docs/board.md); build it "
+                        "for a ULX3S")
     pll, clk_hz = clock_plan(spec, platform, clock_mhz, image.memmap.depth, image.n_actions, top_name)
     divisor, baud_error = uart_divisor(clk_hz, baud)
     if not 0 < timeout_ms <= 10_000:
@@ -206,6 +210,7 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
     try:
         plan = platform.build(top, name=NAME, build_dir=str(out), do_build=False,
                               script_after_read=PRE_SYNTH.get(spec.family, "") + FSM_ONE_HOT,
+                              **({"synth_opts": "-dsp"} if learn and spec.family == "ice40" else {}),
                               nextpnr_opts=f"--timing-allow-fail --seed {seed} --report nextpnr_report.json")
     finally:
         if old is None:
