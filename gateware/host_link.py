@@ -1,10 +1,17 @@
 """HostLink: the protocol engine between the UART and the accelerator (docs/uart.md).
 
 It receives command frames (:class:`gateware.frames.FrameReceiver`), executes
-them on :class:`gateware.top.QAccelerator` through the accelerator's own ports
-(``env_wr``, ``policy_wr``, the run configuration, ``start``, ``results``,
-``busy``/``done``/``wr_ignored``), and sends one reply frame per command and one
-record frame per episode (:class:`gateware.frames.FrameSender`).
+them on an inference top (:class:`gateware.top.QAccelerator` and its pipelined
+and two-agent forms) or the on-chip learner (:class:`gateware.learner.QLearner`)
+through the core's own ports (the memories' write and read ports, the run
+configuration, ``start``, ``results``, ``busy``/``done``/``wr_ignored``; which
+ones: :func:`gateware.link_target.target_of`), and sends one reply frame per
+command and one record frame per episode (:class:`gateware.frames.FrameSender`).
+
+Every path is kept short for the iCE40 (docs/board.md): the command is decoded
+into registers, each verdict is registered before it is acted on, replies and
+records go out of shift registers, and the accelerator's ``results.ready`` and
+the write ports are driven from registers.
 """
 
 import enum
@@ -62,13 +69,13 @@ class _Reply(enum.IntEnum):
 
 
 class HostLink(wiring.Component):
-    """Executes host commands on a :class:`~gateware.top.QAccelerator` and streams its records.
+    """Executes host commands on an inference top or the learner and streams its records.
 
     Parameters
     ----------
-    accel : QAccelerator
-        The accelerator it drives (built with ``trace=False``); only its
-        signature and sizes are used here, the caller connects ``acc`` to it.
+    accel : QAccelerator, PipelinedAccelerator, InterleavedAccelerator or QLearner
+        The core it drives (built with ``trace=False``); only its signature and
+        sizes are used here, the caller connects ``acc`` to it.
     clk_hz : int
         The clock frequency, reported by INFO.
     divisor : int
@@ -87,19 +94,19 @@ class HostLink(wiring.Component):
         The accelerator's ports seen from the other side: connect with
         ``wiring.connect(m, link.acc, accel)``.
     configured : ``Out(1)``
-        A CONFIG was accepted since reset.
+        A CONFIG (LEARN_CONFIG) was accepted since reset.
 
     Behaviour (docs/uart.md): a good frame is checked completely (length,
     state, every field) before anything is written; a frame with an error is
     answered by an ERROR reply and changes nothing. Records are sent only
     against credits (back-pressure): while the host has granted none, the
     accelerator's ``results.ready`` is 0 and it waits, losing nothing. A
-    record is taken from the accelerator in the cycle its frame's last byte
-    is handed to the UART; replies go before records.
+    record is taken into the link's record register (spending a credit) when
+    that is empty, and its frame is sent from there; replies go before records.
 
-    Timing: a command of n payload bytes takes about 4 n + 10 cycles from its
+    Timing: a command of n payload bytes takes about 4 n + 20 cycles from its
     event to its reply being queued (two passes over the payload, 2 cycles a
-    byte); ``cycles`` of STATUS counts from the cycle ``start`` is pulsed
+    byte, and a registered stage for each verdict); ``cycles`` of STATUS counts from the cycle ``start`` is pulsed
     (cycle 0) to the first cycle ``done`` is 1, as docs/spec.md section 8.2.
     """
 
