@@ -76,7 +76,7 @@ BOARDS = {
         "thesis-1": ((64, None, 62.5), (256, None, 50.0), (None, None, 36.0)),
         "pipelined-1": ((None, None, 62.5),),
         "pipelined-2": ((None, None, 62.5),),
-        "learner": ((None, None, 16.0),),
+        "learner": ((16, None, 16.0), (None, None, 12.5)),
     }, "bit", (0, 1), ("LED D0 (B2)", "LED D1 (C2)"))
        for n, cls in ((12, ULX3S_12F_Platform), (25, ULX3S_25F_Platform), (45, ULX3S_45F_Platform),
                       (85, ULX3S_85F_Platform))},
