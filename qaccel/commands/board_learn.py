@@ -20,7 +20,7 @@ from ..learning import as_json, first_learn_difference, learn_on
 from ..report_table import format_records
 from ..rewards import PRESETS
 from .common import add_map, float_arg, get_map, int_arg
-from .learn import load_init, make_config
+from .learn import config_and_table
 
 #: ``--port sim``: the learner board design in the Amaranth simulator (clock, cycles per bit, time-out).
 SIM_CLOCK_HZ, SIM_DIVISOR, SIM_TIMEOUT_CYCLES = 1_000_000, 4, 400
@@ -64,8 +64,6 @@ def add_learn_parser(sub, parser_class):
 
 
 def run_learn(args):
-    from ..learnconfig import quantise_table
-
     grid = get_map(args)
     if args.rows < 0:
         raise UserError(f"--rows {args.rows}: expected 0 or more")
@@ -73,12 +71,7 @@ def run_learn(args):
         raise UserError(f"--window {args.window}: expected 2..65535")
     if not args.timeout > 0:
         raise UserError(f"--timeout {args.timeout}: expected a positive number of seconds")
-    init = load_init(args.qtable_init) if args.qtable_init else None
-    cfg = make_config(args, grid, init)
-    q_init = None
-    if init is not None:
-        q_init = quantise_table(init, cfg.q_bits, cfg.q_frac, where=f"--qtable-init {args.qtable_init}",
-                                shape=(grid.n_states, cfg.n_actions))
+    cfg, q_init = config_and_table(args, grid)
     if args.port == "sim":
         design = BoardDesign(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
                              step_bits=cfg.step_bits, clk_hz=SIM_CLOCK_HZ, divisor=SIM_DIVISOR,

@@ -127,6 +127,18 @@ def make_config(args, grid, init=None):
         raise
 
 
+def config_and_table(args, grid):
+    """The checked LearnConfig of the parsed options and the quantised ``--qtable-init`` (or None)."""
+    from ..learnconfig import quantise_table
+
+    init = load_init(args.qtable_init) if args.qtable_init else None
+    cfg = make_config(args, grid, init)
+    if init is None:
+        return cfg, None
+    return cfg, quantise_table(init, cfg.q_bits, cfg.q_frac, where=f"--qtable-init {args.qtable_init}",
+                               shape=(grid.n_states, cfg.n_actions))
+
+
 def run_title(args, grid, cfg):
     """The title of a run's pictures."""
     return (f"{'Q-learning' if cfg.algo == 'q' else 'SARSA'} on {grid.name}, "
@@ -166,19 +178,13 @@ def write_outputs(args, out, grid, table, records, title, extra=None):
 def run(args):
     import numpy as np
 
-    from ..learnconfig import quantise_table
     from ..learning import as_json, first_learn_difference, learn_on
     from ..report_table import format_records
 
     grid = get_map(args)
     if args.rows < 0:
         raise UserError(f"--rows {args.rows}: expected 0 or more")
-    init = load_init(args.qtable_init) if args.qtable_init else None
-    cfg = make_config(args, grid, init)
-    q_init = None
-    if init is not None:
-        q_init = quantise_table(init, cfg.q_bits, cfg.q_frac, where=f"--qtable-init {args.qtable_init}",
-                                shape=(grid.n_states, cfg.n_actions))
+    cfg, q_init = config_and_table(args, grid)
     out = None
     if args.out:
         from .train import _check_writable, outputs
