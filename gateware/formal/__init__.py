@@ -1,4 +1,5 @@
-"""Formal verification of :class:`gateware.top.QAccelerator` and :class:`gateware.learner.QLearner` (docs/formal.md).
+"""Formal verification of :class:`gateware.top.QAccelerator`, :class:`gateware.learner.QLearner` and
+:class:`gateware.interleaved_learner.InterleavedLearner` (docs/formal.md).
 
 For verification only; nothing in the flow imports it. One idea per module:
 
@@ -15,6 +16,9 @@ module                     holds
                            :class:`LearnerHarness` and :class:`QUpdateHarness`
 :mod:`.learner_broken`     the learner's broken blocks and
                            :data:`LEARNER_MUTATIONS`
+:mod:`.ilearner_harness`   the eight-learner top's bounded checks,
+                           :class:`EightHarness` (its broken variants are
+                           ``InterleavedLearner(mutation=...)``)
 =========================  ===================================================
 
 The harnesses build the real tops through their public verification hooks

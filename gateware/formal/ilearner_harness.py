@@ -36,9 +36,9 @@ map and the eight tables are arbitrary -- and the read-back address).
 from dataclasses import dataclass
 
 from amaranth.hdl import Assert, Assume, Cat, Cover, Elaboratable, Fragment, Module, Signal, Value
-from amaranth.lib.wiring import In
 
 from ..interleaved_learner import AGENTS, MUTATIONS, InterleavedLearner
+from .learner_harness import _Describe, free_inputs
 
 __all__ = ["EIGHT_PROPERTIES", "EIGHT_DEFAULT_MUTATION", "EightFormalConfig", "EIGHT_DEFAULT_CONFIG",
            "EightHarness"]
@@ -71,7 +71,7 @@ class EightFormalConfig:
 EIGHT_DEFAULT_CONFIG = EightFormalConfig()
 
 
-class EightHarness(Elaboratable):
+class EightHarness(_Describe, Elaboratable):
     """Free inputs, assumptions, monitors and assertions around an :class:`InterleavedLearner`.
 
     ``props`` names of :data:`EIGHT_PROPERTIES`; ``mutation`` a name of
@@ -89,21 +89,11 @@ class EightHarness(Elaboratable):
         self.dut = InterleavedLearner(config.rows, config.cols, config.n_actions, config.q_bits,
                                       episode_bits=config.episode_bits, step_bits=config.step_bits,
                                       mutation=mutation)
-        self.inputs = {}
-        for path, member, _ in self.dut.signature.flatten(self.dut):
-            if member.flow == In:
-                self.inputs[path] = Signal(member.shape, name="_".join(path))
+        self.inputs = free_inputs(self.dut)
         self.asserts = []
 
     def ports(self):
         return [Value.cast(sig) for sig in self.inputs.values()]
-
-    def describe(self, src_loc):
-        """``"group: message"`` of the assertion at ``src_loc`` (file, line), or None."""
-        for group, message, loc in self.asserts:
-            if tuple(loc) == tuple(src_loc):
-                return f"{group}: {message}"
-        return None
 
     def elaborate(self, platform):
         m = Module()

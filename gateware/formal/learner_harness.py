@@ -146,6 +146,12 @@ def is_clamp(value, raw, q_bits):
             & (~(raw < lo) | (value == lo)))
 
 
+def free_inputs(dut):
+    """A harness signal for every input of ``dut``, by member path (the harness's free inputs)."""
+    return {path: Signal(member.shape, name="_".join(path))
+            for path, member, _ in dut.signature.flatten(dut) if member.flow == In}
+
+
 class _Checks:
     """The assertions of a harness, for :meth:`describe` (group, message, src_loc)."""
 
@@ -206,10 +212,7 @@ class LearnerHarness(_Describe, Elaboratable):
         self.dut = QLearner(config.rows, config.cols, config.n_actions, config.q_bits,
                             episode_bits=config.episode_bits, step_bits=config.step_bits,
                             trace=True, blocks=learner_blocks_for(self.mutation))
-        self.inputs = {}
-        for path, member, _ in self.dut.signature.flatten(self.dut):
-            if member.flow == In:
-                self.inputs[path] = Signal(member.shape, name="_".join(path))
+        self.inputs = free_inputs(self.dut)
         self.asserts = []
 
     def ports(self):
