@@ -39,6 +39,17 @@ def config_values(grid, cfg, q_bits):
             "r_goal": cfg.r_goal & mask}
 
 
+async def start_run(ctx, dut, grid, cfg, ready=1):
+    """Drive every configuration input for ``cfg`` and the consumer's ``ready``, pulse ``start``
+    (cycle 0) and return after that edge: the start of a testbench of the eight-learner top."""
+    for name, value in config_values(grid, cfg, dut.q_bits).items():
+        ctx.set(getattr(dut, name), value)
+    ctx.set(dut.results.ready, ready)
+    ctx.set(dut.start, 1)
+    await ctx.tick()
+    ctx.set(dut.start, 0)
+
+
 def split_results(grid, records, tables, saturated, n_actions, q_bits):
     """One :class:`LearnResult` per learner from the run's records (each with its ``agent``),
     the banks read back (``tables[k]`` in software state order) and the saturation bits."""
@@ -59,12 +70,7 @@ def learn_interleaved_amaranth(grid, cfg, q_init=None, ready=None):
     out = {}
 
     async def testbench(ctx):
-        for name, value in config_values(grid, cfg, dut.q_bits).items():
-            ctx.set(getattr(dut, name), value)
-        ctx.set(dut.results.ready, 1 if ready_fn is None else int(bool(ready_fn(0))))
-        ctx.set(dut.start, 1)
-        await ctx.tick()
-        ctx.set(dut.start, 0)
+        await start_run(ctx, dut, grid, cfg, 1 if ready_fn is None else int(bool(ready_fn(0))))
         records, edge, stalls = [], 0, 0
         limit = AGENTS * (cfg.episodes * (cfg.max_steps + 1) + 1) + 4 * AGENTS + 16  # a bubble per episode at most
         tick = ctx.tick().sample(dut.done, dut.results.valid, dut.results.ready, dut.results.payload.as_value())

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 
 from gateware.interleaved_learner import AGENTS, InterleavedLearner
 from qaccel.cli import main
-from qaccel.learn_interleaved import build, config_values, learn_interleaved_amaranth
+from qaccel.learn_interleaved import build, learn_interleaved_amaranth, start_run
 from qaccel.learnconfig import LearnConfig, q_range
 from qaccel.learning import first_learn_difference
 from qaccel.maps import load_map, parse_map, random_map
@@ -39,12 +39,7 @@ def watch_writes(grid, cfg, q_init=None):
     out = {"writes": [[] for _ in range(AGENTS)], "records": []}
 
     async def bench(ctx):
-        for name, value in config_values(grid, cfg, dut.q_bits).items():
-            ctx.set(getattr(dut, name), value)
-        ctx.set(dut.results.ready, 1)
-        ctx.set(dut.start, 1)
-        await ctx.tick()
-        ctx.set(dut.start, 0)
+        await start_run(ctx, dut, grid, cfg)
         wr = dut.q_write
         cycle = 0
         while True:
@@ -193,12 +188,7 @@ def test_host_ports_write_and_read_banks_and_drop_writes_while_busy():
         ctx.set(dut.q_rd.addr, (5 << mm.addr_bits) | 3)
         await ctx.tick()
         seen["row"] = [int(v) for v in ctx.get(dut.q_rd.data)]
-        for name, value in config_values(grid, cfg, dut.q_bits).items():
-            ctx.set(getattr(dut, name), value)
-        ctx.set(dut.results.ready, 1)
-        ctx.set(dut.start, 1)
-        await ctx.tick()
-        ctx.set(dut.start, 0)
+        await start_run(ctx, dut, grid, cfg)
         ctx.set(dut.q_wr.addr, 0)
         ctx.set(dut.q_wr.data, [7, 7, 7, 7])
         ctx.set(dut.q_wr.en, 1)
