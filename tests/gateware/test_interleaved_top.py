@@ -13,7 +13,7 @@ from qaccel.pack import pack
 from qaccel.prng import AGENT_SEED_XOR, agent_seed
 from qaccel.record import Record
 from qaccel.runconfig import RunConfig
-from qaccel.sim_amaranth import simulate_amaranth
+from qaccel.sim_amaranth import simulate_amaranth, simulate_amaranth_jobs
 from qaccel.simulate import run_model
 from qaccel.tiles import Tile
 from sw.model import run as model_run
@@ -97,6 +97,26 @@ def test_two_agents_write_in_start_cycle_is_seen():
     dut = InterleavedAccelerator.from_image(pack(grid, q_for_actions(grid, 4, 1)), trace=False)
     got = records_after_a_write_in_the_start_cycle(dut, RunConfig.make(1, 5, arch="pipelined", agents=2))
     assert sorted(got) == [(0, 0, int(Tile.O), 1), (1, 0, int(Tile.O), 1)]
+
+
+@pytest.mark.parametrize("n", [4, 8])
+def test_two_agents_jobs_reload_between_runs(n):
+    """One design, several maps, tables and start cells loaded through the write ports between runs:
+    nothing of a run's start cell (its latched, slipped action) survives into the next."""
+    jobs, wants = [], []
+    for i in range(4):
+        grid = random_map(5, 7, np.random.default_rng(60 + i))
+        q = random_q(grid, n, 60 + i)
+        run = RunConfig.make(5, 30, epsilon=7000 * i, seed=11 + i, slippery=bool(i % 2), arch="pipelined", agents=2)
+        jobs.append((pack(grid, q), grid.start, run))
+        want = []
+        for agent in (0, 1):
+            want += [Record(r.episode, r.last_tile, r.steps, r.reward, agent)
+                     for r in model_run(grid, q, 5, 30, 7000 * i, agent_seed(11 + i, agent), bool(i % 2))]
+        wants.append(want)
+    assert len({grid_start for _, grid_start, _ in jobs}) > 1     # the start cell moves between runs
+    results = simulate_amaranth_jobs(jobs, load_first=True)
+    assert [r for r, _ in results] == wants
 
 
 def test_two_agents_need_the_pipelined_top():
