@@ -164,6 +164,7 @@ class HostLink(wiring.Component):
         reply_type = Signal(8)
         reply_len = Signal(8)
         reply_sh = Signal(8 * max(len(self.info), STATUS_BYTES, 2, *(word_bytes(b) for _, _, b in tgt.reads)))
+        reply_val = Signal(len(reply_sh))      # the reply's bytes, chosen a cycle before they are queued
         saturated = acc.saturated if tgt.saturated else Const(0, 1)
         status = Cat(acc.busy, acc.done, acc.wr_ignored, configured, saturated, Const(0, 3), credits, records, cycles)
         info_bits = int.from_bytes(self.info, "little")
@@ -424,21 +425,23 @@ class HostLink(wiring.Component):
                 for (c, _, _), (port, r) in zip(tgt.reads, read_regs):   # the word read, and which
                     m.d.sync += [r["as"].eq(is_[c]), r["data"].eq(Value.cast(port.data))]
                 m.next = "REPLY"
-            with m.State("REPLY"):         # the reply, from those registers
-                m.d.sync += reply_pending.eq(1)
+            with m.State("REPLY"):         # the reply, from those registers (its bytes into reply_val)
                 with m.If(failed):
-                    m.d.sync += [reply_type.eq(Reply.ERROR), reply_len.eq(2), reply_sh.eq(Cat(code_r, Const(0, 4), cmd))]
+                    m.d.sync += [reply_type.eq(Reply.ERROR), reply_len.eq(2), reply_val.eq(Cat(code_r, Const(0, 4), cmd))]
                 with m.Else():
                     m.d.sync += reply_type.eq(Reply.OK | cmd)
                     with m.If(as_info):
-                        m.d.sync += [reply_len.eq(len(self.info)), reply_sh.eq(info_bits)]
+                        m.d.sync += [reply_len.eq(len(self.info)), reply_val.eq(info_bits)]
                     with m.Elif(as_status):
-                        m.d.sync += [reply_len.eq(STATUS_BYTES), reply_sh.eq(status_r)]
+                        m.d.sync += [reply_len.eq(STATUS_BYTES), reply_val.eq(status_r)]
                     for (_, _, bits), (_, r) in zip(tgt.reads, read_regs):
                         with m.Elif(r["as"]):
-                            m.d.sync += [reply_len.eq(word_bytes(bits)), reply_sh.eq(r["data"])]
+                            m.d.sync += [reply_len.eq(word_bytes(bits)), reply_val.eq(r["data"])]
                     with m.Else():
                         m.d.sync += reply_len.eq(0)
+                m.next = "QUEUE"
+            with m.State("QUEUE"):         # the bytes into the sender's shift register: a cycle of its own,
+                m.d.sync += [reply_sh.eq(reply_val), reply_pending.eq(1)]   # so that its load is one mux
                 m.next = "RELEASE"
             with m.State("RELEASE"):       # the reply is queued: free the receiver for the next frame
                 m.d.comb += ev.ready.eq(1)

@@ -7,9 +7,10 @@ def drive_record_register(m, results, load, episode, last_tile, steps, reward, m
     cycle); otherwise a record taken (``ready``) empties it. ``valid`` and ``payload`` are registers,
     independent of ``ready``; the caller must not ``load`` while it is full and not taken. ``mark``
     is the ``ecc_error`` field of a design with a memory code (docs/spec.md section 10.2)."""
+    # valid as one expression of four signals (one LUT4 on an iCE40), not an If/Elif enable chain
+    m.d.sync += results.valid.eq(load | (results.valid & ~results.ready))
     with m.If(load):
         m.d.sync += [
-            results.valid.eq(1),
             results.payload.episode.eq(episode),
             results.payload.last_tile.eq(last_tile),
             results.payload.steps.eq(steps),
@@ -17,5 +18,3 @@ def drive_record_register(m, results, load, episode, last_tile, steps, reward, m
         ]
         if mark is not None:
             m.d.sync += results.payload.ecc_error.eq(mark)
-    with m.Elif(results.ready):
-        m.d.sync += results.valid.eq(0)
