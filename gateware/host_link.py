@@ -154,7 +154,12 @@ class HostLink(wiring.Component):
         m.submodules.records = records_ctr = WideCounter(32)          # record frames sent since START
         m.submodules.cycles = cycles_ctr = WideCounter(32, restart_value=1)   # docs/spec.md 8.2
         records, cycles = records_ctr.value, cycles_ctr.value
-        m.d.comb += [cycles_ctr.restart.eq(acc.start), cycles_ctr.inc.eq(acc.busy), records_ctr.restart.eq(acc.start)]
+        # the cycle count follows busy a cycle late (busy_d: a register next to the counter, not the
+        # accelerator's busy logic across the die); it counts the same cycles, the last one landing a
+        # cycle after busy falls -- at the latest with a new start's restart, which wins
+        busy_d = Signal()
+        m.d.sync += busy_d.eq(acc.busy)
+        m.d.comb += [cycles_ctr.restart.eq(acc.start), cycles_ctr.inc.eq(busy_d), records_ctr.restart.eq(acc.start)]
 
         # --- the reply being built and the sender's arbitration -----------------------------
         # A reply's payload is loaded whole into a shift register (INFO's bytes, a STATUS
