@@ -10,8 +10,8 @@ from .action_sram import ActionSRAM
 from .policy import EPSILON_BITS, EpsilonGreedy
 from .prng import xorshift32_expr
 from .record_register import drive_record_register
-from .select import onehot_select
-from .slip import Slip, slipped_onehot
+from .select import select
+from .slip import Slip, drive_slipped_action
 from .top import QAccelerator, drive_write_ports_and_status
 
 #: The phases of an agent.
@@ -23,7 +23,7 @@ WAIT0, WAIT, PRIME, FRESH, RUN, DONE = range(6)
 class _Agent:
     """The registers of one agent's state, as one copy of the two-deep ring (see the class below)."""
 
-    def __init__(self, name, mm, abits, n_actions, episode_bits, step_bits):
+    def __init__(self, name, mm, abits, episode_bits, step_bits):
         def sig(width, field):
             return Signal(width, name=f"{name}_{field}")
         self.phase = sig(3, "phase")
@@ -35,15 +35,13 @@ class _Agent:
         self.prng = sig(32, "prng")
         # the draw in prng, decoded (a pass after it was drawn): explore flag, slip draw k, random action
         self.d_explore, self.d_k, self.d_rand = sig(1, "d_explore"), sig(2, "d_k"), sig(abits, "d_rand")
-        # the move's draw, decoded: sel, one-hot (keep, counter-clockwise, clockwise) slip of the policy
-        # action, 0 when it explores; rand_oh, one-hot the slipped random action when it explores, else 0
-        self.sel, self.rand_oh = sig(3, "sel"), sig(n_actions, "rand_oh")
-        self.start_next = sig(mm.addr_bits, "start_next")
+        self.explore, self.k_eff = sig(1, "explore"), sig(2, "k_eff")    # the move's draw, decoded
+        self.slipped_rand, self.start_next = sig(abits, "slipped_rand"), sig(mm.addr_bits, "start_next")
 
     def fields(self):
         return [self.phase, self.agent, self.a, self.b, self.at_limit, self.last_episode, self.steps,
-                self.episode, self.prng, self.d_explore, self.d_k, self.d_rand, self.sel, self.rand_oh,
-                self.start_next]
+                self.episode, self.prng, self.d_explore, self.d_k, self.d_rand, self.explore, self.k_eff,
+                self.slipped_rand, self.start_next]
 
 
 class InterleavedAccelerator(QAccelerator):
@@ -65,11 +63,6 @@ class InterleavedAccelerator(QAccelerator):
       target from the position; the decoded next draw -- into the pipeline registers;
     * stage B: the executed action selects its target (or, when ``ends``, the registered move
       from the start) -> both SRAMs' read address; the record; the state updates.
-
-    For the FPGA's clock (iCE40 LUT4s) actions travel one-hot between the stages: the slip of an
-    SRAM word is :func:`~gateware.slip.slipped_onehot` of registered one-hot gates, a target is
-    picked by :func:`~gateware.select.onehot_select` (AND-OR), and the configuration registers
-    follow the inputs while idle (enable ``~busy``, not the start input's path).
 
     Timing: see docs/spec.md section 4.3 (cycles = max(2 N0 + 9, 2 N1 + 10) with an always-ready
     consumer). A record that cannot be stored holds both agents.
@@ -108,19 +101,18 @@ class InterleavedAccelerator(QAccelerator):
         cfg_start_a, cfg_start_b = Signal(mm.row_bits), Signal(mm.col_bits)
         cfg_epsilon = Signal(EPSILON_BITS)
         cfg_slippery = Signal()
-        # the start cell's policy action slipped by k = 0, 1, 2, one-hot (latched in a FRESH pass)
-        start_oh = [Signal(n, name=f"start_oh_{k}") for k in range(3)]
+        start_action = Signal(abits)
         start_targets = [Signal(mm.addr_bits, name=f"start_target_{c}") for c in range(n)]
-        sa = _Agent("sa", mm, abits, n, self.episode_bits, self.step_bits)   # the agent in stage A
-        sb = _Agent("sb", mm, abits, n, self.episode_bits, self.step_bits)   # the agent in stage B
+        sa = _Agent("sa", mm, abits, self.episode_bits, self.step_bits)   # the agent in stage A
+        sb = _Agent("sb", mm, abits, self.episode_bits, self.step_bits)   # the agent in stage B
         # stage A -> stage B pipeline registers (the agent in stage B's)
         p_ends, p_goal = Signal(), Signal()
         p_tile = Signal(TILE_BITS)
-        p_exec = Signal(n)                                # executed action of a move from the position, one-hot
+        p_exec = Signal(abits)                            # executed action of a move from the position
         p_targets = [Signal(mm.addr_bits, name=f"p_target_{c}") for c in range(n)]   # each action's
-        # the next draw, decoded: p_sel and p_rand as the agent's sel and rand_oh; p_start, one-hot the
-        # executed action of a move from the start (the random or the start cell's action, slipped)
-        p_sel, p_rand, p_start = Signal(3), Signal(n), Signal(n)
+        # the next draw, decoded: explore, the slip draw (0 when not slippery), the random action and
+        # the start cell's action, both slipped by it
+        p_explore, p_k, p_rand, p_start = Signal(), Signal(2), Signal(abits), Signal(abits)
         p_limit, p_last = Signal(), Signal()              # the counters' flags if the episode goes on
         p_d_explore, p_d_k, p_d_rand = Signal(), Signal(2), Signal(abits)   # the stored draw, decoded
 
@@ -133,34 +125,29 @@ class InterleavedAccelerator(QAccelerator):
         # --- stage A: the words at the agent's position --------------------------------------------
         tile = env.rd.data
         ends_a = (sa.phase == RUN) & ((tile == int(Tile.O)) | (tile == int(Tile.E)) | sa.at_limit)
-        # One-hot forms (gateware.slip.slipped_onehot): two LUT levels from the SRAM word to a register.
-        exec_a = Signal(n)                                # the executed action of a move from the position
-        m.d.comb += exec_a.eq(slipped_onehot(self.actions, act.action, sa.sel) | sa.rand_oh)
+        slipped_pol = Signal(abits)
+        drive_slipped_action(m, self.actions, act.action, sa.k_eff, 1, slipped_pol)
+        exec_a = Signal(abits)                            # the executed action of a move from the position
+        m.d.comb += exec_a.eq(Mux(sa.explore, sa.slipped_rand, slipped_pol))
         for code, cu in enumerate(coords):
             m.d.comb += [cu.a.eq(sa.a), cu.b.eq(sa.b), cu.action.eq(code)]
-        k_next = Mux(cfg_slippery, sa.d_k, 0)            # the next draw's slip, one-hot below
-        k_oh = [k_next == k for k in range(3)]
-        sel_next = Cat(*[g & ~sa.d_explore for g in k_oh])
-        rand_next = slipped_onehot(self.actions, sa.d_rand, [g & sa.d_explore for g in k_oh])
-        is_fresh = sa.phase == FRESH
-        # the start cell's action slipped: from start_oh once latched (0 before the run's first FRESH
-        # pass), from the word in hand in a FRESH pass (the start cell's: both agents' agree)
-        held = Const(0, n)
-        for k in range(3):
-            held = held | (start_oh[k] & sel_next[k].replicate(n))
-        start_slipped = held | slipped_onehot(self.actions, act.action, [sel_next[k] & is_fresh for k in range(3)])
+        k_next = Mux(cfg_slippery, sa.d_k, 0)
+        rand_next, start_slipped = Signal(abits), Signal(abits)
+        drive_slipped_action(m, self.actions, sa.d_rand, k_next, 1, rand_next)
+        drive_slipped_action(m, self.actions, Mux(sa.phase == FRESH, act.action, start_action), k_next, 1,
+                             start_slipped)
 
         # --- stage B: the move, the record, the updates --------------------------------------------
         stall = Signal()
         m.d.comb += stall.eq(p_ends & results.valid & ~results.ready)
-        from_pos = onehot_select(p_exec, p_targets)
+        from_pos = select(p_exec, p_targets)
         restart = p_ends | (sb.phase == PRIME) | (sb.phase == WAIT) | (sb.phase == WAIT0)
         nxt = Signal(mm.addr_bits)
         m.d.comb += nxt.eq(Mux(restart, sb.start_next, from_pos))
         for sram in (env, act):
             m.d.comb += [sram.rd.addr.eq(nxt), sram.rd.en.eq(running & ~stall)]
         # the next step's move from the start, from its decoded draw
-        start_next = onehot_select(p_rand | p_start, start_targets)
+        start_next = select(Mux(p_explore, p_rand, p_start), start_targets)
         for code, cu in enumerate(start_coords):
             m.d.comb += [cu.a.eq(cfg_start_a), cu.b.eq(cfg_start_b), cu.action.eq(code)]
         # Each action's target from the start, from the latched start only: registered in every
@@ -172,8 +159,8 @@ class InterleavedAccelerator(QAccelerator):
             return [agent.phase.eq(WAIT if agent is sa else WAIT0), agent.agent.eq(0 if agent is sa else 1),
                     agent.a.eq(cfg_start_a), agent.b.eq(cfg_start_b), agent.at_limit.eq(0),
                     agent.last_episode.eq(cfg_episodes == 1), agent.steps.eq(0), agent.episode.eq(0),
-                    agent.prng.eq(xorshift32_expr(seed)), agent.sel.eq(0), agent.rand_oh.eq(0),
-                    agent.start_next.eq(Cat(cfg_start_b, cfg_start_a))]
+                    agent.prng.eq(xorshift32_expr(seed)), agent.explore.eq(0), agent.k_eff.eq(0),
+                    agent.slipped_rand.eq(0), agent.start_next.eq(Cat(cfg_start_b, cfg_start_a))]
 
         # The start latches the configuration; the cycle after it (``load``) sets both agents up from
         # the latched copy, so that no input reaches the agents' registers in the cycle of a start.
@@ -196,22 +183,21 @@ class InterleavedAccelerator(QAccelerator):
                      pol.r.eq(upcoming), pol.epsilon.eq(cfg_epsilon), pol.policy_action.eq(0),
                      slip.r.eq(upcoming), slip.enable.eq(1), slip.action_in.eq(0)]
         with m.If(load):
-            m.d.sync += [load.eq(0), running.eq(1), p_ends.eq(0)] + [s.eq(0) for s in start_oh]
+            m.d.sync += [load.eq(0), running.eq(1), p_ends.eq(0)]
             m.d.sync += init(sa, cfg_seed) + init(sb, Mux(seed1_zero, AGENT_SEED_XOR, cfg_seed ^ AGENT_SEED_XOR))
         with m.Elif(running & ~stall):
             # stage A -> stage B: the agent and its stage-A results
             m.d.sync += [dst.eq(src) for dst, src in zip(sb.fields(), sa.fields())]
             m.d.sync += [p_ends.eq(ends_a), p_goal.eq(tile == int(Tile.E)), p_tile.eq(tile),
                          p_exec.eq(exec_a),
-                         p_sel.eq(sel_next), p_rand.eq(rand_next), p_start.eq(start_slipped),
+                         p_explore.eq(sa.d_explore), p_k.eq(k_next), p_rand.eq(rand_next), p_start.eq(start_slipped),
                          p_d_explore.eq(pol.explore), p_d_k.eq(slip.k), p_d_rand.eq(upcoming[16:16 + abits]),
                          p_limit.eq((sa.steps + 2)[:self.step_bits] == cfg_max_steps),
                          p_last.eq((sa.episode + 2)[:self.episode_bits] == cfg_episodes)]
             for target, cu in zip(p_targets, coords):
                 m.d.sync += target.eq(Cat(Mux(cu.bump, sa.b, cu.tb), Mux(cu.bump, sa.a, cu.ta)))
             with m.If(sa.phase == FRESH):                # its word is the start cell's
-                m.d.sync += [start_oh[k].eq(slipped_onehot(self.actions, act.action, [int(i == k) for i in range(3)]))
-                             for k in range(3)]
+                m.d.sync += start_action.eq(act.action)
             # stage B -> stage A: the agent after its step. The position, step count, limit flag and
             # decoded draw are written whatever the phase (in WAIT, PRIME and DONE they are not used,
             # and a FRESH step restarts them), so that only the phase, the PRNG and (in WAIT, where it
@@ -220,7 +206,7 @@ class InterleavedAccelerator(QAccelerator):
             m.d.sync += [sa.agent.eq(sb.agent), sa.a.eq(nxt[mm.col_bits:]), sa.b.eq(nxt[:mm.col_bits]),
                          sa.steps.eq(Mux(restart_step, 0, sb.steps + 1)),
                          sa.at_limit.eq(Mux(restart_step, cfg_max_steps == 1, p_limit)),
-                         sa.sel.eq(p_sel), sa.rand_oh.eq(p_rand),
+                         sa.explore.eq(p_explore), sa.k_eff.eq(p_k), sa.slipped_rand.eq(p_rand),
                          sa.start_next.eq(Mux((sb.phase == WAIT) | (sb.phase == WAIT0), sb.start_next,
                                               start_next)),    # still the start cell for the PRIME pass
                          sa.prng.eq(Mux(sb.phase == WAIT0, sb.prng, xorshift32_expr(sb.prng))),

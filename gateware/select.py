@@ -1,6 +1,6 @@
-"""Selecting one of several values: a balanced multiplexer tree on a binary index, an AND-OR on a one-hot one (continuous assignments in Verilog)."""
+"""A balanced multiplexer tree, written with ``Mux`` only (continuous assignments in Verilog)."""
 
-from amaranth.hdl import Const, Mux
+from amaranth.hdl import Mux
 
 
 def select(index, values):
@@ -17,14 +17,3 @@ def select(index, values):
         values = [Mux(index[bit], values[i + 1], values[i]) for i in range(0, len(values), 2)]
         bit += 1
     return values[0]
-
-
-def onehot_select(onehot, values):
-    """``values[j]`` for the one bit j set in ``onehot`` (0 if none): an AND-OR of the values,
-    two or three LUT levels for eight values where a ``Mux`` tree on a binary index takes three
-    plus the decoding. AND/OR only."""
-    width = len(values[0])
-    out = Const(0, width)
-    for j, value in enumerate(values):
-        out = out | (value & onehot[j].replicate(width))
-    return out

@@ -1,6 +1,6 @@
 """Slippery dynamics: the stochastic environment of docs/spec.md section 7."""
 
-from amaranth.hdl import Cat, Module, Mux
+from amaranth.hdl import Module, Mux
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
@@ -21,22 +21,6 @@ def drive_slipped_action(m, actions, action_in, k, enable, action):
         ccw = Mux(action_in == code, actions.ccw(code), ccw)
         cw = Mux(action_in == code, actions.cw(code), cw)
     m.d.comb += action.eq(Mux(enable & (k == 1), ccw, Mux(enable & (k == 2), cw, action_in)))
-
-
-def slipped_onehot(actions, action_in, gates):
-    """The slip in one-hot form: an ``actions.n``-bit value whose bit j is 1 when ``gates[k]`` is 1
-    and ``action_in`` slipped by k (0 keep, 1 counter-clockwise, 2 clockwise, as
-    :func:`drive_slipped_action`) is j. With one gate set it is the one-hot code of that slipped
-    action; with none, 0. Each bit is an OR of three (gate, ``action_in`` == code) terms -- two
-    LUT levels on an FPGA, where the binary slip followed by a select tree takes four. AND/OR only,
-    no ``always @*`` (see above)."""
-    bits = []
-    for j in range(actions.n):
-        # slipped by 1 (ccw) is j  <=>  action_in is cw(j); slipped by 2 (cw) is j  <=>  it is ccw(j)
-        sources = (j, actions.cw(j), actions.ccw(j))
-        bits.append(gates[0] & (action_in == sources[0]) | gates[1] & (action_in == sources[1])
-                    | gates[2] & (action_in == sources[2]))
-    return Cat(*bits)
 
 
 class Slip(wiring.Component):
