@@ -181,6 +181,7 @@ METRICS = {
     "power__total": ("mW", "internal + switching + leakage"),
     "qaccel__power__clock__mhz": ("MHz", "the clock of the power figures (the thesis's 62.5 MHz)"),
     "qaccel__power__fmax__total": ("mW", "power__total at the post-route Fmax"),
+    "qaccel__power__clock_pins": ("mW", "the flip-flops' clock-pin power at that clock (activity 0): a floor"),
     "qaccel__power__input_nets": ("mW", "switching power of the input-port nets (charged from the pins: I/O side)"),
     "qaccel__energy_per_step__pj": ("pJ", "core energy per accelerator step (power / steps per second)"),
     "qaccel__gate_run__equal_to_model": ("bool", "1 if the gate-level run of the laid-out netlist (the power "

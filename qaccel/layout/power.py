@@ -49,6 +49,7 @@ class PowerFigures:
     total_mw: float
     sequential_mw: float
     combinational_mw: float
+    clock_pins_mw: float      # the flip-flops' internal power with no data moving (activity 0): a floor
     input_nets_switching_mw: float
     energy_per_step_pj: float | None
     energy_per_cycle_pj: float
@@ -102,8 +103,9 @@ def parse_power_lines(text):
 
 
 def weigh(inst_power, pins, act, clocks=("clk",)):
-    """Per instance ``(internal, switching, leakage)`` W at the analysis clock, from OpenSTA's
-    figures at activity 0 and 1 (:func:`parse_power_lines`) and the VCD activity ``act``."""
+    """Per instance ``(internal, switching, leakage, internal at activity 0)`` W at the analysis
+    clock, from OpenSTA's figures at activity 0 and 1 (:func:`parse_power_lines`) and the VCD
+    activity ``act``. The last is the clock pins' share: what a flip-flop draws with no data moving."""
     by_inst = {}
     for inst, pin, net, direction in pins:
         by_inst.setdefault(inst, []).append((net, direction))
@@ -114,7 +116,7 @@ def weigh(inst_power, pins, act, clocks=("clk",)):
         data = [act.per_cycle(n) for n, d in nets if n not in clocks]
         a_out = sum(outs) / len(outs) if outs else 0.0
         a_data = sum(data) / len(data) if data else 0.0
-        out[inst] = (p0[0] + (p1[0] - p0[0]) * a_data, p1[1] * a_out, p0[2])
+        out[inst] = (p0[0] + (p1[0] - p0[0]) * a_data, p1[1] * a_out, p0[2], p0[0])
     return out
 
 
@@ -152,11 +154,12 @@ def figures(per_inst, ports_w, clock_mhz, at_mhz, steps_per_cycle, sequential):
     switching = sum(v[1] for v in per_inst.values()) * k
     leakage = sum(v[2] for v in per_inst.values())
     seq = sum(v[0] * k + v[1] * k + v[2] for i, v in per_inst.items() if i in sequential)
+    clock_pins = sum(v[3] * k for i, v in per_inst.items() if i in sequential)
     total = internal + switching + leakage
     per_cycle = total / (at_mhz * 1e6)
     return PowerFigures(
         clock_mhz=round(at_mhz, 3), internal_mw=internal * 1e3, switching_mw=switching * 1e3,
         leakage_mw=leakage * 1e3, total_mw=total * 1e3, sequential_mw=seq * 1e3,
-        combinational_mw=(total - seq) * 1e3, input_nets_switching_mw=ports_w * k * 1e3,
+        combinational_mw=(total - seq) * 1e3, clock_pins_mw=clock_pins * 1e3, input_nets_switching_mw=ports_w * k * 1e3,
         energy_per_step_pj=per_cycle / steps_per_cycle * 1e12 if steps_per_cycle else None,
         energy_per_cycle_pj=per_cycle * 1e12)

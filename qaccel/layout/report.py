@@ -27,6 +27,7 @@ def metrics(res):
         m.update({"power__internal__total": p.internal_mw, "power__switching__total": p.switching_mw,
                   "power__leakage__total": p.leakage_mw, "power__total": p.total_mw,
                   "qaccel__power__clock__mhz": p.clock_mhz, "qaccel__power__input_nets": p.input_nets_switching_mw,
+                  "qaccel__power__clock_pins": p.clock_pins_mw,
                   "qaccel__energy_per_step__pj": p.energy_per_step_pj,
                   "qaccel__gate_run__equal_to_model": res.gate_run.equal_to_model})
         if len(res.power) > 1:
@@ -76,7 +77,11 @@ def _power(res):
             "| total with the I/O | " + " | ".join(f"{p.total_mw + p.input_nets_switching_mw:.4f}" for p in res.power)
             + f" | {t36['total']} |",
             "| energy per step, pJ | " + " | ".join(_f(p.energy_per_step_pj, 2) for p in res.power) + " | |", "",
-            "Of the core total, flip-flops: " + ", ".join(f"{p.sequential_mw:.3f} mW" for p in res.power) + ". "
+            "Of the core total, flip-flops: " + ", ".join(f"{p.sequential_mw:.3f} mW" for p in res.power) + "; "
+            f"of that, their clock pins alone (OpenSTA at activity 0, the routed clock's slews): "
+            + ", ".join(f"{p.clock_pins_mw:.3f} mW" for p in res.power) + ". That part is paid every cycle "
+            "whatever the data does: a floor of a design that keeps its memories in flip-flops and clocks them "
+            "all (no clock gating), " + _floor_note(res.power, t36) + " "
             "The thesis's figures are for its hand-made chip with a 40-pin pad ring: they include the I/O pads' "
             "power (7.88 mW) and a static power from its own simulation; ours are the standard-cell core without "
             "pads (the input nets' row is the switching of the core's input wires, charged from outside, not a pad "
@@ -87,6 +92,19 @@ def _power(res):
             "OpenSTA's 2 transitions per cycle (qaccel/layout/power.py says why: the Debian OpenSTA cannot take "
             "per-net activities). Dynamic power scales with the clock at a fixed activity per cycle.", ""]
     return out
+
+
+def _floor_note(power, t36):
+    """How the clock-pin floor at 62.5 MHz compares with the thesis's core dynamic power."""
+    at = next((p for p in power if abs(p.clock_mhz - 62.5) < 1e-6), None)
+    if at is None:
+        return ""
+    ref = float(t36["core_dynamic"])
+    if at.clock_pins_mw > ref:
+        return (f"and at 62.5 MHz it is {at.clock_pins_mw / ref:.1f}x the thesis's whole core dynamic "
+                f"{ref} mW, so that figure is out of reach for this design: it needs memories as SRAM macros "
+                "or gated clocks.")
+    return f"below the thesis's core dynamic {ref} mW at 62.5 MHz."
 
 
 def _blocks(res):

@@ -76,10 +76,13 @@ def test_power_comes_from_the_gate_run_of_this_netlist(run):
         assert p["internal_mw"] + p["switching_mw"] + p["leakage_mw"] == pytest.approx(p["total_mw"])
         assert p["sequential_mw"] + p["combinational_mw"] == pytest.approx(p["total_mw"])
         assert p["internal_mw"] > 0 and p["switching_mw"] > 0 and p["leakage_mw"] > 0
+        assert 0 < p["clock_pins_mw"] < p["sequential_mw"]   # the flip-flops' floor, below what they draw
     k = pfmax["clock_mhz"] / p62["clock_mhz"]
     assert pfmax["switching_mw"] == pytest.approx(k * p62["switching_mw"])
     assert pfmax["leakage_mw"] == pytest.approx(p62["leakage_mw"])
     assert m["power__total"] == pytest.approx(p62["total_mw"]) and m["qaccel__power__clock__mhz"] == 62.5
+    assert m["qaccel__power__clock_pins"] == pytest.approx(p62["clock_pins_mw"])
+    assert pfmax["clock_pins_mw"] == pytest.approx(k * p62["clock_pins_mw"])
     # energy per step = power / (clock x steps per cycle)
     assert p62["energy_per_step_pj"] == pytest.approx(p62["total_mw"] * 1e-3 / (62.5e6 * g["steps"] / g["cycles"]) * 1e12)
 

@@ -13,7 +13,7 @@ from qaccel.layout.lvs import count_lvs
 from qaccel.layout.magic import parse_drc
 from qaccel.layout.netlist import FANOUT_BLOCK, cell_block, netlist_lines
 from qaccel.layout.pins import PIN_LENGTH_UM, lengthen_pins
-from qaccel.layout.power import gate_pins, parse_power_lines, weigh
+from qaccel.layout.power import figures, gate_pins, parse_power_lines, weigh
 from qaccel.layout.spef import parse_rc_line, spef_text
 from qaccel.layout.vcd import activity
 from qaccel.synth import TOP_BLOCK
@@ -240,9 +240,13 @@ def test_power_weighing_by_the_vcd(tmp_path):
 
     w = weigh(inst, pins, Act())
     # INVX1: pins a, n1 toggle 0.1 per cycle -> internal 0.1 x 2e-6; switching 0.1 x 4e-6
-    assert w["INVX1_1"] == pytest.approx((0.1 * 2e-6, 0.1 * 4e-6, 1e-11))
+    assert w["INVX1_1"] == pytest.approx((0.1 * 2e-6, 0.1 * 4e-6, 1e-11, 0.0))
     # DFF: clock part 3e-5 kept, data pins D (0.1) and Q (0.04) -> mean 0.07 of the 2e-5 rest; switching 0.04 x 6e-6
-    assert w["DFFPOSX1_1"] == pytest.approx((3e-5 + 0.07 * 2e-5, 0.04 * 6e-6, 2e-10))
+    assert w["DFFPOSX1_1"] == pytest.approx((3e-5 + 0.07 * 2e-5, 0.04 * 6e-6, 2e-10, 3e-5))
+    # at twice the analysis clock: the flip-flop's clock-pin floor is its activity-0 internal power, doubled
+    f = figures(w, 0.0, 62.5, 125.0, 1.0, {"DFFPOSX1_1"})
+    assert f.clock_pins_mw == pytest.approx(2 * 3e-5 * 1e3)
+    assert f.sequential_mw == pytest.approx(2 * (3e-5 + 0.07 * 2e-5 + 0.04 * 6e-6) * 1e3 + 2e-10 * 1e3)
 
 
 def test_block_table_sums():
