@@ -102,8 +102,9 @@ def _floor_note(power, t36):
     ref = float(t36["core_dynamic"])
     if at.clock_pins_mw > ref:
         return (f"and at 62.5 MHz it is {at.clock_pins_mw / ref:.1f}x the thesis's whole core dynamic "
-                f"{ref} mW, so that figure is out of reach for this design: it needs memories as SRAM macros "
-                "or gated clocks.")
+                f"{ref} mW: that figure is out of reach for this design as it is (every flip-flop clocked every "
+                "cycle through the routed clock net; fewer clocked flip-flops -- memories as SRAM macros, gated "
+                "clocks -- and a clock tree's sharper edges would be the ways down).")
     return f"below the thesis's core dynamic {ref} mW at 62.5 MHz."
 
 
