@@ -19,6 +19,7 @@ per bit (never added to the cell area).
 
 import json
 import re
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -49,6 +50,12 @@ from .verilog import TOP, build_top
 
 #: The tops the sweep synthesises: (arch, agents) -- docs/spec.md sections 4.2 and 4.3.
 SWEPT_TOPS = (("thesis", 1), ("pipelined", 1), ("pipelined", 2))
+
+#: Largest synthesised cell count the sweep lays out with ``layout=True`` (qaccel layout): the
+#: place-and-route time grows faster than the cells -- measured here, GrayWolf 6 s on 1,442 cells
+#: and 16 minutes on 27,764 (the thesis4x4 learner), qrouter over an hour on the latter at
+#: GrayWolf's packing -- so the 32x32 tops (27,000 to 34,000 cells) are skipped by default.
+LAYOUT_MAX_CELLS = 12000
 
 #: Thesis Table 3.1: (rows, cols, actions).
 TABLE_3_1 = [(side, side, n) for side in (4, 8, 16, 32) for n in (4, 8)]
@@ -106,6 +113,7 @@ class SweepRow:
     devices: list = field(default_factory=list)   # a SweepFpga per FPGA device (``fpga`` is the first)
     agents: int = 1                               # docs/spec.md section 4.3; steps per cycle stay 1
     ecc: list | None = None   # with --ecc MODE: [EccCost of no code, EccCost of MODE] (qaccel.ecc_report)
+    layout: dict | None = None   # with layout=True: the place-and-route figures, or why it was skipped
 
 
 @dataclass
@@ -207,12 +215,14 @@ def _fpga_build(image, run, outdir, device):
 
 
 def sweep_point(rows, cols, n_actions, outdir, fpga=None, liberty=None, seed=1, learner=False,
-                ff_bits=LEARNER_FF_BITS, layout=False, arch="thesis", agents=1, ecc="none"):
+                ff_bits=LEARNER_FF_BITS, layout=False, arch="thesis", agents=1, ecc="none",
+                layout_max_cells=LAYOUT_MAX_CELLS):
     """Check one configuration under Icarus and synthesise it; return its :class:`SweepRow`
     (and write its ``metrics.json`` beside ``synth/``). ``learner`` also synthesises the on-chip
     learner of that size into ``synth_learn/`` (:func:`sweep_learner`); ``layout`` also places, routes and
     checks the netlist into ``layout/`` (:mod:`qaccel.layout`, no power: the sweep's tables are random) and
-    adds the place-and-route figures to ``metrics.json``; ``ecc`` (a code other than ``"none"``) also
+    adds the place-and-route figures to ``metrics.json`` (skipped, with the reason in the row's
+    ``layout``, for a netlist of more than ``layout_max_cells`` cells); ``ecc`` (a code other than ``"none"``) also
     synthesises the configuration with that memory code into ``synth_ecc_MODE/`` (docs/spec.md section 10)."""
     rng = np.random.default_rng(seed)
     grid = random_map(rows, cols, rng)
@@ -236,9 +246,14 @@ def sweep_point(rows, cols, n_actions, outdir, fpga=None, liberty=None, seed=1, 
     if ecc != "none" and agents == 1:    # the two-agent top has no memory code (docs/spec.md section 10.1)
         costs = inference_costs(image, design, outdir, liberty, ("none", ecc), {"none": rep})
         metrics.update(cost_metrics(costs))
-    if layout:
+    laid = None
+    if layout and layout_max_cells is not None and rep.asic.total_cells > layout_max_cells:
+        laid = {"skipped": f"{rep.asic.total_cells:,} cells, above the layout limit of {layout_max_cells:,} "
+                           "(place and route would take over an hour; --layout-max-cells raises it)"}
+    elif layout:
         _, lm = layout_stage(rep, outdir / "layout", f"qaccel sweep: {rows}x{cols}, {n_actions} actions")
         metrics.update({k: v for k, v in lm.items() if k not in metrics})
+        laid = {k: lm.get(k) for k in LAYOUT_FIGURES}
     write_metrics(outdir / "metrics.json", metrics)
     asic, timing = rep.asic, rep.timing
     return SweepRow(rows=rows, cols=cols, states=rows * cols, actions=n_actions,
@@ -249,7 +264,32 @@ def sweep_point(rows, cols, n_actions, outdir, fpga=None, liberty=None, seed=1, 
                     critical_path=timing.critical_path, verilog_equals_model=diff is None, difference=diff,
                     fpga=devices[0] if devices else None,
                     learner=sweep_learner(grid, n_actions, outdir / "synth_learn", liberty, ff_bits) if learner
-                    else None, arch=arch, devices=devices, agents=agents, ecc=costs)
+                    else None, arch=arch, devices=devices, agents=agents, ecc=costs, layout=laid)
+
+
+#: The place-and-route figures a sweep row carries (metrics.json names of ``qaccel layout``).
+LAYOUT_FIGURES = ("design__die__area", "design__instance__utilization", "route__wirelength",
+                  "magic__drc_error__count", "design__lvs_error__count", "qaccel__route__fmax__mhz")
+
+
+def layout_table_md(rows):
+    """The Markdown table of the rows' layouts (those asked for): figures, or why one was skipped."""
+    rows = [r for r in rows if r.layout is not None]
+    if not rows:
+        return ""
+    lines = ["| states | actions | top | cells | die µm² | utilisation | wire mm | DRC | LVS | post-route Fmax MHz |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        top = r.arch + ("" if r.agents == 1 else f" x{r.agents}")
+        lay = r.layout
+        if "skipped" in lay:
+            lines.append(f"| {r.states} | {r.actions} | {top} | {r.cells} | skipped: {lay['skipped']} |" + " |" * 5)
+            continue
+        lines.append(f"| {r.states} | {r.actions} | {top} | {r.cells} | {lay['design__die__area']:,.0f} | "
+                     f"{100 * lay['design__instance__utilization']:.1f}% | {lay['route__wirelength'] / 1000:.2f} | "
+                     f"{lay['magic__drc_error__count']} | {lay['design__lvs_error__count']} | "
+                     f"{_num(lay['qaccel__route__fmax__mhz'], '.1f')} |")
+    return "\n".join(lines)
 
 
 def _num(x, fmt, scale=1.0):
@@ -323,22 +363,41 @@ def plot(rows, path):
 
 
 def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), liberty=None, learner=False,
-              ff_bits=LEARNER_FF_BITS, layout=False, tops=SWEPT_TOPS, ecc="none"):
+              ff_bits=LEARNER_FF_BITS, layout=False, tops=SWEPT_TOPS, ecc="none", jobs=1,
+              layout_max_cells=LAYOUT_MAX_CELLS):
     """Run :func:`sweep_point` for each ``(rows, cols, actions)``; write sweep.json/.md/.png; return the
     table's text. ``learner`` adds each configuration's on-chip learner (a second table; minutes per
-    configuration). Raises :class:`~qaccel.simulate.BackendMismatch` after writing them if a
+    configuration); ``layout`` lays out each configuration of at most ``layout_max_cells`` cells.
+    ``jobs`` > 1 runs that many configurations at once in a process pool (each runs its own tools;
+    the rows keep the configurations' order). Raises :class:`~qaccel.simulate.BackendMismatch` after writing them if a
     configuration's Verilog disagreed with the model."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    rows = []
     points = [(r, c, n, arch, agents) for r, c, n in configs for arch, agents in tops]
-    for r, c, n, arch, agents in tqdm(points, desc="sweep", unit="config"):
+
+    def args_of(point):
+        r, c, n, arch, agents = point
         name = f"{r}x{c}_{n}" + ("" if arch == "thesis" else f"_{arch}") + ("" if agents == 1 else f"_x{agents}")
-        rows.append(sweep_point(r, c, n, outdir / name, tuple(fpga), liberty,
-                                learner=learner and arch == "thesis", ff_bits=ff_bits, layout=layout, arch=arch,
-                                agents=agents, ecc=ecc))
-        # partial results survive
-        (outdir / "sweep.json").write_text(json.dumps([asdict(x) for x in rows], indent=1) + "\n")
+        return ((r, c, n, outdir / name, tuple(fpga), liberty),
+                dict(learner=learner and arch == "thesis", ff_bits=ff_bits, layout=layout, arch=arch,
+                     agents=agents, ecc=ecc, layout_max_cells=layout_max_cells))
+
+    done = [None] * len(points)
+
+    def keep(i, row):    # partial results survive, in the configurations' order
+        done[i] = row
+        (outdir / "sweep.json").write_text(json.dumps([asdict(x) for x in done if x is not None], indent=1) + "\n")
+
+    if jobs <= 1:
+        for i, point in enumerate(tqdm(points, desc="sweep", unit="config")):
+            a, kw = args_of(point)
+            keep(i, sweep_point(*a, **kw))
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = {pool.submit(sweep_point, *args_of(p)[0], **args_of(p)[1]): i for i, p in enumerate(points)}
+            for fut in tqdm(as_completed(futures), total=len(futures), desc=f"sweep ({jobs} jobs)", unit="config"):
+                keep(futures[fut], fut.result())
+    rows = done
     md = table_md(rows)
     learners = learner_table_md(rows, liberty, ff_bits)
     if learners:
@@ -346,6 +405,9 @@ def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), libert
     protection = "\n".join(sweep_lines(rows))
     if protection:
         md += "\n\n" + protection
+    layouts = layout_table_md(rows)
+    if layouts:
+        md += "\n\nPlace and route (qaccel layout, no power: the sweep's tables are random):\n\n" + layouts
     (outdir / "sweep.md").write_text("# qaccel sweep: thesis Table 3.1\n\n" + table_md(rows) + "\n\n"
                                      "Area: OSU018 180 nm cell area, memories as flip-flops. Fmax: OpenSTA, typical "
                                      "corner, ideal clock, no wire load. One step per cycle (one agent), so steps/s = "
@@ -358,7 +420,10 @@ def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), libert
                                      "model (last column).\n\n"
                                      "![area, Fmax and throughput against the number of states](sweep.png)\n"
                                      + ("\n## The on-chip learner\n\n" + learners + "\n" if learners else "")
-                                     + ("\n" + protection if protection else ""))
+                                     + ("\n" + protection if protection else "")
+                                     + ("\n## Place and route\n\nqaccel layout of each configuration (no power: "
+                                        "the sweep's tables are random); larger ones are skipped, the row says "
+                                        "why.\n\n" + layouts + "\n" if layouts else ""))
     plot(rows, outdir / "sweep.png")
     bad = [r for r in rows if not r.verilog_equals_model]
     if bad:

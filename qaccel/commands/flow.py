@@ -39,6 +39,11 @@ def add_arguments(p):
                         "about a minute on thesis4x4) into DIR/layout; with --sweep, each configuration's")
     p.add_argument("--sweep", action="store_true",
                    help="instead: synthesise the eight thesis Table 3.1 configurations and plot area and Fmax")
+    p.add_argument("--jobs", type=int_arg, metavar="N",
+                   help="with --sweep: configurations run at once, in a process pool (default 1)")
+    p.add_argument("--layout-max-cells", type=int_arg, metavar="N",
+                   help="with --sweep --layout: lay out configurations of at most N cells, skip the rest and say "
+                        "why (default 12000: the 32x32 tops are skipped)")
     add_ecc(p)
 
 
@@ -58,11 +63,24 @@ def run(args):
     from ..flow import run_flow
     from ..sweep import run_sweep
 
+    from ..sweep import LAYOUT_MAX_CELLS
+
     fpga = _fpgas(args.fpga)
+    if not args.sweep:
+        for flag, value in (("--jobs", args.jobs), ("--layout-max-cells", args.layout_max_cells)):
+            if value is not None:
+                raise UserError(f"{flag}: only with --sweep")
+    if args.layout_max_cells is not None and not args.layout:
+        raise UserError("--layout-max-cells: only with --layout")
+    if args.jobs is not None and not 1 <= args.jobs <= 64:
+        raise UserError(f"--jobs {args.jobs}: expected 1 to 64")
+    if args.layout_max_cells is not None and args.layout_max_cells < 1:
+        raise UserError(f"--layout-max-cells {args.layout_max_cells}: expected at least 1")
     if args.sweep:
         out = Path(args.out or "build/sweep")
         print(run_sweep(out, fpga=fpga, liberty=args.liberty, learner=args.learn_episodes != 0, layout=args.layout,
-                        ecc=args.ecc))
+                        ecc=args.ecc, jobs=args.jobs or 1,
+                        layout_max_cells=LAYOUT_MAX_CELLS if args.layout_max_cells is None else args.layout_max_cells))
         return 0
     if args.train_episodes < 1:
         raise UserError(f"--train-episodes {args.train_episodes}: expected at least 1")

@@ -162,6 +162,38 @@ def test_sweep_writes_table_and_plot(tmp_path):
     assert "![area, Fmax and throughput" in (tmp_path / "sweep.md").read_text()
 
 
+def test_sweep_in_parallel_equals_in_order(tmp_path):
+    """--jobs: configurations run at once in a process pool give the rows one by one gives, in order."""
+    from qaccel.sweep import run_sweep
+    configs = [(2, 2, 4), (3, 3, 8), (2, 3, 4)]
+    run_sweep(tmp_path / "one", configs=configs, fpga=(), tops=(("thesis", 1),))
+    run_sweep(tmp_path / "two", configs=configs, fpga=(), tops=(("thesis", 1),), jobs=2)
+    one, two = (json.loads((tmp_path / d / "sweep.json").read_text()) for d in ("one", "two"))
+    assert [(r["rows"], r["cols"], r["actions"]) for r in two] == [c for c in configs]
+    assert two == one      # every figure: synthesis and OpenSTA are deterministic
+
+
+def test_sweep_layout_skips_large_configurations_and_says_why(tmp_path):
+    """--layout in the sweep: a configuration within the cell limit is placed, routed and checked
+    (DRC and LVS clean, a post-route Fmax below the pre-route one); one above it is skipped with the
+    reason, in sweep.json and sweep.md."""
+    from qaccel.sweep import run_sweep
+    limit = 2500    # the 4x4 thesis top has about 1,400 cells, the 8x8 about 3,000 (checked below)
+    run_sweep(tmp_path / "lay", configs=[(4, 4, 4), (8, 8, 4)], fpga=(), tops=(("thesis", 1),), layout=True,
+              layout_max_cells=limit, jobs=2)
+    small, big = json.loads((tmp_path / "lay" / "sweep.json").read_text())
+    assert small["cells"] <= limit < big["cells"]
+    assert small["layout"]["magic__drc_error__count"] == 0 and small["layout"]["design__lvs_error__count"] == 0
+    assert 0 < small["layout"]["qaccel__route__fmax__mhz"] <= 1.02 * small["fmax_mhz"]
+    metrics = json.loads((tmp_path / "lay" / "4x4_4" / "metrics.json").read_text())
+    assert metrics["qaccel__route__fmax__mhz"] == small["layout"]["qaccel__route__fmax__mhz"]
+    assert big["layout"] == {"skipped": f"{big['cells']:,} cells, above the layout limit of {limit:,} "
+                                        "(place and route would take over an hour; --layout-max-cells raises it)"}
+    assert not (tmp_path / "lay" / "8x8_4" / "layout").exists()
+    md = (tmp_path / "lay" / "sweep.md").read_text()
+    assert "## Place and route" in md and f"skipped: {big['cells']:,} cells" in md
+
+
 def test_sweep_both_tops_and_block_ram(tmp_path):
     """The sweep reports both tops; the pipelined one's memories are iCE40 block RAM, and its
     Verilog equals the model under Icarus too."""
@@ -187,6 +219,12 @@ def test_flow_bad_arguments_exit_2(capsys, tmp_path):
     assert "--fpga xc7" in capsys.readouterr().err
     assert main(["flow", "--map", "nope", "-o", str(tmp_path)]) == 2
     assert main(["flow", "--epsilon", "70000", "-o", str(tmp_path)]) == 2
+    for argv, field in ((["--jobs", "2"], "--jobs"), (["--sweep", "--jobs", "0"], "--jobs 0"),
+                        (["--sweep", "--layout-max-cells", "100"], "--layout-max-cells"),
+                        (["--sweep", "--layout", "--layout-max-cells", "0"], "--layout-max-cells 0")):
+        capsys.readouterr()
+        assert main(["flow", *argv, "-o", str(tmp_path)]) == 2, argv
+        assert field in capsys.readouterr().err
 
 
 def test_synth_command(tmp_path, capsys):
