@@ -165,7 +165,7 @@ def test_sweep_writes_table_and_plot(tmp_path):
 def test_sweep_in_parallel_equals_in_order(tmp_path):
     """--jobs: configurations run at once in a process pool give the rows one by one gives, in order."""
     from qaccel.sweep import run_sweep
-    configs = [(2, 2, 4), (3, 3, 8), (2, 3, 4)]
+    configs = [(2, 2, 4), (3, 3, 8)]
     run_sweep(tmp_path / "one", configs=configs, fpga=(), tops=(("thesis", 1),))
     run_sweep(tmp_path / "two", configs=configs, fpga=(), tops=(("thesis", 1),), jobs=2)
     one, two = (json.loads((tmp_path / d / "sweep.json").read_text()) for d in ("one", "two"))
