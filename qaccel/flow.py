@@ -25,6 +25,7 @@ from .ecc_flow import flow_campaigns, inference_costs
 from .ecc_report import campaign_metrics
 from .errors import UserError
 from .layout.outputs import layout_stage
+from .layout.result import LayoutCheckFailed, layout_problems
 from .learn8_flow import eight_learners, synthesize_eight
 from .learn8_report import eight_metrics
 from .learn_report import learning_runs
@@ -294,17 +295,18 @@ def layout_figures(grid, q, image, synth, outdir, sim_episodes, max_steps, user_
     runs, _ = flow_runs(sim_episodes, max_steps, user_run, ecc)
     res, m = layout_stage(synth, outdir / "layout", f"qaccel flow: {grid.name}, the layout of qaccel_top", grid, q,
                           image, runs["slippery"], f"{grid.name}, the flow's slippery run (seed {FLOW_SEED})")
-    if res.drc.errors or res.lvs.errors:
+    problems = layout_problems(res)
+    if problems:
         say(f"layout: DRC {res.drc.errors} errors, LVS {res.lvs.errors} errors; see {outdir / 'layout/report.md'}")
     return {k: v for k, v in m.items() if k not in ("design__instance__count", "design__instance__area",
-                                                    "qaccel__fmax__mhz")}
+                                                    "qaccel__fmax__mhz")}, problems
 
 
 def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel", outdir=None,
              fpga=("ice40-up5k", "ecp5-25k"), liberty=None, train_episodes=10000, train_seed=0,
              sim_episodes=200, max_steps=100, user_run=None, learn_episodes=learn_flow.LEARN_EPISODES,
              dynamic_episodes=learn_flow.DYNAMIC_EPISODES, gate_learn_episodes=learn_flow.GATE_EPISODES,
-             learn_eval_episodes=learn_flow.EVAL_EPISODES, layout=False, ecc="none"):
+             learn_eval_episodes=learn_flow.EVAL_EPISODES, layout=False, ecc="none", allow_drc=False):
     """The whole pipeline on ``map_name``; returns the :class:`~qaccel.report.FlowReport`
     (written to ``outdir/report.json``, ``report.md`` and ``metrics.json``).
 
@@ -385,8 +387,10 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
         ecc=ecc, faults=faults)
     write_report(report, outdir)
     m = flow_metrics(report)
+    problems = []
     if layout:
-        m.update(layout_figures(grid, q, image, synth, outdir, sim_episodes, max_steps, user_run, ecc))
+        lm, problems = layout_figures(grid, q, image, synth, outdir, sim_episodes, max_steps, user_run, ecc)
+        m.update(lm)
     write_metrics(outdir / "metrics.json", m)
     diffs = report.differences()
     if diffs:
@@ -394,4 +398,7 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
         more = f" (and {len(diffs) - 1} more)" if len(diffs) > 1 else ""
         raise BackendMismatch(f"the reference model and the {where} disagree: {diff}{more}; "
                               f"see {outdir / 'report.md'}", report)
+    if problems and not allow_drc:
+        raise LayoutCheckFailed("layout: " + "; ".join(problems) + f" (see {outdir / 'layout/report.md'}; "
+                                "--allow-drc to accept)")
     return report

@@ -35,6 +35,7 @@ from gateware.learner_blocks import LearnerBlocks
 from .ecc_flow import inference_costs
 from .ecc_report import cost_metrics, sweep_lines
 from .layout.outputs import layout_stage
+from .layout.result import LayoutCheckFailed, layout_problems
 from .learn_verilog import TOP as LEARNER_TOP
 from .maps import random_map
 from .memmap import MemMap
@@ -251,9 +252,10 @@ def sweep_point(rows, cols, n_actions, outdir, fpga=None, liberty=None, seed=1, 
         laid = {"skipped": f"{rep.asic.total_cells:,} cells, above the layout limit of {layout_max_cells:,} "
                            "(place and route would take over an hour; --layout-max-cells raises it)"}
     elif layout:
-        _, lm = layout_stage(rep, outdir / "layout", f"qaccel sweep: {rows}x{cols}, {n_actions} actions")
+        res, lm = layout_stage(rep, outdir / "layout", f"qaccel sweep: {rows}x{cols}, {n_actions} actions")
         metrics.update({k: v for k, v in lm.items() if k not in metrics})
         laid = {k: lm.get(k) for k in LAYOUT_FIGURES}
+        laid["problems"] = layout_problems(res)
     write_metrics(outdir / "metrics.json", metrics)
     asic, timing = rep.asic, rep.timing
     return SweepRow(rows=rows, cols=cols, states=rows * cols, actions=n_actions,
@@ -364,12 +366,14 @@ def plot(rows, path):
 
 def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), liberty=None, learner=False,
               ff_bits=LEARNER_FF_BITS, layout=False, tops=SWEPT_TOPS, ecc="none", jobs=1,
-              layout_max_cells=LAYOUT_MAX_CELLS):
+              layout_max_cells=LAYOUT_MAX_CELLS, allow_drc=False):
     """Run :func:`sweep_point` for each ``(rows, cols, actions)``; write sweep.json/.md/.png; return the
     table's text. ``learner`` adds each configuration's on-chip learner (a second table; minutes per
     configuration); ``layout`` lays out each configuration of at most ``layout_max_cells`` cells.
     ``jobs`` > 1 runs that many configurations at once in a process pool (each runs its own tools;
-    the rows keep the configurations' order). Raises :class:`~qaccel.simulate.BackendMismatch` after writing them if a
+    the rows keep the configurations' order). A layout with DRC errors or an LVS mismatch raises
+    :class:`~qaccel.layout.result.LayoutCheckFailed` after the files are written, unless
+    ``allow_drc``. Raises :class:`~qaccel.simulate.BackendMismatch` after writing them if a
     configuration's Verilog disagreed with the model."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
@@ -429,4 +433,10 @@ def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), libert
     if bad:
         raise BackendMismatch(f"sweep {bad[0].rows}x{bad[0].cols}/{bad[0].actions}: iverilog disagrees with the "
                               f"model: {bad[0].difference}; see {outdir / 'sweep.md'}")
+    dirty = [r for r in rows if r.layout and r.layout.get("problems")]
+    if dirty and not allow_drc:
+        r = dirty[0]
+        raise LayoutCheckFailed(f"sweep {r.rows}x{r.cols}/{r.actions} {r.arch}: layout " + "; ".join(r.layout["problems"])
+                                + f" ({len(dirty)} layouts with findings; see {outdir / 'sweep.md'}; --allow-drc to "
+                                "accept)")
     return md + f"\n\nwrote {outdir / 'sweep.json'}, {outdir / 'sweep.md'}, {outdir / 'sweep.png'}"

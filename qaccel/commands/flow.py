@@ -39,6 +39,8 @@ def add_arguments(p):
                         "about a minute on thesis4x4) into DIR/layout; with --sweep, each configuration's")
     p.add_argument("--sweep", action="store_true",
                    help="instead: synthesise the eight thesis Table 3.1 configurations and plot area and Fmax")
+    p.add_argument("--allow-drc", action="store_true",
+                   help="with --layout: write the reports and exit 0 even if DRC finds errors or LVS a mismatch")
     p.add_argument("--jobs", type=int_arg, metavar="N",
                    help="with --sweep: configurations run at once, in a process pool (default 1)")
     p.add_argument("--layout-max-cells", type=int_arg, metavar="N",
@@ -70,8 +72,9 @@ def run(args):
         for flag, value in (("--jobs", args.jobs), ("--layout-max-cells", args.layout_max_cells)):
             if value is not None:
                 raise UserError(f"{flag}: only with --sweep")
-    if args.layout_max_cells is not None and not args.layout:
-        raise UserError("--layout-max-cells: only with --layout")
+    for flag, given in (("--layout-max-cells", args.layout_max_cells is not None), ("--allow-drc", args.allow_drc)):
+        if given and not args.layout:
+            raise UserError(f"{flag}: only with --layout")
     if args.jobs is not None and not 1 <= args.jobs <= 64:
         raise UserError(f"--jobs {args.jobs}: expected 1 to 64")
     if args.layout_max_cells is not None and args.layout_max_cells < 1:
@@ -79,7 +82,7 @@ def run(args):
     if args.sweep:
         out = Path(args.out or "build/sweep")
         print(run_sweep(out, fpga=fpga, liberty=args.liberty, learner=args.learn_episodes != 0, layout=args.layout,
-                        ecc=args.ecc, jobs=args.jobs or 1,
+                        ecc=args.ecc, jobs=args.jobs or 1, allow_drc=args.allow_drc,
                         layout_max_cells=LAYOUT_MAX_CELLS if args.layout_max_cells is None else args.layout_max_cells))
         return 0
     if args.train_episodes < 1:
@@ -98,6 +101,7 @@ def run(args):
     rep = run_flow(args.map, start, args.qtable, args.qtable_order, args.out, fpga, args.liberty,
                    args.train_episodes, args.train_seed, args.episodes, args.max_steps, user_run,
                    learn_episodes=args.learn_episodes, dynamic_episodes=args.dynamic_episodes, layout=args.layout,
+                   allow_drc=args.allow_drc,
                    ecc=args.ecc)
     out = Path(args.out) if args.out else Path("build") / build_name(args.map)
     print(summary(rep, out))

@@ -22,12 +22,6 @@ POWER_EPISODES, LEARN_POWER_EPISODES = 200, 30
 POWER_SEED = 2022
 
 
-class LayoutCheckFailed(UserError):
-    """DRC errors or an LVS mismatch (exit status 1, after the report is written)."""
-
-    exit_status = 1
-
-
 def add_arguments(p):
     add_map(p)
     add_qtable(p, required=False)
@@ -107,6 +101,7 @@ def learner(args, grid, out):
 def run(args):
     from ..layout import layout_design
     from ..layout.outputs import write_outputs
+    from ..layout.result import LayoutCheckFailed, layout_problems
     grid = get_map(args)
     if args.density is not None and not 0.3 <= args.density <= 0.95:
         raise UserError(f"--density {args.density}: expected 0.3 to 0.95")
@@ -134,8 +129,7 @@ def run(args):
         print(f"power at {p.clock_mhz:g} MHz: {p.total_mw:.3f} mW (internal {p.internal_mw:.3f}, switching "
               f"{p.switching_mw:.3f}, leakage {p.leakage_mw:.2e}), {p.energy_per_step_pj:.1f} pJ/step")
     print(f"wrote {out / 'report.md'}, {out / 'metrics.json'} and {out / 'layout.png'} ({res.seconds.total:.0f} s)")
-    problems = ([f"DRC: {res.drc.errors} errors, first {res.drc.first}"] if res.drc.errors else []) + \
-               ([f"LVS: {res.lvs.errors} errors, first {res.lvs.first}"] if res.lvs.errors else [])
+    problems = layout_problems(res)
     if problems and not args.allow_drc:
         raise LayoutCheckFailed("; ".join(problems) + f" (see {out / 'report.md'}; --allow-drc to accept)")
     return 0

@@ -1,7 +1,8 @@
 """What :func:`qaccel.layout.layout_design` measured: :class:`LayoutResult`, the per-block table."""
 
-
 from dataclasses import asdict, dataclass, field
+
+from ..errors import UserError
 
 
 @dataclass
@@ -100,3 +101,15 @@ def block_table(d, instances, gate_pins, macros, lib_cells):
                                  "centre_um": None, "wire_um": round(wl["(input ports)"], 1),
                                  "wire_share": round(wl["(input ports)"] / total_wl, 4)}
     return dict(sorted(rows.items(), key=lambda kv: -kv[1]["cell_area_um2"]))
+
+
+class LayoutCheckFailed(UserError):
+    """DRC errors or an LVS mismatch (exit status 1, after the reports are written)."""
+
+    exit_status = 1
+
+
+def layout_problems(res):
+    """The DRC and LVS findings of a :class:`LayoutResult` as sentences (empty: clean)."""
+    return ([f"DRC: {res.drc.errors} errors, first {res.drc.first}"] if res.drc.errors else []) + \
+           ([f"LVS: {res.lvs.errors} errors, first {res.lvs.first}"] if res.lvs.errors else [])

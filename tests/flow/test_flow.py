@@ -173,17 +173,23 @@ def test_sweep_in_parallel_equals_in_order(tmp_path):
     assert two == one      # every figure: synthesis and OpenSTA are deterministic
 
 
-def test_sweep_layout_skips_large_configurations_and_says_why(tmp_path):
+def test_sweep_layout_skips_large_configurations_and_says_why(tmp_path, monkeypatch):
     """--layout in the sweep: a configuration within the cell limit is placed, routed and checked
     (DRC and LVS clean, a post-route Fmax below the pre-route one); one above it is skipped with the
-    reason, in sweep.json and sweep.md."""
-    from qaccel.sweep import run_sweep
+    reason, in sweep.json and sweep.md. A layout finding (planted here: the checker's verdict
+    replaced) fails the sweep with exit status 1 after the files are written."""
+    from qaccel import sweep
+    from qaccel.layout.result import LayoutCheckFailed
+    monkeypatch.setattr(sweep, "layout_problems", lambda res: ["DRC: 1 errors, first planted"])
     limit = 2500    # the 4x4 thesis top has about 1,400 cells, the 8x8 about 3,000 (checked below)
-    run_sweep(tmp_path / "lay", configs=[(4, 4, 4), (8, 8, 4)], fpga=(), tops=(("thesis", 1),), layout=True,
-              layout_max_cells=limit, jobs=2)
+    with pytest.raises(LayoutCheckFailed, match=r"sweep 4x4/4 thesis: layout DRC: 1 errors, first planted .*--allow-drc"):
+        sweep.run_sweep(tmp_path / "lay", configs=[(4, 4, 4), (8, 8, 4)], fpga=(), tops=(("thesis", 1),),
+                        layout=True, layout_max_cells=limit, jobs=2)
+    assert LayoutCheckFailed.exit_status == 1
     small, big = json.loads((tmp_path / "lay" / "sweep.json").read_text())
     assert small["cells"] <= limit < big["cells"]
     assert small["layout"]["magic__drc_error__count"] == 0 and small["layout"]["design__lvs_error__count"] == 0
+    assert small["layout"]["problems"] == ["DRC: 1 errors, first planted"]
     assert 0 < small["layout"]["qaccel__route__fmax__mhz"] <= 1.02 * small["fmax_mhz"]
     metrics = json.loads((tmp_path / "lay" / "4x4_4" / "metrics.json").read_text())
     assert metrics["qaccel__route__fmax__mhz"] == small["layout"]["qaccel__route__fmax__mhz"]
@@ -221,7 +227,8 @@ def test_flow_bad_arguments_exit_2(capsys, tmp_path):
     assert main(["flow", "--epsilon", "70000", "-o", str(tmp_path)]) == 2
     for argv, field in ((["--jobs", "2"], "--jobs"), (["--sweep", "--jobs", "0"], "--jobs 0"),
                         (["--sweep", "--layout-max-cells", "100"], "--layout-max-cells"),
-                        (["--sweep", "--layout", "--layout-max-cells", "0"], "--layout-max-cells 0")):
+                        (["--sweep", "--layout", "--layout-max-cells", "0"], "--layout-max-cells 0"),
+                        (["--allow-drc"], "--allow-drc")):
         capsys.readouterr()
         assert main(["flow", *argv, "-o", str(tmp_path)]) == 2, argv
         assert field in capsys.readouterr().err
