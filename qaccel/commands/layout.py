@@ -27,7 +27,7 @@ def add_arguments(p):
     add_qtable(p, required=False)
     p.add_argument("--learn", action="store_true", help="lay out the on-chip learner (qlearner_top) instead")
     p.add_argument("--density", type=float, default=None,
-                   help="placement density 0.3..0.95 (qflow initial_density; default: GrayWolf's own packing)")
+                   help="placement density 0.3..0.95 (qflow initial_density; default 0.7, docs/choices.md)")
     p.add_argument("--power-episodes", type=int_arg, default=None,
                    help=f"episodes of the gate-level power run (default {POWER_EPISODES}, with --learn "
                         f"{LEARN_POWER_EPISODES}); 0 skips power")
@@ -101,6 +101,7 @@ def learner(args, grid, out):
 def run(args):
     from ..layout import layout_design
     from ..layout.outputs import write_outputs
+    from ..layout.qflow import DEFAULT_DENSITY
     from ..layout.result import LayoutCheckFailed, layout_problems
     grid = get_map(args)
     if args.density is not None and not 0.3 <= args.density <= 0.95:
@@ -117,7 +118,8 @@ def run(args):
             get_qtable(args, grid)  # a bad table is refused before any work
     out = _outdir(args)
     synth, gate = (learner if args.learn else inference)(args, grid, out)
-    res = layout_design(synth, out, gate_run=gate, density=args.density)
+    res = layout_design(synth, out, gate_run=gate,
+                        density=DEFAULT_DENSITY if args.density is None else args.density)
     kind = "on-chip learner" if args.learn else "inference accelerator"
     title = f"qaccel layout: {grid.name} ({grid.rows}x{grid.cols}), {kind} {res.top}, OSU018 180 nm"
     write_outputs(res, title)

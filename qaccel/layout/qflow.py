@@ -14,7 +14,8 @@ Settings a chip designer chooses, written into the project (``project_vars.sh``,
 
 - core aspect ratio (GrayWolf ``TWMC*chip.aspect.ratio``, height / width): 1.0, a square die;
 - placement density (``initial_density``: qflow's ``decongest.tcl`` pads the rows with fill
-  cells so that cells take this fraction of the row area), None for GrayWolf's own packing;
+  cells so that cells take this fraction of the row area): :data:`DEFAULT_DENSITY`, 0.7 (None:
+  GrayWolf's own packing);
 - routing layers: all six metal layers of the OSU018 LEF (qflow's default), power on the
   rails of every row and vertical stripes (``addspacers.tcl -stripe 2.0 50.0 PG``, the tech default).
 """
@@ -33,6 +34,11 @@ TECH_DIR = Path("/usr/share/qflow/tech/osu018")
 VDD, GND = "vdd", "gnd"
 #: Core aspect ratio (height / width) given to GrayWolf.
 ASPECT_RATIO = 1.0
+#: Placement density (qflow ``initial_density``) by default. At GrayWolf's own packing (about 94 %
+#: here) qrouter left two metal1 minimum-area DRC errors and an LVS short on a 2x2 design (the
+#: thesis4x4 top happened to route clean); at 0.7 both route clean, and thesis4x4's post-route Fmax
+#: is 165.8 MHz against 158.2 at the packing (shorter detours), its core 66 % used (0.084 mm² die).
+DEFAULT_DENSITY = 0.7
 
 
 def tech_file(name):

@@ -8,7 +8,7 @@ from ..errors import UserError
 from ..synth import read_liberty
 from ..tools import require, run_tool, tool_version
 from . import deffile, lvs, magic, netlist, pins, power, spef, timing
-from .qflow import QflowProject, tech_file
+from .qflow import DEFAULT_DENSITY, QflowProject, tech_file
 from .result import LayoutResult, Seconds, block_table, core_box
 
 #: The thesis's clock (Table 3.5), MHz: power is reported there and at the post-route Fmax.
@@ -52,7 +52,7 @@ def port_names(blif):
     return ins, outs
 
 
-def layout_design(synth, outdir, gate_run=None, density=None, timeout=3600):
+def layout_design(synth, outdir, gate_run=None, density=DEFAULT_DENSITY, timeout=3600):
     """Place, route and check the netlist of ``synth`` (a :class:`~qaccel.synth.SynthReport`) in
     ``outdir``; return the :class:`~qaccel.layout.result.LayoutResult`.
 
@@ -60,7 +60,8 @@ def layout_design(synth, outdir, gate_run=None, density=None, timeout=3600):
         None (no power), or a function ``(netlist.v, workdir) -> GateRun`` that runs the laid-out
         netlist (:mod:`.gaterun`); its VCD gives the power analysis its activity.
     density
-        qflow's placement density (None: GrayWolf's own packing; see :mod:`.qflow`).
+        qflow's placement density (default :data:`~.qflow.DEFAULT_DENSITY`, 0.7; None: GrayWolf's
+        own packing; see :mod:`.qflow`).
 
     DRC errors and LVS mismatches are recorded, not raised: the caller decides (``qaccel layout``
     exits 1 unless ``--allow-drc``).
