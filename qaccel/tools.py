@@ -26,6 +26,7 @@ succeeds), so ask Yosys itself for the full log with ``-l FILE``.
 """
 
 import os
+import signal
 import shutil
 import subprocess
 import sys
@@ -133,6 +134,15 @@ def _tail(text, n=15):
     return "\n".join("    " + line for line in picked)
 
 
+def _kill_group(proc):
+    """Stop ``proc`` and every process of its group (it was started in a session of its own)."""
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    proc.wait()
+
+
 def run_tool(argv, cwd, log_path=None, timeout=3600, env=None):
     """Run ``argv`` (argv[0] is a :data:`TOOLS` name or a program) in ``cwd``.
 
@@ -152,17 +162,25 @@ def run_tool(argv, cwd, log_path=None, timeout=3600, env=None):
     log_path = os.path.abspath(log_path)
     start = time.monotonic()
     try:
-        proc = subprocess.run([exe] + argv[1:], cwd=cwd, stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                              timeout=timeout, env=env)
-    except subprocess.TimeoutExpired as exc:
-        output = (exc.stdout or b"").decode("utf-8", "replace")
-        with open(log_path, "w") as f:
-            f.write(output)
-        raise UserError(f"{tool} did not finish within {timeout} s; its output is in {log_path}") from None
+        # its own process group, so that a time-out (or an interrupt) stops the programs it started
+        # too: qflow's tcsh scripts run qrouter and GrayWolf as children
+        proc = subprocess.Popen([exe] + argv[1:], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, env=env, start_new_session=True)
     except OSError as exc:
         raise UserError(f"{tool} could not be started ({exc}); {install_hint(tool) if tool in TOOLS else ''}") from None
-    output = proc.stdout.decode("utf-8", "replace")
+    try:
+        raw, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        _kill_group(proc)
+        raw, _ = proc.communicate()
+        with open(log_path, "w") as f:
+            f.write((raw or b"").decode("utf-8", "replace"))
+        raise UserError(f"{tool} did not finish within {timeout} s (stopped, with the programs it started); "
+                        f"its output is in {log_path}") from None
+    except BaseException:
+        _kill_group(proc)
+        raise
+    output = raw.decode("utf-8", "replace")
     with open(log_path, "w") as f:
         f.write(output)
     seconds = time.monotonic() - start
