@@ -22,7 +22,7 @@ from ..report_table import format_records
 from ..runconfig import ARCHS, DEFAULT_COUNTER_BITS, RunConfig
 from ..simulate import first_difference, run_model
 from ..word import DEFAULT_VALUE_BITS
-from .board_learn import add_learn_parser
+from .board_learn import add_learn_parser, add_port
 from .common import add_map, add_qtable, add_run, float_arg, get_map, get_qtable, get_run, int_arg
 
 HELP = "real boards: build a bitstream (build), run a policy (run) or learn (learn) over the UART"
@@ -63,9 +63,7 @@ def add_arguments(p):
     r = sub.add_parser("run", help="run a policy on a programmed board over its UART",
                        description="load the map and policy into a programmed board, run, and compare its "
                                    "records with the reference model")
-    r.add_argument("--port", required=True, metavar="DEVICE",
-                   help="serial port of the board (e.g. /dev/ttyUSB1), or 'sim' for the board design in the "
-                        "Amaranth simulator")
+    add_port(r, "the board design")
     add_map(r)
     add_qtable(r)
     add_run(r)

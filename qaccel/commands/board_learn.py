@@ -26,13 +26,18 @@ from .learn import config_and_table
 SIM_CLOCK_HZ, SIM_DIVISOR, SIM_TIMEOUT_CYCLES = 1_000_000, 4, 400
 
 
+def add_port(p, design):
+    """The ``--port`` option of a board command: a serial device, or 'sim' for ``design`` in the simulator."""
+    p.add_argument("--port", required=True, metavar="DEVICE",
+                   help=f"serial port of the board (e.g. /dev/ttyUSB1), or 'sim' for {design} in the "
+                        "Amaranth simulator")
+
+
 def add_learn_parser(sub, parser_class):
     r = sub.add_parser("learn", help="learn a Q-table on a board programmed with the learner bitstream",
                        description="load the map (and a starting table), learn on the board, read back the Q-table "
                                    "and policy, and compare them and the records with the fixed-point model")
-    r.add_argument("--port", required=True, metavar="DEVICE",
-                   help="serial port of the board (e.g. /dev/ttyUSB1), or 'sim' for the learner board design in the "
-                        "Amaranth simulator")
+    add_port(r, "the learner board design")
     add_map(r)
     r.add_argument("--episodes", metavar="N", type=int_arg, required=True, help="episodes to learn")
     r.add_argument("--max-steps", metavar="L", type=int_arg, default=None, help="step limit (default as qaccel learn)")
