@@ -398,7 +398,10 @@ def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), libert
             keep(i, sweep_point(*a, **kw))
     else:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(sweep_point, *args_of(p)[0], **args_of(p)[1]): i for i, p in enumerate(points)}
+            futures = {}
+            for i, point in enumerate(points):
+                a, kw = args_of(point)
+                futures[pool.submit(sweep_point, *a, **kw)] = i
             for fut in tqdm(as_completed(futures), total=len(futures), desc=f"sweep ({jobs} jobs)", unit="config"):
                 keep(futures[fut], fut.result())
     rows = done
