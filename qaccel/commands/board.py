@@ -22,7 +22,7 @@ from ..report_table import format_records
 from ..runconfig import ARCHS, DEFAULT_COUNTER_BITS, RunConfig
 from ..simulate import first_difference, run_model
 from ..word import DEFAULT_VALUE_BITS
-from .board_learn import add_learn_parser, add_port
+from .board_learn import add_learn_parser, add_port, check_link_options
 from .common import add_map, add_qtable, add_run, float_arg, get_map, get_qtable, get_run, int_arg
 
 HELP = "real boards: build a bitstream (build), run a policy (run) or learn (learn) over the UART"
@@ -186,12 +186,7 @@ def run_run(args):
     q = get_qtable(args, grid)
     cfg = get_run(args)
     board_top(args)
-    if args.rows < 0:
-        raise UserError(f"--rows {args.rows}: expected 0 or more")
-    if not 2 <= args.window <= 0xFFFF:
-        raise UserError(f"--window {args.window}: expected 2..65535")
-    if not args.timeout > 0:
-        raise UserError(f"--timeout {args.timeout}: expected a positive number of seconds")
+    check_link_options(args)
     value_bits = DEFAULT_VALUE_BITS if args.value_bits is None else args.value_bits
     image = pack(grid, q, value_bits)
     with _open(args, image, cfg) as board:

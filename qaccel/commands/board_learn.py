@@ -33,6 +33,16 @@ def add_port(p, design):
                         "Amaranth simulator")
 
 
+def check_link_options(args):
+    """Refuse bad ``--rows``, ``--window`` and ``--timeout`` of a command that talks to a board (exit 2)."""
+    if args.rows < 0:
+        raise UserError(f"--rows {args.rows}: expected 0 or more")
+    if not 2 <= args.window <= 0xFFFF:
+        raise UserError(f"--window {args.window}: expected 2..65535")
+    if not args.timeout > 0:
+        raise UserError(f"--timeout {args.timeout}: expected a positive number of seconds")
+
+
 def add_learn_parser(sub, parser_class):
     r = sub.add_parser("learn", help="learn a Q-table on a board programmed with the learner bitstream",
                        description="load the map (and a starting table), learn on the board, read back the Q-table "
@@ -70,12 +80,7 @@ def add_learn_parser(sub, parser_class):
 
 def run_learn(args):
     grid = get_map(args)
-    if args.rows < 0:
-        raise UserError(f"--rows {args.rows}: expected 0 or more")
-    if not 2 <= args.window <= 0xFFFF:
-        raise UserError(f"--window {args.window}: expected 2..65535")
-    if not args.timeout > 0:
-        raise UserError(f"--timeout {args.timeout}: expected a positive number of seconds")
+    check_link_options(args)
     cfg, q_init = config_and_table(args, grid)
     if args.port == "sim":
         design = BoardDesign(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,

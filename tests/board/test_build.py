@@ -130,6 +130,10 @@ def test_timing_failure_exits_1_and_sets_the_bitstream_aside(tmp_path, capsys):
      "--episodes"),
     (["run", "--port", "sim", "--map", "thesis4x4", "--qtable", "Q", "--episodes", "1", "--max-steps", "1",
       "--window", "1"], "--window"),
+    (["run", "--port", "sim", "--map", "thesis4x4", "--qtable", "Q", "--episodes", "1", "--max-steps", "1",
+      "--rows", "-1"], "--rows -1"),
+    (["run", "--port", "sim", "--map", "thesis4x4", "--qtable", "Q", "--episodes", "1", "--max-steps", "1",
+      "--timeout", "0"], "--timeout 0"),
 ])
 def test_bad_input_exits_2_naming_it(argv, flag, tmp_path, capsys, thesis_q):
     np.save(tmp_path / "Q.npy", thesis_q)

@@ -93,6 +93,8 @@ def test_board_learn_command_on_the_simulated_board(capsys):
     (["--episodes", "0"], "--episodes"),
     (["--episodes", "3", "--q-bits", "1"], "--q-bits"),
     (["--episodes", "3", "--window", "1"], "--window"),
+    (["--episodes", "3", "--rows", "-1"], "--rows -1"),
+    (["--episodes", "3", "--timeout", "0"], "--timeout 0"),
     (["--episodes", "3", "--alpha", "2"], "--alpha"),
     (["--episodes", "3", "--qtable-init", "no-such.npy"], "no-such.npy"),
 ])
