@@ -7,7 +7,7 @@ from amaranth.lib.wiring import In, Out
 
 from qaccel import record
 from qaccel.actions import action_set
-from qaccel.learnconfig import FRACTION_BITS
+from qaccel.learnconfig import FRACTION_BITS, RUN_BITS
 from qaccel.memmap import MemMap
 from qaccel.prng import AGENT_SEED_XOR, MASK32
 from qaccel.runconfig import DEFAULT_COUNTER_BITS
@@ -28,11 +28,17 @@ PENDING, ZERO, MAX = 0, 1, 2
 #: Broken variants of the design for the formal checks (gateware/formal/ilearner_harness.py), each a
 #: one-line change the proofs must refute: two ring slots given one learner, the step limit tested
 #: one step late, the epsilon floor dropped, the grid edge ignored, the output's back-pressure
-#: ignored, a learner's update written into another learner's bank.
-MUTATIONS = ("agent_reused", "limit_late", "floor_missing", "bump_ignored", "stall_ignored", "other_bank")
+#: ignored, a learner's update written into another learner's bank, every learner given run 0.
+MUTATIONS = ("agent_reused", "limit_late", "floor_missing", "bump_ignored", "stall_ignored", "other_bank",
+             "run_reused")
 #: The inputs latched at ``start`` (``cfg_<name>`` registers).
 CONFIG = ("sarsa", "episodes", "max_steps", "start_a", "start_b", "seed", "slippery", "alpha", "gamma",
-          "eps0", "eps_min", "decay", "r_step", "r_obstacle", "r_goal")
+          "eps0", "eps_min", "decay", "r_step", "r_obstacle", "r_goal", "runs")
+
+
+def table_row_layout(addr_bits, row_layout):
+    """The ``tables`` stream's payload: a drained row of a run (docs/spec.md section 9.7)."""
+    return data.StructLayout({"run": RUN_BITS, "addr": addr_bits, "saturated": 1, "row": row_layout})
 
 
 class InterleavedLearner(wiring.Component):
@@ -106,8 +112,15 @@ class InterleavedLearner(wiring.Component):
     q_rd : ``Out(memory.ReadPort.Signature(3 + addr_width, ...))``
         Host read-back of a Q row while idle: ``data`` is the row at the ``addr`` of the
         previous cycle (a block-RAM read; ``en`` is ignored).
-    results : ``Out(stream.Signature(record.layout(episode_bits, step_bits, 3)))``
-        One record per episode of every learner, ``agent`` the learner.
+    runs : ``In(RUN_BITS)``
+        The runs of the job (values below 8 count as 8): run j is seeded agent_seed(seed, j);
+        a learner whose run is over drains its bank and, while runs wait, takes the next one
+        on a cleared bank (docs/spec.md section 9.7).
+    results : ``Out(stream.Signature(record.layout(episode_bits, step_bits, RUN_BITS)))``
+        One record per episode of every run, ``agent`` the run.
+    tables : ``Out(stream.Signature(table_row_layout(addr_width, row)))``
+        With more than 8 runs, every run's final table, a row per cell in cell order, loaded in the
+        drain pass's stage 2 (with 8 runs nothing is drained: read the banks through ``q_rd``).
 
     After ``elaborate``, ``q_write`` is the Q memory's write port (``addr`` = learner * depth +
     cell address, one ``en`` bit per entry), a hook for tests that watch the update sequence, and
@@ -159,7 +172,9 @@ class InterleavedLearner(wiring.Component):
             "env_wr": Out(memory.WritePort.Signature(addr_width=ab, shape=TILE_BITS)),
             "q_wr": Out(memory.WritePort.Signature(addr_width=qab, shape=self.row_layout)),
             "q_rd": Out(memory.ReadPort.Signature(addr_width=qab, shape=self.row_layout)),
-            "results": Out(stream.Signature(record.layout(episode_bits, step_bits, AGENT_BITS))),
+            "runs": In(RUN_BITS),
+            "results": Out(stream.Signature(record.layout(episode_bits, step_bits, RUN_BITS))),
+            "tables": Out(stream.Signature(table_row_layout(ab, self.row_layout))),
         })
 
     def elaborate(self, platform):
@@ -178,7 +193,8 @@ class InterleavedLearner(wiring.Component):
             m.d.sync += last_episode.eq(self.episodes - 1)
         # The whole ring waits while the output holds a record that is not taken.
         run = Signal()
-        m.d.comb += run.eq(1 if self.mutation == "stall_ignored" else ~(self.results.valid & ~self.results.ready))
+        held = (self.results.valid & ~self.results.ready) | (self.tables.valid & ~self.tables.ready)
+        m.d.comb += run.eq(1 if self.mutation == "stall_ignored" else ~held)
 
         # Memories: the environment (shared) and eight Q banks, both read synchronously.
         m.submodules.env = env = EnvSRAM(self.rows, self.cols, init=self.env_init, sync_read=True)
@@ -204,7 +220,10 @@ class InterleavedLearner(wiring.Component):
 
         # The context a learner carries around the ring; u_* is the update a SARSA learner owes
         # (docs/spec.md section 9.7): its kind, entry, reward, old value and the row of its maximum.
-        ctx_shape = dict(live=1, agent=AGENT_BITS, a=rb, b=cb, steps=sb, ep=eb, x=32, e=fb,
+        # ``job`` is the run the learner works on; ``drain`` marks its drain passes (the cell is
+        # (a, b)), ``refill`` that a waiting run follows them (docs/spec.md section 9.7).
+        ctx_shape = dict(live=1, agent=AGENT_BITS, job=RUN_BITS, drain=1, refill=1, a=rb, b=cb, steps=sb, ep=eb,
+                         x=32, e=fb,
                          u_valid=1, u_kind=2, u_s=ab, u_c=abits, u_rho=w, u_q=signed(w), u_s2=ab, owing=1)
         p = [None] * 8
         p[0] = regs(0, **ctx_shape)
@@ -263,17 +282,25 @@ class InterleavedLearner(wiring.Component):
         m.d.comb += [target_s.eq(target), env.rd.addr.eq(target_s),
                      rd_b.addr.eq(Cat(Mux(sarsa & (c2["u_kind"] == MAX), c2["u_s2"], target_s), c2["agent"]))]
         q_step = c2["row"][c2["chosen"]]
+        sat_bits = Signal(AGENTS, name="saturated_bits")
+        tables = self.tables
+        with m.If(tables.ready):
+            m.d.sync += tables.valid.eq(0)
+        with m.If(c2["live"] & c2["drain"] & busy & run):
+            m.d.sync += [tables.valid.eq(1), tables.payload.run.eq(c2["job"]), tables.payload.addr.eq(pos2),
+                         tables.payload.saturated.eq(sat_bits.bit_select(c2["agent"], 1)),
+                         tables.payload.row.eq(c2["row"])]
         keep = dict(bub=1, cut=1, last=1, chosen=abits, target=ab, q_step=signed(w), q_old=signed(w), e_dec=fb,
                     same=1, pend=1, w_addr=ab, w_c=abits, w_en=1)
         p[3] = carry(3, **keep)
         load(p[3], bub=c2["bub"], cut=c2["cut"], last=c2["last"], chosen=c2["chosen"], target=target_s,
-             q_step=q_step, q_old=Mux(sarsa, c2["u_q"], q_step),
+             q_step=q_step, q_old=Mux(c2["drain"], 0, Mux(sarsa, c2["u_q"], q_step)),
              e_dec=c2["e_prod"] if self.mutation == "floor_missing"
              else Mux(c2["e_prod"] < cfg["eps_min"], cfg["eps_min"], c2["e_prod"]),
              same=c2["u_valid"] & (c2["u_s"] == pos2) & (c2["u_c"] == c2["chosen"]),
              pend=sarsa & (c2["u_kind"] == PENDING),
-             w_addr=Mux(sarsa, c2["u_s"], pos2), w_c=Mux(sarsa, c2["u_c"], c2["chosen"]),
-             w_en=Mux(sarsa, c2["u_valid"], ~c2["bub"]))
+             w_addr=Mux(sarsa & ~c2["drain"], c2["u_s"], pos2), w_c=Mux(sarsa, c2["u_c"], c2["chosen"]),
+             w_en=Mux(c2["drain"], c2["refill"], Mux(sarsa, c2["u_valid"], ~c2["bub"])))
 
         # --- stage 3: tile, reward, the bootstrap value before its last choice ------------------
         c3 = p[3]
@@ -285,7 +312,8 @@ class InterleavedLearner(wiring.Component):
         keep.update(tile=TILE_BITS, terminal=1, rho=w)
         p[4] = carry(4, **keep, rho_lane=w, zero=1, m_sel=signed(w))
         load(p[4], **{k: c3[k] for k in keep if k in c3}, tile=tile, terminal=terminal, rho=rho,
-             rho_lane=Mux(sarsa, c3["u_rho"], rho), zero=Mux(sarsa, c3["u_kind"] == ZERO, terminal),
+             rho_lane=Mux(c3["drain"], 0, Mux(sarsa, c3["u_rho"], rho)),
+             zero=Mux(sarsa, c3["u_kind"] == ZERO, terminal) | c3["drain"],
              m_sel=Mux(c3["pend"], c3["q_step"], am_b.max))
 
         # --- stage 4: m, gamma_q * m as two partial products, rho - q_old -----------------------
@@ -320,43 +348,54 @@ class InterleavedLearner(wiring.Component):
         m.d.comb += [clamped.eq((raw > hi) | (raw < lo)),
                      new.eq(Mux(raw > hi, hi, Mux(raw < lo, lo, raw)))]
         live, end, step = Signal(name="s7_live"), Signal(name="s7_end"), Signal(name="s7_step")
-        m.d.comb += [live.eq(c7["live"] & busy), step.eq(live & ~c7["bub"]),
+        m.d.comb += [live.eq(c7["live"] & busy), step.eq(live & ~c7["bub"] & ~c7["drain"]),
                      end.eq(step & (c7["terminal"] | c7["cut"]))]
         writes = live & c7["w_en"]
         bank = c7["agent"] ^ 1 if self.mutation == "other_bank" else c7["agent"]
         m.d.comb += wr.addr.eq(Mux(busy, Cat(c7["w_addr"], bank), self.q_wr.addr))
         for code in range(acts.n):
             m.d.comb += [wr.data[code].eq(Mux(busy, new, self.q_wr.data[code])),
-                         wr.en[code].eq(Mux(busy, writes & run & (c7["w_c"] == code), self.q_wr.en))]
+                         wr.en[code].eq(Mux(busy, writes & run & ((c7["w_c"] == code) | c7["drain"]),
+                                            self.q_wr.en))]
         drive_record_register(m, self.results, end & run, c7["ep"], c7["tile"], c7["steps"] + 1,
                               c7["tile"] == Tile.E)
         with m.If(end & run):
-            m.d.sync += self.results.payload.agent.eq(c7["agent"])
+            m.d.sync += self.results.payload.agent.eq(c7["job"])
 
-        # The ring back into stage 0, or a fresh learner while the ring fills (learner ``fill``,
-        # seeded agent_seed(seed, fill)).
+        # The ring back into stage 0, or a fresh learner while the ring fills. A run starts with
+        # job ``next_run`` seeded agent_seed(seed, next_run) (``mult`` = next_run * 0x9E3779B9).
         fill = Signal(range(AGENTS + 1), name="fill")
         finished = Signal(range(AGENTS + 1), name="finished")
-        mult = Const(0, 32)
-        for k in range(1, AGENTS):
-            mult = Mux(fill == k, (k * AGENT_SEED_XOR) & MASK32, mult)
-        seed_x = Signal(32, name="fill_seed_xor")
+        next_run = Signal(RUN_BITS + 1, name="next_run")      # the next run to start
+        claimed = Signal(RUN_BITS + 1, name="claimed")        # runs started or promised to a draining learner
+        mult = Signal(32, name="next_seed_xor")
+        seed_x = Signal(32, name="next_seed")
         m.d.comb += seed_x.eq(cfg["seed"] ^ mult)
-        sat_bits = Signal(AGENTS, name="saturated_bits")
+        runs = Signal(RUN_BITS + 1, name="runs_total")
+        queue = Signal(name="queue")      # more runs than learners: every run's bank is drained
+        m.d.comb += [runs.eq(Mux(cfg["runs"] < AGENTS, AGENTS, cfg["runs"])), queue.eq(cfg["runs"] > AGENTS)]
         c_in = p[0]
+
+        def begin_run():
+            """Statements that put the next run into ``c_in`` (its seed, the start, e0)."""
+            return [c_in["live"].eq(1), c_in["job"].eq(next_run), c_in["drain"].eq(0), c_in["refill"].eq(0),
+                    c_in["a"].eq(cfg["start_a"]), c_in["b"].eq(cfg["start_b"]),
+                    c_in["steps"].eq(0), c_in["ep"].eq(0), c_in["u_valid"].eq(0), c_in["owing"].eq(0),
+                    c_in["x"].eq(Mux(seed_x == 0, mult, seed_x)), c_in["e"].eq(cfg["eps0"]),
+                    next_run.eq(next_run + (self.mutation != "run_reused")), mult.eq(mult + AGENT_SEED_XOR)]
+
         last_end = end & c7["last"]
         done_now = Mux(sarsa, live & c7["bub"] & c7["owing"], last_end)   # the learner's run is over
+        last_cell = (c7["a"] == self.rows - 1) & (c7["b"] == self.cols - 1)
         with m.If(run & busy):
             with m.If(fill != AGENTS):
-                m.d.sync += [fill.eq(fill + 1), c_in["live"].eq(1),
-                             c_in["agent"].eq(fill & 0b110 if self.mutation == "agent_reused" else fill),
-                             c_in["a"].eq(cfg["start_a"]), c_in["b"].eq(cfg["start_b"]),
-                             c_in["steps"].eq(0), c_in["ep"].eq(0), c_in["u_valid"].eq(0), c_in["owing"].eq(0),
-                             c_in["x"].eq(Mux(seed_x == 0, mult, seed_x)), c_in["e"].eq(cfg["eps0"])]
+                m.d.sync += [fill.eq(fill + 1),
+                             c_in["agent"].eq(fill & 0b110 if self.mutation == "agent_reused" else fill)]
+                m.d.sync += begin_run()
             with m.Else():
                 pos7 = Cat(c7["b"], c7["a"])
                 m.d.sync += [c_in[k].eq(c7[k]) for k in ctx_fields]     # a bubble changes only the owed update
-                m.d.sync += [c_in["live"].eq(live & ~done_now), c_in["u_valid"].eq(0)]
+                m.d.sync += c_in["u_valid"].eq(0)
                 with m.If(step):
                     m.d.sync += [
                         c_in["a"].eq(Mux(end, cfg["start_a"], c7["target"][cb:])),
@@ -370,15 +409,33 @@ class InterleavedLearner(wiring.Component):
                         c_in["u_q"].eq(Mux(c7["same"] & writes, new, c7["q_step"])), c_in["u_s2"].eq(c7["target"]),
                         c_in["owing"].eq(sarsa & last_end),
                     ]
+                with m.If(done_now & queue):
+                    # The run is over: drain the bank from cell (0, 0), clearing it if a run waits.
+                    m.d.sync += [c_in["drain"].eq(1), c_in["a"].eq(0), c_in["b"].eq(0), c_in["u_valid"].eq(0),
+                                 c_in["refill"].eq(claimed < runs)]
+                    with m.If(claimed < runs):
+                        m.d.sync += claimed.eq(claimed + 1)
+                with m.Elif(done_now):
+                    m.d.sync += [c_in["live"].eq(0), finished.eq(finished + 1)]
+                with m.Elif(live & c7["drain"]):
+                    with m.If(~last_cell):
+                        m.d.sync += [c_in["a"].eq(Mux(c7["b"] == self.cols - 1, c7["a"] + 1, c7["a"])),
+                                     c_in["b"].eq(Mux(c7["b"] == self.cols - 1, 0, c7["b"] + 1))]
+                    with m.Elif(c7["refill"]):
+                        m.d.sync += begin_run()
+                        m.d.sync += sat_bits.bit_select(c7["agent"], 1).eq(0)
+                    with m.Else():
+                        m.d.sync += [c_in["live"].eq(0), finished.eq(finished + 1)]
+                with m.Elif(~live):
+                    m.d.sync += c_in["live"].eq(0)
             with m.If(writes & clamped):
                 m.d.sync += sat_bits.bit_select(c7["agent"], 1).eq(1)
-            with m.If(done_now):
-                m.d.sync += finished.eq(finished + 1)
-        with m.If(busy & (finished == AGENTS) & ~self.results.valid):
+        with m.If(busy & (finished == AGENTS) & ~self.results.valid & ~self.tables.valid):
             m.d.sync += busy.eq(0)
         with m.If(accept):
             m.d.sync += [busy.eq(1), started.eq(1), fill.eq(0), finished.eq(0), sat_bits.eq(0),
-                         self.results.valid.eq(0)]
+                         self.results.valid.eq(0), self.tables.valid.eq(0), next_run.eq(0), mult.eq(0),
+                         claimed.eq(AGENTS)]
         m.d.comb += [self.busy.eq(busy), self.done.eq(started & ~busy), self.wr_ignored.eq(wr_ignored),
                      self.saturated.eq(sat_bits)]
         # verification hook: the ring's registers and counters, for gateware/formal/ilearner_harness.py

@@ -21,9 +21,11 @@ from sw.gym_ref import gymnasium_success
 from sw.train import TrainConfig, save_run, train
 
 from . import learn_flow, thesis
+from .background import Background
 from .ecc_flow import flow_campaigns, inference_costs
 from .ecc_report import campaign_metrics
 from .errors import UserError
+from .learnconfig import FLOW_RUNS
 from .layout.outputs import layout_stage
 from .layout.result import LayoutCheckFailed, layout_problems
 from .learn8_flow import eight_learners, synthesize_eight
@@ -306,7 +308,8 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
              fpga=("ice40-up5k", "ecp5-25k"), liberty=None, train_episodes=10000, train_seed=0,
              sim_episodes=200, max_steps=100, user_run=None, learn_episodes=learn_flow.LEARN_EPISODES,
              dynamic_episodes=learn_flow.DYNAMIC_EPISODES, gate_learn_episodes=learn_flow.GATE_EPISODES,
-             learn_eval_episodes=learn_flow.EVAL_EPISODES, layout=False, ecc="none", allow_drc=False):
+             learn_eval_episodes=learn_flow.EVAL_EPISODES, layout=False, ecc="none", allow_drc=False,
+             learn_runs=FLOW_RUNS):
     """The whole pipeline on ``map_name``; returns the :class:`~qaccel.report.FlowReport`
     (written to ``outdir/report.json``, ``report.md`` and ``metrics.json``).
 
@@ -343,10 +346,10 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
     learner = None
     if thesis_case and learn_episodes:
         say("synthesis of the learner and of the eight-learner top (Yosys, OSU018, OpenSTA), in the background ...")
-        learner = learn_flow.Background(learn_flow.synthesize_learner, grid,
+        learner = Background(learn_flow.synthesize_learner, grid,
                                         learn_flow.learn_config(grid, learn_episodes), outdir / "synth_learn",
                                         liberty=liberty)
-        eight_synth = learn_flow.Background(synthesize_eight, grid, learn_flow.learn_config(grid, learn_episodes),
+        eight_synth = Background(synthesize_eight, grid, learn_flow.learn_config(grid, learn_episodes),
                                             outdir / "synth_learn8", liberty=liberty)
     try:
         sim, verilog, synth = backends_check(grid, q, image, outdir, list(fpga or ()), liberty, sim_episodes,
@@ -364,7 +367,7 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
                                                                eval_episodes=learn_eval_episodes,
                                                                eval_seed=FLOW_SEED, trainer_label=label)
             learning.eight = eight_learners(grid, cfg, outdir, eight_synth, LONG_RUN_BACKEND, learn_eval_episodes,
-                                            FLOW_SEED, learn_flow.policy_success, say)
+                                            FLOW_SEED, learn_flow.policy_success, say, runs=learn_runs)
             if dynamic_episodes:
                 dynamic = learn_flow.dynamic_environment(first.q, cfg, outdir, dynamic_episodes)
         say("pictures: policy maps; episodes, visits and waveforms from the hardware's trace and VCD ...")

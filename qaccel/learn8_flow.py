@@ -11,8 +11,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .learn_agents import AGENTS, first_agents_difference, learn_agents_on, updates_per_cycle
+from .background import Background
+from .learn_agents import AGENTS, first_agents_difference, learn_agents_on, start_model_runs, updates_per_cycle
 from .learn8_report import EightLearners
+from .learnconfig import FLOW_RUNS
 from .learn_agents_verilator import TOP as EIGHT_TOP
 from .learn_interleaved import build as build_eight
 from .metrics import metrics_from_learner_synth, write_metrics
@@ -21,6 +23,11 @@ from .report import learner_synth_markdown, write_json
 from .runconfig import RunConfig
 from .simulate import run_model
 from .synth import FAST_GENERIC_ABC_SCRIPT, synthesize
+
+
+def greedy_successes(grid, tables, run):
+    """The greedy success of each float table over ``run`` (a RunConfig) on the model."""
+    return [sum(r.reward for r in run_model(grid, t, run)) / run.episodes for t in tables]
 
 
 def synthesize_eight(grid, cfg, outdir, liberty=None, fpga=None, clock_ns=None, title=None):
@@ -38,30 +45,36 @@ def synthesize_eight(grid, cfg, outdir, liberty=None, fpga=None, clock_ns=None, 
     return rep
 
 
-def eight_learners(grid, cfg, outdir, synthesis, backend, eval_episodes, eval_seed, policy_success, say):
-    """Run the eight-learner top on ``backend`` (the flow's long-run backend) with ``cfg`` per learner,
-    compare with the model, evaluate every learned table greedily and the best one on the inference
-    hardware (``policy_success``, :func:`qaccel.learn_flow.policy_success`); ``synthesis`` its
-    SynthReport or an object whose ``result()`` gives it. Returns an :class:`EightLearners`."""
+def eight_learners(grid, cfg, outdir, synthesis, backend, eval_episodes, eval_seed, policy_success, say,
+                   runs=FLOW_RUNS):
+    """Run a job of ``runs`` runs (``cfg`` each) on the eight-learner top on ``backend`` (the flow's
+    long-run backend), compare with the model, evaluate every learned table greedily and the best
+    one on the inference hardware (``policy_success``, :func:`qaccel.learn_flow.policy_success`);
+    ``synthesis`` its SynthReport or an object whose ``result()`` gives it. The model runs and the
+    greedy evaluations are shared among the cores. Returns an :class:`EightLearners`."""
     outdir = Path(outdir)
-    say(f"eight learners: {cfg.episodes} slippery episodes each on the {backend} eight-learner top vs the model ...")
+    say(f"eight learners: {runs} runs of {cfg.episodes} slippery episodes on the {backend} eight-learner top "
+        f"vs the model ...")
+    model = start_model_runs(grid, cfg, runs=runs)
     t0 = time.perf_counter()
     work = outdir / "learn8" / backend
     work.mkdir(parents=True, exist_ok=True)
-    got, cycles = learn_agents_on(backend, grid, cfg, **({"workdir": work} if backend == "verilator" else {}))
+    got, cycles = learn_agents_on(backend, grid, cfg, runs=runs, **({"workdir": work} if backend == "verilator" else {}))
     seconds = time.perf_counter() - t0
-    want, _ = learn_agents_on("model", grid, cfg)
+    want = model()
     diff = first_agents_difference(got, want)
     if diff:
         say(f"MISMATCH: the {backend} eight-learner top disagrees with the fixed-point model: {diff}")
     tables = np.stack([np.asarray(r.q, dtype=np.float64) / 2.0 ** cfg.q_frac for r in got])
     np.save(outdir / "learn8.npy", tables)
     run = RunConfig.make(eval_episodes, cfg.max_steps, seed=eval_seed, slippery=True)
-    greedy = [sum(r.reward for r in run_model(grid, t, run)) / eval_episodes for t in tables]
+    half = len(tables) // 2
+    other = Background(greedy_successes, grid, tables[half:], run)
+    greedy = greedy_successes(grid, tables[:half], run) + other.result()
     best = int(np.argmax(greedy))
-    say(f"eight learners: the best table (learner {best}) on the inference hardware ...")
+    say(f"eight learners: the best table (run {best}) on the inference hardware ...")
     (outdir / "learn8" / "policy").mkdir(parents=True, exist_ok=True)
-    best_policy = policy_success(grid, tables[best], f"eight-learner top, learner {best} (q / 2^F)",
+    best_policy = policy_success(grid, tables[best], f"eight-learner top, run {best} (q / 2^F)",
                                  outdir / "learn8" / "policy", eval_episodes, eval_seed, cfg.max_steps,
                                  grid.name == "thesis4x4")
     if hasattr(synthesis, "result"):
@@ -72,7 +85,7 @@ def eight_learners(grid, cfg, outdir, synthesis, backend, eval_episodes, eval_se
     fmax = synthesis.timing.fmax_mhz
     a = synthesis.asic
     return EightLearners(
-        episodes=cfg.episodes, seeds=[agent_seed(cfg.seed, k) for k in range(AGENTS)], backend=backend,
+        episodes=cfg.episodes, runs=runs, seeds=[agent_seed(cfg.seed, k) for k in range(runs)], backend=backend,
         equal_to_model=diff is None, difference=diff, steps=steps, cycles=cycles,
         idle_cycles=cycles - sum(steps), updates_per_cycle=upc, seconds=seconds,
         success_during=[sum(r.reward for r in res.records) / len(res.records) for res in got],
@@ -83,5 +96,3 @@ def eight_learners(grid, cfg, outdir, synthesis, backend, eval_episodes, eval_se
         logic_levels=synthesis.timing.logic_levels,
         fpga=[{"device": f.device, "luts": f.luts_design, "ffs": f.ffs_design, "brams": f.brams,
                "fmax_mhz": f.fmax_mhz} for f in synthesis.fpga])
-
-

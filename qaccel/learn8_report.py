@@ -9,15 +9,18 @@ from .learn_agents_verilator import TOP as EIGHT_TOP
 
 @dataclass
 class EightLearners:
-    """The flow's eight-learner run (docs/spec.md section 9.7) and its synthesis.
+    """The flow's eight-learner job (docs/spec.md section 9.7: ``runs`` runs over the eight
+    learners) and its synthesis.
 
-    ``steps`` per learner (one update each); ``cycles`` of the whole run; ``idle_cycles`` =
-    cycles - sum(steps): the fill and the passes of learners whose run is over;
-    ``greedy_success`` per learner: its final table's greedy policy, ``eval_episodes`` slippery
-    episodes of the model (seed ``eval_seed``); ``best`` the learner with the highest, whose table
-    ``best_policy`` (a :class:`qaccel.learn_report.PolicySuccess`) ran on the inference hardware."""
+    ``seeds``, ``steps`` (one update each), ``success_during`` and ``greedy_success`` per run (the
+    last: its final table's greedy policy, ``eval_episodes`` slippery episodes of the model, seed
+    ``eval_seed``); ``cycles`` of the whole job; ``idle_cycles`` = cycles - sum(steps): the fill,
+    the drains and the passes of learners with no run left; ``best`` the run with the highest
+    greedy success, whose table ``best_policy`` (a :class:`qaccel.learn_report.PolicySuccess`) ran
+    on the inference hardware."""
 
     episodes: int
+    runs: int
     seeds: list
     backend: str
     equal_to_model: bool
@@ -58,30 +61,35 @@ def eight_markdown(e, one_fmax_mhz=None, one_cycles=None, one_steps=None):
            f"written in its pass's last cycle and its next pass reads the table in the cycle after, so nothing "
            f"is forwarded and nothing stalls. Each learner is a section 9 run with its own seed "
            f"({', '.join(str(s) for s in e.seeds)}) and its own Q bank.", "",
-           f"Run: {e.episodes:,} slippery episodes **per learner**, thesis Table 3.4, on the {e.backend} "
-           f"backend: records and Q-tables of all eight **"
-           + ("equal to the model" if e.equal_to_model else f"NOT equal to the model: {e.difference}") + "**.", "",
-           "| learner | seed | steps (= updates) | success during learning | greedy success of its table (model) |",
-           "|---|---|---|---|---|"]
-    for k in range(len(e.steps)):
-        out.append(f"| {k}{' (best)' if k == e.best else ''} | {e.seeds[k]} | {e.steps[k]:,} | "
-                   f"{e.success_during[k]:.4f} | {e.greedy_success[k]:.4f} |")
+           f"Each learner is a section 9 run with its own seed and its own Q bank; a learner whose run is over "
+           f"drains its bank (one pass per cell, the table leaves through the `tables` stream) and takes the next "
+           f"waiting run, so that the ring stays busy while the runs differ in length.", "",
+           f"Job: **{e.runs} runs** of {e.episodes:,} slippery episodes each (the thesis training run, Table 3.4, "
+           f"run j seeded agent_seed({e.seeds[0]}, j)), on the {e.backend} backend: records and Q-tables of all "
+           f"{e.runs} **" + ("equal to the model" if e.equal_to_model else f"NOT equal to the model: {e.difference}")
+           + "**.", "",
+           "| per run | min | median | max |", "|---|---|---|---|"]
+    for name, values, fmt in (("steps (= updates)", e.steps, "{:,}"), ("success during learning", e.success_during, "{:.4f}"),
+                              ("greedy success of its table (model)", e.greedy_success, "{:.4f}")):
+        v = sorted(values)
+        out.append(f"| {name} | {fmt.format(v[0])} | {fmt.format(v[len(v) // 2])} | {fmt.format(v[-1])} |")
     bp = e.best_policy
     out += ["", f"Greedy success: {e.eval_episodes:,} slippery episodes of the model (seed {e.eval_seed}); "
-            f"the best table (learner {e.best}) on the inference hardware ({bp.backend}): **{bp.hardware:.4f}** "
-            f"({'equal to' if bp.equal_to_model else 'NOT equal to'} the model"
+            f"the best table (run {e.best}, seed {e.seeds[e.best]}) on the inference hardware ({bp.backend}): "
+            f"**{bp.hardware:.4f}** ({'equal to' if bp.equal_to_model else 'NOT equal to'} the model"
             + (f"; Gymnasium {bp.gymnasium:.4f}" if bp.gymnasium is not None else "") + ").", "",
             f"Throughput: {sum(e.steps):,} updates in {e.cycles:,} cycles = **{e.updates_per_cycle:.5f} updates "
-            f"per cycle**. With Q-learning every pass of a running learner is a step with its update (no bubble); the "
-            f"{e.idle_cycles:,} cycles without one are the ring's fill and the passes of learners whose "
-            f"{e.episodes:,} episodes were done while others still ran (the runs differ in length: "
-            f"{min(e.steps):,} to {max(e.steps):,} steps). At the OpenSTA Fmax of **{_mhz(e.fmax_mhz)} MHz** "
-            f"that is **{_mhz(ups)} M exact updates/s** (cycles of the bit-exact simulation divided by Fmax).", ""]
+            f"per cycle**. With Q-learning every pass of a run is a step with its update (no bubble); the "
+            f"{e.idle_cycles:,} cycles without one are the ring's fill, the drains (a pass per cell after each run) and, at "
+            f"the end, the passes of learners with no run left while the last runs finish (the runs differ in "
+            f"length: {min(e.steps):,} to {max(e.steps):,} steps). At the OpenSTA Fmax of "
+            f"**{_mhz(e.fmax_mhz)} MHz** that is **{_mhz(ups)} M exact updates/s** (cycles of the bit-exact "
+            f"simulation divided by Fmax).", ""]
     if one_fmax_mhz and one_cycles:
         t1 = one_cycles / (one_fmax_mhz * 1e6)
         t8 = e.cycles / (e.fmax_mhz * 1e6) if e.fmax_mhz else None
         out += [f"Latency against throughput: one table from the one learner takes {one_cycles:,} cycles at "
-                f"{_mhz(one_fmax_mhz)} MHz = {t1 * 1e3:.2f} ms ({one_steps:,} updates); eight tables from this "
+                f"{_mhz(one_fmax_mhz)} MHz = {t1 * 1e3:.2f} ms ({one_steps:,} updates); {e.runs} tables from this "
                 f"top take {e.cycles:,} cycles at {_mhz(e.fmax_mhz)} MHz = "
                 + (f"{t8 * 1e3:.2f} ms" if t8 else "n/a") + ". A single learner on the eight-stage ring would "
                 "step only every eighth cycle: this top is for runs of several learners (seeds, a "
@@ -99,14 +107,14 @@ def eight_markdown(e, one_fmax_mhz=None, one_cycles=None, one_steps=None):
 def eight_summary(e):
     """The lines ``qaccel flow`` prints for the eight-learner run."""
     ups = None if e.updates_per_second is None else e.updates_per_second / 1e6
-    return [f"    eight learners, {e.episodes} slippery episodes each on {e.backend}: "
+    return [f"    eight learners, {e.runs} runs of {e.episodes} slippery episodes on {e.backend}: "
             f"{'=' if e.equal_to_model else '!='} model; best table {e.best_policy.hardware:.4f} on hardware; "
             f"Fmax {_mhz(e.fmax_mhz)} MHz, {e.updates_per_cycle:.5f} updates/cycle, {_mhz(ups)} M updates/s"]
 
 
 def eight_metrics(e):
     """``metrics.json`` figures of the eight-learner run (docs/metrics.md)."""
-    return {"qaccel__learn8__fmax__mhz": e.fmax_mhz, "qaccel__learn8__updates_per_cycle": e.updates_per_cycle,
+    return {"qaccel__learn8__runs": e.runs, "qaccel__learn8__fmax__mhz": e.fmax_mhz, "qaccel__learn8__updates_per_cycle": e.updates_per_cycle,
             "qaccel__learn8__updates_per_second": e.updates_per_second,
             "qaccel__learn8__instance__area": e.area_um2, "qaccel__learn8__flip_flop__count": e.flip_flops,
             "qaccel__learn8__equal_to_model": e.equal_to_model and e.best_policy.equal_to_model,

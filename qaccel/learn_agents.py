@@ -1,17 +1,22 @@
-"""Eight-learner runs (docs/spec.md section 9.7) on a backend, checked against the model.
+"""Eight-learner jobs (docs/spec.md section 9.7) on a backend, checked against the model.
 
-Every backend function has the signature ``fn(grid, cfg, q_init=None, **options) ->
-(list of LearnResult, cycles)``, one :class:`sw.learn.LearnResult` per learner in learner
-order (records carrying ``agent``), ``cycles`` from start to done (None for the model).
+Every backend function has the signature ``fn(grid, cfg, q_init=None, runs=8, **options) ->
+(list of LearnResult, cycles)``, one :class:`sw.learn.LearnResult` per run in run order
+(records carrying the run as ``agent``), ``cycles`` from start to done (None for the model).
 """
 
-from sw.learn import learn_agents
+import os
+from dataclasses import replace
+
+from .learnconfig import MAX_RUNS
+from sw.learn import learn, learn_agents
 
 from .errors import UserError
 from .learn_agents_iverilog import learn_agents_iverilog
 from .learn_agents_verilator import learn_agents_verilator
 from .learn_interleaved import learn_interleaved_amaranth
 from .learning import first_learn_difference
+from .prng import agent_seed
 from .record import as_dicts
 
 #: The learners of ``--agents`` other than 1 (the one-learner QLearner).
@@ -19,9 +24,40 @@ AGENTS = 8
 AGENT_CHOICES = (1, AGENTS)
 
 
-def learn_agents_model(grid, cfg, q_init=None, **options):
-    """The model as a backend: eight :func:`sw.learn.learn` runs, ``(results, None)``."""
-    return learn_agents(grid, cfg, AGENTS, q_init=q_init), None
+#: A job of at least this many episodes in all has its model runs shared among the machine's cores.
+PARALLEL_EPISODES = 100_000
+
+
+def model_runs(grid, cfg, q_init, first, last):
+    """Runs ``first`` .. ``last - 1`` of a job (:func:`sw.learn.learn_agents`), their records carrying the run."""
+    out = []
+    for j in range(first, last):
+        res = learn(grid, replace(cfg, seed=agent_seed(cfg.seed, j)), q_init=q_init)
+        res.records = [replace(r, agent=j) for r in res.records]
+        out.append(res)
+    return out
+
+
+def start_model_runs(grid, cfg, q_init=None, runs=AGENTS, jobs=None):
+    """Start the model runs of a job; returns a function that waits for them and gives the list of
+    :class:`sw.learn.LearnResult` in run order. ``jobs`` processes share the runs (default: every
+    core for a job of :data:`PARALLEL_EPISODES` episodes or more, else none: the runs are then made
+    by the returned function itself); the runs are independent, so the results do not depend on it."""
+    if jobs is None:
+        jobs = (os.cpu_count() or 1) if runs * cfg.episodes >= PARALLEL_EPISODES else 1
+    jobs = max(1, min(jobs, runs))
+    if jobs == 1:
+        return lambda: learn_agents(grid, cfg, AGENTS, q_init=q_init, runs=runs)
+    from .background import Background
+    bounds = [runs * i // jobs for i in range(jobs + 1)]
+    parts = [Background(model_runs, grid, cfg, q_init, lo, hi) for lo, hi in zip(bounds, bounds[1:])]
+    return lambda: [res for part in parts for res in part.result()]
+
+
+def learn_agents_model(grid, cfg, q_init=None, runs=AGENTS, jobs=None, **options):
+    """The model as a backend: ``runs`` :func:`sw.learn.learn` runs, ``(results, None)``
+    (:func:`start_model_runs`)."""
+    return start_model_runs(grid, cfg, q_init, runs, jobs)(), None
 
 
 #: backend name -> function (see the module docstring).
@@ -33,12 +69,20 @@ AGENT_BACKENDS = {
 }
 
 
-def check_agents(agents, cfg, backend):
-    """Refuse what the eight-learner top does not do (docs/spec.md section 9.7), naming the flag."""
+def check_agents(agents, cfg, backend, runs=None, q_init=None):
+    """Refuse what the eight-learner top does not do (docs/spec.md section 9.7), naming the flag;
+    ``runs`` is ``--runs`` (None: not given)."""
     if agents not in AGENT_CHOICES:
         raise UserError(f"--agents {agents}: expected 1 or {AGENTS}")
     if agents == 1:
+        if runs is not None:
+            raise UserError(f"--runs {runs}: only with --agents {AGENTS} (the one learner makes one run)")
         return
+    if runs is not None and not AGENTS <= runs <= MAX_RUNS:
+        raise UserError(f"--runs {runs}: expected {AGENTS}..{MAX_RUNS} (runs of the eight learners' queue)")
+    if runs is not None and runs > AGENTS and q_init is not None:
+        raise UserError(f"--qtable-init with --runs {runs}: the queue starts runs 8 and later on a cleared (all-zero) "
+                        f"bank; give --runs {AGENTS} or no --qtable-init")
     if cfg.ecc != "none":
         raise UserError(f"--ecc {cfg.ecc} with --agents {agents}: the eight-learner top has no memory code; "
                         f"use --agents 1")
@@ -47,32 +91,33 @@ def check_agents(agents, cfg, backend):
 
 
 def learn_agents_on(backend, grid, cfg, q_init=None, **options):
-    """An eight-learner run on ``backend``: ``(list of LearnResult, cycles)``."""
+    """An eight-learner job on ``backend`` (``runs=N`` among ``options``, default 8):
+    ``(list of LearnResult, cycles)``."""
     if backend not in AGENT_BACKENDS:
         raise UserError(f"--backend {backend} with --agents {AGENTS}: expected one of {', '.join(AGENT_BACKENDS)}")
     return AGENT_BACKENDS[backend](grid, cfg, q_init, **options)
 
 
 def first_agents_difference(got, want):
-    """A sentence naming the first learner whose result differs from the model's, and how; or None."""
+    """A sentence naming the first run whose result differs from the model's, and how; or None."""
     if len(got) != len(want):
-        return f"backend gave {len(got)} learners, model gives {len(want)}"
+        return f"backend gave {len(got)} runs, model gives {len(want)}"
     for k, (g, w) in enumerate(zip(got, want)):
         diff = first_learn_difference(g, w)
         if diff:
-            return f"learner {k}: {diff}"
+            return f"run {k}: {diff}"
     return None
 
 
 def updates_per_cycle(results, cycles):
-    """Updates (one per step) of all learners per clock cycle of the run, or None without cycles."""
+    """Updates (one per step) of all runs per clock cycle of the job, or None without cycles."""
     return None if not cycles else sum(r.steps for r in results) / cycles
 
 
 def agents_json(results, cycles, backend):
     """The ``qaccel learn --agents 8 --json`` object (docs/spec.md section 9.7)."""
     records = [r for res in results for r in res.records]
-    return {"agents": len(results), "episodes": as_dicts(records, agent=True),
+    return {"agents": AGENTS, "runs": len(results), "episodes": as_dicts(records, agent=True),
             "q": [[[int(v) for v in row] for row in res.q] for res in results],
             "policy": [[int(w) for w in res.policy] for res in results],
             "saturated": [bool(res.saturated) for res in results], "cycles": cycles, "backend": backend}

@@ -12,7 +12,10 @@ from pathlib import Path
 
 from amaranth.back import verilog as amaranth_verilog
 
-from gateware.interleaved_learner import AGENT_BITS, AGENTS
+from amaranth.hdl import signed
+from amaranth.lib import data
+
+from gateware.interleaved_learner import AGENT_BITS, AGENTS, RUN_BITS, table_row_layout
 
 from .errors import UserError
 from .learn_agents_verilator import RECORD_FIELDS, TOP, parse, plusargs
@@ -30,7 +33,8 @@ def testbench(grid, cfg):
     """Verilog text of the testbench for the eight-learner top of ``grid``'s geometry and ``cfg``'s widths."""
     mm = MemMap(grid.rows, grid.cols)
     w, n = cfg.q_bits, cfg.n_actions
-    f = field_slices(cfg.episode_bits, cfg.step_bits, AGENT_BITS)
+    f = field_slices(cfg.episode_bits, cfg.step_bits, RUN_BITS)
+    tw = table_row_layout(mm.addr_bits, data.ArrayLayout(signed(w), n)).size
     pw = sum(width for _, width in f.values())
     qab = AGENT_BITS + mm.addr_bits
     fields = ", ".join(f"results__payload[{f[k][0] + f[k][1] - 1}:{f[k][0]}]" for k in RECORD_FIELDS)
@@ -42,7 +46,7 @@ module {TB};
   reg clk = 1'b0;
   reg rst = 1'b1;
   always #5 clk = ~clk;
-  reg sarsa = 0, slippery = 0, start = 0, results__ready = 1;
+  reg sarsa = 0, slippery = 0, start = 0, results__ready = 1, tables__ready = 1;
   reg [{cfg.episode_bits - 1}:0] episodes = 1;
   reg [{cfg.step_bits - 1}:0] max_steps = 1;
   reg [{mm.row_bits - 1}:0] start_a = 0;
@@ -50,21 +54,25 @@ module {TB};
   reg [15:0] alpha = 0, gamma = 0, eps0 = 0, eps_min = 0, decay = 0;
   reg [{w - 1}:0] r_step = 0, r_obstacle = 0, r_goal = 0;
   reg [31:0] seed = 1;
+  reg [{RUN_BITS - 1}:0] runs = {AGENTS};
   reg [{qab - 1}:0] q_rd__addr = 0;
   wire busy, done, wr_ignored, results__valid;
   wire [{AGENTS - 1}:0] saturated;
   wire [{n * w - 1}:0] q_rd__data;
   wire [{pw - 1}:0] results__payload;
+  wire tables__valid;
+  wire [{tw - 1}:0] tables__payload;
 
   {TOP} dut (
     .clk(clk), .rst(rst), .sarsa(sarsa), .episodes(episodes), .max_steps(max_steps),
     .start_a(start_a), .start_b(start_b), .seed(seed), .slippery(slippery), .alpha(alpha), .gamma(gamma),
     .eps0(eps0), .eps_min(eps_min), .decay(decay), .r_step(r_step), .r_obstacle(r_obstacle), .r_goal(r_goal),
-    .start(start), .busy(busy), .done(done), .wr_ignored(wr_ignored), .saturated(saturated),
+    .start(start), .busy(busy), .done(done), .wr_ignored(wr_ignored), .saturated(saturated), .runs(runs),
     .env_wr__en(1'b0), .env_wr__addr({mm.addr_bits}'d0), .env_wr__data(2'd0),
     .q_wr__en(1'b0), .q_wr__addr({qab}'d0), .q_wr__data({n * w}'d0),
     .q_rd__en(1'b1), .q_rd__addr(q_rd__addr), .q_rd__data(q_rd__data),
-    .results__valid(results__valid), .results__ready(results__ready), .results__payload(results__payload)
+    .results__valid(results__valid), .results__ready(results__ready), .results__payload(results__payload),
+    .tables__valid(tables__valid), .tables__ready(tables__ready), .tables__payload(tables__payload)
   );
 
   integer v, i;
@@ -84,12 +92,14 @@ module {TB};
           q_rd__addr = i;
           @(negedge clk);
           $display("Q %0d %h", i, q_rd__data);
-        end""", "RECORD %0d %0d %0d %0d %0d", fields)
+        end""", "RECORD %0d %0d %0d %0d %0d", fields, before_record="""
+      if (tables__valid)
+        $display("TABLE %h", tables__payload);""")
 
 
-def learn_agents_iverilog(grid, cfg, q_init=None, workdir=None):
-    """One eight-learner run under Icarus: ``(list of LearnResult, cycles)``; ``workdir`` keeps the
-    run's files (default a temporary folder)."""
+def learn_agents_iverilog(grid, cfg, q_init=None, workdir=None, runs=AGENTS):
+    """One eight-learner job of ``runs`` runs under Icarus: ``(list of LearnResult, cycles)``;
+    ``workdir`` keeps the run's files (default a temporary folder)."""
     require("iverilog")
     require("vvp")
     with tempfile.TemporaryDirectory(prefix="qaccel-learn8-iverilog-") as tmp:
@@ -103,6 +113,7 @@ def learn_agents_iverilog(grid, cfg, q_init=None, workdir=None):
             raise UserError(f"{work}: cannot write the eight-learner Verilog ({err.strerror})") from None
         run_tool(["iverilog", "-g2012", "-o", "rtl.vvp", "-s", TB, f"{TB}.v", f"{TOP}.v"], work,
                  log_path=work / "rtl.compile.log")
-        out = run_tool(["vvp", "-n", "rtl.vvp"] + plusargs(grid, cfg), work, log_path=work / "rtl.run.log").output
-        results, cycles, _ = parse(out, grid, cfg, "iverilog eight-learner")
+        out = run_tool(["vvp", "-n", "rtl.vvp"] + plusargs(grid, cfg, runs), work,
+                       log_path=work / "rtl.run.log").output
+        results, cycles, _ = parse(out, grid, cfg, runs, "iverilog eight-learner")
         return results, cycles

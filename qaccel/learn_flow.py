@@ -97,50 +97,6 @@ def synthesize_learner(grid, cfg, outdir, liberty=None, fpga=None, clock_ns=None
     return rep
 
 
-class Background:
-    """``fn(*args, **kwargs)`` in a separate Python process, for :func:`synthesize_learner` (mostly
-    Yosys and ABC, minutes for the learner) while the flow's simulations run. ``fn`` and its
-    arguments are pickled into a temporary folder, the child (``python -c``, so no ``__main__``
-    guard is needed anywhere) pickles the result or the exception back; ``result()`` waits and
-    returns it or raises it."""
-
-    def __init__(self, fn, *args, **kwargs):
-        self._dir = Path(tempfile.mkdtemp(prefix="qaccel-background-"))
-        (self._dir / "job.pickle").write_bytes(pickle.dumps((fn, args, kwargs)))
-        self._proc = subprocess.Popen([sys.executable, "-c", "import sys, qaccel.learn_flow as m; "
-                                       "m.run_job(sys.argv[1])", str(self._dir)])
-
-    def result(self):
-        try:
-            status = self._proc.wait()
-            out = self._dir / "result.pickle"
-            if not out.exists():
-                raise RuntimeError(f"the background job ended with status {status} and no result")
-            ok, value = pickle.loads(out.read_bytes())
-        finally:
-            shutil.rmtree(self._dir, ignore_errors=True)
-        if not ok:
-            raise value
-        return value
-
-    def cancel(self):
-        if self._proc.poll() is None:
-            self._proc.terminate()
-            self._proc.wait()
-        shutil.rmtree(self._dir, ignore_errors=True)
-
-
-def run_job(folder):
-    """The child side of :class:`Background`."""
-    folder = Path(folder)
-    fn, args, kwargs = pickle.loads((folder / "job.pickle").read_bytes())
-    try:
-        out = (True, fn(*args, **kwargs))
-    except Exception as err:  # handed to the parent, which raises it
-        out = (False, err)
-    (folder / "result.pickle").write_bytes(pickle.dumps(out))
-
-
 # ---------------------------------------------------------------- runs against the model
 
 def compare_learning(backend, grid, cfg, q_init=None, start_table="zero", **options):

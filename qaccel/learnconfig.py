@@ -43,6 +43,12 @@ MAX_COUNT = 2 ** 32 - 1
 #: The 16-bit fractions alpha_q, gamma_q, decay_q and the epsilon thresholds.
 FRACTION_BITS = EPSILON_BITS
 FRACTION_MAX = 2 ** FRACTION_BITS - 1
+#: An eight-learner job (docs/spec.md section 9.7): the width of its run index, so at most
+#: MAX_RUNS runs, and the runs of the flow's job (enough that the learners whose runs end early
+#: take waiting ones and the datapath stays busy but for the last runs).
+RUN_BITS = 8
+MAX_RUNS = 2 ** RUN_BITS - 1
+FLOW_RUNS = 128
 
 
 def fraction16(x):

@@ -129,16 +129,17 @@ METRICS = {
                                                 "limit (dynamic programming)"),
     "qaccel__learn__agents": ("count", "learners of the synthesised learning top (8: qaccel synth --learn --agents 8)"),
     # the eight-learner top (docs/spec.md section 9.7; qaccel flow on thesis4x4)
+    "qaccel__learn8__runs": ("count", "runs of the flow's eight-learner job (each the thesis training run)"),
     "qaccel__learn8__fmax__mhz": ("MHz", "OpenSTA Fmax of the eight-learner top"),
-    "qaccel__learn8__updates_per_cycle": ("updates/cycle", "updates (all learners) / cycles of its hardware "
-                                                           "learning run"),
+    "qaccel__learn8__updates_per_cycle": ("updates/cycle", "updates (all runs) / cycles of its hardware "
+                                                           "learning job"),
     "qaccel__learn8__updates_per_second": ("updates/s", "exact Q updates per second at its Fmax"),
     "qaccel__learn8__instance__area": ("um^2", "cell area of the eight-learner top (OSU018, no wires, no pads)"),
     "qaccel__learn8__flip_flop__count": ("count", "flip-flops of the eight-learner top"),
-    "qaccel__learn8__equal_to_model": ("bool", "the eight learners' records and tables equal eight model runs, "
+    "qaccel__learn8__equal_to_model": ("bool", "every run's records and table equal its model run, "
                                                "and the best table's run on the inference hardware the model's"),
     "qaccel__learn8__verilator__seconds": ("s", "wall time of its hardware learning run (Verilator)"),
-    "qaccel__learn8__policy_success": ("fraction", "the best of the eight learned tables, 10,000 slippery "
+    "qaccel__learn8__policy_success": ("fraction", "the best of the job's learned tables, 10,000 slippery "
                                                    "episodes on the inference hardware"),
     "qaccel__dynamic__target": ("fraction", "dynamic environment: the success over a sliding window of "
                                             "1,000 episodes to reach"),

@@ -70,11 +70,11 @@ def ecc_testbench_parts(ecc, sl, shown=("episode", "last_tile", "steps", "reward
     return wires, ports, line, "RECORD" + " %0d" * len(fields), ", ".join(sl(k) for k in fields)
 
 
-def testbench_run_loop(done_lines, record_fmt, record_args, after_edge=""):
+def testbench_run_loop(done_lines, record_fmt, record_args, after_edge="", before_record=""):
     """The end of every testbench's ``initial`` block (Verilog text): ``start`` in cycle 0, then one
-    iteration per cycle: at ``done`` the ``done_lines`` and ``END``; a record taken is displayed with
-    ``record_fmt``/``record_args``; ``TIMEOUT`` past ``timeout``; ``after_edge`` after each falling
-    edge (a random consumer's ready)."""
+    iteration per cycle: at ``done`` the ``done_lines`` and ``END``; ``before_record`` (more output of
+    the cycle); a record taken is displayed with ``record_fmt``/``record_args``; ``TIMEOUT`` past
+    ``timeout``; ``after_edge`` after each falling edge (a random consumer's ready)."""
     return f"""    @(negedge clk);
     start = 1'b1;                 // cycle 0
     cycle = 0;
@@ -85,7 +85,7 @@ def testbench_run_loop(done_lines, record_fmt, record_args, after_edge=""):
       if (done) begin{done_lines}
         $display("END");
         $finish;
-      end
+      end{before_record}
       if (results__valid && results__ready)
         $display("{record_fmt}", {record_args});
       if (cycle > timeout) begin

@@ -151,11 +151,13 @@ def learn(grid, cfg, q_init=None, trace=None):
     return LearnResult(records, table, policy_words(table, cfg.q_bits), saturated, n_updates, n_steps)
 
 
-def learn_agents(grid, cfg, agents, q_init=None):
-    """The model of an ``agents``-learner run (docs/spec.md section 9.7): ``agents`` independent
-    :func:`learn` runs, learner k seeded :func:`qaccel.prng.agent_seed` (cfg.seed, k), all from
-    ``q_init``. Returns the list of their :class:`LearnResult`, learner order, each record carrying its ``agent``."""
-    results = [learn(grid, replace(cfg, seed=agent_seed(cfg.seed, k)), q_init=q_init) for k in range(agents)]
-    for k, res in enumerate(results):
-        res.records = [replace(r, agent=k) for r in res.records]
+def learn_agents(grid, cfg, agents, q_init=None, runs=None):
+    """The model of an ``agents``-learner job of ``runs`` runs (default ``agents``; docs/spec.md
+    section 9.7): ``runs`` independent :func:`learn` runs, run j seeded
+    :func:`qaccel.prng.agent_seed` (cfg.seed, j), all from ``q_init``. Returns the list of their
+    :class:`LearnResult`, run order, each record carrying its run as ``agent``."""
+    runs = agents if runs is None else runs
+    results = [learn(grid, replace(cfg, seed=agent_seed(cfg.seed, j)), q_init=q_init) for j in range(runs)]
+    for j, res in enumerate(results):
+        res.records = [replace(r, agent=j) for r in res.records]
     return results

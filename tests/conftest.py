@@ -1,5 +1,6 @@
 """Shared test settings and helpers."""
 
+import heapq
 import os
 
 import numpy as np
@@ -41,3 +42,30 @@ def exact_success(P, policy, start, horizon):
         v = np.array([sum(p * (r > 0 if t else v[s2]) for p, s2, r, t in P[s][policy[s]])
                       for s in range(n)])
     return v[start]
+
+
+def eight_schedule(passes, cells, algo="q"):
+    """docs/spec.md section 9.7 by hand: ``(cycles, runs of each learner)`` of a job whose run j takes
+    ``passes[j]`` passes (steps and bubbles). With eight runs: cycles = max_k (8 N_k + k) + 4 for
+    Q-learning (the last record is taken after the last pass), max_k (8 (N_k + B_k) + k) + 3 for
+    SARSA (the last pass is a bubble). With more, each run is followed by a drain of ``cells``
+    passes; learner k's pass i leaves stage 7 in cycle 8 i + k + 9; the run that ends first takes
+    the next waiting run, which starts right after its drain; ``done`` comes two cycles after the
+    last drain pass of the last learner."""
+    if len(passes) == 8:
+        return max(8 * n + k for k, n in enumerate(passes)) + (4 if algo == "q" else 3), [[k] for k in range(8)]
+    heap, taken, nxt, finals = [], [[] for _ in range(8)], 0, []
+    for k in range(8):
+        heapq.heappush(heap, (8 * (passes[k] - 1) + k, k, passes[k] - 1))
+        taken[k].append(k)
+    nxt = 8
+    while heap:
+        _, k, last = heapq.heappop(heap)
+        if nxt < len(passes):
+            last += cells + passes[nxt]
+            taken[k].append(nxt)
+            nxt += 1
+            heapq.heappush(heap, (8 * last + k, k, last))
+        else:
+            finals.append(8 * (last + cells) + k + 11)
+    return max(finals), taken

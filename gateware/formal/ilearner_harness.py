@@ -11,7 +11,8 @@ What is checked
     starts only after its pass left stage 7, where its update is written -- the reason no
     learner ever reads a value still in flight.
 ``own_bank``
-    Every write of the learners goes into the bank of the learner in stage 7, one entry.
+    Every write of the learners goes into the bank of the learner in stage 7, one entry (a
+    drain pass between two runs of a queue clears a whole row).
 ``position``
     Every stage's position, and every target computed, lies inside the grid.
 ``step_bound``
@@ -46,7 +47,7 @@ __all__ = ["EIGHT_PROPERTIES", "EIGHT_DEFAULT_MUTATION", "EightFormalConfig", "E
 EIGHT_PROPERTIES = ("ring", "own_bank", "position", "step_bound", "records", "stream", "epsilon_floor")
 #: The broken variant (:data:`gateware.interleaved_learner.MUTATIONS`) each property must refute.
 EIGHT_DEFAULT_MUTATION = {"ring": "agent_reused", "own_bank": "other_bank", "position": "bump_ignored",
-                          "step_bound": "limit_late", "records": "agent_reused", "stream": "stall_ignored",
+                          "step_bound": "limit_late", "records": "run_reused", "stream": "stall_ignored",
                           "epsilon_floor": "floor_missing"}
 
 
@@ -160,7 +161,8 @@ class EightHarness(_Describe, Elaboratable):
             en = wr.en
             check("own_bank", ~(dut.busy & (en != 0)) | (wr.addr[dut.memmap.addr_bits:] == reg["write_agent"]),
                   "a learner's write goes into its own bank")
-            check("own_bank", ~dut.busy | ((en & (en - 1))[:cfg.n_actions] == 0), "one entry per write")
+            check("own_bank", ~dut.busy | ((en & (en - 1))[:cfg.n_actions] == 0) | stages[7]["drain"],
+                  "one entry per write (a drain pass clears a whole row)")
         if "position" in props:
             for i, st in enumerate(stages):
                 check("position", ~started | ((st["a"] < cfg.rows) & (st["b"] < cfg.cols)),

@@ -3,6 +3,7 @@
 from pathlib import Path
 
 from ..errors import UserError
+from ..learnconfig import FLOW_RUNS, MAX_RUNS
 from ..maps import build_name, parse_start
 from ..qtable import ORDERS
 from ..report import summary
@@ -32,6 +33,9 @@ def add_arguments(p):
     p.add_argument("--learn-episodes", type=int_arg, default=10000,
                    help="thesis4x4: episodes of the on-chip learning run (default 10000; 0 skips the on-chip "
                         "learning and dynamic environment sections, and with --sweep the learners)")
+    p.add_argument("--learn-runs", type=int_arg, default=FLOW_RUNS, metavar="N",
+                   help=f"thesis4x4: runs of the eight-learner job, each --learn-episodes long, 8..{MAX_RUNS} "
+                        f"(default {FLOW_RUNS}; docs/spec.md section 9.7)")
     p.add_argument("--dynamic-episodes", type=int_arg, default=5000,
                    help="thesis4x4: episodes of each dynamic-environment run (default 5000; 0 skips it)")
     p.add_argument("--layout", action="store_true",
@@ -92,6 +96,8 @@ def run(args):
     for flag, value in (("--learn-episodes", args.learn_episodes), ("--dynamic-episodes", args.dynamic_episodes)):
         if not 0 <= value < 2**32:
             raise UserError(f"{flag} {value}: expected 0 (skip) to {2**32 - 1}")
+    if not 8 <= args.learn_runs <= MAX_RUNS:
+        raise UserError(f"--learn-runs {args.learn_runs}: expected 8..{MAX_RUNS} (runs of the eight learners)")
     RunConfig.make(args.episodes, args.max_steps)  # refuse bad values before any work
     start = parse_start(args.start) if args.start else None
     user_run = None
@@ -100,7 +106,8 @@ def run(args):
                                   1 if args.seed is None else args.seed, args.slippery)
     rep = run_flow(args.map, start, args.qtable, args.qtable_order, args.out, fpga, args.liberty,
                    args.train_episodes, args.train_seed, args.episodes, args.max_steps, user_run,
-                   learn_episodes=args.learn_episodes, dynamic_episodes=args.dynamic_episodes, layout=args.layout,
+                   learn_episodes=args.learn_episodes, dynamic_episodes=args.dynamic_episodes,
+                   learn_runs=args.learn_runs, layout=args.layout,
                    allow_drc=args.allow_drc,
                    ecc=args.ecc)
     out = Path(args.out) if args.out else Path("build") / build_name(args.map)

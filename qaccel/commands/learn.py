@@ -77,6 +77,10 @@ def add_arguments(p):
                    help="learners: 1 (QLearner, default) or 8 independent learners interleaved over one "
                         "pipelined datapath, each seeded from --seed (docs/spec.md section 9.7; backends "
                         "model, amaranth, iverilog, verilator)")
+    p.add_argument("--runs", metavar="N", type=int_arg, default=None,
+                   help="with --agents 8: a job of N runs, 8..255 (default 8); run j is seeded from --seed "
+                        "and j, and a learner whose run is over takes the next waiting run (docs/spec.md "
+                        "section 9.7)")
     add_ecc(p)
     p.add_argument("--netlist", metavar="FILE",
                    help="gate backend: the learner's flat OSU018 netlist (asic_flat.v of `qaccel synth --learn` "
@@ -192,7 +196,7 @@ def run(args):
         out = {"npy": paths["npy"], "curve": paths["curve"], "policy": paths["policy"]}
         _check_writable(list(out.values()))
 
-    check_agents(args.agents, cfg, args.backend)
+    check_agents(args.agents, cfg, args.backend, args.runs, q_init)
     if args.agents != 1:
         if args.netlist is not None:
             raise UserError(f"--netlist {args.netlist}: only with --backend gate and --agents 1")
@@ -242,18 +246,23 @@ def run_agents(args, grid, cfg, q_init, out):
     """``qaccel learn --agents 8``: the eight-learner top (docs/spec.md section 9.7)."""
     import numpy as np
 
-    from ..learn_agents import agents_json, first_agents_difference, learn_agents_on, updates_per_cycle
+    from ..learn_agents import AGENTS, agents_json, first_agents_difference, learn_agents_on, updates_per_cycle
 
-    results, cycles = learn_agents_on(args.backend, grid, cfg, q_init)
-    status = model_check(args, learn_agents_on, first_agents_difference, grid, cfg, q_init, results)
+    runs = AGENTS if args.runs is None else args.runs
+
+    def on(backend, grid, cfg, q_init):
+        return learn_agents_on(backend, grid, cfg, q_init, runs=runs)
+
+    results, cycles = on(args.backend, grid, cfg, q_init)
+    status = model_check(args, on, first_agents_difference, grid, cfg, q_init, results)
     if out:
         tables = np.stack([np.asarray(r.q, dtype=np.float64) / 2.0 ** cfg.q_frac for r in results])
         agents_npy = out["npy"].with_name(out["npy"].stem + ".agents.npy")
         write_outputs(args, out, grid, tables[0], results[0].records,
-                      run_title(args, grid, cfg) + f", learner 0 of {len(results)}", {agents_npy: tables})
+                      run_title(args, grid, cfg) + f", run 0 of {len(results)}", {agents_npy: tables})
     clamped = [k for k, r in enumerate(results) if r.saturated]
     if clamped:
-        print(f"qaccel learn: warning: updates of learner(s) {', '.join(map(str, clamped))} clamped at the "
+        print(f"qaccel learn: warning: updates of run(s) {', '.join(map(str, clamped))} clamped at the "
               f"{cfg.q_bits}-bit range ({cfg.q_frac} fraction bits); those tables are distorted: give more "
               f"--q-bits or a smaller --q-frac", file=sys.stderr)
     if args.json:
@@ -261,13 +270,13 @@ def run_agents(args, grid, cfg, q_init, out):
         return status
     for k, r in enumerate(results):
         n, wins = len(r.records), sum(x.reward for x in r.records)
-        print(f"learner {k} (seed {agent_seed(cfg.seed, k)}): success rate {wins / n:.4f} ({wins}/{n}), "
+        print(f"run {k} (seed {agent_seed(cfg.seed, k)}): success rate {wins / n:.4f} ({wins}/{n}), "
               f"{r.steps} updates, saturated: {str(bool(r.saturated)).lower()}")
     if cycles is not None:
         print(f"{cycles} clock cycles ({args.backend} backend): {updates_per_cycle(results, cycles):.5f} "
               f"updates per cycle")
     if args.backend != "model" and not args.no_check and status == 0:
-        print("records and Q-tables of all eight learners equal the reference model")
+        print(f"records and Q-tables of all {len(results)} runs equal the reference model")
     if out:
-        print(f"wrote {out['npy']} (learner 0), {agents_npy} (all), {out['curve']}, {out['policy']}")
+        print(f"wrote {out['npy']} (run 0), {agents_npy} (all), {out['curve']}, {out['policy']}")
     return status

@@ -64,8 +64,36 @@ def test_learn_command_on_verilator(cache, capsys, monkeypatch):
     assert main(["learn", "--map", "thesis4x4", "--episodes", "50", "--slippery", "--agents", "8",
                  "--backend", "verilator"]) == 0
     out = capsys.readouterr().out
-    assert "records and Q-tables of all eight learners equal the reference model" in out
-    assert out.count("learner ") >= 8 and "updates per cycle" in out
+    assert "records and Q-tables of all 8 runs equal the reference model" in out
+    assert out.count("run ") >= 8 and "updates per cycle" in out
+
+
+@pytest.mark.parametrize("algo", ["q", "sarsa"])
+def test_queues_on_both_simulators_equal_the_model_and_amaranth(cache, tmp_path, algo):
+    """More runs than learners (docs/spec.md 9.7): Verilator and Icarus give every run's records and
+    drained table as the model does, in the cycles of the amaranth simulation."""
+    rng = np.random.default_rng(4)
+    grid = random_map(3, 5, rng, 0.25)
+    cfg = LearnConfig.make(6, 20, slippery=True, grid=grid, seed=9, algo=algo, n_actions=8)
+    want = learn_agents(grid, cfg, 8, runs=19)
+    vl, vl_cycles = learn_agents_verilator(grid, cfg, cache=cache, runs=19)
+    iv, iv_cycles = learn_agents_iverilog(grid, cfg, workdir=tmp_path, runs=19)
+    am, am_cycles = learn_interleaved_amaranth(grid, cfg, runs=19)
+    assert first_agents_difference(vl, want) is None and first_agents_difference(iv, want) is None
+    assert first_agents_difference(am, want) is None and vl_cycles == iv_cycles == am_cycles
+
+
+def test_learn_runs_command_on_verilator_writes_every_table(cache, capsys, monkeypatch, tmp_path):
+    monkeypatch.setenv("QACCEL_VERILATOR_CACHE", str(cache))
+    out = tmp_path / "q.npy"
+    assert main(["learn", "--map", "thesis4x4", "--episodes", "40", "--slippery", "--agents", "8", "--runs", "12",
+                 "--backend", "verilator", "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "records and Q-tables of all 12 runs equal the reference model" in text
+    want = learn_agents(load_map("thesis4x4"), LearnConfig.make(40, slippery=True, grid=load_map("thesis4x4")), 8,
+                        runs=12)
+    tables = np.load(tmp_path / "q.agents.npy")
+    assert tables.shape == (12, 16, 4) and (tables * 2 ** 14 == np.array([w.q for w in want])).all()
 
 
 def test_synth_learn_agents_8(tmp_path, capsys):

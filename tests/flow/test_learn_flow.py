@@ -11,8 +11,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from conftest import eight_schedule as schedule
 from conftest import exact_success
+from qaccel import flow as flow_module
 from qaccel import learn_flow, learn_verilog
+from qaccel.background import Background
 from qaccel.cli import main
 from qaccel.errors import UserError
 from qaccel.flow import run_flow
@@ -200,7 +203,7 @@ def test_flow_learning_sections_and_a_disagreeing_learner(tiny, tmp_path, capsys
         def cancel(self):
             pass
 
-    monkeypatch.setattr(learn_flow, "Background", Done)
+    monkeypatch.setattr(flow_module, "Background", Done)     # the syntheses, not the model's runs
     real = LEARN_BACKENDS["verilator"]
     calls = []
 
@@ -216,7 +219,7 @@ def test_flow_learning_sections_and_a_disagreeing_learner(tiny, tmp_path, capsys
     out = tmp_path / "f"
     with pytest.raises(BackendMismatch, match="dynamic environment") as info:
         run_flow(outdir=out, fpga=(), train_episodes=300, sim_episodes=6, max_steps=30, learn_episodes=1200,
-                 dynamic_episodes=1000, gate_learn_episodes=0, learn_eval_episodes=500)
+                 dynamic_episodes=1000, gate_learn_episodes=0, learn_eval_episodes=500, learn_runs=11)
     assert info.value.exit_status == 1 and "record 1 differs" in str(info.value)
     rep = json.loads((out / "report.json").read_text())
     lr, dyn = rep["learning"], rep["dynamic"]
@@ -237,27 +240,27 @@ def test_flow_learning_sections_and_a_disagreeing_learner(tiny, tmp_path, capsys
     assert "QTAccel" in md and "Spanò" in md and "FAQ" in md and "learning on from the first table" in md
     assert (out / "learn.curve.png").exists() and (out / "dynamic.curve.png").exists()
     assert "| NO |" in md and "record 1 differs" in md
-    e = lr["eight"]                                      # docs/spec.md 9.7, on Verilator against eight model runs
+    e = lr["eight"]                                      # docs/spec.md 9.7, on Verilator against 11 model runs
     cfg = learn_flow.learn_config(load_map("thesis4x4"), 1200)
-    want = learn_agents(load_map("thesis4x4"), cfg, 8)
-    assert e["equal_to_model"] is True and e["steps"] == [w.steps for w in want]
+    want = learn_agents(load_map("thesis4x4"), cfg, 8, runs=11)
+    assert e["equal_to_model"] is True and e["steps"] == [w.steps for w in want] and e["runs"] == 11
     assert e["updates_per_cycle"] == sum(e["steps"]) / e["cycles"] and e["idle_cycles"] == e["cycles"] - sum(e["steps"])
-    assert e["cycles"] == max(8 * w.steps + k for k, w in enumerate(want)) + 4        # docs/spec.md 9.7 timing
+    assert e["cycles"] == schedule([w.steps for w in want], 16)[0]        # docs/spec.md 9.7 timing
     assert e["best"] == int(np.argmax(e["greedy_success"])) and e["best_policy"]["equal_to_model"] is True
     assert metrics["qaccel__learn8__updates_per_cycle"] == e["updates_per_cycle"]
     assert metrics["qaccel__learn8__policy_success"] == e["best_policy"]["hardware"]
     assert "### Eight learners on one pipelined datapath" in md
-    assert np.load(out / "learn8.npy").shape == (8, 16, 4)
+    assert np.load(out / "learn8.npy").shape == (11, 16, 4) and metrics["qaccel__learn8__runs"] == 11
     text = summary(info.value.report, out)
     assert "on-chip learning, 1200 slippery episodes on verilator: = model" in text
-    assert "eight learners, 1200 slippery episodes each on verilator: = model" in text
+    assert "eight learners, 11 runs of 1200 slippery episodes on verilator: = model" in text
     assert "dynamic environment thesis4x4-moved-goal" in text and "(NOT = model)" in text
 
 
 def test_background_returns_the_result_or_raises_the_error(tmp_path):
     grid = load_map("thesis4x4")
-    assert learn_flow.Background(learn_flow.best_success, grid, 100).result() == learn_flow.best_success(grid, 100)
-    job = learn_flow.Background(learn_flow.synthesize_learner, grid, learn_flow.learn_config(grid, 10),
+    assert Background(learn_flow.best_success, grid, 100).result() == learn_flow.best_success(grid, 100)
+    job = Background(learn_flow.synthesize_learner, grid, learn_flow.learn_config(grid, 10),
                                 tmp_path / "s", liberty=str(tmp_path / "none.lib"))
     with pytest.raises(UserError, match="none.lib"):
         job.result()

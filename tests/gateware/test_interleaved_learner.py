@@ -1,12 +1,13 @@
-"""The eight-learner top (gateware/interleaved_learner.py) against eight runs of the fixed-point model
+"""The eight-learner top (gateware/interleaved_learner.py) against runs of the fixed-point model
 (docs/spec.md section 9.7).
 
-Every run compares each learner's records, final Q bank (read back through the host port) and
-saturation flag with the model run of its seed, the sequence of Q writes of each learner (watched
-on the memory's write port) with the model's updates in order, and the cycle count with
-cycles = max_k (8 N_k + k) + 4. The hazard cases of the one learner are named here too: for this
-top they are not hazards (a learner's update is written before its next read), and these tests
-show it computes them exactly.
+Every job compares each run's records, final Q table (from the ``tables`` stream) and saturation
+flag with the model run of its seed, the sequence of Q writes of each learner (watched on the
+memory's write port) with the model's updates of the runs it took, in order, and the cycle count
+with the schedule the spec defines (``conftest.eight_schedule``; with eight runs, cycles = max_k (8 N_k + k)
++ 4 for Q-learning). The hazard cases of the one learner are named here too: for this top they
+are not hazards (a learner's update is written before its next read), and these tests show it
+computes them exactly.
 """
 
 from dataclasses import replace
@@ -17,7 +18,7 @@ from amaranth.sim import Simulator
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gateware.interleaved_learner import AGENTS, InterleavedLearner
+from gateware.interleaved_learner import AGENTS, RUN_BITS, InterleavedLearner
 from qaccel.cli import main
 from qaccel.learn_interleaved import build, learn_interleaved_amaranth, start_run
 from qaccel.learnconfig import LearnConfig, q_range
@@ -29,17 +30,21 @@ from qaccel.record import decode
 from qaccel.tiles import Tile
 from sw.learn import learn, learn_agents
 
+from conftest import eight_schedule as schedule
 
-def watch_writes(grid, cfg, q_init=None):
-    """Run the top in amaranth.sim with an always-ready consumer; return (writes per learner as
-    (state, action, value) lists, records, cycles)."""
+
+def watch_writes(grid, cfg, q_init=None, runs=AGENTS):
+    """Run the top in amaranth.sim with always-ready consumers; return (the writes of each learner's
+    bank as (state, action, value) lists, with a drain's clearing of a row as (state, None, 0),
+    records, cycles)."""
     dut = build(grid, cfg, q_init)
     mm = MemMap(grid.rows, grid.cols)
     state = {mm.address(a, b): grid.state(a, b) for a in range(grid.rows) for b in range(grid.cols)}
     out = {"writes": [[] for _ in range(AGENTS)], "records": []}
+    every = (1 << cfg.n_actions) - 1
 
     async def bench(ctx):
-        await start_run(ctx, dut, grid, cfg)
+        await start_run(ctx, dut, grid, cfg, runs=runs)
         wr = dut.q_write
         cycle = 0
         while True:
@@ -49,11 +54,14 @@ def watch_writes(grid, cfg, q_init=None):
             if done:
                 break
             if valid:
-                out["records"].append(decode(payload, dut.episode_bits, dut.step_bits, 3))
-            for c in range(cfg.n_actions):
-                if en >> c & 1:
-                    k, cell = addr >> mm.addr_bits, addr & (mm.depth - 1)
-                    out["writes"][k].append((state[cell], c, int(data[c])))
+                out["records"].append(decode(payload, dut.episode_bits, dut.step_bits, RUN_BITS))
+            k, cell = addr >> mm.addr_bits, addr & (mm.depth - 1)
+            if en == every and all(int(v) == 0 for v in data):
+                out["writes"][k].append((state[cell], None, 0))
+            else:
+                for c in range(cfg.n_actions):
+                    if en >> c & 1:
+                        out["writes"][k].append((state[cell], c, int(data[c])))
             await ctx.tick()
         out["cycles"] = cycle
 
@@ -79,24 +87,30 @@ def bubbles(grid, cfg, trace):
     return sum(ends[:-1]) + 1
 
 
-def check(grid, cfg, q_init=None, ready=None):
-    """The top against eight model runs in every respect; returns (results, cycles, bubbles per learner)."""
-    want = learn_agents(grid, cfg, AGENTS, q_init)
-    got, cycles = learn_interleaved_amaranth(grid, cfg, q_init, ready=ready)
-    for k in range(AGENTS):
+def check(grid, cfg, q_init=None, ready=None, runs=AGENTS):
+    """The top against ``runs`` model runs in every respect; returns (results, cycles, bubbles per run)."""
+    want = learn_agents(grid, cfg, AGENTS, q_init, runs=runs)
+    got, cycles = learn_interleaved_amaranth(grid, cfg, q_init, ready=ready, runs=runs)
+    assert len(got) == runs
+    for k in range(runs):
         diff = first_learn_difference(got[k], want[k])
-        assert diff is None, f"learner {k}: {diff}"
+        assert diff is None, f"run {k}: {diff}"
     traces = []
-    for k in range(AGENTS):
+    for k in range(runs):
         traces.append([])
         learn(grid, replace(cfg, seed=agent_seed(cfg.seed, k)), q_init, trace=traces[-1])
     bub = [bubbles(grid, cfg, t) for t in traces]
     if ready is None:
-        tail = 4 if cfg.algo == "q" else 3
-        assert cycles == max(8 * (w.steps + b) + k for k, (w, b) in enumerate(zip(want, bub))) + tail
-        writes, _, _ = watch_writes(grid, cfg, q_init)
+        expected, taken = schedule([w.steps + b for w, b in zip(want, bub)], grid.n_states, cfg.algo)
+        assert cycles == expected
+        writes, _, _ = watch_writes(grid, cfg, q_init, runs)
         for k in range(AGENTS):
-            assert writes[k] == [u for t in traces[k] for u in t.updates], f"learner {k}: update sequence"
+            seq = []
+            for i, j in enumerate(taken[k]):
+                seq += [u for t in traces[j] for u in t.updates]
+                if i + 1 < len(taken[k]):   # the drain before the next run clears the bank
+                    seq += [(grid.state(a, b), None, 0) for a in range(grid.rows) for b in range(grid.cols)]
+            assert writes[k] == seq, f"learner {k}: write sequence"
     return got, cycles, bub
 
 
@@ -230,7 +244,41 @@ def test_random_runs_equal_eight_model_runs(rows, cols, n, slippery, algo, map_s
     check(grid, cfg, q_init)
 
 
+@pytest.mark.parametrize("algo", ["q", "sarsa"])
+def test_a_queue_of_runs_equals_as_many_model_runs(algo):
+    """docs/spec.md section 9.7, more runs than learners: runs of very different lengths (the step
+    limit cuts some, holes end others at once), so learners finish, drain and take waiting runs at
+    different times; run j is the model run of agent_seed(seed, j), whichever learner took it."""
+    grid = parse_map("STOT\nTTTT\nOTTE")
+    cfg = LearnConfig.make(4, 9, algo=algo, seed=21, slippery=True, grid=grid)
+    got, cycles, _ = check(grid, cfg, runs=21)
+    steps = [r.steps for r in got]
+    assert max(steps) > 2 * min(steps)
+
+
+@settings(max_examples=12, deadline=None)
+@given(rows=st.integers(1, 3), cols=st.integers(2, 4), n=st.sampled_from([4, 8]), algo=st.sampled_from(["q", "sarsa"]),
+       map_seed=st.integers(0, 2**32 - 1), episodes=st.integers(1, 4), max_steps=st.integers(1, 8),
+       runs=st.integers(8, 19), seed=st.integers(1, 2**32 - 1))
+def test_random_queues_equal_the_model(rows, cols, n, algo, map_seed, episodes, max_steps, runs, seed):
+    grid = random_map(rows, cols, np.random.default_rng(map_seed), 0.25)
+    check(grid, LearnConfig.make(episodes, max_steps, algo=algo, seed=seed, slippery=True, n_actions=n, grid=grid),
+          runs=runs)
+
+
+def test_a_queue_under_back_pressure():
+    """Records and table rows both wait for a slow consumer; nothing is lost or changed."""
+    grid = load_map("thesis4x4")
+    cfg = LearnConfig.make(3, 12, seed=8, slippery=True)
+    _, free, _ = check(grid, cfg, runs=11)
+    _, stalled, _ = check(grid, cfg, ready=0.4, runs=11)
+    assert stalled > free
+
+
 @pytest.mark.parametrize("argv, needle", [
+    (["--agents", "8", "--runs", "7"], "--runs 7: expected 8..255"),
+    (["--agents", "8", "--runs", "256"], "--runs 256: expected 8..255"),
+    (["--runs", "9"], "--runs 9: only with --agents 8"),
     (["--agents", "4"], "--agents 4: expected 1 or 8"),
     (["--agents", "8", "--ecc", "parity", "--backend", "amaranth"], "no memory code"),
     (["--agents", "8", "--backend", "gate"], "--backend gate with --agents 8"),
@@ -252,7 +300,26 @@ def test_learn_agents_command_json_and_outputs(capsys, tmp_path):
     assert d["agents"] == 8 and len(d["q"]) == 8 and d["saturated"] == [False] * 8
     assert d["q"] == [w.q.tolist() for w in want] and d["policy"] == [w.policy for w in want]
     assert [e["agent"] for e in d["episodes"]] == sorted(e["agent"] for e in d["episodes"])
-    assert len(d["episodes"]) == 48 and d["cycles"] == max(8 * w.steps + k for k, w in enumerate(want)) + 4
+    assert len(d["episodes"]) == 48 and d["cycles"] == schedule([w.steps for w in want], 16)[0]
     tables = np.load(tmp_path / "q.agents.npy")
     assert tables.shape == (8, 16, 4) and (np.load(out) == tables[0]).all()
     assert (tables * 2 ** 14 == np.array([w.q for w in want])).all()
+
+
+def test_learn_runs_command_json(capsys):
+    import json
+    assert main(["learn", "--map", "thesis4x4", "--episodes", "3", "--max-steps", "10", "--slippery",
+                 "--agents", "8", "--runs", "10", "--backend", "amaranth", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    want = learn_agents(load_map("thesis4x4"), LearnConfig.make(3, 10, slippery=True), 8, runs=10)
+    assert d["agents"] == 8 and d["runs"] == 10 and len(d["q"]) == 10 and len(d["episodes"]) == 30
+    assert d["q"] == [w.q.tolist() for w in want]
+
+
+def test_qtable_init_with_a_queue_is_refused(tmp_path, capsys):
+    q = tmp_path / "init.npy"
+    np.save(q, np.zeros((16, 4)))
+    assert main(["learn", "--map", "thesis4x4", "--episodes", "3", "--agents", "8", "--runs", "9",
+                 "--qtable-init", str(q)]) == 2
+    err = capsys.readouterr().err
+    assert "--qtable-init with --runs 9" in err and "Traceback" not in err
