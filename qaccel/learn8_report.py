@@ -59,8 +59,7 @@ def eight_markdown(e, one_fmax_mhz=None, one_cycles=None, one_steps=None):
            f"eight pipeline stages and runs **eight independent learners** (Q-learning or SARSA) through them in a ring: each takes "
            f"a step every eighth cycle, the eight together one exact update per cycle; a learner's update is "
            f"written in its pass's last cycle and its next pass reads the table in the cycle after, so nothing "
-           f"is forwarded and nothing stalls. Each learner is a section 9 run with its own seed "
-           f"({', '.join(str(s) for s in e.seeds)}) and its own Q bank.", "",
+           f"is forwarded and nothing stalls.", "",
            f"Each learner is a section 9 run with its own seed and its own Q bank; a learner whose run is over "
            f"drains its bank (one pass per cell, the table leaves through the `tables` stream) and takes the next "
            f"waiting run, so that the ring stays busy while the runs differ in length.", "",

@@ -127,7 +127,7 @@ def differences(learning, dynamic):
         e = learning.eight
         if e is not None:
             if not e.equal_to_model:
-                out.append((f"{e.backend} eight-learner top, {e.episodes} episodes per learner", e.difference))
+                out.append((f"{e.backend} eight-learner top, {e.runs} runs of {e.episodes} episodes", e.difference))
             bp = e.best_policy
             if not bp.equal_to_model:
                 out.append((f"{bp.backend} backend, {bp.table}, {bp.episodes} slippery episodes", bp.difference))
@@ -223,6 +223,13 @@ def learning_markdown(ocl, inference_area_um2=None, inference_fmax_mhz=None):
             f"{_fmt(t.fmax_mhz)} MHz | Q-learning and SARSA | {a.total_um2:,.0f} µm² of cells, "
             f"{ocl.states} states x {c['n_actions']} actions, W = {c['q_bits']}; every update exact, "
             "wall bumps included |"]
+    e = ocl.eight
+    if e is not None:
+        out.append(f"| qaccel eight learners (`InterleavedLearner`, a job of {e.runs} runs) | the same cells and corner | "
+                   f"{_fmt(None if e.updates_per_second is None else e.updates_per_second / 1e6)} M updates/s at "
+                   f"{_fmt(e.fmax_mhz)} MHz ({e.updates_per_cycle:.3f} updates per cycle) | Q-learning and SARSA | "
+                   f"{e.area_um2:,.0f} µm² of cells; {e.runs} independent runs (seeds) of the thesis training run, "
+                   "each exact and equal to its model run |")
     out += [f"| {name} | {tech} | {rate} | {algos} | {notes} |" for name, tech, rate, algos, notes in PUBLISHED]
     out += ["", "These are different technologies, reported as each source reports itself: the others are "
             "FPGA designs measured on FPGAs, qaccel is a 180 nm standard-cell netlist at the typical corner "
