@@ -128,11 +128,13 @@ class InterleavedLearner(wiring.Component):
 
     Timing
     ------
-    Cycle 0 has ``start`` = 1; learner k enters stage 0 in cycle k + 2. With a consumer
-    that is always ready, ``cycles = max_k (8 N_k + k) + 4`` to the first cycle with ``done``
-    for Q-learning, ``max_k (8 (N_k + B_k) + k) + 3`` for SARSA with B_k bubbles
-    (docs/spec.md section 9.7). While the output holds a record that is not taken, every
-    register of the ring and both Q reads hold.
+    Cycle 0 has ``start`` = 1; learner k enters stage 0 in cycle k + 2. With a job of 8 runs
+    and a consumer that is always ready, ``cycles = max_k (8 N_k + k) + 4`` to the first cycle
+    with ``done`` for Q-learning, ``max_k (8 (N_k + B_k) + k) + 3`` for SARSA with B_k bubbles;
+    with more runs, each run is followed by a drain of rows * cols passes and ``cycles =
+    max_k (8 L_k + k) + 11``, L_k the index of learner k's last drain pass (docs/spec.md section
+    9.7). While an output holds a record or a table row that is not taken, every register of the
+    ring and both Q reads hold.
     """
 
     def __init__(self, rows, cols, n_actions, q_bits, *, episode_bits=DEFAULT_COUNTER_BITS,

@@ -20,6 +20,8 @@ FLAGS = {"episodes": "--power-episodes"}
 POWER_EPISODES, LEARN_POWER_EPISODES = 200, 30
 #: Seed of the slippery power run (the flow's).
 POWER_SEED = 2022
+#: Default --stage-timeout (s).
+STAGE_TIMEOUT = 3600
 
 
 def add_arguments(p):
@@ -31,6 +33,9 @@ def add_arguments(p):
     p.add_argument("--power-episodes", type=int_arg, default=None,
                    help=f"episodes of the gate-level power run (default {POWER_EPISODES}, with --learn "
                         f"{LEARN_POWER_EPISODES}); 0 skips power")
+    p.add_argument("--stage-timeout", type=int_arg, default=STAGE_TIMEOUT, metavar="SECONDS",
+                   help=f"longest time a tool stage (placement, routing, magic, LVS, STA) may take before the "
+                        f"layout stops with an error (default {STAGE_TIMEOUT}; the learner's routing needs more)")
     p.add_argument("--allow-drc", action="store_true", help="write the report and exit 0 even with DRC/LVS errors")
     p.add_argument("-o", "--out", metavar="DIR", help="output directory (default build/NAME/layout, "
                                                       "with --learn build/NAME/layout_learn)")
@@ -106,6 +111,8 @@ def run(args):
     grid = get_map(args)
     if args.density is not None and not 0.3 <= args.density <= 0.95:
         raise UserError(f"--density {args.density}: expected 0.3 to 0.95")
+    if args.stage_timeout < 1:
+        raise UserError(f"--stage-timeout {args.stage_timeout}: expected at least 1 (seconds)")
     if args.power_episodes is not None and args.power_episodes < 0:
         raise UserError(f"--power-episodes {args.power_episodes}: expected 0 (no power) or more")
     if args.learn:
@@ -119,7 +126,8 @@ def run(args):
     out = _outdir(args)
     synth, gate = (learner if args.learn else inference)(args, grid, out)
     res = layout_design(synth, out, gate_run=gate,
-                        density=DEFAULT_DENSITY if args.density is None else args.density)
+                        density=DEFAULT_DENSITY if args.density is None else args.density,
+                        timeout=args.stage_timeout)
     kind = "on-chip learner" if args.learn else "inference accelerator"
     title = f"qaccel layout: {grid.name} ({grid.rows}x{grid.cols}), {kind} {res.top}, OSU018 180 nm"
     write_outputs(res, title)

@@ -11,8 +11,14 @@ name and its *block* (the Amaranth submodule, :func:`qaccel.synth.block_path`), 
 ``instances.json`` for the picture and the per-block table. Nets are named after the port bit
 they are (``max_steps[3]``) or ``n<bit>``.
 
-No cell is added: a constant on a pin or a port wired straight to another port would need a
-tie or feed-through cell (OSU018 has no tie cells), and none of qaccel's tops has one, so
+One kind of cell is added, the layout's **clock tree**: when the clock port drives more than
+:data:`CLOCK_TREE_MIN_SINKS` clock pins (the learner's 1,700 flip-flops: qrouter cannot route
+that one net among the others in hours), :func:`write_blif` splits it into a tree of
+:data:`CLOCK_BUFFER` cells with at most :data:`CLOCK_FANOUT` loads each, in netlist order (qflow
+has no placement-aware clock tree synthesis); the tree is in the BLIF, so LVS, extraction and
+the post-route timing (propagated clock) all see it. Smaller designs keep one routed clock net.
+Otherwise no cell is added: a constant on a pin or a port wired straight to another port would
+need a tie or feed-through cell (OSU018 has no tie cells), and none of qaccel's tops has one, so
 both are refused with the name of the pin.
 """
 
@@ -22,9 +28,14 @@ from pathlib import Path
 
 from ..errors import UserError
 from ..synth import TOP_BLOCK
+from ..synth.fanout import buffer_fanout
 
 #: Block name of the buffer trees :mod:`qaccel.synth.fanout` added to the STA netlist.
 FANOUT_BLOCK = "(fanout buffers)"
+#: Block name, cell name prefix and cell of the layout's clock tree (module docstring).
+CLOCK_BLOCK, CLOCK_PREFIX, CLOCK_BUFFER = "(clock tree)", "clock_buf_", "CLKBUF2"
+#: A clock port with more sinks than this gets a clock tree of CLOCK_FANOUT loads per buffer.
+CLOCK_TREE_MIN_SINKS, CLOCK_FANOUT = 512, 32
 
 
 @dataclass
@@ -52,6 +63,8 @@ def cell_block(name, blocks):
     own logic (:data:`~qaccel.synth.TOP_BLOCK`); fanout buffers are :data:`FANOUT_BLOCK`."""
     if name.startswith("fanout_buf_"):
         return FANOUT_BLOCK
+    if name.startswith(CLOCK_PREFIX):
+        return CLOCK_BLOCK
     plain = name.removeprefix("$flatten").replace("\\", "")
     inside = [b for b in blocks if b != TOP_BLOCK and plain.startswith(b + ".")]
     return max(inside, key=len) if inside else TOP_BLOCK
@@ -102,9 +115,18 @@ def netlist_lines(module, top, blocks):
     return lines, instances, len(nets)
 
 
-def write_blif(flat_json, top, blocks, out):
+def clock_sinks(module, clock="clk"):
+    """The number of cell pins on the ``clock`` port's net of a flat Yosys JSON ``module``."""
+    bits = {b for b in module["ports"].get(clock, {}).get("bits", []) if isinstance(b, int)}
+    return sum(1 for cell in module["cells"].values() if not cell["type"].startswith("$")
+               for conn in cell["connections"].values() for b in conn if b in bits)
+
+
+def write_blif(flat_json, top, blocks, out, lib_cells=None):
     """``flat_json`` (``asic_flat_buffered.json``) -> ``out`` (``TOP.blif``) and ``instances.json``
-    beside it; return the :class:`LayoutNetlist`. ``blocks``: the design's block paths."""
+    beside it; return the :class:`LayoutNetlist`. ``blocks``: the design's block paths;
+    ``lib_cells`` (:func:`qaccel.synth.liberty.read_liberty`) is needed for the clock tree of a
+    design with more than :data:`CLOCK_TREE_MIN_SINKS` clock pins (module docstring)."""
     try:
         design = json.loads(Path(flat_json).read_text())
     except (OSError, ValueError) as err:
@@ -112,6 +134,11 @@ def write_blif(flat_json, top, blocks, out):
     module = design.get("modules", {}).get(top)
     if module is None:
         raise UserError(f"layout: {flat_json} has no module {top}")
+    if clock_sinks(module) > CLOCK_TREE_MIN_SINKS:
+        if lib_cells is None:
+            raise ValueError("write_blif: a clock tree needs lib_cells")
+        buffer_fanout(design, top, lib_cells, CLOCK_BUFFER, CLOCK_FANOUT, skip_ports=(), only_ports=("clk",),
+                      prefix=CLOCK_PREFIX)
     lines, instances, nets = netlist_lines(module, top, blocks)
     out = Path(out)
     out.write_text("\n".join(lines) + "\n")

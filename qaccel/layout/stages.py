@@ -78,7 +78,8 @@ def layout_design(synth, outdir, gate_run=None, density=DEFAULT_DENSITY, timeout
     macros = deffile.lef_macros(tech_file("osu018_stdcells.lef"))
 
     blif = out / f"{top}.blif"
-    nl = netlist.write_blif(Path(synth.outdir) / "asic_flat_buffered.json", top, synth.design.blocks, blif)
+    nl = netlist.write_blif(Path(synth.outdir) / "asic_flat_buffered.json", top, synth.design.blocks, blif,
+                            lib_cells)
     verilog = out / f"{top}.v"
     verilog.write_text(run_tool(["blif2Verilog", "-c", "-p", "-v", "vdd", "-g", "gnd", blif], out,
                                 log_path=out / "blif2Verilog.log").output)

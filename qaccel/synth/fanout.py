@@ -34,25 +34,29 @@ class FanoutBuffers:
 
 
 def buffer_fanout(netlist, top, lib_cells, buffer_cell="BUFX4", max_fanout=DEFAULT_MAX_FANOUT,
-                  skip_ports=("clk",)):
+                  skip_ports=("clk",), only_ports=None, prefix="fanout_buf_"):
     """Insert buffer trees on nets driven by flip-flops and input ports, in a Yosys JSON netlist.
 
     Every net with more than ``max_fanout`` cell inputs becomes a tree of
     ``buffer_cell`` (a :class:`~qaccel.synth.liberty.LibertyCell` name in
-    ``lib_cells``) with at most ``max_fanout`` loads per net. Output ports stay
-    on the original net; nets of ``skip_ports`` (the ideal clock) are left
-    alone. ``netlist`` (a dict from Yosys ``write_json``) is changed in place;
-    returns the number of buffers added.
+    ``lib_cells``) with at most ``max_fanout`` loads per net, its cells named
+    ``prefix`` + net + count. Output ports stay on the original net; nets of
+    ``skip_ports`` (the ideal clock) are left alone; ``only_ports`` (names)
+    restricts the buffering to those ports' nets (the layout's clock tree).
+    ``netlist`` (a dict from Yosys ``write_json``) is changed in place; returns
+    the number of buffers added.
     """
     if max_fanout is None or max_fanout < 2:
         return 0
     b_in = lib_cells[buffer_cell].pin("input")
     b_out = lib_cells[buffer_cell].pin("output")
     mod = netlist["modules"][top]
-    skip = set()
-    for pname in skip_ports:
-        if pname in mod["ports"]:
-            skip.update(b for b in mod["ports"][pname]["bits"] if isinstance(b, int))
+    def port_bits(names):
+        return {b for pname in names if pname in mod["ports"] for b in mod["ports"][pname]["bits"]
+                if isinstance(b, int)}
+
+    skip = port_bits(skip_ports)
+    only = None if only_ports is None else port_bits(only_ports)
     sinks = {}
     max_bit = 1
     for port in mod["ports"].values():
@@ -69,7 +73,7 @@ def buffer_fanout(netlist, top, lib_cells, buffer_cell="BUFX4", max_fanout=DEFAU
                     sinks.setdefault(b, []).append((cname, pin, i))
     added = 0
     for bit, loads in sinks.items():
-        if bit in skip or len(loads) <= max_fanout:
+        if bit in skip or len(loads) <= max_fanout or (only is not None and bit not in only):
             continue
         level = loads
         while len(level) > max_fanout:
@@ -77,7 +81,7 @@ def buffer_fanout(netlist, top, lib_cells, buffer_cell="BUFX4", max_fanout=DEFAU
             for k in range(0, len(level), max_fanout):
                 max_bit += 1
                 added += 1
-                name = f"fanout_buf_{bit}_{added}"
+                name = f"{prefix}{bit}_{added}"
                 for cname, pin, i in level[k:k + max_fanout]:
                     mod["cells"][cname]["connections"][pin][i] = max_bit
                 mod["cells"][name] = {"hide_name": 0, "type": buffer_cell, "parameters": {}, "attributes": {},
