@@ -173,6 +173,10 @@ def test_saturation_is_reported_per_learner():
                       alpha_q=65535, gamma_q=65535, seed=3, slippery=True)
     got, _, _ = check(grid, cfg)
     assert any(r.saturated for r in got)
+    cfg = replace(cfg, episodes=2, max_steps=5)   # in a queue each flag comes with its drained table
+    got, _, _ = check(grid, cfg, runs=12)
+    flags = [r.saturated for r in got]
+    assert any(flags[8:]) and not all(flags[8:]) and any(flags[:8]) and not all(flags[:8])
 
 
 def test_eight_actions_and_a_starting_table():
