@@ -1,3 +1,4 @@
+# amaranth: UnusedElaboratable=no
 """Every gateware component converts to Verilog on its own.
 
 The simulator does not check port directions, so a member declared with the
