@@ -100,11 +100,13 @@ class InterleavedLearner(wiring.Component):
     r_step, r_obstacle, r_goal : ``In(W)``
         R_T, R_O, R_E in two's complement.
     start : ``In(1)``
-        Pulse: starts a run; every configuration input is latched at that edge. Ignored while busy.
+        Pulse: starts a job (of ``runs`` runs); every configuration input is latched at that edge.
+        Ignored while busy.
     busy, done, wr_ignored : ``Out(1)``
         As for :class:`~gateware.learner.QLearner`.
     saturated : ``Out(AGENTS)``
-        Bit k sticky: an update of learner k clamped in the last run. Cleared by ``start``.
+        Bit k sticky: an update of learner k's current (at the end: last) run clamped. Cleared by
+        ``start`` and when learner k takes a new run.
     env_wr : ``Out(memory.WritePort.Signature(addr_width, shape=2))``
         Host write port of the environment SRAM (dropped while busy).
     q_wr : ``Out(memory.WritePort.Signature(3 + addr_width, shape=ArrayLayout(signed(W), n)))``

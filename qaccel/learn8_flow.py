@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .background import Background
-from .learn_agents import AGENTS, first_agents_difference, learn_agents_on, start_model_runs, updates_per_cycle
+from .learn_agents import AGENTS, ModelRuns, first_agents_difference, learn_agents_on, updates_per_cycle
 from .learn8_report import EightLearners
 from .learnconfig import FLOW_RUNS
 from .learn_agents_verilator import TOP as EIGHT_TOP
@@ -55,13 +55,18 @@ def eight_learners(grid, cfg, outdir, synthesis, backend, eval_episodes, eval_se
     outdir = Path(outdir)
     say(f"eight learners: {runs} runs of {cfg.episodes} slippery episodes on the {backend} eight-learner top "
         f"vs the model ...")
-    model = start_model_runs(grid, cfg, runs=runs)
-    t0 = time.perf_counter()
-    work = outdir / "learn8" / backend
-    work.mkdir(parents=True, exist_ok=True)
-    got, cycles = learn_agents_on(backend, grid, cfg, runs=runs, **({"workdir": work} if backend == "verilator" else {}))
-    seconds = time.perf_counter() - t0
-    want = model()
+    model = ModelRuns(grid, cfg, runs=runs)
+    try:
+        t0 = time.perf_counter()
+        work = outdir / "learn8" / backend
+        work.mkdir(parents=True, exist_ok=True)
+        got, cycles = learn_agents_on(backend, grid, cfg, runs=runs,
+                                      **({"workdir": work} if backend == "verilator" else {}))
+        seconds = time.perf_counter() - t0
+        want = model.result()
+    except BaseException:
+        model.cancel()
+        raise
     diff = first_agents_difference(got, want)
     if diff:
         say(f"MISMATCH: the {backend} eight-learner top disagrees with the fixed-point model: {diff}")
@@ -70,7 +75,11 @@ def eight_learners(grid, cfg, outdir, synthesis, backend, eval_episodes, eval_se
     run = RunConfig.make(eval_episodes, cfg.max_steps, seed=eval_seed, slippery=True)
     half = len(tables) // 2
     other = Background(greedy_successes, grid, tables[half:], run)
-    greedy = greedy_successes(grid, tables[:half], run) + other.result()
+    try:
+        greedy = greedy_successes(grid, tables[:half], run) + other.result()
+    except BaseException:
+        other.cancel()
+        raise
     best = int(np.argmax(greedy))
     say(f"eight learners: the best table (run {best}) on the inference hardware ...")
     (outdir / "learn8" / "policy").mkdir(parents=True, exist_ok=True)

@@ -38,26 +38,38 @@ def model_runs(grid, cfg, q_init, first, last):
     return out
 
 
-def start_model_runs(grid, cfg, q_init=None, runs=AGENTS, jobs=None):
-    """Start the model runs of a job; returns a function that waits for them and gives the list of
-    :class:`sw.learn.LearnResult` in run order. ``jobs`` processes share the runs (default: every
-    core for a job of :data:`PARALLEL_EPISODES` episodes or more, else none: the runs are then made
-    by the returned function itself); the runs are independent, so the results do not depend on it."""
-    if jobs is None:
-        jobs = (os.cpu_count() or 1) if runs * cfg.episodes >= PARALLEL_EPISODES else 1
-    jobs = max(1, min(jobs, runs))
-    if jobs == 1:
-        return lambda: learn_agents(grid, cfg, AGENTS, q_init=q_init, runs=runs)
-    from .background import Background
-    bounds = [runs * i // jobs for i in range(jobs + 1)]
-    parts = [Background(model_runs, grid, cfg, q_init, lo, hi) for lo, hi in zip(bounds, bounds[1:])]
-    return lambda: [res for part in parts for res in part.result()]
+class ModelRuns:
+    """The model runs of a job, started: :meth:`result` waits for them and gives the list of
+    :class:`sw.learn.LearnResult` in run order; :meth:`cancel` stops the processes still running.
+    ``jobs`` processes share the runs (default: every core for a job of :data:`PARALLEL_EPISODES`
+    episodes or more, else none: :meth:`result` then makes them itself); the runs are independent,
+    so the results do not depend on it."""
+
+    def __init__(self, grid, cfg, q_init=None, runs=AGENTS, jobs=None):
+        if jobs is None:
+            jobs = (os.cpu_count() or 1) if runs * cfg.episodes >= PARALLEL_EPISODES else 1
+        jobs = max(1, min(jobs, runs))
+        self._args, self._parts = (grid, cfg, q_init, runs), []
+        if jobs > 1:
+            from .background import Background
+            bounds = [runs * i // jobs for i in range(jobs + 1)]
+            self._parts = [Background(model_runs, grid, cfg, q_init, lo, hi) for lo, hi in zip(bounds, bounds[1:])]
+
+    def result(self):
+        if not self._parts:
+            grid, cfg, q_init, runs = self._args
+            return learn_agents(grid, cfg, AGENTS, q_init=q_init, runs=runs)
+        return [res for part in self._parts for res in part.result()]
+
+    def cancel(self):
+        for part in self._parts:
+            part.cancel()
 
 
 def learn_agents_model(grid, cfg, q_init=None, runs=AGENTS, jobs=None, **options):
     """The model as a backend: ``runs`` :func:`sw.learn.learn` runs, ``(results, None)``
-    (:func:`start_model_runs`)."""
-    return start_model_runs(grid, cfg, q_init, runs, jobs)(), None
+    (:class:`ModelRuns`)."""
+    return ModelRuns(grid, cfg, q_init, runs, jobs).result(), None
 
 
 #: backend name -> function (see the module docstring).

@@ -20,7 +20,7 @@ from gateware.interleaved_learner import AGENT_BITS, AGENTS, RUN_BITS, table_row
 from .errors import UserError
 from .learn_agents_verilator import RECORD_FIELDS, TOP, parse, plusargs
 from .learn_interleaved import build as build_learner
-from .learn_interleaved import config_values
+from .learn_interleaved import check_runs, config_values
 from .memmap import MemMap
 from .record import field_slices
 from .tools import require, run_tool
@@ -100,6 +100,7 @@ module {TB};
 def learn_agents_iverilog(grid, cfg, q_init=None, workdir=None, runs=AGENTS):
     """One eight-learner job of ``runs`` runs under Icarus: ``(list of LearnResult, cycles)``;
     ``workdir`` keeps the run's files (default a temporary folder)."""
+    check_runs(runs)
     require("iverilog")
     require("vvp")
     with tempfile.TemporaryDirectory(prefix="qaccel-learn8-iverilog-") as tmp:

@@ -21,7 +21,7 @@ from amaranth.lib import data
 from gateware.interleaved_learner import AGENTS, RUN_BITS, table_row_layout
 
 from .learn_interleaved import build as build_learner
-from .learn_interleaved import bank_tables, config_values, cycle_limit, split_results, table_rows
+from .learn_interleaved import bank_tables, check_runs, config_values, cycle_limit, split_results, table_rows
 from .memmap import MemMap
 from .record import Record, field_slices
 from .tiles import Tile
@@ -144,6 +144,7 @@ def learn_agents_verilator(grid, cfg, q_init=None, workdir=None, cache=None, run
     """One eight-learner job of ``runs`` runs on Verilator: ``(list of LearnResult, cycles)``;
     ``workdir`` keeps the run's files (default a temporary folder), ``cache`` the root of the
     cached builds."""
+    check_runs(runs)
     with tempfile.TemporaryDirectory(prefix="qaccel-learn8-verilator-") as tmp:
         work = Path(workdir or tmp)
         work.mkdir(parents=True, exist_ok=True)

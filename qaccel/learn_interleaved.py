@@ -16,7 +16,7 @@ from gateware.interleaved_learner import AGENTS, RUN_BITS, InterleavedLearner
 from sw.learn import LearnResult
 
 from .learn_amaranth import rows_in_address_order
-from .learnconfig import policy_words
+from .learnconfig import MAX_RUNS, policy_words
 from .memmap import MemMap
 from .pack import env_words
 from .record import decode
@@ -96,37 +96,47 @@ def split_results(records, tables, saturated, q_bits):
     return out
 
 
+def check_runs(runs):
+    """ValueError unless ``runs`` is a job's number of runs, AGENTS..MAX_RUNS (docs/spec.md 9.7)."""
+    if not (isinstance(runs, int) and AGENTS <= runs <= MAX_RUNS):
+        raise ValueError(f"runs {runs!r}: expected an integer {AGENTS}..{MAX_RUNS}")
+
+
 def cycle_limit(grid, cfg, runs):
     """Cycles after which a job of ``runs`` runs is overdue: a bubble per episode at most, every run
     on one learner's passes, its drain included."""
     return AGENTS * runs * (cfg.episodes * (cfg.max_steps + 1) + 1 + grid.n_states) + 4 * AGENTS + 16
 
 
-def learn_interleaved_amaranth(grid, cfg, q_init=None, ready=None, runs=AGENTS):
+def learn_interleaved_amaranth(grid, cfg, q_init=None, ready=None, runs=AGENTS, tables_ready=None):
     """One eight-learner job of ``runs`` runs in ``amaranth.sim``: ``(list of LearnResult, cycles)``
-    (module docstring)."""
+    (module docstring). ``ready`` is the records consumer's (None: always ready), ``tables_ready``
+    the table rows' (None: as ``ready``), each a probability, a pattern or a function of the cycle."""
+    check_runs(runs)
     dut = build(grid, cfg, q_init)
     ready_fn = ready_function(ready)
+    tables_fn = ready_fn if tables_ready is None else ready_function(tables_ready)
     out = {}
 
     async def testbench(ctx):
         await start_run(ctx, dut, grid, cfg, 1 if ready_fn is None else int(bool(ready_fn(0))), runs)
+        if tables_fn is not None:
+            ctx.set(dut.tables.ready, int(bool(tables_fn(0))))
         records, rows, edge, stalls = [], [], 0, 0
         limit = cycle_limit(grid, cfg, runs)
         t = dut.tables
         tick = ctx.tick().sample(dut.done, dut.results.valid, dut.results.ready, dut.results.payload.as_value(),
-                                 t.valid, t.payload.run, t.payload.addr, t.payload.saturated, t.payload.row)
+                                 t.valid, t.ready, t.payload.run, t.payload.addr, t.payload.saturated, t.payload.row)
         while True:
             edge += 1
             stalls += drive_ready(ctx, dut.results.ready, ready_fn, edge)
-            if ready_fn is not None:
-                ctx.set(t.ready, ctx.get(dut.results.ready))
-            _, _, done, valid, rdy, payload, t_valid, run, addr, sat, row = await tick
+            stalls += drive_ready(ctx, t.ready, tables_fn, edge)
+            _, _, done, valid, rdy, payload, t_valid, t_rdy, run, addr, sat, row = await tick
             if done:
                 break
             if valid and rdy:
                 records.append(decode(payload, dut.episode_bits, dut.step_bits, RUN_BITS))
-            if t_valid and rdy:
+            if t_valid and t_rdy:
                 rows.append((run, addr, sat, [int(v) for v in row]))
             if edge > limit + stalls:
                 raise RuntimeError(f"amaranth eight-learner simulation: no done after {edge} cycles "

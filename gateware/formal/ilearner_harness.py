@@ -19,11 +19,12 @@ What is checked
     Every running learner's step count is below ``max_steps`` before its step; every record's
     ``steps`` is in 1..max_steps.
 ``records``
-    Each learner's records come in episode order 0, 1, ... below ``episodes``; when ``done``,
-    every learner has delivered exactly ``episodes`` records.
+    The records of each of runs 0 to 7 come in episode order 0, 1, ... below ``episodes``;
+    when ``done``, each of them has delivered exactly ``episodes`` records.
 ``stream``
-    No record is lost or changed under back-pressure: after a cycle with ``valid & ~ready``,
-    ``valid`` is still 1 and the payload unchanged.
+    No record and no drained table row is lost or changed under back-pressure: after a cycle
+    with ``valid & ~ready`` on ``results`` or ``tables``, ``valid`` is still 1 and the payload
+    unchanged.
 ``epsilon_floor``
     A running learner's threshold is ``e0`` until its first episode ends and at least
     ``e_min`` after.
@@ -134,6 +135,10 @@ class EightHarness(_Describe, Elaboratable):
         stall_q = Signal()
         payload_q = Signal.like(res.payload.as_value())
         m.d.sync += [stall_q.eq(res.valid & ~ready), payload_q.eq(res.payload.as_value())]
+        tab = dut.tables
+        t_stall_q = Signal()
+        t_payload_q = Signal.like(tab.payload.as_value())
+        m.d.sync += [t_stall_q.eq(tab.valid & ~inp["tables_ready"]), t_payload_q.eq(tab.payload.as_value())]
         count = [Signal(eb + 1, name=f"records_{k}") for k in range(AGENTS)]   # records per learner
         agent = res.payload.agent
         for k in range(AGENTS):
@@ -182,13 +187,16 @@ class EightHarness(_Describe, Elaboratable):
                                                          & (res.payload.steps <= w["max_steps"])),
                   "record steps in 1..max_steps")
         if "records" in props:
-            check("records", ~xfer | ((res.payload.episode == this_count[:eb]) & (this_count < w["episodes"])),
-                  "each learner's records are its episodes 0, 1, ... < episodes, in order")
+            check("records", ~xfer | (agent >= AGENTS)
+                  | ((res.payload.episode == this_count[:eb]) & (this_count < w["episodes"])),
+                  "the records of each of runs 0 to 7 are its episodes 0, 1, ... < episodes, in order")
             check("records", ~(started & dut.done) | Cat(*[count[k] == w["episodes"] for k in range(AGENTS)]).all(),
                   "when done, every learner delivered exactly episodes records")
         if "stream" in props:
             check("stream", ~stall_q | (res.valid & (res.payload.as_value() == payload_q)),
                   "valid and payload held while valid & ~ready")
+            check("stream", ~t_stall_q | (tab.valid & (tab.payload.as_value() == t_payload_q)),
+                  "tables: valid and row held while valid & ~ready")
         if "epsilon_floor" in props:
             for i, st in enumerate(stages):
                 check("epsilon_floor", ~(full & st["live"] & (st["ep"] == 0)) | (st["e"] == w["eps0"]),

@@ -277,6 +277,18 @@ def test_a_queue_under_back_pressure():
     _, free, _ = check(grid, cfg, runs=11)
     _, stalled, _ = check(grid, cfg, ready=0.4, runs=11)
     assert stalled > free
+    want = learn_agents(grid, cfg, AGENTS, runs=11)
+    for ready, tables_ready in ((None, 0.3), (0.3, [1]), ([0, 1, 1], [1, 0])):   # one waits, the other not
+        got, cycles = learn_interleaved_amaranth(grid, cfg, ready=ready, tables_ready=tables_ready, runs=11)
+        assert all(first_learn_difference(g, w) is None for g, w in zip(got, want)) and cycles > free
+
+
+def test_bad_run_counts_are_refused_by_the_harnesses():
+    grid = parse_map("STE")
+    cfg = LearnConfig.make(1, 3, grid=grid)
+    for runs in (5, 256, 9.0):
+        with pytest.raises(ValueError, match="expected an integer 8..255"):
+            learn_interleaved_amaranth(grid, cfg, runs=runs)
 
 
 @pytest.mark.parametrize("argv, needle", [
