@@ -104,6 +104,7 @@ def test_lvs_catches_a_netlist_edit(run, tmp_path):
 @pytest.mark.parametrize("argv, words", [
     (["--map", "nosuchmap"], "nosuchmap"),
     (["--map", "thesis4x4", "--density", "2"], "--density"),
+    (["--map", "thesis4x4", "--stage-timeout", "0"], "--stage-timeout 0"),
     (["--map", "thesis4x4", "--qtable", "BAD"], "BAD"),
     (["--map", "thesis4x4", "-o", "FILE/sub"], "-o"),
 ])
