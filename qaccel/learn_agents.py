@@ -6,17 +6,15 @@ Every backend function has the signature ``fn(grid, cfg, q_init=None, runs=8, **
 """
 
 import os
-from dataclasses import replace
 
-from .learnconfig import MAX_RUNS
-from sw.learn import learn, learn_agents
+from sw.learn import learn_agents, learn_runs
 
 from .errors import UserError
 from .learn_agents_iverilog import learn_agents_iverilog
 from .learn_agents_verilator import learn_agents_verilator
 from .learn_interleaved import learn_interleaved_amaranth
+from .learnconfig import MAX_RUNS
 from .learning import first_learn_difference
-from .prng import agent_seed
 from .record import as_dicts
 
 #: The learners of ``--agents`` other than 1 (the one-learner QLearner).
@@ -26,16 +24,6 @@ AGENT_CHOICES = (1, AGENTS)
 
 #: A job of at least this many episodes in all has its model runs shared among the machine's cores.
 PARALLEL_EPISODES = 100_000
-
-
-def model_runs(grid, cfg, q_init, first, last):
-    """Runs ``first`` .. ``last - 1`` of a job (:func:`sw.learn.learn_agents`), their records carrying the run."""
-    out = []
-    for j in range(first, last):
-        res = learn(grid, replace(cfg, seed=agent_seed(cfg.seed, j)), q_init=q_init)
-        res.records = [replace(r, agent=j) for r in res.records]
-        out.append(res)
-    return out
 
 
 class ModelRuns:
@@ -53,7 +41,7 @@ class ModelRuns:
         if jobs > 1:
             from .background import Background
             bounds = [runs * i // jobs for i in range(jobs + 1)]
-            self._parts = [Background(model_runs, grid, cfg, q_init, lo, hi) for lo, hi in zip(bounds, bounds[1:])]
+            self._parts = [Background(learn_runs, grid, cfg, q_init, lo, hi) for lo, hi in zip(bounds, bounds[1:])]
 
     def result(self):
         if not self._parts:

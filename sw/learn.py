@@ -151,13 +151,19 @@ def learn(grid, cfg, q_init=None, trace=None):
     return LearnResult(records, table, policy_words(table, cfg.q_bits), saturated, n_updates, n_steps)
 
 
+def learn_runs(grid, cfg, q_init=None, first=0, last=1):
+    """Runs ``first`` .. ``last - 1`` of an eight-learner job (docs/spec.md section 9.7): run j is
+    :func:`learn` seeded :func:`qaccel.prng.agent_seed` (cfg.seed, j), from ``q_init``, its records
+    carrying j as ``agent``. Returns the list of their :class:`LearnResult`, run order."""
+    results = []
+    for j in range(first, last):
+        res = learn(grid, replace(cfg, seed=agent_seed(cfg.seed, j)), q_init=q_init)
+        res.records = [replace(r, agent=j) for r in res.records]
+        results.append(res)
+    return results
+
+
 def learn_agents(grid, cfg, agents, q_init=None, runs=None):
     """The model of an ``agents``-learner job of ``runs`` runs (default ``agents``; docs/spec.md
-    section 9.7): ``runs`` independent :func:`learn` runs, run j seeded
-    :func:`qaccel.prng.agent_seed` (cfg.seed, j), all from ``q_init``. Returns the list of their
-    :class:`LearnResult`, run order, each record carrying its run as ``agent``."""
-    runs = agents if runs is None else runs
-    results = [learn(grid, replace(cfg, seed=agent_seed(cfg.seed, j)), q_init=q_init) for j in range(runs)]
-    for j, res in enumerate(results):
-        res.records = [replace(r, agent=j) for r in res.records]
-    return results
+    section 9.7): ``runs`` independent runs, :func:`learn_runs` 0 .. runs - 1."""
+    return learn_runs(grid, cfg, q_init, 0, agents if runs is None else runs)

@@ -112,3 +112,16 @@ def test_synth_learn_agents_8(tmp_path, capsys):
     assert metrics["qaccel__learn__fmax__mhz"] == rep["timing"]["fmax_mhz"] > 0
     assert metrics["design__instance__area"] == rep["asic"]["total_um2"]
     assert "eight-learner top" in (out / "report.md").read_text()
+
+
+def test_model_runs_shared_among_processes_are_the_model_runs():
+    """The flow's long jobs split their model runs among processes (qaccel.learn_agents.ModelRuns): the
+    same runs, in run order, as one process makes them."""
+    from qaccel.learn_agents import ModelRuns
+    from qaccel.learning import first_learn_difference
+    grid = load_map("thesis4x4")
+    cfg = LearnConfig.make(40, slippery=True, grid=grid, seed=7)
+    got = ModelRuns(grid, cfg, runs=11, jobs=3).result()
+    want = learn_agents(grid, cfg, 8, runs=11)
+    assert [r.records[0].agent for r in got] == list(range(11))
+    assert all(first_learn_difference(g, w) is None for g, w in zip(got, want))
