@@ -3,6 +3,7 @@ Tables 3.6 and 4.3)."""
 
 from .. import thesis
 from ..report import THESIS_BLOCKS
+from .netlist import CLOCK_BLOCK, CLOCK_BUFFER, CLOCK_FANOUT
 
 
 def metrics(res):
@@ -121,6 +122,15 @@ def _blocks(res):
                   "others, so regions overlap). Wire: routed length of the nets the block's cells drive.", ""]
 
 
+def _clock_text(res):
+    """How the clock reached the flip-flops (qaccel/layout/netlist.py: a tree beyond 512 pins)."""
+    tree = res.blocks.get(CLOCK_BLOCK)
+    if not tree:
+        return "the clock is routed as one net (no clock tree: at most 512 clock pins, docs/choices.md)."
+    return (f"the clock reaches its pins through a tree of {tree['instances']} {CLOCK_BUFFER} buffers of at most "
+            f"{CLOCK_FANOUT} loads (more than 512 clock pins, docs/choices.md), each routed as a net.")
+
+
 def markdown(res, title):
     """``report.md`` of a :class:`~qaccel.layout.result.LayoutResult`."""
     p, s = res.post_route, res.seconds
@@ -139,8 +149,8 @@ def markdown(res, title):
              f"{res.cell_area_um2:,.0f} µm², **utilisation {100 * res.utilization:.1f}%**; {res.fill_cells} fill cells.",
              f"- Routing: 6 metal layers, **{res.wirelength_um / 1e3:,.2f} mm** of wire ("
              + ", ".join(f"{k} {v / 1e3:.2f}" for k, v in res.wirelength_by_layer_um.items())
-             + f" mm), {res.vias:,} vias; power on the row rails and metal6 stripes; the clock is routed as a "
-             f"net (no clock tree). Wire capacitance (qrouter's RC extraction): {res.parasitics_pf:.3f} pF.", ""]
+             + f" mm), {res.vias:,} vias; power on the row rails and metal6 stripes; " + _clock_text(res)
+             + f" Wire capacitance (qrouter's RC extraction): {res.parasitics_pf:.3f} pF.", ""]
     lines += _checks(res)
     lines += ["## Timing (OpenSTA)", "",
               f"Pre-route (ideal clock, no wires): Fmax **{_f(res.pre_route_fmax_mhz)} MHz**. Post-route (SPEF of the "

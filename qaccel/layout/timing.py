@@ -4,9 +4,10 @@ The constraints are the pre-route ones of :mod:`qaccel.synth.sta` (one clock on 
 and output delays 0, inputs driven by a BUFX2, outputs unloaded) with two changes a routed
 design brings: the SPEF of :mod:`qaccel.layout.spef` is read, so every net's delay and load
 include its wire resistance and capacitance; and the clock is propagated (``set_propagated_clock``)
-through its routed net, so the skew between flip-flops is in the slack. There is no clock tree:
-the clock pin drives all flip-flops through one routed net (the pin itself is ideal, as before
-routing). Fmax is ``1000 / (period - worst slack)`` as before routing, so the two compare.
+through its routed net, so the skew between flip-flops is in the slack. Up to 512 clock pins the
+clock port drives all flip-flops through one routed net; beyond, through the buffer tree of
+:mod:`qaccel.layout.netlist`, whose cells' delays are then in the clock paths (the port itself
+is ideal, as before routing). Fmax is ``1000 / (period - worst slack)`` as before routing, so the two compare.
 """
 
 from dataclasses import dataclass, field
