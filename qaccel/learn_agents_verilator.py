@@ -22,6 +22,7 @@ from gateware.interleaved_learner import AGENTS, RUN_BITS, table_row_layout
 
 from .learn_interleaved import build as build_learner
 from .learn_interleaved import bank_tables, check_runs, config_values, cycle_limit, split_results, table_rows
+from .learn_verilog import row_values
 from .memmap import MemMap
 from .record import Record, field_slices
 from .tiles import Tile
@@ -97,15 +98,6 @@ def table_row(word, grid, cfg):
         f = lay[name]
         fields[name] = (word >> f.offset) & ((1 << f.width) - 1)
     return fields["run"], fields["addr"], fields["saturated"], row_values(fields["row"], cfg)
-
-
-def row_values(word, cfg):
-    """The n_actions signed W-bit values of a Q row word (entry 0 in the low bits)."""
-    w, values = cfg.q_bits, []
-    for c in range(cfg.n_actions):
-        v = (word >> (w * c)) & ((1 << w) - 1)
-        values.append(v - (1 << w) if v >> (w - 1) else v)
-    return values
 
 
 def parse(text, grid, cfg, runs=AGENTS, where="verilator eight-learner"):

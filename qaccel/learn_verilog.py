@@ -42,6 +42,15 @@ TOP = "qlearner_top"
 TB = "tb_qlearner"
 
 
+def row_values(word, cfg):
+    """The n_actions signed W-bit values of a Q row word (entry 0 in the low bits)."""
+    w, values = cfg.q_bits, []
+    for c in range(cfg.n_actions):
+        v = (word >> (w * c)) & ((1 << w) - 1)
+        values.append(v - (1 << w) if v >> (w - 1) else v)
+    return values
+
+
 def build_learner(grid, cfg, trace=False, q_init=None):
     """The learner for ``grid``'s geometry and ``cfg``'s widths, environment SRAM from the map."""
     return QLearner(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
@@ -206,9 +215,7 @@ def parse_output(text, grid, cfg, where):
     for a in range(grid.rows):
         for b in range(grid.cols):
             s, addr = grid.state(a, b), mm.address(a, b)
-            for k in range(n):
-                v = (rows[addr] >> (w * k)) & ((1 << w) - 1)
-                q[s, k] = v - (1 << w) if v >> (w - 1) else v
+            q[s] = row_values(rows[addr], cfg)
             policy[s] = words[addr]
     steps = sum(r.steps for r in records)
     return LearnResult(records, q, policy, saturated, steps, steps, ecc), cycles
