@@ -10,7 +10,7 @@ from .action_sram import ActionSRAM
 from .policy import EPSILON_BITS, EpsilonGreedy
 from .prng import xorshift32_expr
 from .record_register import drive_record_register
-from .select import select
+from .select import onehot, select, select_onehot
 from .slip import Slip, drive_slipped_action
 from .top import QAccelerator, drive_write_ports_and_status
 
@@ -101,6 +101,8 @@ class InterleavedAccelerator(QAccelerator):
         cfg_start_a, cfg_start_b = Signal(mm.row_bits), Signal(mm.col_bits)
         cfg_epsilon = Signal(EPSILON_BITS)
         cfg_slippery = Signal()
+        cfg_inputs = {"episodes": cfg_episodes, "max_steps": cfg_max_steps, "start_a": cfg_start_a,
+                      "start_b": cfg_start_b, "epsilon": cfg_epsilon, "slippery": cfg_slippery}
         start_action = Signal(abits)
         start_targets = [Signal(mm.addr_bits, name=f"start_target_{c}") for c in range(n)]
         sa = _Agent("sa", mm, abits, self.episode_bits, self.step_bits)   # the agent in stage A
@@ -112,7 +114,11 @@ class InterleavedAccelerator(QAccelerator):
         p_targets = [Signal(mm.addr_bits, name=f"p_target_{c}") for c in range(n)]   # each action's
         # the next draw, decoded: explore, the slip draw (0 when not slippery), the random action and
         # the start cell's action, both slipped by it
-        p_explore, p_k, p_rand, p_start = Signal(), Signal(2), Signal(abits), Signal(abits)
+        p_explore, p_k, p_rand = Signal(), Signal(2), Signal(abits)
+        # the next step's move from the start as a one-hot choice of its target (none in the passes
+        # WAIT0 and WAIT, whose start_next is kept: p_keep)
+        p_start_oh, p_keep = Signal(n), Signal()
+        p_restart = Signal()             # the move is from the start: p_ends, or a pass PRIME, WAIT, WAIT0
         p_limit, p_last = Signal(), Signal()              # the counters' flags if the episode goes on
         p_d_explore, p_d_k, p_d_rand = Signal(), Signal(2), Signal(abits)   # the stored draw, decoded
 
@@ -131,23 +137,23 @@ class InterleavedAccelerator(QAccelerator):
         m.d.comb += exec_a.eq(Mux(sa.explore, sa.slipped_rand, slipped_pol))
         for code, cu in enumerate(coords):
             m.d.comb += [cu.a.eq(sa.a), cu.b.eq(sa.b), cu.action.eq(code)]
-        k_next = Mux(cfg_slippery, sa.d_k, 0)
+        k_next = sa.d_k                  # the slip draw, 0 when not slippery (masked as it is decoded)
         rand_next, start_slipped = Signal(abits), Signal(abits)
+        keep_a = (sa.phase == WAIT) | (sa.phase == WAIT0)
+        restart_a = ends_a | (sa.phase == PRIME) | keep_a
         drive_slipped_action(m, self.actions, sa.d_rand, k_next, 1, rand_next)
-        drive_slipped_action(m, self.actions, Mux(sa.phase == FRESH, act.action, start_action), k_next, 1,
-                             start_slipped)
+        drive_slipped_action(m, self.actions, start_action, k_next, 1, start_slipped)
 
         # --- stage B: the move, the record, the updates --------------------------------------------
         stall = Signal()
         m.d.comb += stall.eq(p_ends & results.valid & ~results.ready)
         from_pos = select(p_exec, p_targets)
-        restart = p_ends | (sb.phase == PRIME) | (sb.phase == WAIT) | (sb.phase == WAIT0)
         nxt = Signal(mm.addr_bits)
-        m.d.comb += nxt.eq(Mux(restart, sb.start_next, from_pos))
+        m.d.comb += nxt.eq(Mux(p_restart, sb.start_next, from_pos))
         for sram in (env, act):
             m.d.comb += [sram.rd.addr.eq(nxt), sram.rd.en.eq(running & ~stall)]
         # the next step's move from the start, from its decoded draw
-        start_next = select(Mux(p_explore, p_rand, p_start), start_targets)
+        start_next = select_onehot(p_start_oh, start_targets) | Mux(p_keep, sb.start_next, 0)
         for code, cu in enumerate(start_coords):
             m.d.comb += [cu.a.eq(cfg_start_a), cu.b.eq(cfg_start_b), cu.action.eq(code)]
         # Each action's target from the start, from the latched start only: registered in every
@@ -157,47 +163,47 @@ class InterleavedAccelerator(QAccelerator):
 
         def init(agent, seed):
             return [agent.phase.eq(WAIT if agent is sa else WAIT0), agent.agent.eq(0 if agent is sa else 1),
-                    agent.a.eq(cfg_start_a), agent.b.eq(cfg_start_b), agent.at_limit.eq(0),
-                    agent.last_episode.eq(cfg_episodes == 1), agent.steps.eq(0), agent.episode.eq(0),
+                    agent.a.eq(shadow["start_a"]), agent.b.eq(shadow["start_b"]), agent.at_limit.eq(0),
+                    agent.last_episode.eq(shadow["episodes"] == 1), agent.steps.eq(0), agent.episode.eq(0),
                     agent.prng.eq(xorshift32_expr(seed)), agent.explore.eq(0), agent.k_eff.eq(0),
-                    agent.slipped_rand.eq(0), agent.start_next.eq(Cat(cfg_start_b, cfg_start_a))]
+                    agent.slipped_rand.eq(0), agent.start_next.eq(Cat(shadow["start_b"], shadow["start_a"]))]
 
-        # The start latches the configuration; the cycle after it (``load``) sets both agents up from
-        # the latched copy, so that no input reaches the agents' registers in the cycle of a start.
+        # The start edge samples the configuration; the cycle after it (``load``) sets both agents up
+        # from that sample, so that no input reaches the agents' registers in the cycle of a start.
         # An agent's PRNG register holds the draw after its last one: it starts at xorshift32 of its
         # seed (agent 1: seed ^ AGENT_SEED_XOR, or AGENT_SEED_XOR if that is 0, compared at the
         # start) and advances at the end of each pass from WAIT on; stage A decodes it (the draw the
         # pass takes), into d_* for the next pass, straight from the register.
-        # The configuration registers follow the inputs in every idle cycle, so the copy they hold
-        # is the one of the start edge (the last idle edge); their enable is ~busy, registers only,
-        # not the start input's path through busy.
-        with m.If(~busy):
-            m.d.sync += [cfg_episodes.eq(self.episodes), cfg_max_steps.eq(self.max_steps),
-                         cfg_start_a.eq(self.start_a), cfg_start_b.eq(self.start_b), cfg_seed.eq(self.seed),
-                         cfg_epsilon.eq(self.epsilon), cfg_slippery.eq(self.slippery),
-                         seed1_zero.eq(self.seed == AGENT_SEED_XOR)]
-        with m.If(accept):
-            m.d.sync += [load.eq(1), started.eq(1), wr_ignored.eq(0)]
+        # The inputs are sampled into ``shadow`` at every edge (no enable), so in the ``load``
+        # cycle it holds their values of the start edge; ``load`` copies it into the configuration
+        # registers, whose enable is thus a register (not the start input's path through busy).
+        shadow = {name: Signal.like(sig, name=f"shadow_{name}") for name, sig in cfg_inputs.items()}
+        m.d.sync += [shadow[name].eq(getattr(self, name)) for name in cfg_inputs]
+        m.d.sync += [cfg_seed.eq(self.seed), seed1_zero.eq(self.seed == AGENT_SEED_XOR)]
+        with m.If(load):
+            m.d.sync += [sig.eq(shadow[name]) for name, sig in cfg_inputs.items()]
+        # load and started as expressions without an enable (accept and load never coincide: busy)
+        m.d.sync += [load.eq(accept), started.eq(started | accept)]
         upcoming = sa.prng               # the draw the agent in stage A takes in this pass
         m.d.comb += [
                      pol.r.eq(upcoming), pol.epsilon.eq(cfg_epsilon), pol.policy_action.eq(0),
                      slip.r.eq(upcoming), slip.enable.eq(1), slip.action_in.eq(0)]
         with m.If(load):
-            m.d.sync += [load.eq(0), running.eq(1), p_ends.eq(0)]
+            m.d.sync += [running.eq(1), p_ends.eq(0), p_keep.eq(1), p_start_oh.eq(0), p_restart.eq(1)]   # sb: WAIT0
             m.d.sync += init(sa, cfg_seed) + init(sb, Mux(seed1_zero, AGENT_SEED_XOR, cfg_seed ^ AGENT_SEED_XOR))
         with m.Elif(running & ~stall):
             # stage A -> stage B: the agent and its stage-A results
             m.d.sync += [dst.eq(src) for dst, src in zip(sb.fields(), sa.fields())]
             m.d.sync += [p_ends.eq(ends_a), p_goal.eq(tile == int(Tile.E)), p_tile.eq(tile),
                          p_exec.eq(exec_a),
-                         p_explore.eq(sa.d_explore), p_k.eq(k_next), p_rand.eq(rand_next), p_start.eq(start_slipped),
-                         p_d_explore.eq(pol.explore), p_d_k.eq(slip.k), p_d_rand.eq(upcoming[16:16 + abits]),
+                         p_explore.eq(sa.d_explore), p_k.eq(k_next), p_rand.eq(rand_next),
+                         p_keep.eq(keep_a), p_restart.eq(restart_a),
+                         p_start_oh.eq(Mux(keep_a, 0, onehot(Mux(sa.d_explore, rand_next, start_slipped), n))),
+                         p_d_explore.eq(pol.explore), p_d_k.eq(Mux(cfg_slippery, slip.k, 0)), p_d_rand.eq(upcoming[16:16 + abits]),
                          p_limit.eq((sa.steps + 2)[:self.step_bits] == cfg_max_steps),
                          p_last.eq((sa.episode + 2)[:self.episode_bits] == cfg_episodes)]
             for target, cu in zip(p_targets, coords):
                 m.d.sync += target.eq(Cat(Mux(cu.bump, sa.b, cu.tb), Mux(cu.bump, sa.a, cu.ta)))
-            with m.If(sa.phase == FRESH):                # its word is the start cell's
-                m.d.sync += start_action.eq(act.action)
             # stage B -> stage A: the agent after its step. The position, step count, limit flag and
             # decoded draw are written whatever the phase (in WAIT, PRIME and DONE they are not used,
             # and a FRESH step restarts them), so that only the phase, the PRNG and (in WAIT, where it
@@ -207,8 +213,7 @@ class InterleavedAccelerator(QAccelerator):
                          sa.steps.eq(Mux(restart_step, 0, sb.steps + 1)),
                          sa.at_limit.eq(Mux(restart_step, cfg_max_steps == 1, p_limit)),
                          sa.explore.eq(p_explore), sa.k_eff.eq(p_k), sa.slipped_rand.eq(p_rand),
-                         sa.start_next.eq(Mux((sb.phase == WAIT) | (sb.phase == WAIT0), sb.start_next,
-                                              start_next)),    # still the start cell for the PRIME pass
+                         sa.start_next.eq(start_next),    # in WAIT still the start cell for the PRIME pass
                          sa.prng.eq(Mux(sb.phase == WAIT0, sb.prng, xorshift32_expr(sb.prng))),
                          sa.d_explore.eq(p_d_explore), sa.d_k.eq(p_d_k), sa.d_rand.eq(p_d_rand),
                          sa.episode.eq(Mux(p_ends, sb.episode + 1, sb.episode)),
@@ -229,11 +234,16 @@ class InterleavedAccelerator(QAccelerator):
             with m.If(p_ends & sb.last_episode & (sa.phase == DONE)):   # the other agent finished before
                 m.d.sync += running.eq(0)
 
+        # The start cell's word, read in the WAIT passes, is at the SRAM output in both PRIME passes
+        # (cycles 3 and 4 of a run: no record can be waiting then, so no stall); latched there,
+        # its enable from the phase register alone.
+        with m.If(running & (sa.phase == PRIME)):
+            m.d.sync += start_action.eq(act.action)
         load_rec = running & ~stall & p_ends
         drive_record_register(m, results, load_rec, sb.episode, p_tile, sb.steps + 1, p_goal)
         with m.If(load_rec):
             m.d.sync += results.payload.agent.eq(sb.agent)
-        drive_write_ports_and_status(m, self, env, act, busy, started, wr_ignored)
+        drive_write_ports_and_status(m, self, env, act, busy, started, wr_ignored, accept)
         self.registers = {"running": running, "started": started, "wr_ignored": wr_ignored}
         self.instances = {"env_sram": env, "action_sram": act}
         return m

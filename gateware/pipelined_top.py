@@ -204,7 +204,7 @@ class PipelinedAccelerator(QAccelerator):
             m.d.comb += [cu.a.eq(cfg_start_a), cu.b.eq(cfg_start_b), cu.action.eq(code)]
         with m.If(accept):
             m.d.sync += [
-                prime.eq(1), started.eq(1), wr_ignored.eq(0),
+                prime.eq(1), started.eq(1),
                 a.eq(self.start_a), b.eq(self.start_b), start_next.eq(Cat(self.start_b, self.start_a)),
                 cfg_episodes.eq(self.episodes), cfg_max_steps.eq(self.max_steps),
                 cfg_start_a.eq(self.start_a), cfg_start_b.eq(self.start_b),
@@ -238,7 +238,7 @@ class PipelinedAccelerator(QAccelerator):
             drive_ecc_status(m, self, accept, corrected, bad, registered=True)
             mark = drive_episode_mark(m, accept, bad[0] | bad[1], check & ends, bad[2])
         drive_record_register(m, results, check & ends, ec.count, tile, sc.next, cmp_e.eq, mark)
-        drive_write_ports_and_status(m, self, env, act, busy, started, wr_ignored)
+        drive_write_ports_and_status(m, self, env, act, busy, started, wr_ignored, accept)
         if self.has_trace:
             tr = self.trace
             m.d.comb += [tr.valid.eq(check), tr.episode.eq(ec.count), tr.step.eq(sc.next),

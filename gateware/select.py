@@ -1,6 +1,7 @@
-"""A balanced multiplexer tree, written with ``Mux`` only (continuous assignments in Verilog)."""
+"""Multiplexers written with ``Mux`` only (continuous assignments in Verilog): a balanced tree on a
+binary index, an AND-OR on a one-hot one."""
 
-from amaranth.hdl import Mux
+from amaranth.hdl import Cat, Mux
 
 
 def select(index, values):
@@ -17,3 +18,18 @@ def select(index, values):
         values = [Mux(index[bit], values[i + 1], values[i]) for i in range(0, len(values), 2)]
         bit += 1
     return values[0]
+
+
+def select_onehot(onehot, values):
+    """The OR of the ``values[i]`` whose bit ``i`` of ``onehot`` is set: ``values[i]`` when only bit
+    ``i`` is set, 0 when none is. An AND-OR, two LUT4 levels for eight values, where the tree on a
+    binary index takes three; the decoding to one-hot can be done a stage earlier."""
+    out = 0
+    for i, value in enumerate(values):
+        out = out | Mux(onehot[i], value, 0)
+    return out
+
+
+def onehot(index, n):
+    """The ``n``-bit one-hot code of ``index`` (bit ``index`` set; none when ``index >= n``)."""
+    return Cat(*(index == code for code in range(n)))

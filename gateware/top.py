@@ -94,18 +94,25 @@ REGISTERS = ("a", "b", "running", "started", "wr_ignored", "cfg_episodes", "cfg_
              "cfg_start_a", "cfg_start_b", "cfg_epsilon", "cfg_slippery")
 
 
-def drive_write_ports_and_status(m, top, env, act, busy, started, wr_ignored):
+def drive_write_ports_and_status(m, top, env, act, busy, started, wr_ignored, accept=None):
     """Add to ``m`` the SRAM write ports of ``top`` gated by ``busy`` (docs/spec.md section 6.1: a
     write while busy is dropped and sets the sticky ``wr_ignored``) and the ``busy``, ``done``,
-    ``wr_ignored`` outputs. Shared by both inference tops."""
+    ``wr_ignored`` outputs. Shared by the inference tops. With ``accept`` (the start taken) given,
+    ``wr_ignored`` is cleared by it here, else the caller clears it."""
     for port, sram in ((top.env_wr, env), (top.policy_wr, act)):
         m.d.comb += [
             sram.wr.addr.eq(port.addr),
             sram.wr.data.eq(port.data),
             sram.wr.en.eq(port.en & ~busy),
         ]
-    with m.If(busy & (top.env_wr.en | top.policy_wr.en)):
-        m.d.sync += wr_ignored.eq(1)
+    ignored = busy & (top.env_wr.en | top.policy_wr.en)
+    if accept is None:
+        with m.If(ignored):
+            m.d.sync += wr_ignored.eq(1)
+    else:
+        # one expression, no enable: a LUT level or two on the D input, where an If chain would
+        # make busy a flip-flop's clock enable (on an iCE40 through a global buffer)
+        m.d.sync += wr_ignored.eq(~accept & (wr_ignored | ignored))
     m.d.comb += [
         top.busy.eq(busy),
         top.done.eq(started & ~busy),
