@@ -189,33 +189,34 @@ class HostLink(wiring.Component):
         with m.If(record_taken):
             m.d.sync += [rec.eq(acc.results.payload.as_value()), rec_full.eq(1)]
 
-        owner = Signal(2)          # 0 none, 1 a reply, 2 a record
-        with m.If(owner == 0):
+        # Who owns the sender, one-hot (no decoding on the shift registers' enables): a reply or a record.
+        own_reply, own_rec = Signal(), Signal()
+        with m.If(~own_reply & ~own_rec):
             with m.If(reply_pending):
-                m.d.sync += owner.eq(1)
+                m.d.sync += own_reply.eq(1)
             with m.Elif(rec_full):
-                m.d.sync += owner.eq(2)
-        m.d.comb += snd.frame.valid.eq(owner != 0)
-        with m.If(owner == 1):
+                m.d.sync += own_rec.eq(1)
+        m.d.comb += snd.frame.valid.eq(own_reply | own_rec)
+        with m.If(own_reply):
             m.d.comb += [snd.frame.payload.type.eq(reply_type), snd.frame.payload.length.eq(reply_len)]
         with m.Else():
             m.d.comb += [snd.frame.payload.type.eq(Reply.RECORD),
                          snd.frame.payload.length.eq(self.record_bytes)]
         record_sent = Signal()
-        m.d.comb += record_sent.eq((owner == 2) & snd.frame.ready)
+        m.d.comb += record_sent.eq(own_rec & snd.frame.ready)
         with m.If(snd.frame.ready):
-            m.d.sync += owner.eq(0)
-            with m.If(owner == 1):
+            m.d.sync += [own_reply.eq(0), own_rec.eq(0)]
+            with m.If(own_reply):
                 m.d.sync += reply_pending.eq(0)
         m.d.comb += records_ctr.inc.eq(record_sent)
         with m.If(record_sent):
             m.d.sync += rec_full.eq(0)
 
         # the payload byte for the sender: the low byte of the reply's or the record's register
-        m.d.comb += snd.byte.eq(Mux(owner == 2, rec[:8], reply_sh[:8]))
-        with m.If(snd.advance & (owner == 2)):
+        m.d.comb += snd.byte.eq(Mux(own_rec, rec[:8], reply_sh[:8]))
+        with m.If(snd.advance & own_rec):
             m.d.sync += rec.eq(rec >> 8)
-        with m.If(snd.advance & (owner == 1)):
+        with m.If(snd.advance & own_reply):
             m.d.sync += reply_sh.eq(reply_sh >> 8)
 
         # --- credits: granted by START and CREDIT, one spent per record ------------------------
@@ -297,10 +298,10 @@ class HostLink(wiring.Component):
         def begin_pass(m, second):
             m.d.sync += [ptr.eq(0), left.eq(length), commit.eq(second), bad.eq(0), sub.eq(0)]
 
-        def word_step(m, wbytes, bits, port):
+        def word_step(m, wbytes, bits, port, last):
             shifted = Cat(word[8:8 * wbytes], byte)       # the word with this byte shifted in
-            with m.If(sub == wbytes - 1):
-                m.d.sync += [sub.eq(0), waddr.eq(waddr + 1)]
+            with m.If(last):                              # sub == wbytes - 1, registered in READ
+                m.d.sync += [sub.eq(0), waddr.eq(waddr_inc)]
                 ok = addr_ok & ((shifted >> bits) == 0 if bits < 8 * wbytes else 1)
                 with m.If(~ok):
                     m.d.sync += bad.eq(1)
@@ -339,7 +340,18 @@ class HostLink(wiring.Component):
         status_r = Signal(8 * STATUS_BYTES)
         at_last = Signal()         # ptr is the payload's last byte
         in_words = Signal()        # ptr is past a write's address
+        at_0, at_1 = Signal(), Signal()   # ptr is 0, 1
+        waddr_inc = Signal.like(waddr)    # waddr + 1
+        word_end = {c: Signal(name=f"word_end_{c.name.lower()}") for c, _, _ in tgt.writes}   # sub at the last byte
         addr_ok = Signal()         # waddr is inside the memory
+
+        # A CONFIG's commit: the staged fields into the run configuration, in the cycle after DECIDE,
+        # enabled by a register of its own (the configuration's many flip-flops see no decision logic).
+        set_config = Signal()
+        m.d.sync += set_config.eq(0)
+        with m.If(set_config):
+            m.d.sync += configured.eq(1)
+            m.d.sync += [sig.eq(fields[name]) for name, sig in cfg.items()]
 
         def answer(m, c, k=None, reg=code_disp):
             m.d.sync += reg.eq(c)
@@ -376,18 +388,20 @@ class HostLink(wiring.Component):
                 with m.Else():
                     m.next = "READ"
             with m.State("READ"):          # the buffer's read port shows byte ptr in the next cycle
-                m.d.sync += [at_last.eq(left == 1), in_words.eq(ptr >= 2), addr_ok.eq(waddr < mm.depth)]
+                m.d.sync += [at_last.eq(left == 1), in_words.eq(ptr >= 2), addr_ok.eq(waddr < mm.depth),
+                             at_0.eq(ptr == 0), at_1.eq(ptr == 1), waddr_inc.eq(waddr + 1)]
+                m.d.sync += [word_end[c].eq(sub == word_bytes(bits) - 1) for c, _, bits in tgt.writes]
                 m.next = "USE"
             with m.State("USE"):
-                with m.If(ptr == 0):
+                with m.If(at_0):
                     m.d.sync += arg[:8].eq(byte)
-                with m.If(ptr == 1):
+                with m.If(at_1):
                     m.d.sync += [arg[8:].eq(byte), waddr.eq(Cat(arg[:8], byte))]
                 with m.If(is_config):
                     m.d.sync += stage.eq(Cat(stage[8:], byte))
                 for c, name, bits in tgt.writes:
                     with m.If(is_[c] & in_words):
-                        word_step(m, word_bytes(bits), bits, name)
+                        word_step(m, word_bytes(bits), bits, name, word_end[c])
                 m.d.sync += [ptr.eq(ptr + 1), left.eq(left - 1)]
                 with m.If(at_last):
                     m.next = "END"
@@ -413,9 +427,7 @@ class HostLink(wiring.Component):
                 with m.Elif(~commit):
                     m.next = "PASS2"
                 with m.Else():
-                    with m.If(is_config):
-                        m.d.sync += configured.eq(1)
-                        m.d.sync += [sig.eq(fields[name]) for name, sig in cfg.items()]
+                    m.d.sync += set_config.eq(is_config)     # copied in the next cycle (ANSWER)
                     with m.If(is_[Command.START]):
                         m.d.sync += [start.eq(1), credit_set.eq(1)]
                     with m.If(is_[Command.CREDIT]):
