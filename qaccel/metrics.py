@@ -171,6 +171,7 @@ METRICS = {
     "design__instance__utilization": ("fraction", "cell area / core area"),
     "route__wirelength": ("um", "routed length of the signal nets (qrouter, from the routed DEF)"),
     "route__vias": ("count", "vias of the signal nets"),
+    "qaccel__route__via_repairs": ("count", "qrouter's off-grid via opens repaired in the routed DEF before DRC and LVS"),
     "magic__drc_error__count": ("count", "DRC errors magic finds in the routed layout"),
     "design__lvs_error__count": ("count", "LVS errors netgen finds (layout extraction vs the synthesised netlist)"),
     "qaccel__route__fmax__mhz": ("MHz", "post-route Fmax (OpenSTA with the routed wires' parasitics, "

@@ -16,6 +16,7 @@ def metrics(res):
         "design__instance__area": res.cell_area_um2,
         "route__wirelength": res.wirelength_um,
         "route__vias": res.vias,
+        "qaccel__route__via_repairs": len(res.via_repairs),
         "magic__drc_error__count": res.drc.errors,
         "design__lvs_error__count": res.lvs.errors,
         "qaccel__fmax__mhz": res.pre_route_fmax_mhz,
@@ -47,6 +48,9 @@ def _checks(res):
             f"- **LVS** (netgen, layout extraction vs the synthesised netlist): **{v.errors} errors**, "
             f"{v.layout_devices} devices in the layout and {v.schematic_devices} in the netlist; {v.match}"
             + ("" if not v.details else " First: " + v.first),
+            "- qrouter's off-grid via opens (qaccel/layout/viarepair.py) repaired before the checks: "
+            + (", ".join(f"{r['net']} ({r['via']} at {r['via_um'][0]:.2f}, {r['via_um'][1]:.2f} um, {r['how']})"
+                         for r in res.via_repairs) or "none") + ".",
             f"- Antenna: {res.antenna}.",
             "- GDS: magic's `gds write` of the routed layout: wires, vias, power grid and the cells' LEF abstracts "
             "(Debian's qflow-tech-osu018 has no GDS of the OSU018 cells, so the transistors are not in it)."]

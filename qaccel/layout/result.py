@@ -49,6 +49,7 @@ class LayoutResult:
     tools: dict = field(default_factory=dict)
     seconds: Seconds = field(default_factory=Seconds)
     files: dict = field(default_factory=dict)
+    via_repairs: list = field(default_factory=list)   # qrouter's off-grid via opens repaired (.viarepair)
 
     def as_json(self):
         d = asdict(self)

@@ -2,12 +2,13 @@
 
 import sys
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 from ..errors import UserError
 from ..synth import read_liberty
 from ..tools import require, run_tool, tool_version
-from . import deffile, lvs, magic, netlist, pins, power, spef, timing
+from . import deffile, lvs, magic, netlist, pins, power, spef, timing, viarepair
 from .qflow import DEFAULT_DENSITY, QflowProject, tech_file
 from .result import LayoutResult, Seconds, block_table, core_box
 
@@ -99,6 +100,10 @@ def layout_design(synth, outdir, gate_run=None, density=DEFAULT_DENSITY, timeout
     project.stage("route", timeout)
     sec.route = round(time.monotonic() - t0, 3)
     routed = project.file(".def")
+    text, repairs = viarepair.repair_offset_vias(routed.read_text())
+    if repairs:
+        routed.write_text(text)
+        say("repaired qrouter's off-grid via open on " + ", ".join(r.net for r in repairs))
     say(f"routing done in {sec.route:.1f} s; magic: layout, extraction, GDS, DRC ...")
 
     t0 = time.monotonic()
@@ -131,6 +136,7 @@ def layout_design(synth, outdir, gate_run=None, density=DEFAULT_DENSITY, timeout
         utilization=round(cell_area / core_area, 4), wirelength_um=round(d.wirelength_um(), 1),
         wirelength_by_layer_um={layer: round(d.wirelength_um(layer), 1) for layer in sorted({w.layer for w in d.wires})},
         vias=len(d.vias), density=density, aspect_ratio=project.aspect, drc=drc, lvs=lvs_res,
+        via_repairs=[asdict(r) for r in repairs],
         antenna="not checked: the OSU018 LEF and magic tech file define no antenna rules",
         pre_route_fmax_mhz=synth.timing.fmax_mhz, post_route=post,
         parasitics_pf=round(sum(n.cap_pf for n in rc_nets), 4),

@@ -1,0 +1,91 @@
+"""The repair of qrouter's off-grid via opens (qaccel/layout/viarepair.py) on hand-written DEF
+routes: the open found in the learner's layout (net n17067, docs/choices.md), routes that must
+stay as they are, and the other repair form; then the same defect planted in a real routed
+layout, where netgen finds the open and the repaired layout matches again."""
+
+import json
+import re
+
+import pytest
+
+from qaccel.cli import main
+from qaccel.layout import lvs, magic
+from qaccel.layout.viarepair import ViaRepair, repair_offset_vias
+
+
+def def_text(*routes):
+    nets = "".join(f"- n{i} ( A{i} Y ) ( B{i} A )\n+ ROUTED {r} ;\n" for i, r in enumerate(routes))
+    return f"VERSION 5.6 ;\nUNITS DISTANCE MICRONS 100 ;\nNETS {len(routes)} ;\n{nets}END NETS\nEND DESIGN\n"
+
+
+# the learner's n17067 as qrouter 1.4.71 wrote it: the via 0.45 um above the metal2 wire's start
+OPEN = "metal1 ( 13600 57345 ) ( 13440 * ) M2_M1 \n  NEW metal2 ( 13440 57300 ) ( * 56800 )"
+
+
+def test_the_learners_open_is_repaired_with_a_jog():
+    text, repairs = repair_offset_vias(def_text(OPEN))
+    assert repairs == [ViaRepair("n0", "M2_M1", (134.4, 573.45), (134.4, 573.0), "jog")]
+    # by hand: the metal1 tap keeps its pin end, drops 0.45 um onto the grid, the via sits where metal2 starts
+    assert "+ ROUTED metal1 ( 13600 57345 ) ( * 57300 ) ( 13440 * ) M2_M1 \n  NEW metal2 ( 13440 57300 ) ( * 56800 ) ;" \
+        in text
+    assert repair_offset_vias(text) == (text, [])      # nothing left to repair
+
+
+@pytest.mark.parametrize("route", [
+    # offsets the pad still covers (0.35 um: pad half 0.20 + wire half 0.15)
+    "metal1 ( 13600 57335 ) ( 13440 * ) M2_M1 \n  NEW metal2 ( 13440 57300 ) ( * 56800 )",
+    # a via and its next wire at the same point
+    "metal1 ( 13600 57300 ) ( 13440 * ) M2_M1 \n  NEW metal2 ( 13440 57300 ) ( * 56800 )",
+    # a track or more away: a new branch of the net, not a tap offset
+    "metal1 ( 13600 57380 ) ( 13440 * ) M2_M1 \n  NEW metal2 ( 13440 57300 ) ( * 56800 )",
+    # the next path is on the via's own lower layer: a branch
+    "metal1 ( 13600 57345 ) ( 13440 * ) M2_M1 \n  NEW metal1 ( 13440 57300 ) ( 12000 * )",
+    # offset in both coordinates: not the pattern
+    "metal1 ( 13600 57345 ) ( 13440 * ) M2_M1 \n  NEW metal2 ( 13400 57300 ) ( * 56800 )",
+])
+def test_routes_that_connect_are_left_alone(route):
+    text = def_text(route)
+    assert repair_offset_vias(text) == (text, [])
+
+
+def test_a_bent_tap_gets_the_next_wire_extended_instead():
+    bent = "metal1 ( 13600 57600 ) ( * 57345 ) ( 13440 * ) M2_M1 \n  NEW metal2 ( 13440 57300 ) ( * 56800 )"
+    text, repairs = repair_offset_vias(def_text(OPEN, bent))
+    assert [(r.net, r.how) for r in repairs] == [("n0", "jog"), ("n1", "extend")]
+    assert ("+ ROUTED metal1 ( 13600 57600 ) ( * 57345 ) ( 13440 * ) M2_M1 \n"
+            "  NEW metal2 ( 13440 57345 ) ( * 57300 ) ( * 56800 ) ;") in text
+
+
+TOP = "qaccel_top"
+_TAP = re.compile(r"(\+ ROUTED metal1 \( (\d+) (\d+) \) \( (\d+) \* \) M2_M1 \n\s*NEW metal2 \( (\d+) (\d+) \) "
+                  r"\( \* (\d+) \))")
+
+
+def test_a_planted_open_is_caught_by_lvs_and_repaired(tmp_path):
+    """Move a straight metal1 tap and its via 0.55 um off the metal2 wire it feeds, as qrouter did
+    in the learner's layout: magic finds DRC errors and netgen the open; the repaired layout is clean."""
+    out = tmp_path / "lay"
+    assert main(["layout", "--map", "thesis4x4", "--power-episodes", "0", "-o", str(out)]) == 0
+    layout = out / "qflow" / "layout"
+    routed = (layout / f"{TOP}.def").read_text()
+    assert json.loads((out / "metrics.json").read_text())["qaccel__route__via_repairs"] == 0
+    # a tap whose via is at the metal2 wire's start, the wire going down: move the tap up 0.55 um
+    for mt in _TAP.finditer(routed):
+        x0, y0, xv, x2, y2, y3 = (int(mt.group(k)) for k in range(2, 8))
+        if xv == x2 and y0 == y2 and y3 < y2 - 100:
+            break
+    else:
+        pytest.fail("no straight metal1 tap into a metal2 wire going down in the routed DEF")
+    planted = routed.replace(mt.group(1), mt.group(1).replace(f"( {x0} {y0} ) ( {xv} * )",
+                                                               f"( {x0} {y0 + 55} ) ( {xv} * )"), 1)
+    schematic = out / "lvs" / f"{TOP}.spc"
+    results = {}
+    for name, text in (("planted", planted), ("repaired", repair_offset_vias(planted)[0])):
+        d = tmp_path / name
+        d.mkdir()
+        (d / f"{TOP}.def").write_text(text)
+        drc, _ = magic.run_magic(d, TOP)
+        results[name] = drc.errors, lvs.run_lvs(d / f"{TOP}.spice", schematic, TOP, d).errors
+    # the learner's symptoms: magic's metal spacing and area errors, netgen's open; then both clean
+    assert results["planted"][0] > 0 and results["planted"][1] > 0
+    assert results["repaired"] == (0, 0)
