@@ -14,7 +14,6 @@ from .select import onehot, select, select_onehot
 from .slip import Slip, drive_slipped_action
 from .top import QAccelerator, drive_write_ports_and_status
 
-#: The phases of an agent.
 #: The phases of an agent: WAIT0 (agent 1's first pass, stage B only), WAIT (its first draw decoded),
 #: PRIME (the first step's draw decoded into its move), FRESH (the first step), RUN, DONE.
 WAIT0, WAIT, PRIME, FRESH, RUN, DONE = range(6)
@@ -112,8 +111,8 @@ class InterleavedAccelerator(QAccelerator):
         p_tile = Signal(TILE_BITS)
         p_exec = Signal(abits)                            # executed action of a move from the position
         p_targets = [Signal(mm.addr_bits, name=f"p_target_{c}") for c in range(n)]   # each action's
-        # the next draw, decoded: explore, the slip draw (0 when not slippery), the random action and
-        # the start cell's action, both slipped by it
+        # the next draw, decoded: explore, the slip draw (0 when not slippery) and the random action
+        # slipped by it
         p_explore, p_k, p_rand = Signal(), Signal(2), Signal(abits)
         # the next step's move from the start as a one-hot choice of its target (none in the passes
         # WAIT0 and WAIT, whose start_next is kept: p_keep)
@@ -137,7 +136,8 @@ class InterleavedAccelerator(QAccelerator):
         m.d.comb += exec_a.eq(Mux(sa.explore, sa.slipped_rand, slipped_pol))
         for code, cu in enumerate(coords):
             m.d.comb += [cu.a.eq(sa.a), cu.b.eq(sa.b), cu.action.eq(code)]
-        k_next = sa.d_k                  # the slip draw, 0 when not slippery (masked as it is decoded)
+        k_next = sa.d_k                  # the slip draw, 0 when not slippery (masked as it is decoded;
+                                         # stale in the first passes, whose moves restart anyway)
         rand_next, start_slipped = Signal(abits), Signal(abits)
         keep_a = (sa.phase == WAIT) | (sa.phase == WAIT0)
         restart_a = ends_a | (sa.phase == PRIME) | keep_a
@@ -157,7 +157,8 @@ class InterleavedAccelerator(QAccelerator):
         for code, cu in enumerate(start_coords):
             m.d.comb += [cu.a.eq(cfg_start_a), cu.b.eq(cfg_start_b), cu.action.eq(code)]
         # Each action's target from the start, from the latched start only: registered in every
-        # cycle (valid from the cycle after ``load``, long before the first step's PRIME pass).
+        # cycle (valid from the second cycle after ``load``, which copies the start in, and used from
+        # the PRIME passes on, cycles 4 and 5 of a run).
         for target, cu in zip(start_targets, start_coords):
             m.d.sync += target.eq(Cat(Mux(cu.bump, cfg_start_b, cu.tb), Mux(cu.bump, cfg_start_a, cu.ta)))
 
@@ -235,7 +236,8 @@ class InterleavedAccelerator(QAccelerator):
                 m.d.sync += running.eq(0)
 
         # The start cell's word, read in the WAIT passes, is at the SRAM output in both PRIME passes
-        # (cycles 3 and 4 of a run: no record can be waiting then, so no stall); latched there,
+        # (cycles 4 and 5 of a run, cycle 0 the start edge's: no record can be waiting then, so no
+        # stall); latched there,
         # its enable from the phase register alone.
         with m.If(running & (sa.phase == PRIME)):
             m.d.sync += start_action.eq(act.action)

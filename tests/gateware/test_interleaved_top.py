@@ -4,6 +4,7 @@ run with its seed, and the cycle count is the documented one."""
 
 import numpy as np
 import pytest
+from amaranth.sim import Simulator
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -13,7 +14,7 @@ from qaccel.pack import pack
 from qaccel.prng import AGENT_SEED_XOR, agent_seed
 from qaccel.record import Record
 from qaccel.runconfig import RunConfig
-from qaccel.sim_amaranth import simulate_amaranth, simulate_amaranth_jobs
+from qaccel.sim_amaranth import run_job, simulate_amaranth, simulate_amaranth_jobs
 from qaccel.simulate import run_model
 from qaccel.tiles import Tile
 from sw.model import run as model_run
@@ -125,3 +126,54 @@ def test_two_agents_need_the_pipelined_top():
         RunConfig.make(1, 1, arch="thesis", agents=2)
     with pytest.raises(FieldError, match="agents"):
         RunConfig.make(1, 1, arch="pipelined", agents=3)
+
+
+def test_two_agents_ignore_writes_starts_and_new_inputs_while_busy():
+    """From the cycle after the start edge on (the load cycle included, where the two agents are set
+    up), every input changes in every cycle: writes to both memories, starts, another configuration.
+    The run is the one configured at the start edge, nothing is written, wr_ignored is set, and the
+    next start clears it (docs/spec.md sections 4.1, 4.3, 6.1)."""
+    grid = random_map(4, 4, np.random.default_rng(21))
+    q = random_q(grid, 4, 21)
+    image = pack(grid, q)
+    dut = InterleavedAccelerator.from_image(image, trace=False)
+    run = RunConfig.make(4, 30, epsilon=10000, seed=5, slippery=True, arch="pipelined", agents=2)
+    want = [Record(r.episode, r.last_tile, r.steps, r.reward, agent) for agent in (0, 1)
+            for r in model_run(grid, q, 4, 30, 10000, agent_seed(5, agent), True)]
+
+    def disturb(ctx, cycle):                     # before the edge that ends cycle ``cycle``
+        if cycle == 0:                           # the start edge samples the configured run
+            return
+        if not ctx.get(dut.busy):                # the run's end: idle writes would be taken
+            for sig in (dut.env_wr.en, dut.policy_wr.en, dut.start):
+                ctx.set(sig, 0)
+            return
+        ctx.set(dut.env_wr.en, 1)
+        ctx.set(dut.env_wr.addr, cycle % 16)
+        ctx.set(dut.env_wr.data, int(Tile.E))
+        ctx.set(dut.policy_wr.en, 1)
+        ctx.set(dut.policy_wr.addr, (cycle * 5) % 16)
+        ctx.set(dut.policy_wr.data, cycle % (1 << image.word_bits))
+        ctx.set(dut.start, cycle % 3 == 0)
+        # episodes 1 in the load cycle (cycle 1): an agent set up from the inputs would stop after one
+        for sig, value in ((dut.episodes, 1 + (cycle + 6) % 7), (dut.max_steps, 1 + cycle % 5), (dut.seed, 999 + cycle),
+                           (dut.start_a, cycle % 4), (dut.start_b, (cycle // 4) % 4), (dut.epsilon, cycle % 3),
+                           (dut.slippery, cycle % 2)):
+            ctx.set(sig, value)
+
+    out = {}
+
+    async def bench(ctx):
+        records, _ = await run_job(ctx, dut, grid.start, run, before_cycle=disturb)
+        out["busy_run"] = sorted(records, key=lambda r: r.agent)
+        out["ignored"] = ctx.get(dut.wr_ignored)
+        records, _ = await run_job(ctx, dut, grid.start, run)      # nothing was written: the same run
+        out["again"] = sorted(records, key=lambda r: r.agent)
+        out["cleared"] = ctx.get(dut.wr_ignored)
+
+    sim = Simulator(dut)
+    sim.add_clock(1e-8)
+    sim.add_testbench(bench)
+    sim.run()
+    assert out["busy_run"] == want and out["again"] == want
+    assert out["ignored"] == 1 and out["cleared"] == 0
