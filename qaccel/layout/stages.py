@@ -100,8 +100,10 @@ def layout_design(synth, outdir, gate_run=None, density=DEFAULT_DENSITY, timeout
     project.stage("route", timeout)
     sec.route = round(time.monotonic() - t0, 3)
     routed = project.file(".def")
-    text, repairs = viarepair.repair_offset_vias(routed.read_text())
-    if repairs:
+    original = routed.read_text()
+    text, repairs = viarepair.repair_offset_vias(original)
+    if repairs:                      # qrouter's own DEF kept beside it (the SPEF is from its .rc)
+        routed.with_name(f"{top}_unrepaired.def").write_text(original)
         routed.write_text(text)
         say("repaired qrouter's off-grid via open on " + ", ".join(r.net for r in repairs))
     say(f"routing done in {sec.route:.1f} s; magic: layout, extraction, GDS, DRC ...")
