@@ -1,6 +1,7 @@
 """``qaccel layout`` end to end on the smallest design (the thesis4x4 inference accelerator, about
 40 s): the figures are checked against the tools' own outputs and against each other, and a
-planted netlist defect shows that LVS catches it. No tool is skipped when missing (as in CI)."""
+planted netlist defect shows that LVS catches it, a planted off-grid via open that magic and netgen
+catch it and the repair mends it. No tool is skipped when missing (as in CI)."""
 
 import json
 import re
@@ -10,7 +11,8 @@ import numpy as np
 import pytest
 
 from qaccel.cli import main
-from qaccel.layout import lvs
+from qaccel.layout import lvs, magic
+from qaccel.layout.viarepair import repair_offset_vias
 
 TOP = "qaccel_top"
 
@@ -99,6 +101,38 @@ def test_lvs_catches_a_netlist_edit(run, tmp_path):
     assert r.errors > 0 and r.first
     shutil.copy(out / f"lvs/{TOP}.spc", tmp_path / "same.spc")
     assert lvs.run_lvs(out / f"qflow/layout/{TOP}.spice", tmp_path / "same.spc", TOP, tmp_path).errors == 0
+
+
+_TAP = re.compile(r"(\+ ROUTED metal1 \( (\d+) (\d+) \) \( (\d+) \* \) M2_M1 \n\s*NEW metal2 \( (\d+) (\d+) \) "
+                  r"\( \* (\d+) \))")
+
+
+def test_a_planted_via_open_is_caught_and_repaired(run, tmp_path):
+    """Move a straight metal1 tap and its via 0.55 um off the metal2 wire it feeds, as qrouter did
+    in the learner's layout: magic finds DRC errors and netgen the open; the repaired layout is clean."""
+    out, _, m = run
+    routed = (out / "qflow" / "layout" / f"{TOP}.def").read_text()
+    assert m["qaccel__route__via_repairs"] == 0 and not (out / f"qflow/layout/{TOP}_unrepaired.def").exists()
+    # a tap whose via is at the metal2 wire's start, the wire going down: move the tap up 0.55 um
+    for mt in _TAP.finditer(routed):
+        x0, y0, xv, x2, y2, y3 = (int(mt.group(k)) for k in range(2, 8))
+        if xv == x2 and y0 == y2 and y3 < y2 - 100:
+            break
+    else:
+        pytest.fail("no straight metal1 tap into a metal2 wire going down in the routed DEF")
+    planted = routed.replace(mt.group(1), mt.group(1).replace(f"( {x0} {y0} ) ( {xv} * )",
+                                                               f"( {x0} {y0 + 55} ) ( {xv} * )"), 1)
+    schematic = out / "lvs" / f"{TOP}.spc"
+    results = {}
+    for name, text in (("planted", planted), ("repaired", repair_offset_vias(planted)[0])):
+        d = tmp_path / name
+        d.mkdir()
+        (d / f"{TOP}.def").write_text(text)
+        drc, _ = magic.run_magic(d, TOP)
+        results[name] = drc.errors, lvs.run_lvs(d / f"{TOP}.spice", schematic, TOP, d).errors
+    # the learner's symptoms: magic's metal spacing and area errors, netgen's open; then both clean
+    assert results["planted"][0] > 0 and results["planted"][1] > 0
+    assert results["repaired"] == (0, 0)
 
 
 @pytest.mark.parametrize("argv, words", [

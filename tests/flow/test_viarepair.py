@@ -1,15 +1,10 @@
 """The repair of qrouter's off-grid via opens (qaccel/layout/viarepair.py) on hand-written DEF
 routes: the open found in the learner's layout (net n17067, docs/choices.md), routes that must
-stay as they are, and the other repair form; then the same defect planted in a real routed
-layout, where netgen finds the open and the repaired layout matches again."""
-
-import json
-import re
+stay as they are, and the other repair form. The same defect planted in a real routed layout,
+where magic and netgen catch it and the repair makes it clean: tests/flow/test_chip_layout.py."""
 
 import pytest
 
-from qaccel.cli import main
-from qaccel.layout import lvs, magic
 from qaccel.layout.viarepair import ViaRepair, repair_offset_vias
 
 
@@ -81,38 +76,3 @@ def test_a_bent_tap_gets_the_next_wire_extended_instead():
     assert [(r.net, r.how) for r in repairs] == [("n0", "jog"), ("n1", "extend")]
     assert ("+ ROUTED metal1 ( 13600 57600 ) ( * 57345 ) ( 13440 * ) M2_M1 \n"
             "  NEW metal2 ( 13440 57345 ) ( * 57300 ) ( * 56800 ) ;") in text
-
-
-TOP = "qaccel_top"
-_TAP = re.compile(r"(\+ ROUTED metal1 \( (\d+) (\d+) \) \( (\d+) \* \) M2_M1 \n\s*NEW metal2 \( (\d+) (\d+) \) "
-                  r"\( \* (\d+) \))")
-
-
-def test_a_planted_open_is_caught_by_lvs_and_repaired(tmp_path):
-    """Move a straight metal1 tap and its via 0.55 um off the metal2 wire it feeds, as qrouter did
-    in the learner's layout: magic finds DRC errors and netgen the open; the repaired layout is clean."""
-    out = tmp_path / "lay"
-    assert main(["layout", "--map", "thesis4x4", "--power-episodes", "0", "-o", str(out)]) == 0
-    layout = out / "qflow" / "layout"
-    routed = (layout / f"{TOP}.def").read_text()
-    assert json.loads((out / "metrics.json").read_text())["qaccel__route__via_repairs"] == 0
-    # a tap whose via is at the metal2 wire's start, the wire going down: move the tap up 0.55 um
-    for mt in _TAP.finditer(routed):
-        x0, y0, xv, x2, y2, y3 = (int(mt.group(k)) for k in range(2, 8))
-        if xv == x2 and y0 == y2 and y3 < y2 - 100:
-            break
-    else:
-        pytest.fail("no straight metal1 tap into a metal2 wire going down in the routed DEF")
-    planted = routed.replace(mt.group(1), mt.group(1).replace(f"( {x0} {y0} ) ( {xv} * )",
-                                                               f"( {x0} {y0 + 55} ) ( {xv} * )"), 1)
-    schematic = out / "lvs" / f"{TOP}.spc"
-    results = {}
-    for name, text in (("planted", planted), ("repaired", repair_offset_vias(planted)[0])):
-        d = tmp_path / name
-        d.mkdir()
-        (d / f"{TOP}.def").write_text(text)
-        drc, _ = magic.run_magic(d, TOP)
-        results[name] = drc.errors, lvs.run_lvs(d / f"{TOP}.spice", schematic, TOP, d).errors
-    # the learner's symptoms: magic's metal spacing and area errors, netgen's open; then both clean
-    assert results["planted"][0] > 0 and results["planted"][1] > 0
-    assert results["repaired"] == (0, 0)
