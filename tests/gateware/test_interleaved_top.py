@@ -21,7 +21,7 @@ from sw.model import run as model_run
 
 from conftest import q_for_actions, random_q
 from test_pipelined_top import records_after_a_write_in_the_start_cycle
-from test_top import TABLE_3_1, cases
+from test_top import TABLE_3_1, cases, try_writes_and_start
 
 
 def check(grid, q, episodes, max_steps, epsilon=0, seed=1, slippery=False, ready=None):
@@ -148,13 +148,7 @@ def test_two_agents_ignore_writes_starts_and_new_inputs_while_busy():
             for sig in (dut.env_wr.en, dut.policy_wr.en, dut.start):
                 ctx.set(sig, 0)
             return
-        ctx.set(dut.env_wr.en, 1)
-        ctx.set(dut.env_wr.addr, cycle % 16)
-        ctx.set(dut.env_wr.data, int(Tile.E))
-        ctx.set(dut.policy_wr.en, 1)
-        ctx.set(dut.policy_wr.addr, (cycle * 5) % 16)
-        ctx.set(dut.policy_wr.data, cycle % (1 << image.word_bits))
-        ctx.set(dut.start, cycle % 3 == 0)
+        try_writes_and_start(ctx, dut, cycle, image.word_bits)
         # episodes 1 in the load cycle (cycle 1): an agent set up from the inputs would stop after one
         for sig, value in ((dut.episodes, 1 + (cycle + 6) % 7), (dut.max_steps, 1 + cycle % 5), (dut.seed, 999 + cycle),
                            (dut.start_a, cycle % 4), (dut.start_b, (cycle // 4) % 4), (dut.epsilon, cycle % 3),

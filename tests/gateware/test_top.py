@@ -264,6 +264,18 @@ def test_stream_holds_record_while_not_ready():
 
 # --- status: busy, done, writes and start while busy ---------------------------------------------
 
+def try_writes_and_start(ctx, dut, cycle, word_bits):
+    """Drive, for a busy cycle ``cycle``, a write to both memories of a 16-cell map and a start
+    every third cycle (all of them to be ignored)."""
+    ctx.set(dut.env_wr.en, 1)
+    ctx.set(dut.env_wr.addr, cycle % 16)
+    ctx.set(dut.env_wr.data, int(Tile.E))
+    ctx.set(dut.policy_wr.en, 1)
+    ctx.set(dut.policy_wr.addr, (cycle * 5) % 16)
+    ctx.set(dut.policy_wr.data, cycle % (1 << word_bits))
+    ctx.set(dut.start, cycle % 3 == 0)
+
+
 @pytest.mark.parametrize("arch", ARCHS)
 def test_writes_and_start_while_busy_are_ignored(arch):
     grid = random_map(4, 4, np.random.default_rng(21))
@@ -289,13 +301,7 @@ def test_writes_and_start_while_busy_are_ignored(arch):
             busy = ctx.get(dut.busy)
             assert busy
             # Try to overwrite both SRAMs and to restart with another configuration.
-            ctx.set(dut.env_wr.en, 1)
-            ctx.set(dut.env_wr.addr, cycle % 16)
-            ctx.set(dut.env_wr.data, int(Tile.E))
-            ctx.set(dut.policy_wr.en, 1)
-            ctx.set(dut.policy_wr.addr, (cycle * 5) % 16)
-            ctx.set(dut.policy_wr.data, cycle % (1 << image.word_bits))
-            ctx.set(dut.start, cycle % 3 == 0)
+            try_writes_and_start(ctx, dut, cycle, image.word_bits)
             ctx.set(dut.episodes, 1)
             ctx.set(dut.seed, 999)
             if ctx.get(dut.results.valid):
