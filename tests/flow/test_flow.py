@@ -37,10 +37,11 @@ def test_thesis_fig39_10000_slippery_episodes_on_hardware():
 def test_flow_thesis_case_end_to_end(tmp_path, capsys):
     out = tmp_path / "thesis4x4"
     # 260 episodes: the flow's netlist needs a 9-bit episode counter for every run.
-    # The learning sections with short runs (the default flow learns 10,000 episodes, then 5,000 twice).
+    # The learning sections with short runs (the default flow learns 10,000 episodes, then 5,000 twice),
+    # and 9 runs for the eight learners instead of 128 (one more than the learners: the queue still runs).
     assert main(["flow", "-o", str(out), "--fpga", "ice40-up5k", "--episodes", "260", "--max-steps", "40",
                  "--epsilon", "20000", "--seed", "5", "--slippery",
-                 "--learn-episodes", "400", "--dynamic-episodes", "300"]) == 0
+                 "--learn-episodes", "400", "--learn-runs", "9", "--dynamic-episodes", "300"]) == 0
     summary = capsys.readouterr().out
     assert "backends model = amaranth = iverilog = gate: yes" in summary
     rep = json.loads((out / "report.json").read_text())
