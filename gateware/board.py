@@ -1,34 +1,41 @@
 """The complete board design: UART, host link and accelerator (:class:`BoardDesign`), and the
 top a board's platform builds, with its PLL, pins and LEDs (:class:`BoardTop`).
 
-The PLL primitives are the vendors' (``SB_PLL40_PAD`` on the iCE40, ``EHXPLLL`` on
-the ECP5); :mod:`qaccel.board.pll` chooses their dividers.
+Two clock domains (docs/board.md, "Two clocks"): ``link`` (the UART and the host link,
+at the board's oscillator) and ``sync`` (the accelerator, at the PLL's output), with
+:class:`gateware.link_crossing.LinkCrossing` between them. The PLL primitives are the
+vendors' (``SB_PLL40_2_PAD`` on the iCE40: port A the oscillator, port B the PLL;
+``EHXPLLL`` on the ECP5); :mod:`qaccel.board.pll` chooses their dividers.
 """
 
-from amaranth.hdl import ClockDomain, ClockSignal, Elaboratable, Instance, Module, Signal
+from amaranth.hdl import ClockDomain, ClockSignal, DomainRenamer, Elaboratable, Instance, Module, Signal
 from amaranth.lib import io, wiring
 from amaranth.lib.cdc import ResetSynchronizer
 from amaranth.lib.wiring import In, Out
 
 from .host_link import HostLink
 from .learner import QLearner
+from .link_crossing import LinkCrossing
 from .tops import top_class
 from .uart import UARTRx, UARTTx
 
 
 class BoardDesign(wiring.Component):
-    """The accelerator behind the UART host protocol (docs/uart.md), in one clock domain.
+    """The accelerator behind the UART host protocol (docs/uart.md): the UART and the host link in
+    the ``link`` domain, the accelerator in ``sync``, a :class:`LinkCrossing` between them.
 
     Parameters
     ----------
     rows, cols, n_actions, value_bits, episode_bits, step_bits :
         As for :class:`~gateware.top.QAccelerator` (built with ``trace=False``).
     clk_hz : int
-        Clock frequency (reported by INFO).
+        The ``link`` clock's frequency (reported by INFO).
     divisor : int
         UART clock cycles per bit: the baud rate is ``clk_hz / divisor``.
     timeout : int
-        Frame time-out in clock cycles.
+        Frame time-out in ``link`` cycles.
+    core_hz : int, optional
+        The ``sync`` (accelerator) clock's frequency, reported by INFO (default ``clk_hz``).
     env_init, policy_init : list of int, optional
         Initial memory contents (the bitstream's), as for QAccelerator.
     arch, agents : str, int
@@ -48,8 +55,8 @@ class BoardDesign(wiring.Component):
     """
 
     def __init__(self, rows, cols, n_actions, value_bits, *, episode_bits=8, step_bits=8,
-                 clk_hz, divisor, timeout, env_init=None, policy_init=None, arch="pipelined", agents=1,
-                 learn=False, q_init=None):
+                 clk_hz, divisor, timeout, core_hz=None, env_init=None, policy_init=None, arch="pipelined",
+                 agents=1, learn=False, q_init=None):
         self.arch, self.agents, self.learn = arch, agents, learn
         if learn:       # the on-chip learner, value_bits its W (docs/uart.md, "The learner bitstream")
             self.accel = QLearner(rows, cols, n_actions, value_bits, episode_bits=episode_bits,
@@ -58,40 +65,45 @@ class BoardDesign(wiring.Component):
             self.accel = top_class(arch, agents)(rows, cols, n_actions, value_bits, episode_bits=episode_bits,
                                                  step_bits=step_bits, env_init=env_init, policy_init=policy_init,
                                                  trace=False)
-        self.link = HostLink(self.accel, clk_hz, divisor, timeout)
+        self.link = HostLink(self.accel, clk_hz, divisor, timeout, core_hz)
+        self.crossing = LinkCrossing(self.accel, "link")
         self.clk_hz, self.divisor, self.timeout = clk_hz, divisor, self.link.timeout
+        self.core_hz = self.link.core_hz
         super().__init__({"rx": In(1, init=1), "tx": Out(1, init=1), "busy": Out(1), "done": Out(1)})
 
     def elaborate(self, platform):
         m = Module()
-        m.submodules.uart_rx = urx = UARTRx(self.divisor)
-        m.submodules.uart_tx = utx = UARTTx(self.divisor)
-        m.submodules.link = link = self.link
+        to_link = DomainRenamer("link")
+        urx, utx, link = UARTRx(self.divisor), UARTTx(self.divisor), self.link
+        m.submodules.uart_rx, m.submodules.uart_tx, m.submodules.link = to_link(urx), to_link(utx), to_link(link)
+        m.submodules.crossing = crossing = self.crossing
         m.submodules.accel = accel = self.accel
         wiring.connect(m, urx.data, link.rx)
         wiring.connect(m, link.tx, utx.data)
-        wiring.connect(m, link.acc, accel)
+        wiring.connect(m, link.acc, crossing.host)
+        wiring.connect(m, crossing.core, accel)
         m.d.comb += [
             urx.rx.eq(self.rx), self.tx.eq(utx.tx), link.rx_error.eq(urx.error),
+            crossing.exchange.eq(link.exchange), link.waiting.eq(crossing.waiting), link.cycles.eq(crossing.cycles),
             self.busy.eq(accel.busy), self.done.eq(accel.done),
         ]
         return m
 
 
 class BoardTop(Elaboratable):
-    """What ``platform.build`` elaborates: the PLL, the ``sync`` domain and the pins.
+    """What ``platform.build`` elaborates: the PLL, the ``link`` and ``sync`` domains and the pins.
 
     Parameters
     ----------
     design : BoardDesign
-        Runs in ``sync`` at ``pll.out_hz``.
+        Its ``link`` domain runs at the board clock, ``sync`` at ``pll.out_hz``.
     pll : :class:`qaccel.board.pll.Ice40Pll` or :class:`qaccel.board.pll.Ecp5Pll`, or None
-        The PLL settings; None runs ``sync`` straight from the board clock.
+        The PLL settings; None runs ``sync`` straight from the board clock too.
     leds : (int, int)
         Indices of the ``led`` resources showing ``busy`` and ``done``.
 
-    The ``sync`` domain is held in reset until the PLL reports lock
-    (``ResetSynchronizer``). The UART is the board's ``uart`` resource 0
+    Both domains are held in reset until the PLL reports lock (a
+    ``ResetSynchronizer`` each). The UART is the board's ``uart`` resource 0
     (``rx`` host to board, ``tx`` board to host).
     """
 
@@ -101,24 +113,26 @@ class BoardTop(Elaboratable):
     def elaborate(self, platform):
         m = Module()
         m.domains.sync = ClockDomain("sync")
+        m.domains.link = ClockDomain("link")
         clk_name = platform.default_clk
         locked = Signal()
         if self.pll is None:
             clk = platform.request(clk_name, dir="-")
             m.submodules.clk_buf = buf = io.Buffer("i", clk)
-            m.d.comb += [ClockSignal("sync").eq(buf.i), locked.eq(1)]
+            m.d.comb += [ClockSignal("sync").eq(buf.i), ClockSignal("link").eq(buf.i), locked.eq(1)]
         elif self.pll.family == "ice40":
             clk = platform.request(clk_name, dir="-")
             p = self.pll
             m.submodules.pll = Instance(
-                "SB_PLL40_PAD",
+                "SB_PLL40_2_PAD",
                 p_FEEDBACK_PATH="SIMPLE", p_DIVR=p.divr, p_DIVF=p.divf, p_DIVQ=p.divq,
-                p_FILTER_RANGE=p.filter_range,
+                p_FILTER_RANGE=p.filter_range, p_PLLOUT_SELECT_PORTB="GENCLK",
                 i_PACKAGEPIN=clk.io, i_RESETB=1, i_BYPASS=0,
-                o_PLLOUTGLOBAL=ClockSignal("sync"), o_LOCK=locked)
+                o_PLLOUTGLOBALA=ClockSignal("link"), o_PLLOUTGLOBALB=ClockSignal("sync"), o_LOCK=locked)
         else:
             clk = platform.request(clk_name, dir="-")
             m.submodules.clk_buf = buf = io.Buffer("i", clk)
+            m.d.comb += ClockSignal("link").eq(buf.i)
             p = self.pll
             m.submodules.pll = Instance(
                 "EHXPLLL",
@@ -133,6 +147,7 @@ class BoardTop(Elaboratable):
                 i_PLLWAKESYNC=0, i_ENCLKOP=0,
                 o_CLKOP=ClockSignal("sync"), o_LOCK=locked)
         m.submodules.reset_sync = ResetSynchronizer(~locked, domain="sync")
+        m.submodules.link_reset_sync = ResetSynchronizer(~locked, domain="link")
 
         m.submodules.design = design = self.design
         subsignals = [io for io in platform.lookup("uart", 0).ios if hasattr(io, "name")]   # rx, tx (rts, dtr)

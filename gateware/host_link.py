@@ -28,8 +28,9 @@ __all__ = ["HostLink", "Command", "Reply", "CONFIG_FIELDS", "CONFIG_BYTES", "STA
            "word_bytes", "info_payload", "record_bytes"]
 
 #: docs/uart.md version this engine implements (the first byte of the INFO reply); 2 added the
-#: agents and W bytes at the end of INFO and the learner's commands.
-PROTOCOL_VERSION = 2
+#: agents and W bytes at the end of INFO and the learner's commands, 3 the accelerator's clock
+#: (its own domain since 3).
+PROTOCOL_VERSION = 3
 
 
 class Reply(enum.IntEnum):
@@ -45,15 +46,16 @@ CONFIG_BYTES = sum(n for _, n in CONFIG_FIELDS)
 STATUS_BYTES = 11
 
 
-def info_payload(accel, clk_hz, divisor, timeout):
+def info_payload(accel, clk_hz, divisor, timeout, core_hz=None):
     """The INFO reply's bytes: version, rows, cols, actions, policy word bits, episode bits,
-    step bits, record bytes, then the clock in Hz, the UART divisor and the frame time-out in
-    cycles (each 4 bytes, little-endian), then the number of agents and W (1 byte each; W 0 for
-    an inference top)."""
+    step bits, record bytes, then the link's clock in Hz, the UART divisor and the frame time-out
+    in link cycles (each 4 bytes, little-endian), then the number of agents and W (1 byte each;
+    W 0 for an inference top), then the accelerator's clock in Hz (4 bytes; ``clk_hz`` if None)."""
     head = [PROTOCOL_VERSION, accel.rows, accel.cols, accel.n_actions, accel.word_bits,
             accel.episode_bits, accel.step_bits, record_bytes(accel)]
     return (bytes(head) + b"".join(int(v).to_bytes(4, "little") for v in (clk_hz, divisor, timeout))
-            + bytes([getattr(accel, "agents", 1), target_of(accel).q_bits]))
+            + bytes([getattr(accel, "agents", 1), target_of(accel).q_bits])
+            + int(clk_hz if core_hz is None else core_hz).to_bytes(4, "little"))
 
 
 def record_bytes(accel):
@@ -95,6 +97,11 @@ class HostLink(wiring.Component):
         ``wiring.connect(m, link.acc, accel)``.
     configured : ``Out(1)``
         A CONFIG (LEARN_CONFIG) was accepted since reset.
+    exchange : ``Out(1)``, waiting : ``In(1)``, cycles : ``In(32)``
+        To :class:`gateware.link_crossing.LinkCrossing`, which ``acc`` connects to: the
+        engine asks for a snapshot of the accelerator (``acc``'s outputs and ``cycles``)
+        when a frame arrives and when it has carried a command out, and waits while
+        ``waiting`` (each write word, ``start`` and snapshot is one exchange).
 
     Behaviour (docs/uart.md): a good frame is checked completely (length,
     state, every field) before anything is written; a frame with an error is
@@ -106,24 +113,26 @@ class HostLink(wiring.Component):
 
     Timing: a command of n payload bytes takes about 4 n + 20 cycles from its
     event to its reply being queued (two passes over the payload, 2 cycles a
-    byte, and a registered stage for each verdict); ``cycles`` of STATUS counts from the cycle ``start`` is pulsed
-    (cycle 0) to the first cycle ``done`` is 1, as docs/spec.md section 8.2.
+    byte, and a registered stage for each verdict), plus the exchanges' waits
+    (two, and one per word written); ``cycles`` of STATUS is the crossing's.
     """
 
-    def __init__(self, accel, clk_hz, divisor, timeout):
+    def __init__(self, accel, clk_hz, divisor, timeout, core_hz=None):
         if getattr(accel, "has_trace", False):
             raise ValueError("HostLink: build the accelerator with trace=False")
         self.accel = accel
         self.target = target_of(accel)
         self.receiver = FrameReceiver(int(timeout))
         self.clk_hz, self.divisor, self.timeout = int(clk_hz), int(divisor), self.receiver.timeout
-        self.info = info_payload(accel, clk_hz, divisor, self.timeout)
+        self.core_hz = self.clk_hz if core_hz is None else int(core_hz)
+        self.info = info_payload(accel, clk_hz, divisor, self.timeout, self.core_hz)
         self.record_bytes = record_bytes(accel)
         super().__init__({
             "rx": In(stream.Signature(8)), "rx_error": In(1),
             "tx": Out(stream.Signature(8)),
             "acc": In(accel.signature),
             "configured": Out(1),
+            "exchange": Out(1), "waiting": In(1), "cycles": In(32),
         })
 
     def elaborate(self, platform):
@@ -152,14 +161,9 @@ class HostLink(wiring.Component):
         credits = Signal(16)       # credits left, a register a cycle behind (STATUS, the overflow check)
         m.d.sync += credits.eq(granted - spent)
         m.submodules.records = records_ctr = WideCounter(32)          # record frames sent since START
-        m.submodules.cycles = cycles_ctr = WideCounter(32, restart_value=1)   # docs/spec.md 8.2
-        records, cycles = records_ctr.value, cycles_ctr.value
-        # the cycle count follows busy a cycle late (busy_d: a register next to the counter, not the
-        # accelerator's busy logic across the die); it counts the same cycles, the last one landing a
-        # cycle after busy falls -- at the latest with a new start's restart, which wins
-        busy_d = Signal()
-        m.d.sync += busy_d.eq(acc.busy)
-        m.d.comb += [cycles_ctr.restart.eq(acc.start), cycles_ctr.inc.eq(busy_d), records_ctr.restart.eq(acc.start)]
+        records, cycles = records_ctr.value, self.cycles
+        m.d.comb += records_ctr.restart.eq(acc.start)
+        waiting = self.waiting
 
         # --- the reply being built and the sender's arbitration -----------------------------
         # A reply's payload is loaded whole into a shift register (INFO's bytes, a STATUS
@@ -280,12 +284,14 @@ class HostLink(wiring.Component):
 
         # the write ports, driven from registers (the word's check and address a cycle earlier)
         wr_regs = {}
+        writing = Signal()         # a write port's en is 1: its exchange is being asked
         for _, name, _ in tgt.writes:
             port = getattr(acc, name)
             r = {"addr": Signal.like(port.addr), "data": Signal.like(port.data), "en": Signal()}
             m.d.comb += [port.addr.eq(r["addr"]), port.data.eq(r["data"]), port.en.eq(r["en"])]
             m.d.sync += r["en"].eq(0)
             wr_regs[name] = r
+        m.d.comb += writing.eq(Cat(*(r["en"] for r in wr_regs.values())).any())
 
         # the read ports (combinational, read while idle): the address of a READ, its word latched
         read_ok = Signal()         # the READ's address is inside the memory
@@ -363,7 +369,11 @@ class HostLink(wiring.Component):
             with m.State("IDLE"):
                 begin_pass(m, False)
                 m.d.sync += [code_disp.eq(0), code_exec.eq(0), kind.eq(_Reply.EMPTY)]
-                with m.If(ev.valid & ~reply_pending):
+                with m.If(ev.valid & ~reply_pending & ~waiting):
+                    m.d.comb += self.exchange.eq(1)          # the accelerator's state, fresh
+                    m.next = "SNAP"
+            with m.State("SNAP"):
+                with m.If(~waiting):
                     with m.If(ev.payload.error != 0):
                         m.next = "ANSWER"
                     with m.Else():
@@ -391,7 +401,8 @@ class HostLink(wiring.Component):
                 m.d.sync += [at_last.eq(left == 1), in_words.eq(ptr >= 2), addr_ok.eq(waddr < mm.depth),
                              at_0.eq(ptr == 0), at_1.eq(ptr == 1), waddr_inc.eq(waddr + 1)]
                 m.d.sync += [word_end[c].eq(sub == word_bytes(bits) - 1) for c, _, bits in tgt.writes]
-                m.next = "USE"
+                with m.If(~waiting & ~writing):      # the word written last has crossed
+                    m.next = "USE"
             with m.State("USE"):
                 with m.If(at_0):
                     m.d.sync += arg[:8].eq(byte)
@@ -427,11 +438,20 @@ class HostLink(wiring.Component):
                 with m.Elif(~commit):
                     m.next = "PASS2"
                 with m.Else():
-                    m.d.sync += set_config.eq(is_config)     # copied in the next cycle (ANSWER)
+                    m.next = "CARRY"
+            with m.State("CARRY"):         # the last word written has crossed: act
+                with m.If(~waiting & ~writing):
+                    m.d.sync += set_config.eq(is_config)     # copied in the next cycle (EXCHANGE)
                     with m.If(is_[Command.START]):
                         m.d.sync += [start.eq(1), credit_set.eq(1)]
                     with m.If(is_[Command.CREDIT]):
                         m.d.sync += adding.eq(1)
+                    m.next = "EXCHANGE"
+            with m.State("EXCHANGE"):      # start (if any) and a snapshot after it, the READ's word
+                m.d.comb += self.exchange.eq(1)
+                m.next = "AWAIT"
+            with m.State("AWAIT"):
+                with m.If(~waiting):
                     m.next = "ANSWER"
             with m.State("PASS2"):
                 begin_pass(m, True)

@@ -101,14 +101,18 @@ class Info:
     timeout_cycles: int
     agents: int = 1
     q_bits: int = 0               # W of a learner bitstream; 0: an inference top
+    core_hz: int = 0              # the accelerator's clock (``clk_hz`` is the link's)
+
+    #: Bytes of the INFO payload.
+    SIZE = 26
 
     @classmethod
     def parse(cls, payload):
-        if len(payload) != 22 or payload[0] != PROTOCOL_VERSION:
+        if len(payload) != cls.SIZE or payload[0] != PROTOCOL_VERSION:
             raise ValueError(f"INFO reply of {len(payload)} bytes, version {payload[:1].hex() or '-'}: expected "
-                             f"22 bytes of version {PROTOCOL_VERSION} (rebuild the bitstream)")
+                             f"{cls.SIZE} bytes of version {PROTOCOL_VERSION} (rebuild the bitstream)")
         words = [int.from_bytes(payload[i:i + 4], "little") for i in (8, 12, 16)]
-        return cls(*payload[:8], *words, payload[20], payload[21])
+        return cls(*payload[:8], *words, payload[20], payload[21], int.from_bytes(payload[22:26], "little"))
 
     @property
     def learner(self):

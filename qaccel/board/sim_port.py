@@ -7,8 +7,9 @@ way, sampling each bit in its middle. It knows nothing of the gateware's UART:
 it is an independent model of the line.
 
 Time is simulated: ``timeout`` (as pyserial's, in seconds) counts simulated
-seconds at the design's ``clk_hz``, and the simulation advances only while
-:meth:`SimSerial.read` waits for bytes.
+seconds at the design's ``clk_hz`` (its ``link`` clock; the accelerator's ``sync``
+clock runs at its ``core_hz``, with no phase relation), and the simulation
+advances only while :meth:`SimSerial.read` waits for bytes.
 """
 
 from collections import deque
@@ -23,7 +24,7 @@ async def _ticks(ctx, n):
     """``n`` clock edges (a plain loop: ``tick().repeat`` leaves an async generator behind when the
     simulation is dropped mid-wait)."""
     for _ in range(n):
-        await ctx.tick()
+        await ctx.tick("link")
 
 
 class SimSerial:
@@ -33,7 +34,8 @@ class SimSerial:
     Parameters
     ----------
     design : BoardDesign
-        The complete board design; its ``clk_hz`` is the simulated clock.
+        The complete board design; its ``clk_hz`` and ``core_hz`` are the simulated clocks of
+        its ``link`` and ``sync`` domains.
     timeout : float, optional
         Read time-out in simulated seconds (None: wait for ever, as pyserial).
     divisor : int, optional
@@ -47,7 +49,7 @@ class SimSerial:
     Attributes
     ----------
     cycle : int
-        Clock cycles simulated so far.
+        ``link`` clock cycles simulated so far.
     written, received : int
         Bytes put on the ``rx`` line, bytes decoded from ``tx``.
     framing_errors : int
@@ -70,7 +72,9 @@ class SimSerial:
         self.framing_errors = 0
         self.is_open = True
         self._sim = Simulator(design)
-        self._sim.add_clock(1 / self.clk_hz)
+        self._sim.add_clock(1 / self.clk_hz, domain="link")
+        # the accelerator's clock starts a third of a period late: the domains have no phase relation
+        self._sim.add_clock(1 / design.core_hz, phase=1 / (3 * design.core_hz), domain="sync")
         self._sim.add_testbench(self._drive_rx, background=True)
         self._sim.add_testbench(self._sample_tx, background=True)
         self._vcd = None
@@ -84,7 +88,7 @@ class SimSerial:
         ctx.set(rx, 1)
         while True:
             if not self._out:
-                await ctx.tick()
+                await ctx.tick("link")
                 continue
             byte = self._out.popleft()
             for bit in [0, *((byte >> i) & 1 for i in range(8)), 1]:

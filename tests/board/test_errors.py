@@ -28,8 +28,10 @@ IMAGE = pack(GRID, Q)
 RUN = RunConfig.make(3, 12, 30000, 5, True)
 
 
-def fresh():
-    design = BoardDesign(4, 4, 4, IMAGE.value_bits, clk_hz=CLK, divisor=DIVISOR, timeout=TIMEOUT)
+def fresh(ratio=1.0):
+    """A board design whose accelerator clock is ``ratio`` times the link's."""
+    design = BoardDesign(4, 4, 4, IMAGE.value_bits, clk_hz=CLK, divisor=DIVISOR, timeout=TIMEOUT,
+                         core_hz=round(CLK * ratio))
     return SimSerial(design, timeout=0.02)
 
 
@@ -197,8 +199,10 @@ def test_refused_commands_name_their_reason_and_change_nothing():
     good_run_still_works(port)
 
 
-def test_busy_refuses_writes_config_and_start_but_grants_credits():
-    port = fresh()
+@pytest.mark.parametrize("ratio", [1.0, 0.45, 4.3])
+def test_busy_refuses_writes_config_and_start_but_grants_credits(ratio):
+    """BUSY from the START's own exchange on (the accelerator's clock slower, equal, faster)."""
+    port = fresh(ratio)
     board = Board(port, timeout=0.02)
     board.load(IMAGE)
     board.configure(RUN, GRID.start)

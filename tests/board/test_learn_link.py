@@ -22,22 +22,25 @@ from sw.learn import learn
 CLK, DIVISOR, TIMEOUT = 1_000_000, 4, 400
 
 
-def learner_board(grid, cfg):
+def learner_board(grid, cfg, ratio=1.0):
+    """The learner board design, its accelerator clock ``ratio`` times the link's."""
     design = BoardDesign(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
-                         step_bits=cfg.step_bits, clk_hz=CLK, divisor=DIVISOR, timeout=TIMEOUT, learn=True)
+                         step_bits=cfg.step_bits, clk_hz=CLK, divisor=DIVISOR, timeout=TIMEOUT, learn=True,
+                         core_hz=round(CLK * ratio))
     return Board(SimSerial(design), timeout=0.05)
 
 
-@pytest.mark.parametrize("algo,slippery,n_actions", [("q", True, 4), ("sarsa", False, 8)])
-def test_learning_on_the_board_equals_the_model(algo, slippery, n_actions):
+@pytest.mark.parametrize("algo,slippery,n_actions,ratio", [("q", True, 4, 0.45), ("sarsa", False, 8, 1.7)])
+def test_learning_on_the_board_equals_the_model(algo, slippery, n_actions, ratio):
     """A small run from a non-zero table with negative rewards (two's complement on the wire):
-    every record, every Q entry, every policy word and the saturation flag equal the model's."""
+    every record, every Q entry, every policy word and the saturation flag equal the model's
+    (the learner's clock slower than the link's, and faster: WRITE_Q rows and READ_Q words cross)."""
     grid = random_map(3, 4, np.random.default_rng(5))
     cfg = LearnConfig.make(12, 20, algo=algo, rewards=PRESETS["warehouse"], slippery=slippery, seed=99,
                            n_actions=n_actions, grid=grid, epsilon_decay=0.9)
     rng = np.random.default_rng(3)
     q_init = rng.integers(-300, 300, size=(grid.n_states, n_actions))
-    board = learner_board(grid, cfg)
+    board = learner_board(grid, cfg, ratio)
     got = board.learn(grid, cfg, q_init, window=4)
     want = learn(grid, cfg, q_init=q_init)
     assert first_learn_difference(got, want) is None

@@ -21,13 +21,17 @@ from qaccel.simulate import run_model
 from conftest import random_q
 
 CLK, DIVISOR, TIMEOUT = 1_000_000, 4, 400
+#: The accelerator's clock against the link's in the tests: slower, equal, faster, much faster
+#: (none a ratio of small integers; on the iCEBreaker it is 62.25 MHz against 12).
+CORE_RATIOS = (0.45, 1.0, 1.7, 4.3)
 
 
-def board_for(image, divisor=DIVISOR, episode_bits=8, step_bits=8, arch="pipelined", agents=1, **port):
+def board_for(image, divisor=DIVISOR, episode_bits=8, step_bits=8, arch="pipelined", agents=1, ratio=1.0,
+              **port):
     mm = image.memmap
     design = BoardDesign(mm.rows, mm.cols, image.n_actions, image.value_bits, episode_bits=episode_bits,
                          step_bits=step_bits, clk_hz=CLK, divisor=divisor, timeout=TIMEOUT, arch=arch,
-                         agents=agents)
+                         agents=agents, core_hz=round(CLK * ratio))
     sim = SimSerial(design, **port)
     return Board(sim, timeout=0.02), sim
 
@@ -41,15 +45,16 @@ def cases(draw):
     run = RunConfig.make(draw(st.integers(1, 7)), draw(st.integers(1, 30)),
                          draw(st.sampled_from([0, 65535, 20000])), draw(st.integers(1, 2 ** 32 - 1)),
                          draw(st.booleans()))
-    return grid, q, run, draw(st.integers(2, 6))
+    return grid, q, run, draw(st.integers(2, 6)), draw(st.sampled_from(CORE_RATIOS))
 
 
-@settings(max_examples=6, deadline=None)
+@settings(max_examples=8, deadline=None)
 @given(cases())
 def test_records_equal_the_model(case):
-    grid, q, run, window = case
+    """Random maps, tables and runs, the accelerator's clock slower or faster than the link's."""
+    grid, q, run, window, ratio = case
     image = pack(grid, q)
-    board, sim = board_for(image)
+    board, sim = board_for(image, ratio=ratio)
     result = board.run(image, grid.start, run, window=window)
     want = run_model(grid, q, run)
     assert result.records == want
@@ -96,11 +101,14 @@ def test_slow_host_loses_nothing_the_accelerator_waits():
 
 def test_load_time_is_the_byte_count_at_the_baud_rate():
     """The simulated wire time of loading each memory equals the protocol's byte count x 10 bits x
-    divisor cycles, plus at most a few bit times per frame (engine and host turn-around)."""
+    divisor cycles, plus at most a few bit times per frame (engine and host turn-around) and the
+    clock crossing's wait per word (gateware/link_crossing.py: at most 5 link + 7 accelerator cycles,
+    and two snapshots a frame)."""
     grid = random_map(8, 8, np.random.default_rng(3))
-    for n in (4, 8):
+    for n, ratio in ((4, 1.0), (8, 0.45)):
         image = pack(grid, random_q(grid, n, n))
-        board, sim = board_for(image)
+        board, sim = board_for(image, ratio=ratio)
+        crossing = 5 + 7 / ratio
         board.info()
         link = LinkFigures(CLK / DIVISOR, 3)
         for cmd, words, bits in ((0x02, image.env, 2), (0x03, image.policy, image.word_bits)):
@@ -111,7 +119,8 @@ def test_load_time_is_the_byte_count_at_the_baud_rate():
             wire = (out + back) * UART_BITS_PER_BYTE * DIVISOR
             frames = len(write_payloads(words, bits))
             assert abs(link.load_seconds(len(words), bits) * CLK - wire) < 1e-6
-            assert wire <= cycles <= wire + frames * (4 * 255 + 30 + 25 * DIVISOR), (cycles, wire)
+            bound = wire + frames * (4 * 255 + 30 + 25 * DIVISOR + 2 * crossing) + len(words) * crossing
+            assert wire <= cycles <= bound, (cycles, wire, bound)
 
 
 @pytest.mark.parametrize("arch,agents", [("thesis", 1), ("pipelined", 2)])

@@ -17,7 +17,7 @@ from amaranth.lib import wiring
 
 import gateware
 from gateware import (board, counters, ecc, epsilon_schedule, frames, host_link, interleaved_learner, learner,
-                      q_update, qtable_memory, row_argmax, serial_io, uart, wide_counter)
+                      link_crossing, q_update, qtable_memory, row_argmax, serial_io, uart, wide_counter)
 from gateware.formal import broken, learner_broken
 
 #: class name -> a function building a representative instance.
@@ -50,6 +50,7 @@ FACTORIES = {
     "WideCounter": lambda: wide_counter.WideCounter(32, 1),
     "FrameSender": lambda: frames.FrameSender(),
     "HostLink": lambda: host_link.HostLink(gateware.QAccelerator(4, 4, 4, 14, trace=False), 12_000_000, 104, 1000),
+    "LinkCrossing": lambda: link_crossing.LinkCrossing(learner.QLearner(4, 4, 4, 16, trace=False)),
     "BoardDesign": lambda: board.BoardDesign(4, 4, 4, 14, clk_hz=12_000_000, divisor=104, timeout=1000),
     "EccEncoder": lambda: ecc.EccEncoder("secded", 16),
     "EccDecoder": lambda: ecc.EccDecoder("secded", 16),
