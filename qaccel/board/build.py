@@ -111,10 +111,11 @@ class BuildReport:
     episode_bits: int
     step_bits: int
     board_clock_mhz: float
-    clock_mhz: float              # the PLL's output (the design's clock)
+    clock_mhz: float              # the PLL's output (the accelerator's clock; the link runs at the board's)
     pll: dict | None
-    fmax_mhz: float               # nextpnr's achieved Fmax of the design's clock
-    timing_met: bool
+    fmax_mhz: float               # nextpnr's achieved Fmax of the accelerator's clock (``clock_mhz``)
+    timing_met: bool              # both clocks met
+    link_fmax_mhz: float          # nextpnr's achieved Fmax of the link's clock (``board_clock_mhz``)
     baud: float
     baud_error: float
     divisor: int
@@ -192,13 +193,14 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
                         "Q memory and update lanes need more logic cells than it has, docs/board.md); build it "
                         "for a ULX3S")
     pll, clk_hz = clock_plan(spec, platform, clock_mhz, image.memmap.depth, image.n_actions, top_name)
-    divisor, baud_error = uart_divisor(clk_hz, baud)
+    link_hz = platform.default_clk_frequency          # the UART and the host link: the board's oscillator
+    divisor, baud_error = uart_divisor(link_hz, baud)
     if not 0 < timeout_ms <= 10_000:
         raise UserError(f"--frame-timeout-ms {timeout_ms}: expected 0 < ms <= 10000")
     mm = image.memmap
     design = BoardDesign(mm.rows, mm.cols, image.n_actions, q_bits if learn else image.value_bits,
-                         episode_bits=episode_bits, step_bits=step_bits, clk_hz=round(clk_hz), divisor=divisor,
-                         timeout=max(1, round(timeout_ms * 1e-3 * clk_hz)), env_init=image.env,
+                         episode_bits=episode_bits, step_bits=step_bits, clk_hz=round(link_hz), divisor=divisor,
+                         timeout=max(1, round(timeout_ms * 1e-3 * link_hz)), core_hz=round(clk_hz), env_init=image.env,
                          policy_init=None if learn else image.policy, arch=arch, agents=agents, learn=learn)
     word_bits = design.accel.word_bits
     top = BoardTop(design, pll, spec.leds)
@@ -223,12 +225,12 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
     fmax = rep.get("fmax", {})
     if not fmax:
         raise UserError(f"nextpnr reported no clock in {out / 'nextpnr_report.json'}")
-    achieved = min(float(v["achieved"]) for v in fmax.values())
+    (core_clock, achieved), (_, link_achieved) = clock_fmax(fmax, clk_hz), clock_fmax(fmax, link_hz)
     met = all(float(v["achieved"]) >= float(v["constraint"]) for v in fmax.values())
     util = {k: v for k, v in rep.get("utilization", {}).items() if v.get("used")}
     lc = "ICESTORM_LC" if spec.family == "ice40" else "TRELLIS_COMB"
     ram = "ICESTORM_RAM" if spec.family == "ice40" else "DP16KD"
-    link = LinkFigures(clk_hz / divisor, design.link.record_bytes)
+    link = LinkFigures(link_hz / divisor, design.link.record_bytes)
     bitstream = out / f"{NAME}.{spec.bitstream}"
     if not bitstream.is_file():
         raise UserError(f"the build wrote no bitstream {bitstream}; see {out / 'build.log'}")
@@ -243,7 +245,7 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
         n_actions=image.n_actions, word_bits=word_bits, episode_bits=episode_bits, step_bits=step_bits,
         board_clock_mhz=platform.default_clk_frequency / 1e6, clock_mhz=round(clk_hz / 1e6, 6),
         pll=None if pll is None else {k: v for k, v in asdict(pll).items()},
-        fmax_mhz=round(achieved, 3), timing_met=met, baud=clk_hz / divisor, baud_error=baud_error,
+        fmax_mhz=round(achieved, 3), link_fmax_mhz=round(link_achieved, 3), timing_met=met, baud=link_hz / divisor, baud_error=baud_error,
         divisor=divisor, timeout_ms=timeout_ms, utilization=util,
         logic_cells=int(util.get(lc, {}).get("used", 0)),
         logic_cells_available=int(rep.get("utilization", {}).get(lc, {}).get("available", 0)),
@@ -254,21 +256,32 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
                          {"policy": link.load_seconds(mm.depth, word_bits)})},
         bitstream=bitstream.name, seconds=round(time.monotonic() - t0, 3),
         leds={"busy": spec.led_names[0], "done": spec.led_names[1]},
-        pins=uart_pins(platform), critical_path=critical_path(rep))
+        pins=uart_pins(platform), critical_path=critical_path(rep, core_clock))
     (out / "report.json").write_text(json.dumps(asdict(report), indent=1) + "\n")
     if not met:
-        raise TimingFailed(f"timing not met on {board}: the design reaches {achieved:.1f} MHz, the clock is "
+        if link_achieved < link_hz / 1e6:
+            raise TimingFailed(f"timing not met on {board}: the host link reaches {link_achieved:.1f} MHz, its clock "
+                               f"(the board's) is {link_hz / 1e6:.2f} MHz (bitstream kept as {bitstream}, "
+                               f"report {out / 'report.json'})")
+        raise TimingFailed(f"timing not met on {board}: the accelerator reaches {achieved:.1f} MHz, its clock is "
                            f"{clk_hz / 1e6:.2f} MHz; give a lower --clock-mhz (bitstream kept as {bitstream}, "
                            f"report {out / 'report.json'})")
     return report
 
 
-def critical_path(rep):
-    """The start and end cells of nextpnr's critical path of the design's clock, and the blocks of
-    :class:`gateware.board.BoardDesign` they are in (``accel``, ``link``, ``uart_rx``, ...)."""
+def clock_fmax(fmax, hz):
+    """``(net, achieved MHz)`` of the clock in nextpnr's report ``fmax`` constrained nearest ``hz``:
+    the accelerator's (the PLL's output) or the link's (the board's oscillator), or their one net."""
+    name = min(fmax, key=lambda k: abs(float(fmax[k]["constraint"]) - hz / 1e6))
+    return name, float(fmax[name]["achieved"])
+
+
+def critical_path(rep, clock):
+    """The start and end cells of nextpnr's critical path of the accelerator's clock (net ``clock``),
+    and the blocks of :class:`gateware.board.BoardDesign` they are in (``accel``, ``crossing``, ...)."""
     for path in rep.get("critical_paths", []):
         steps = path.get("path", [])
-        if path.get("from", "").startswith("posedge") and path.get("to", "").startswith("posedge") and steps:
+        if path.get("from") == path.get("to") == f"posedge {clock}" and steps:
             ends = {"from": steps[0]["from"]["cell"], "to": steps[-1]["to"]["cell"]}
             blocks = {k: v.split(".")[1] if v.startswith("design.") and v.count(".") > 1 else "top"
                       for k, v in ends.items()}

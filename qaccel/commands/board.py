@@ -42,7 +42,8 @@ def add_arguments(p):
     b.add_argument("--actions", type=int_arg, choices=(4, 8), default=None,
                    help="action count without --qtable (default 4; the policy memory then starts all 0)")
     b.add_argument("--clock-mhz", type=float_arg, default=None,
-                   help="the design's clock, made by the PLL (default: the board's, docs/board.md)")
+                   help="the accelerator's clock, made by the PLL (default: the board's, docs/board.md); "
+                        "the UART and host link run at the board's oscillator")
     b.add_argument("--baud", type=float_arg, default=DEFAULT_BAUD, help=f"UART rate (default {DEFAULT_BAUD})")
     b.add_argument("--frame-timeout-ms", type=float_arg, default=DEFAULT_TIMEOUT_MS,
                    help=f"frame time-out of the protocol engine (default {DEFAULT_TIMEOUT_MS:g} ms)")
@@ -139,8 +140,9 @@ def run_build(args):
     print(f"{rep.board} ({rep.device}): {rep.logic_cells} of {rep.logic_cells_available} logic cells, "
           f"{rep.brams} block RAMs; " + ", ".join(f"{k} {v['used']}/{v['available']}" for k, v in sorted(u.items())))
     pll = "board clock, no PLL" if rep.pll is None else f"PLL from {rep.board_clock_mhz:g} MHz"
-    print(f"clock {rep.clock_mhz:.3f} MHz ({pll}); achieved Fmax {rep.fmax_mhz:.2f} MHz: timing met"
+    print(f"accelerator clock {rep.clock_mhz:.3f} MHz ({pll}); achieved Fmax {rep.fmax_mhz:.2f} MHz: timing met"
           + (" (critical path: {} -> {})".format(*rep.critical_path["blocks"]) if rep.critical_path else ""))
+    print(f"host link clock {rep.board_clock_mhz:g} MHz (the board's); achieved Fmax {rep.link_fmax_mhz:.2f} MHz")
     print(f"top: {rep.arch}, {rep.agents} agent(s)")
     print(f"UART {rep.baud:.0f} baud (divisor {rep.divisor}, {rep.baud_error:+.2%}): {rep.records_per_second:.0f} "
           f"records/s; loading " + ", ".join(f"the {'Q-table' if k == 'q' else k} {v * 1e3:.1f} ms"
@@ -155,6 +157,8 @@ def _write_metrics(out, r):
     write_metrics(out / "metrics.json", {
         "qaccel__board__clock__mhz": r["clock_mhz"],
         "qaccel__board__fmax__mhz": r["fmax_mhz"],
+        "qaccel__board__link_clock__mhz": r["board_clock_mhz"],
+        "qaccel__board__link_fmax__mhz": r["link_fmax_mhz"],
         "qaccel__board__timing_met": bool(r["timing_met"]),
         "qaccel__board__logic_cell__count": r["logic_cells"],
         "qaccel__board__bram__count": r["brams"],

@@ -69,12 +69,16 @@ def test_icebreaker_bitstream_met_timing(icebreaker):
     bitstream = out / "qaccel_board.bin"
     assert rep["bitstream"] == bitstream.name and rep["timing_met"] is True
     assert bitstream.stat().st_size > 100_000                      # an iCE40UP5K image is 104,090 bytes
-    # nextpnr's own report: every clock meets its constraint, and the constraint is the PLL's clock
+    # nextpnr's own report: both clocks meet their constraints -- the accelerator's is the PLL's
+    # clock, the link's the board's 12 MHz oscillator -- and the report gives each one's Fmax
     nextpnr = json.loads((out / "nextpnr_report.json").read_text())
     clocks = nextpnr["fmax"]
-    assert clocks and all(c["achieved"] >= c["constraint"] for c in clocks.values())
-    assert any(abs(c["constraint"] - rep["clock_mhz"]) < 0.01 for c in clocks.values())
-    assert rep["fmax_mhz"] == pytest.approx(min(c["achieved"] for c in clocks.values()), abs=1e-3)
+    assert len(clocks) == 2 and all(c["achieved"] >= c["constraint"] for c in clocks.values())
+    core, = (c for c in clocks.values() if abs(c["constraint"] - rep["clock_mhz"]) < 0.01)
+    link, = (c for c in clocks.values() if abs(c["constraint"] - 12) < 0.01)
+    assert rep["fmax_mhz"] == pytest.approx(core["achieved"], abs=1e-3)
+    assert rep["link_fmax_mhz"] == pytest.approx(link["achieved"], abs=1e-3)
+    assert rep["board_clock_mhz"] == 12 and rep["baud"] == pytest.approx(12e6 / 104) and rep["divisor"] == 104
     assert "PASS at" in (out / "qaccel_board.tim").read_text() and "FAIL" not in (out / "qaccel_board.tim").read_text()
     # the PLL is there, as the report says; the UART and LED pins are amaranth-boards' iCEBreaker ones
     assert rep["pll"] and nextpnr["utilization"]["ICESTORM_PLL"]["used"] == 1
@@ -103,13 +107,13 @@ def test_ulx3s_bitstream_met_timing_at_the_thesis_clock(tmp_path):
 
 
 def test_timing_failure_exits_1_and_sets_the_bitstream_aside(tmp_path, capsys):
-    status = main(["board", "build", "--board", "icebreaker", "--map", "thesis4x4", "--clock-mhz", "60",
+    status = main(["board", "build", "--board", "icebreaker", "--map", "thesis4x4", "--clock-mhz", "90",
                    "-o", str(tmp_path)])
     assert status == 1
     assert "timing not met" in capsys.readouterr().err
     assert not (tmp_path / "qaccel_board.bin").exists() and (tmp_path / "qaccel_board.timing-failed.bin").is_file()
     rep = json.loads((tmp_path / "report.json").read_text())
-    assert rep["timing_met"] is False and rep["fmax_mhz"] < 60
+    assert rep["timing_met"] is False and rep["fmax_mhz"] < 90
     assert json.loads((tmp_path / "metrics.json").read_text())["qaccel__board__timing_met"] == 0
 
 
