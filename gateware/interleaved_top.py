@@ -119,6 +119,9 @@ class InterleavedAccelerator(QAccelerator):
         p_start_oh, p_keep = Signal(n), Signal()
         p_restart = Signal()             # the move is from the start: p_ends, or a pass PRIME, WAIT, WAIT0
         p_limit, p_last = Signal(), Signal()              # the counters' flags if the episode goes on
+        # xorshift32 of sb.prng, registered beside it at the A -> B edge (not at load: the agent
+        # set up in stage B is in WAIT0, whose pass keeps its PRNG)
+        sb_advanced = Signal(32)
         p_d_explore, p_d_k, p_d_rand = Signal(), Signal(2), Signal(abits)   # the stored draw, decoded
 
         results = self.results
@@ -195,6 +198,7 @@ class InterleavedAccelerator(QAccelerator):
         with m.Elif(running & ~stall):
             # stage A -> stage B: the agent and its stage-A results
             m.d.sync += [dst.eq(src) for dst, src in zip(sb.fields(), sa.fields())]
+            m.d.sync += sb_advanced.eq(xorshift32_expr(sa.prng))     # the PRNG's next state, ahead
             m.d.sync += [p_ends.eq(ends_a), p_goal.eq(tile == int(Tile.E)), p_tile.eq(tile),
                          p_exec.eq(exec_a),
                          p_explore.eq(sa.d_explore), p_k.eq(k_next), p_rand.eq(rand_next),
@@ -215,7 +219,7 @@ class InterleavedAccelerator(QAccelerator):
                          sa.at_limit.eq(Mux(restart_step, cfg_max_steps == 1, p_limit)),
                          sa.explore.eq(p_explore), sa.k_eff.eq(p_k), sa.slipped_rand.eq(p_rand),
                          sa.start_next.eq(start_next),    # in WAIT still the start cell for the PRIME pass
-                         sa.prng.eq(Mux(sb.phase == WAIT0, sb.prng, xorshift32_expr(sb.prng))),
+                         sa.prng.eq(Mux(sb.phase == WAIT0, sb.prng, sb_advanced)),
                          sa.d_explore.eq(p_d_explore), sa.d_k.eq(p_d_k), sa.d_rand.eq(p_d_rand),
                          sa.episode.eq(Mux(p_ends, sb.episode + 1, sb.episode)),
                          sa.last_episode.eq(Mux(p_ends, p_last, sb.last_episode))]
