@@ -93,8 +93,9 @@ class HostLink(wiring.Component):
     tx : ``Out(stream.Signature(8))``
         Bytes to :class:`gateware.uart.UARTTx`.
     acc : ``In(accel.signature)``
-        The accelerator's ports seen from the other side: connect with
-        ``wiring.connect(m, link.acc, accel)``.
+        The accelerator's ports seen from the other side: on a board the link side of a
+        :class:`gateware.link_crossing.LinkCrossing` (``wiring.connect(m, link.acc, crossing.host)``),
+        whose snapshots its outputs are.
     configured : ``Out(1)``
         A CONFIG (LEARN_CONFIG) was accepted since reset.
     exchange : ``Out(1)``, waiting : ``In(1)``, cycles : ``In(32)``

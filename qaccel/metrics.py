@@ -150,10 +150,14 @@ METRICS = {
     "qaccel__dynamic__scratch__episodes": ("count", "episodes until the target, learning the second map from "
                                                     "zero (null: not within the run)"),
     # a real board (qaccel board build; docs/board.md)
-    "qaccel__board__clock__mhz": ("MHz", "board build: the design's clock (the PLL's output, or the board clock)"),
+    "qaccel__board__clock__mhz": ("MHz", "board build: the accelerator's clock (the PLL's output, or the board "
+                                          "clock)"),
+    "qaccel__board__link_clock__mhz": ("MHz", "board build: the UART's and host link's clock (the board's "
+                                               "oscillator)"),
+    "qaccel__board__link_fmax__mhz": ("MHz", "board build: nextpnr's achieved Fmax of the link's clock"),
     "qaccel__board__fmax__mhz": ("MHz", "board build: nextpnr's achieved Fmax of that clock (UART, host link "
                                         "and accelerator placed together)"),
-    "qaccel__board__timing_met": ("bool", "board build: 1 if the Fmax is at least the clock"),
+    "qaccel__board__timing_met": ("bool", "board build: 1 if both clocks' Fmax are at least the clocks"),
     "qaccel__board__logic_cell__count": ("count", "board build: logic cells used (ICESTORM_LC / TRELLIS_COMB)"),
     "qaccel__board__bram__count": ("count", "board build: block RAMs used (the host link's frame buffer and the "
                                             "core's memories)"),

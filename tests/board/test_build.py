@@ -74,8 +74,9 @@ def test_icebreaker_bitstream_met_timing(icebreaker):
     nextpnr = json.loads((out / "nextpnr_report.json").read_text())
     clocks = nextpnr["fmax"]
     assert len(clocks) == 2 and all(c["achieved"] >= c["constraint"] for c in clocks.values())
-    core, = (c for c in clocks.values() if abs(c["constraint"] - rep["clock_mhz"]) < 0.01)
-    link, = (c for c in clocks.values() if abs(c["constraint"] - 12) < 0.01)
+    # (nextpnr derives the PLL's output from the 12 MHz input's period in picoseconds: within 0.1 %)
+    core, = (c for c in clocks.values() if abs(c["constraint"] - rep["clock_mhz"]) < 1e-3 * rep["clock_mhz"])
+    link, = (c for c in clocks.values() if abs(c["constraint"] - 12) < 1e-3 * 12)
     assert rep["fmax_mhz"] == pytest.approx(core["achieved"], abs=1e-3)
     assert rep["link_fmax_mhz"] == pytest.approx(link["achieved"], abs=1e-3)
     assert rep["board_clock_mhz"] == 12 and rep["baud"] == pytest.approx(12e6 / 104) and rep["divisor"] == 104
@@ -90,6 +91,19 @@ def test_icebreaker_bitstream_met_timing(icebreaker):
     assert metrics["qaccel__board__timing_met"] == 1 and metrics["qaccel__board__fmax__mhz"] >= rep["clock_mhz"]
     assert metrics["qaccel__board__records_per_second"] == pytest.approx(rep["baud"] / 80)
     assert rep["logic_cells"] == nextpnr["utilization"]["ICESTORM_LC"]["used"] <= 5280
+
+
+def test_icebreaker_two_agents_meet_the_thesis_clock(tmp_path):
+    """The two-agent top on the iCEBreaker at its default clock: the PLL's nearest to the thesis's
+    62.5 MHz from 12 MHz (62.25 MHz: icepll's choice), met for both clocks by nextpnr's own report."""
+    assert main(["board", "build", "--board", "icebreaker", "--map", "thesis4x4", "--agents", "2",
+                 "-o", str(tmp_path)]) == 0
+    rep = json.loads((tmp_path / "report.json").read_text())
+    assert rep["agents"] == 2 and rep["timing_met"] and rep["clock_mhz"] == pytest.approx(62.25)
+    nextpnr = json.loads((tmp_path / "nextpnr_report.json").read_text())
+    assert len(nextpnr["fmax"]) == 2 and all(c["achieved"] >= c["constraint"] for c in nextpnr["fmax"].values())
+    assert rep["fmax_mhz"] >= 62.25 and rep["critical_path"]["blocks"][0] in ("accel", "crossing")
+    assert (tmp_path / "qaccel_board.bin").stat().st_size > 100_000
 
 
 def test_ulx3s_bitstream_met_timing_at_the_thesis_clock(tmp_path):
