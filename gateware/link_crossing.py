@@ -13,8 +13,9 @@ handshake while the other side reads it:
   link's registers, held by the link until ``waiting`` falls) and toggles the
   acknowledgement -- for ``start`` or ``exchange`` only after taking a
   snapshot of its state three cycles later: ``busy`` (or a record not yet
-  handed to the link), ``done``, ``wr_ignored``, ``saturated``, the cycle
-  count, the read ports' words; the link's side copies the snapshot into its
+  handed to the link), ``done`` (and every record handed over), ``wr_ignored``,
+  ``saturated``, the cycle count (which counts until the last record is handed
+  over), the read ports' words; the link's side copies the snapshot into its
   own registers when the acknowledgement arrives;
 - **records** (accelerator to link): a one-record register with a
   request/acknowledge toggle pair; the accelerator's ``results.ready`` is
@@ -109,18 +110,19 @@ class LinkCrossing(wiring.Component):
             hp, cp = getattr(host, name), getattr(core, name)
             m.d.comb += [cp.addr.eq(hp.addr), cp.en.eq(1)]
 
-        # the cycle count (docs/spec.md 8.2), next to the accelerator: it follows busy a cycle late
-        m.submodules.cycles = counter = WideCounter(32, restart_value=1, low_bits=8)
-        busy_d = Signal()
-        m.d.sync += busy_d.eq(core.busy)
-        m.d.comb += [counter.restart.eq(core.start), counter.inc.eq(busy_d)]
-
         # the records: one register, filled when empty, handed over by a toggle pair
         hold = Signal.like(core.results.payload)
         rec_t, rec_ack_t = Signal(), Signal()       # accelerator: records held; link: records taken
         rec_ack_s = sync_to("sync", rec_ack_t, "rec_ack_sync")
         rec_s = sync_to(self.link_domain, rec_t, "rec_sync")
         hold_full = Signal()
+
+        # the cycle count (docs/spec.md 8.2), next to the accelerator: it follows busy a cycle late,
+        # busy counting a record still in the crossing (the run is done when the link has them all)
+        m.submodules.cycles = counter = WideCounter(32, restart_value=1, low_bits=8)
+        busy_d = Signal()
+        m.d.sync += busy_d.eq(core.busy | hold_full)
+        m.d.comb += [counter.restart.eq(core.start), counter.inc.eq(busy_d)]
         ready = Signal()            # results.ready, a register (it reaches deep into the accelerator):
         taken = Signal()            # "empty and not being filled" a cycle late, which is safe
         m.d.comb += [hold_full.eq(rec_t != rec_ack_s), core.results.ready.eq(ready),
@@ -133,7 +135,7 @@ class LinkCrossing(wiring.Component):
             link += rec_ack_t.eq(~rec_ack_t)
 
         # the snapshot: what the link sees of the accelerator, taken 3 cycles after the pulses
-        flags = [("busy", core.busy | core.results.valid | hold_full), ("done", core.done),
+        flags = [("busy", core.busy | core.results.valid | hold_full), ("done", core.done & ~hold_full),
                  ("wr_ignored", core.wr_ignored)]
         if tgt.saturated:
             flags.append(("saturated", core.saturated))

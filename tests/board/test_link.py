@@ -85,10 +85,13 @@ def test_slow_host_loses_nothing_the_accelerator_waits():
     board.load(image)
     board.configure(run, grid.start)
     board.start(0)                              # no credit yet
+    started = sim.cycle
     for i in range(run.episodes):
         sim.run_for(0.001)                      # the host is busy elsewhere for 1 ms (1000 cycles)
         status = board.status()
         assert status.records == i and status.busy and status.credits == 0   # nothing sent without a credit
+        assert not status.done                  # (not while a record waits, in the crossing or the engine)
+        last_credit = sim.cycle
         board.credit(1)
         while len(board._records) < i + 1:      # the CREDIT reply comes first, then the record
             board._records.extend(f.payload for f in board._frames() if f.type == Reply.RECORD)
@@ -97,6 +100,9 @@ def test_slow_host_loses_nothing_the_accelerator_waits():
     want = run_model(grid, q, run)
     assert got == want and status.done
     assert status.cycles > run.episodes * 1000 > sum(r.steps for r in want) + 2
+    # the run is done when the last record is handed over, after the last CREDIT's frame has come
+    # (the accelerator's clock is the link's here: cycles on the host's own count)
+    assert status.cycles >= last_credit - started
 
 
 def test_load_time_is_the_byte_count_at_the_baud_rate():
