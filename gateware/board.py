@@ -112,7 +112,7 @@ class BoardTop(Elaboratable):
 
     def elaborate(self, platform):
         m = Module()
-        m.domains.sync = ClockDomain("sync")
+        m.domains.sync = ClockDomain("sync", async_reset=True)   # (a synchronous reset would join the enables)
         m.domains.link = ClockDomain("link")
         clk_name = platform.default_clk
         locked = Signal()

@@ -65,12 +65,13 @@ class BoardSpec:
 #: the fastest PLL setting below the Fmax of every size they cover, with a little margin.
 BOARDS = {
     # iCE40 (the PLL makes 16 MHz at the least, and from 12 MHz 62.25 or 63 MHz, not 62.5): thesis top
-    # 18 MHz up to 4x4, else the 12 MHz board clock; the two-agent top 62.25 MHz (asked as the thesis's
-    # 62.5) with 4 actions, 56.25 MHz with 8
+    # 18 MHz up to 4x4, else the 12 MHz board clock; the pipelined top 39.75 MHz with 4 actions, 32
+    # (31.875) with 8 up to 16x16, 27.75 beyond; the two-agent top 62.25 MHz (asked as the thesis's
+    # 62.5) with 4 actions, 54 MHz with 8
     "icebreaker": BoardSpec(ICEBreakerPlatform, "ice40", {
         "thesis-1": ((16, None, 18.0), (None, None, 12.0)),
-        "pipelined-1": ((None, 4, 45.0), (None, None, 32.0)),
-        "pipelined-2": ((None, 4, 62.5), (None, None, 56.25)),
+        "pipelined-1": ((None, 4, 39.75), (256, None, 32.0), (None, None, 27.75)),
+        "pipelined-2": ((None, 4, 62.5), (None, None, 54.0)),
         # no "learner": it does not fit the UP5K (docs/board.md)
     }, "bin", (0, 1), ("red LED (pin 11)", "green LED (pin 37)")),
     # ECP5: the thesis top 62.5 MHz up to 8x8, 50 MHz up to 16x16, 36 MHz at 32x32
