@@ -102,7 +102,7 @@ def test_icebreaker_two_agents_meet_the_thesis_clock(tmp_path):
     assert rep["agents"] == 2 and rep["timing_met"] and rep["clock_mhz"] == pytest.approx(62.25)
     nextpnr = json.loads((tmp_path / "nextpnr_report.json").read_text())
     assert len(nextpnr["fmax"]) == 2 and all(c["achieved"] >= c["constraint"] for c in nextpnr["fmax"].values())
-    assert rep["fmax_mhz"] >= 62.25 and rep["critical_path"]["blocks"][0] in ("accel", "crossing")
+    assert rep["fmax_mhz"] >= 62.25 and rep["link_fmax_mhz"] >= 12
     assert (tmp_path / "qaccel_board.bin").stat().st_size > 100_000
 
 
