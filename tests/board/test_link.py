@@ -115,7 +115,8 @@ def test_load_time_is_the_byte_count_at_the_baud_rate():
         image = pack(grid, random_q(grid, n, n))
         board, sim = board_for(image, ratio=ratio)
         crossing = 5 + 7 / ratio
-        board.info()
+        info = board.info()                     # INFO (protocol 3): the link's clock and the accelerator's
+        assert (info.clk_hz, info.core_hz) == (CLK, round(CLK * ratio))
         link = LinkFigures(CLK / DIVISOR, 3)
         for cmd, words, bits in ((0x02, image.env, 2), (0x03, image.policy, image.word_bits)):
             c0 = sim.cycle
