@@ -17,6 +17,7 @@ from pathlib import Path
 from .ecc import MODES as ECC_MODES
 from .ecc_report import cost_metrics
 from .synth import FPGA_DEVICES
+from . import toolchain
 
 #: Accelerator steps per clock cycle with a consumer that is always ready
 #: (docs/spec.md section 8.2: one cycle per step, plus 2 per run).
@@ -197,7 +198,8 @@ METRICS = {
 
 
 def write_metrics(path, values):
-    """Write ``values`` (metric name -> number, bool or None) to ``path`` with their units.
+    """Write ``values`` (metric name -> number, bool or None) to ``path`` with their units and, under
+    ``"tools"``, the versions of the tools that made them (:func:`qaccel.toolchain.versions`).
 
     Raises ValueError naming any name not in :data:`METRICS`. Booleans are written
     as 0/1, None as null. Returns the object written.
@@ -207,6 +209,7 @@ def write_metrics(path, values):
         raise ValueError(f"unknown metric name(s) {', '.join(unknown)}: add them to qaccel.metrics.METRICS")
     out = {name: int(v) if isinstance(v, bool) else v for name, v in values.items()}
     out["units"] = {name: METRICS[name][0] for name in values}
+    out["tools"] = toolchain.versions()
     Path(path).write_text(json.dumps(out, indent=1) + "\n")
     return out
 

@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, is_dataclass
 from pathlib import Path
 
 from .arch_report import architectures_section
-from . import thesis
+from . import thesis, toolchain
 from .ecc_report import campaign_lines, cost_lines
 from .learn_report import (DynamicEnvironment, OnChipLearning, dynamic_markdown, learning_markdown,
                            summary_lines)
@@ -302,7 +302,7 @@ def methods_section():
 
 def synth_markdown(syn, title):
     """``report.md`` of ``qaccel synth``: the synthesis sections and the method notes."""
-    return "\n".join([f"# {title}", ""] + synthesis_sections(syn) + methods_section())
+    return "\n".join([f"# {title}", ""] + synthesis_sections(syn) + methods_section() + toolchain.markdown())
 
 
 def learner_synth_markdown(syn, title, agents=1):
@@ -325,7 +325,7 @@ def learner_synth_markdown(syn, title, agents=1):
             "flow."]
     return "\n".join([f"# {title}", ""] + synthesis_sections(syn) + ["## Notes", ""] + notes + [
         "- Areas are OSU018 cell areas without placement, wires or pads; Fmax is OpenSTA at the typical "
-        "corner with an ideal clock and no wire load.", ""])
+        "corner with an ideal clock and no wire load.", ""] + toolchain.markdown())
 
 
 def _backends_section(rep):
@@ -413,7 +413,7 @@ def markdown(rep):
         out += learner_markdown(rep.pictures)
     if rep.dynamic is not None:
         out += dynamic_markdown(rep.dynamic)
-    out += methods_section()
+    out += methods_section() + toolchain.markdown()
     return "\n".join(out)
 
 

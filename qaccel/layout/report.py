@@ -1,7 +1,7 @@
 """``report.md`` and ``metrics.json`` of ``qaccel layout``, beside the thesis's chip (Figure 4.11,
 Tables 3.6 and 4.3)."""
 
-from .. import thesis
+from .. import thesis, toolchain
 from ..report import THESIS_BLOCKS
 from .netlist import CLOCK_BLOCK, CLOCK_BUFFER, CLOCK_FANOUT
 
@@ -165,4 +165,4 @@ def markdown(res, title):
     lines += ["## Run", "", f"Seconds: place {s.place}, route {s.route}, magic {s.magic}, LVS {s.lvs}, STA {s.sta}, "
               f"gate run {s.gate_run}, power {s.power}; total {s.total}. Tools: "
               + ", ".join(f"{k}: {v}" for k, v in res.tools.items()) + f". Files in `{res.outdir}`.", ""]
-    return "\n".join(lines)
+    return "\n".join(lines + toolchain.markdown())

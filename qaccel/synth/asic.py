@@ -198,6 +198,11 @@ class TransistorReport:
     cells_without_cost: list
     yosys_total: str | None
 
+    @property
+    def yosys_count(self):
+        """Yosys's figure as a number: newer Yosys builds print a lower bound as ``994+``."""
+        return None if self.yosys_total is None else int(self.yosys_total.rstrip("+"))
+
 
 def transistor_report(generic, cmos, top):
     """Per-block transistor counts from the generic netlist's cell types and :data:`CMOS_TRANSISTORS`.

@@ -95,7 +95,7 @@ def test_flow_thesis_case_end_to_end(tmp_path, capsys):
     assert metrics["qaccel__pipelined__ice40_up5k__bram__count"] == 2
     assert "## Three tops" in md and "two agents (pipelined x2)" in md
     assert metrics["qaccel__interleaved__equal_to_model"] == 1
-    assert set(metrics["units"]) == set(metrics) - {"units"}
+    assert set(metrics["units"]) == set(metrics) - {"units", "tools"}
     check_flow_pictures(out, rep, md)
 
 

@@ -63,7 +63,7 @@ def test_synth_learn_writes_the_learner_report(tiny, tmp_path, capsys):
     assert metrics["synth__flip_flop__count"] == rep["asic"]["total_flip_flops"]
     # the inference accelerator's one step per cycle does not describe the learner
     assert "qaccel__steps_per_cycle" not in metrics and "qaccel__steps_per_second" not in metrics
-    assert set(metrics["units"]) == set(metrics) - {"units"}
+    assert set(metrics["units"]) == set(metrics) - {"units", "tools"}
     md = (out / "report.md").read_text()
     assert "qlearner_top" in md and "q_memory" in md and "Fmax" in md
     assert (out / "asic_flat.v").exists()

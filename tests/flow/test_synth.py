@@ -252,7 +252,7 @@ def test_transistor_estimate_adds_up(standin):
     assert tr.blocks["reg"].transistors == 16 * REG_BITS
     assert tr.total == sum(b.transistors for b in tr.blocks.values())
     assert tr.blocks[TOP_BLOCK].transistors_incl_submodules == tr.total
-    assert tr.yosys_total == str(tr.total)  # Yosys's own hierarchical figure for the top
+    assert tr.yosys_count == tr.total  # Yosys's own hierarchical figure for the top (its text may end in "+")
     assert 0 < tr.blocks["cmp"].transistors < tr.blocks["counter"].transistors
 
 
