@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from qaccel import ecc as code
-from qaccel.ecc_report import campaign_lines
-from qaccel.faults import campaign, reference
+from qaccel.report.ecc import campaign_lines
+from qaccel.runs.faults import campaign, reference
 from qaccel.maps import load_map, random_map
 from qaccel.pack import pack
 from qaccel.qtable import from_gymnasium

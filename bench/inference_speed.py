@@ -21,10 +21,10 @@ from qaccel.maps import load_map
 from qaccel.pack import pack
 from qaccel.qtable import from_gymnasium
 from qaccel.runconfig import RunConfig
-from qaccel.sim_verilog import simulate_iverilog
+from qaccel.backends.icarus.inference import simulate_iverilog
 from qaccel.synth import synthesize
 from qaccel.thesis import FIG_3_9_GYM
-from qaccel.verilog import TOP, build_top
+from qaccel.backends.verilog import TOP, build_top
 from sw.gym_ref import gymnasium_rollout
 from sw.model import run as model_run
 

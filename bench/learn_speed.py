@@ -29,9 +29,9 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from qaccel.learn_verilog import learn_iverilog
+from qaccel.backends.icarus.learner import learn_iverilog
 from qaccel.learnconfig import LearnConfig
-from qaccel.learning import first_learn_difference
+from qaccel.runs.learning import first_learn_difference
 from qaccel.maps import load_map
 from qaccel.thesis import ALPHA, EPSILON0, EPSILON_DECAY, EPSILON_MIN, GAMMA
 from sw.learn import learn

@@ -7,10 +7,10 @@ Two designs, both on thesis4x4:
 - the learner (``QLearner``), the thesis run ``LearnConfig.make(N, 100, slippery=True)``.
 
 Each simulator runs the generated design through its own backend's driver:
-``amaranth.sim`` (:mod:`qaccel.sim_amaranth`, :mod:`qaccel.learn_amaranth`), Icarus
-(the testbench of :mod:`qaccel.verilog` / :mod:`qaccel.learn_verilog` under ``vvp``)
-and Verilator (the harness of :mod:`qaccel.sim_verilator` /
-:mod:`qaccel.learn_verilator`). Every result is checked against the model and the
+``amaranth.sim`` (:mod:`qaccel.backends.amaranth.inference`, :mod:`qaccel.backends.amaranth.learner`), Icarus
+(the testbench of :mod:`qaccel.backends.verilog` / :mod:`qaccel.backends.icarus.learner` under ``vvp``)
+and Verilator (the harness of :mod:`qaccel.backends.verilator.inference` /
+:mod:`qaccel.backends.verilator.learner`). Every result is checked against the model and the
 cycle counts against each other. Times exclude the one-time compile (Icarus's
 ``iverilog``, Verilator's build, reported separately: a Verilator build is cached
 per design, so a second run of this script reports it as cached). Verilator is
@@ -33,21 +33,22 @@ import tempfile
 import time
 from pathlib import Path
 
-from qaccel import learn_verilog, sim_verilog
-from qaccel.learn_amaranth import learn_amaranth
-from qaccel.learn_verilator import harness as learn_harness
+from qaccel.backends.icarus import learner as learn_verilog
+from qaccel.backends.icarus import inference as sim_verilog
+from qaccel.backends.amaranth.learner import learn_amaranth
+from qaccel.backends.verilator.learner import harness as learn_harness
 from qaccel.learnconfig import LearnConfig
-from qaccel.learning import first_learn_difference
+from qaccel.runs.learning import first_learn_difference
 from qaccel.maps import load_map
 from qaccel.pack import pack
 from qaccel.qtable import from_gymnasium
 from qaccel.runconfig import RunConfig
-from qaccel.sim_amaranth import simulate_amaranth
-from qaccel.sim_verilator import harness as sim_harness
+from qaccel.backends.amaranth.inference import simulate_amaranth
+from qaccel.backends.verilator.inference import harness as sim_harness
 from qaccel.thesis import FIG_3_9_GYM
 from qaccel.tools import run_tool
-from qaccel.verilator import build
-from qaccel.verilog import write_verilog
+from qaccel.backends.verilator.build import build
+from qaccel.backends.verilog import write_verilog
 from sw.learn import learn
 from sw.model import run as model_run
 
@@ -139,7 +140,7 @@ def main(argv=None):
     p.add_argument("--episodes", type=int, default=10000)
     p.add_argument("--amaranth-episodes", type=int, default=1000,
                    help="episodes of the amaranth.sim runs (default 1,000)")
-    p.add_argument("--cache", help="Verilator build cache (default: qaccel.verilator.cache_root())")
+    p.add_argument("--cache", help="Verilator build cache (default: qaccel.backends.verilator.build.cache_root())")
     p.add_argument("--repeat", type=int, default=5, help="Verilator runs, the best one counted (default 5)")
     args = p.parse_args(argv)
     n_a = min(args.amaranth_episodes, args.episodes)

@@ -21,13 +21,13 @@ from qaccel.maps import load_map
 from qaccel.pack import pack
 from qaccel.qtable import from_gymnasium
 from qaccel.runconfig import RUN_LATENCY, RunConfig, bits_for
-from qaccel.sim_verilator import harness
-from qaccel.sim_verilog import parse_output, plusargs
-from qaccel.simulate import first_difference
+from qaccel.backends.verilator.inference import harness
+from qaccel.backends.icarus.inference import parse_output, plusargs
+from qaccel.runs.inference import first_difference
 from qaccel.thesis import FIG_3_9_GYM
 from qaccel.tools import run_tool
-from qaccel.verilator import build
-from qaccel.verilog import write_verilog
+from qaccel.backends.verilator.build import build
+from qaccel.backends.verilog import write_verilog
 from sw.model import run as model_run
 
 

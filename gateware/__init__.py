@@ -20,17 +20,17 @@ block                  thesis
 The gateware imports only the contract modules of :mod:`qaccel`.
 """
 
-from .action_sram import ActionSRAM
-from .comparator import EqualityComparator
-from .coord_unit import CoordUnit
-from .counters import EpisodeCounter, StepCounter
-from .env_sram import EnvSRAM
-from .policy import EpsilonGreedy
-from .prng import PRNG, xorshift32_expr
-from .slip import Slip
-from .interleaved_top import InterleavedAccelerator
-from .pipelined_top import PipelinedAccelerator
-from .top import QAccelerator, record_layout, trace_signature
+from gateware.blocks.action_sram import ActionSRAM
+from gateware.blocks.comparator import EqualityComparator
+from gateware.blocks.coord_unit import CoordUnit
+from gateware.blocks.counters import EpisodeCounter, StepCounter
+from gateware.blocks.env_sram import EnvSRAM
+from gateware.blocks.policy import EpsilonGreedy
+from gateware.blocks.prng import PRNG, xorshift32_expr
+from gateware.blocks.slip import Slip
+from gateware.tops.two_agent import InterleavedAccelerator
+from gateware.tops.pipelined import PipelinedAccelerator
+from gateware.tops.thesis import QAccelerator, record_layout, trace_signature
 
 from .tops import TOPS, top_class
 

@@ -1,8 +1,8 @@
-"""The memory codes of docs/spec.md section 10.1, in software: the twin of :mod:`gateware.ecc`.
+"""The memory codes of docs/spec.md section 10.1, in software: the twin of :mod:`gateware.ecc.code`.
 
 A contract module: the gateware takes its Hamming positions from :func:`hamming_positions`
 (so the hardware and this twin cannot disagree on the matrix), the tools encode memory
-contents with :func:`encode`, and the fault campaign (:mod:`qaccel.faults`) asks
+contents with :func:`encode`, and the fault campaign (:mod:`qaccel.runs.faults`) asks
 :func:`decode` what the code makes of a flipped word.
 
 A word of ``k`` data bits is stored as ``k + check_bits(mode, k)`` bits: the data in the

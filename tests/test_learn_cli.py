@@ -8,12 +8,12 @@ import sys
 import numpy as np
 import pytest
 
-from qaccel import learning
+from qaccel.runs import learning
 from qaccel.cli import main
 from qaccel.learnconfig import LearnConfig
-from qaccel.learn_amaranth import learn_amaranth
-from qaccel.learn_verilog import learn_gate
-from qaccel.learning import LEARN_BACKENDS, first_learn_difference
+from qaccel.backends.amaranth.learner import learn_amaranth
+from qaccel.backends.icarus.learner import learn_gate
+from qaccel.runs.learning import LEARN_BACKENDS, first_learn_difference
 from qaccel.maps import load_map
 from qaccel.record import Record
 from qaccel.tiles import Tile

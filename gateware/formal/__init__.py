@@ -1,5 +1,5 @@
-"""Formal verification of :class:`gateware.top.QAccelerator`, :class:`gateware.learner.QLearner` and
-:class:`gateware.interleaved_learner.InterleavedLearner` (docs/formal.md).
+"""Formal verification of :class:`gateware.tops.thesis.QAccelerator`, :class:`gateware.learn.learner.QLearner` and
+:class:`gateware.learn.eight.InterleavedLearner` (docs/formal.md).
 
 For verification only; nothing in the flow imports it. One idea per module:
 
@@ -22,10 +22,10 @@ module                     holds
 =========================  ===================================================
 
 The harnesses build the real tops through their public verification hooks
-(the ``blocks`` argument, :class:`gateware.top.Blocks` and
-:class:`gateware.learner.LearnerBlocks`, and the ``registers`` / ``instances``
+(the ``blocks`` argument, :class:`gateware.tops.thesis.Blocks` and
+:class:`gateware.learn.learner.LearnerBlocks`, and the ``registers`` / ``instances``
 they set when elaborated). Writing the ``.sby`` files and
-running yowasp-sby is a flow step, :mod:`qaccel.formal`.
+running yowasp-sby is a flow step, :mod:`qaccel.flow.formal`.
 """
 
 from .broken import DEFAULT_MUTATION, MUTATIONS, Mutation, blocks_for

@@ -2,9 +2,9 @@
 
 Each faulty block subclasses the real one (same constructor, same signature)
 and overrides ``elaborate``. The harness builds the real
-:class:`~gateware.top.QAccelerator` with the faulty block in its place through
+:class:`~gateware.tops.thesis.QAccelerator` with the faulty block in its place through
 the top's verification hook (:func:`blocks_for` returns the
-:class:`~gateware.top.Blocks` to pass). Two of the stream faults are not in a
+:class:`~gateware.tops.thesis.Blocks` to pass). Two of the stream faults are not in a
 block but in the ``ready`` wire between the consumer and the accelerator;
 :class:`~gateware.formal.harness.FormalHarness` applies those itself. See
 docs/formal.md, "Broken variants".
@@ -15,11 +15,11 @@ from typing import Callable, NamedTuple, Optional
 
 from amaranth.hdl import Module, Signal
 
-from ..comparator import EqualityComparator
-from ..coord_unit import CoordUnit
-from ..counters import EpisodeCounter, StepCounter
-from ..prng import PRNG
-from ..top import Blocks
+from gateware.blocks.comparator import EqualityComparator
+from gateware.blocks.coord_unit import CoordUnit
+from gateware.blocks.counters import EpisodeCounter, StepCounter
+from gateware.blocks.prng import PRNG
+from gateware.tops.thesis import Blocks
 
 __all__ = ["NoBumpCoordUnit", "LateComparator", "HalfRateStepCounter", "RepeatingEpisodeCounter",
            "TruncatedSeedPRNG", "RotatePRNG", "Mutation", "MUTATIONS", "DEFAULT_MUTATION",
@@ -112,7 +112,7 @@ class RotatePRNG(PRNG):
 
 
 class Mutation(NamedTuple):
-    """A broken variant: the property it breaks, the field of :class:`~gateware.top.Blocks`
+    """A broken variant: the property it breaks, the field of :class:`~gateware.tops.thesis.Blocks`
     it replaces with ``factory`` (both None for a fault in the harness's ready wire), and
     what goes wrong."""
 
@@ -175,7 +175,7 @@ def mutation_name(mutation):
 
 
 def blocks_for(mutation=None):
-    """The :class:`~gateware.top.Blocks` of the top for ``mutation`` (None: the real design):
+    """The :class:`~gateware.tops.thesis.Blocks` of the top for ``mutation`` (None: the real design):
     the real blocks, with the mutation's faulty block in its place."""
     mut = MUTATIONS[mutation_name(mutation)] if mutation is not None else None
     if mut is None or mut.block is None:

@@ -1,7 +1,7 @@
-"""The formal harness: assumptions, monitors and the properties of :class:`gateware.top.QAccelerator`.
+"""The formal harness: assumptions, monitors and the properties of :class:`gateware.tops.thesis.QAccelerator`.
 
 For formal verification only; nothing in the flow imports it. The runner that
-writes the ``.sby`` files and calls yowasp-sby is :mod:`qaccel.formal`; see
+writes the ``.sby`` files and calls yowasp-sby is :mod:`qaccel.flow.formal`; see
 docs/formal.md.
 
 What is proven
@@ -63,7 +63,7 @@ few *helper* assertions (white-box lemmas about the accelerator's internal
 registers, see :func:`_helpers`) that make it so; they are asserted --
 proven together with the property -- never assumed. The internal registers
 and blocks come from the top's verification hook:
-:attr:`QAccelerator.registers <gateware.top.QAccelerator>` (``a``, ``b``,
+:attr:`QAccelerator.registers <gateware.tops.thesis.QAccelerator>` (``a``, ``b``,
 ``running``, ``started``, ``cfg_*``) and ``QAccelerator.instances``
 (``step_counter``, ``episode_counter``, ``prng``), both set by its
 ``elaborate``.
@@ -90,9 +90,9 @@ refuted broken variants show the same from the other side.
 
 from amaranth.hdl import Assert, Assume, Cover, Elaboratable, Fragment, Module, Mux, Signal
 
-from ..env_sram import TILE_BITS
-from ..policy import EPSILON_BITS
-from ..top import QAccelerator
+from gateware.blocks.env_sram import TILE_BITS
+from gateware.blocks.policy import EPSILON_BITS
+from gateware.tops.thesis import QAccelerator
 from ..tops import top_class
 from .broken import MUTATIONS, blocks_for, mutation_name
 from .config import DEFAULT_CONFIG, property_name
@@ -101,7 +101,7 @@ __all__ = ["FormalHarness"]
 
 
 class FormalHarness(Elaboratable):
-    """Free inputs, assumptions, monitors and assertions around a :class:`~gateware.top.QAccelerator`.
+    """Free inputs, assumptions, monitors and assertions around a :class:`~gateware.tops.thesis.QAccelerator`.
 
     Parameters
     ----------

@@ -1,6 +1,6 @@
-"""The formal harness of the eight-learner top :class:`gateware.interleaved_learner.InterleavedLearner`.
+"""The formal harness of the eight-learner top :class:`gateware.learn.eight.InterleavedLearner`.
 
-For formal verification only; the runner is :func:`qaccel.formal.prove_eight` (bounded model
+For formal verification only; the runner is :func:`qaccel.flow.formal.prove_eight` (bounded model
 checking from reset); see docs/formal.md, "The eight-learner top".
 
 What is checked
@@ -39,14 +39,14 @@ from dataclasses import dataclass
 
 from amaranth.hdl import Assert, Assume, Cat, Cover, Elaboratable, Fragment, Module, Signal, Value
 
-from ..interleaved_learner import AGENTS, MUTATIONS, InterleavedLearner
+from gateware.learn.eight import AGENTS, MUTATIONS, InterleavedLearner
 from .learner_harness import _Describe, free_inputs
 
 __all__ = ["EIGHT_PROPERTIES", "EIGHT_DEFAULT_MUTATION", "EightFormalConfig", "EIGHT_DEFAULT_CONFIG",
            "EightHarness"]
 
 EIGHT_PROPERTIES = ("ring", "own_bank", "position", "step_bound", "records", "stream", "epsilon_floor")
-#: The broken variant (:data:`gateware.interleaved_learner.MUTATIONS`) each property must refute.
+#: The broken variant (:data:`gateware.learn.eight.MUTATIONS`) each property must refute.
 EIGHT_DEFAULT_MUTATION = {"ring": "agent_reused", "own_bank": "other_bank", "position": "bump_ignored",
                           "step_bound": "limit_late", "records": "run_reused", "stream": "stall_ignored",
                           "epsilon_floor": "floor_missing"}
@@ -77,7 +77,7 @@ class EightHarness(_Describe, Elaboratable):
     """Free inputs, assumptions, monitors and assertions around an :class:`InterleavedLearner`.
 
     ``props`` names of :data:`EIGHT_PROPERTIES`; ``mutation`` a name of
-    :data:`gateware.interleaved_learner.MUTATIONS` or None; ``covers`` adds the non-vacuity
+    :data:`gateware.learn.eight.MUTATIONS` or None; ``covers`` adds the non-vacuity
     covers. ``asserts`` lists (group, message, src_loc) after elaboration, for :meth:`describe`.
     """
 

@@ -3,12 +3,12 @@
 As in :mod:`gateware.formal.broken` (whose faulty coordinate unit, comparator
 and episode counter are reused here), each faulty block subclasses the real
 one (same constructor, same signature) and overrides ``elaborate``. The
-harness builds the real :class:`~gateware.learner.QLearner` with the faulty
+harness builds the real :class:`~gateware.learn.learner.QLearner` with the faulty
 block in its place through the learner's verification hook
-(:func:`learner_blocks_for` returns the :class:`~gateware.learner.LearnerBlocks`
+(:func:`learner_blocks_for` returns the :class:`~gateware.learn.learner.LearnerBlocks`
 to pass). The ``ready_ignored`` fault is in the ``ready`` wire instead,
 applied by :class:`~gateware.formal.learner_harness.LearnerHarness`; the
-mutations of ``update_exact`` replace the :class:`~gateware.q_update.QUpdate`
+mutations of ``update_exact`` replace the :class:`~gateware.learn.q_update.QUpdate`
 that :class:`~gateware.formal.learner_harness.QUpdateHarness` checks alone.
 See docs/formal.md, "The learner top".
 """
@@ -19,11 +19,11 @@ from amaranth.hdl import Module, Mux, Signal, signed
 
 from qaccel.learnconfig import FRACTION_BITS
 
-from ..coord_unit import CoordUnit
-from ..counters import StepCounter
-from ..epsilon_schedule import EpsilonSchedule
-from ..learner import LearnerBlocks
-from ..q_update import QUpdate
+from gateware.blocks.coord_unit import CoordUnit
+from gateware.blocks.counters import StepCounter
+from gateware.learn.epsilon_schedule import EpsilonSchedule
+from gateware.learn.learner import LearnerBlocks
+from gateware.learn.q_update import QUpdate
 from .broken import LateComparator, Mutation, NoBumpCoordUnit, RepeatingEpisodeCounter
 
 __all__ = ["StayPutCoordUnit", "SkippingStepCounter", "NoFloorEpsilonSchedule", "WrappingQUpdate", "NarrowQUpdate",
@@ -131,7 +131,7 @@ class NarrowQUpdate(QUpdate):
 
 
 #: Broken variants of the learner by name (:class:`~gateware.formal.broken.Mutation`:
-#: the property broken, the :class:`~gateware.learner.LearnerBlocks` field replaced --
+#: the property broken, the :class:`~gateware.learn.learner.LearnerBlocks` field replaced --
 #: ``"update"`` is the QUpdate checked alone, None the harness's ready wire -- the
 #: factory, what goes wrong).
 LEARNER_MUTATIONS = {
@@ -195,7 +195,7 @@ def learner_mutation_name(mutation):
 
 
 def learner_blocks_for(mutation=None):
-    """The :class:`~gateware.learner.LearnerBlocks` of the learner for ``mutation`` (None: the
+    """The :class:`~gateware.learn.learner.LearnerBlocks` of the learner for ``mutation`` (None: the
     real design): the real blocks, with the mutation's faulty block in its place."""
     mut = LEARNER_MUTATIONS[learner_mutation_name(mutation)] if mutation is not None else None
     if mut is None or mut.block is None:

@@ -1,14 +1,14 @@
-"""The formal harness of the learner top :class:`gateware.learner.QLearner`, and of its update datapath alone.
+"""The formal harness of the learner top :class:`gateware.learn.learner.QLearner`, and of its update datapath alone.
 
 For formal verification only; nothing in the flow imports it. The runner is
-:func:`qaccel.formal.prove_learner`; see docs/formal.md, "The learner top".
+:func:`qaccel.flow.formal.prove_learner`; see docs/formal.md, "The learner top".
 
 What is proven
 --------------
 :class:`LearnerHarness` wraps the real learner (a small instance,
 :class:`LearnerFormalConfig`) and asserts one or more of
 :data:`TOP_PROPERTIES`; :class:`QUpdateHarness` checks the last property of
-:data:`LEARNER_PROPERTIES` on :class:`~gateware.q_update.QUpdate` alone:
+:data:`LEARNER_PROPERTIES` on :class:`~gateware.learn.q_update.QUpdate` alone:
 
 ``position``
     The position registers satisfy ``a < rows``, ``b < cols`` in every
@@ -40,7 +40,7 @@ What is proven
     output is 1 exactly when an update of the run did.
 ``lanes_disjoint``
     The two lanes never write the same entry in one cycle (the contract of
-    :class:`~gateware.qtable_memory.QTableMemory`'s two write ports).
+    :class:`~gateware.learn.qtable_memory.QTableMemory`'s two write ports).
 ``update_exact``
     QUpdate alone, all inputs free: ``new == clamp(q_old + ((alpha * (rho +
     ((gamma * m) >> 16) - q_old)) >> 16))`` computed exactly, and ``clamped``
@@ -63,11 +63,11 @@ from an arbitrary state.
 Helper lemmas
 -------------
 As for the inference top, a few white-box lemmas about the learner's
-registers (:attr:`QLearner.registers <gateware.learner.QLearner>`) and
+registers (:attr:`QLearner.registers <gateware.learn.learner.QLearner>`) and
 blocks (``QLearner.instances``) make the properties k-inductive; they are
 asserted, never assumed (see :func:`_helpers`). ``epsilon_floor`` needs one
 about the schedule's second register ``e_next`` (``>= e_min``), which
-:class:`~gateware.epsilon_schedule.EpsilonSchedule` exposes as an output for
+:class:`~gateware.learn.epsilon_schedule.EpsilonSchedule` exposes as an output for
 verification.
 """
 
@@ -80,8 +80,8 @@ from amaranth.lib.wiring import In
 
 from qaccel.learnconfig import FRACTION_BITS
 
-from ..learner import QLearner
-from ..q_update import QUpdate
+from gateware.learn.learner import QLearner
+from gateware.learn.q_update import QUpdate
 from .learner_broken import LEARNER_MUTATIONS, learner_blocks_for, learner_mutation_name
 
 __all__ = ["LEARNER_PROPERTIES", "TOP_PROPERTIES", "learner_property_name", "LearnerFormalConfig",
@@ -181,7 +181,7 @@ class _Describe:
 
 
 class LearnerHarness(_Describe, Elaboratable):
-    """Free inputs, assumptions, monitors and assertions around a :class:`~gateware.learner.QLearner`.
+    """Free inputs, assumptions, monitors and assertions around a :class:`~gateware.learn.learner.QLearner`.
 
     Parameters
     ----------
@@ -450,7 +450,7 @@ def _helpers(check, props, cfg, frag_instances, reg, sc, ec, res, w, w_started, 
 
 
 class QUpdateHarness(_Describe, Elaboratable):
-    """:class:`~gateware.q_update.QUpdate` alone with free inputs, against the exact update.
+    """:class:`~gateware.learn.q_update.QUpdate` alone with free inputs, against the exact update.
 
     ``config.q_bits`` is W; ``mutation`` a key of
     :data:`~gateware.formal.learner_broken.LEARNER_MUTATIONS` of ``update_exact`` (None: the

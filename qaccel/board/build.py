@@ -1,4 +1,4 @@
-"""Bitstreams for real boards: the board design (:class:`gateware.board.BoardTop`) built with the
+"""Bitstreams for real boards: the board design (:class:`gateware.link.board.BoardTop`) built with the
 board's amaranth-boards platform (``platform.build``), the toolchain from the YoWASP packages.
 
 The platform writes its own build script (Yosys, nextpnr, icepack/ecppack); the
@@ -20,7 +20,7 @@ from pathlib import Path
 from amaranth_boards.icebreaker import ICEBreakerPlatform
 from amaranth_boards.ulx3s import ULX3S_12F_Platform, ULX3S_25F_Platform, ULX3S_45F_Platform, ULX3S_85F_Platform
 
-from gateware.board import BoardDesign, BoardTop
+from gateware.link.board import BoardDesign, BoardTop
 
 from ..errors import UserError
 from ..synth.fpga import PRE_SYNTH
@@ -281,7 +281,7 @@ def clock_fmax(fmax, hz):
 
 def critical_path(rep, clock):
     """The start and end cells of nextpnr's critical path of the accelerator's clock (net ``clock``),
-    and the blocks of :class:`gateware.board.BoardDesign` they are in (``accel``, ``crossing``, ...)."""
+    and the blocks of :class:`gateware.link.board.BoardDesign` they are in (``accel``, ``crossing``, ...)."""
     for path in rep.get("critical_paths", []):
         steps = path.get("path", [])
         if path.get("from") == path.get("to") == f"posedge {clock}" and steps:

@@ -49,7 +49,7 @@ class BoardRun:
 class BoardLearn:
     """What :meth:`Board.learn` returns: the records, the final Q-table (state order, int64), the
     policy words (state order), the saturation flag, the board's cycle count and its final status
-    (the fields :func:`qaccel.learning.first_learn_difference` compares, as a ``LearnResult``)."""
+    (the fields :func:`qaccel.runs.learning.first_learn_difference` compares, as a ``LearnResult``)."""
 
     records: list
     q: np.ndarray

@@ -1,15 +1,15 @@
 """The host side of the UART protocol (docs/uart.md): frames, payloads, replies, and the link's figures.
 
 The command, reply and error codes are the gateware's own
-(:mod:`gateware.host_link`, :mod:`gateware.frames`); the CRC is computed with
+(:mod:`gateware.link.host_link`, :mod:`gateware.link.frames`); the CRC is computed with
 ``amaranth.lib.crc``'s software model of the same algorithm.
 """
 
 from dataclasses import dataclass
 
-from gateware.frames import CRC, MAX_PAYLOAD, SYNC, Error
-from gateware.host_link import CONFIG_FIELDS, PROTOCOL_VERSION, STATUS_BYTES, Command, Reply, word_bytes
-from gateware.link_target import LEARN_CONFIG_FIELDS
+from gateware.link.frames import CRC, MAX_PAYLOAD, SYNC, Error
+from gateware.link.host_link import CONFIG_FIELDS, PROTOCOL_VERSION, STATUS_BYTES, Command, Reply, word_bytes
+from gateware.link.target import LEARN_CONFIG_FIELDS
 
 __all__ = ["SYNC", "CRC", "MAX_PAYLOAD", "Error", "Command", "Reply", "PROTOCOL_VERSION", "crc16", "encode",
            "FrameParser", "Info", "Status", "config_payload", "write_payloads", "LinkFigures",

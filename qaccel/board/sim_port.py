@@ -29,7 +29,7 @@ async def _ticks(ctx, n):
 
 class SimSerial:
     """A serial port (``write``, ``read``, ``in_waiting``, ``timeout``, ``reset_input_buffer``,
-    ``close``) connected to the ``rx``/``tx`` pins of a :class:`gateware.board.BoardDesign`.
+    ``close``) connected to the ``rx``/``tx`` pins of a :class:`gateware.link.board.BoardDesign`.
 
     Parameters
     ----------

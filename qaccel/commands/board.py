@@ -8,19 +8,19 @@ from pathlib import Path
 
 import numpy as np
 
-from gateware.board import BoardDesign
+from gateware.link.board import BoardDesign
 
 from ..board.build import BOARDS, DEFAULT_BAUD, DEFAULT_TIMEOUT_MS, build_board
 from ..board.driver import WINDOW, Board
 from ..board.sim_port import SimSerial
 from ..errors import UserError
 from ..maps import build_name
-from ..metrics import write_metrics
+from qaccel.report.metrics import write_metrics
 from ..pack import pack, saturation_warning
 from ..record import as_dicts
-from ..report_table import format_records
+from qaccel.report.table import format_records
 from ..runconfig import ARCHS, DEFAULT_COUNTER_BITS, RunConfig
-from ..simulate import first_difference, run_model
+from qaccel.runs.inference import first_difference, run_model
 from ..word import DEFAULT_VALUE_BITS
 from .board_learn import add_learn_parser, add_port, check_link_options
 from .common import add_map, add_qtable, add_run, float_arg, get_map, get_qtable, get_run, int_arg

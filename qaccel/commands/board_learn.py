@@ -11,13 +11,13 @@ import sys
 
 import numpy as np
 
-from gateware.board import BoardDesign
+from gateware.link.board import BoardDesign
 
 from ..board.driver import WINDOW, Board
 from ..board.sim_port import SimSerial
 from ..errors import UserError
-from ..learning import as_json, first_learn_difference, learn_on
-from ..report_table import format_records
+from qaccel.runs.learning import as_json, first_learn_difference, learn_on
+from qaccel.report.table import format_records
 from ..rewards import PRESETS
 from .common import add_map, float_arg, get_map, int_arg
 from .learn import config_and_table

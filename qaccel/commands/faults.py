@@ -4,7 +4,7 @@ import json
 
 from ..ecc import MODES as ECC_MODES
 from ..errors import UserError
-from ..faults import FAULT_BACKENDS, campaign
+from qaccel.runs.faults import FAULT_BACKENDS, campaign
 from ..pack import pack
 from ..runconfig import RunConfig
 from .common import add_arch, add_map, add_qtable, float_arg, get_map, get_qtable, int_arg

@@ -6,7 +6,7 @@ from ..errors import UserError
 from ..learnconfig import FLOW_RUNS, MAX_RUNS
 from ..maps import build_name, parse_start
 from ..qtable import ORDERS
-from ..report import summary
+from qaccel.report.flow import summary
 from ..runconfig import RunConfig
 from ..synth import FPGA_DEVICES
 from .common import add_ecc, int_arg
@@ -66,10 +66,10 @@ def _fpgas(text):
 def run(args):
     # Lazy imports: the flow and the sweep bring in the trainer (numba) and matplotlib, which
     # would add about half a second to every `qaccel --help`.
-    from ..flow import run_flow
-    from ..sweep import run_sweep
+    from qaccel.flow.run import run_flow
+    from qaccel.flow.sweep import run_sweep
 
-    from ..sweep import LAYOUT_MAX_CELLS
+    from qaccel.flow.sweep import LAYOUT_MAX_CELLS
 
     fpga = _fpgas(args.fpga)
     if not args.sweep:

@@ -66,10 +66,10 @@ def _table(args, grid):
 
 def inference(args, grid, out):
     """Synthesis and the power run of the inference accelerator."""
-    from ..flow import FLOW_SEED
+    from qaccel.flow.run import FLOW_SEED
     from ..layout import gaterun
     from ..synth import synthesize
-    from ..verilog import TOP, build_top
+    from qaccel.backends.verilog import TOP, build_top
     q, source = _table(args, grid)
     episodes = POWER_EPISODES if args.power_episodes is None else args.power_episodes
     widths = RunConfig.make(1, 1, episode_bits=DEFAULT_COUNTER_BITS, step_bits=DEFAULT_COUNTER_BITS)
@@ -88,7 +88,7 @@ def inference(args, grid, out):
 def learner(args, grid, out):
     """Synthesis and the power run of the learner (a slippery learning run from a zero table)."""
     from ..layout import gaterun
-    from ..learn_flow import LEARN_SEED, synthesize_learner
+    from qaccel.flow.learn import LEARN_SEED, synthesize_learner
     if args.qtable:
         raise UserError("--qtable: not used with --learn (the learner starts from a zero table)")
     episodes = LEARN_POWER_EPISODES if args.power_episodes is None else args.power_episodes

@@ -17,8 +17,8 @@ from pathlib import Path
 
 from ..errors import FieldError, UserError
 from ..prng import agent_seed
-from ..learn_agents import check_agents
-from ..learning import LEARN_BACKENDS
+from qaccel.runs.eight import check_agents
+from qaccel.runs.learning import LEARN_BACKENDS
 from ..qtable import read_npy
 from ..rewards import PRESETS, Rewards
 from .common import add_ecc, add_map, float_arg, get_map, int_arg
@@ -182,8 +182,8 @@ def write_outputs(args, out, grid, table, records, title, extra=None):
 def run(args):
     import numpy as np
 
-    from ..learning import as_json, first_learn_difference, learn_on
-    from ..report_table import format_records
+    from qaccel.runs.learning import as_json, first_learn_difference, learn_on
+    from qaccel.report.table import format_records
 
     grid = get_map(args)
     if args.rows < 0:
@@ -246,7 +246,7 @@ def run_agents(args, grid, cfg, q_init, out):
     """``qaccel learn --agents 8``: the eight-learner top (docs/spec.md section 9.7)."""
     import numpy as np
 
-    from ..learn_agents import AGENTS, agents_json, first_agents_difference, learn_agents_on, updates_per_cycle
+    from qaccel.runs.eight import (AGENTS, agents_json, first_agents_difference, learn_agents_on, updates_per_cycle)
 
     runs = AGENTS if args.runs is None else args.runs
 

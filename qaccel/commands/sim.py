@@ -4,8 +4,8 @@ import json
 import sys
 
 from ..errors import UserError
-from ..report_table import format_records
-from ..simulate import BACKENDS, first_difference, run_model, simulate
+from qaccel.report.table import format_records
+from qaccel.runs.inference import BACKENDS, first_difference, run_model, simulate
 from ..pack import pack, saturation_warning
 from .common import (add_agents, add_arch, add_ecc, add_map, add_qtable, add_run, get_map, get_qtable, get_run,
                      int_arg)

@@ -6,20 +6,20 @@ from pathlib import Path
 
 import numpy as np
 
-from ..ecc_flow import inference_costs
+from qaccel.flow.ecc import inference_costs
 from ..errors import UserError
-from ..learn8_flow import EIGHT_TOP, synthesize_eight
-from ..learn_agents import AGENTS
-from ..learn_flow import synthesize_learner
-from ..learn_verilog import TOP as LEARNER_TOP
+from qaccel.flow.eight import EIGHT_TOP, synthesize_eight
+from qaccel.runs.eight import AGENTS
+from qaccel.flow.learn import synthesize_learner
+from qaccel.backends.icarus.learner import TOP as LEARNER_TOP
 from ..learnconfig import DEFAULT_Q_BITS, MAX_Q_BITS, MIN_Q_BITS, LearnConfig
 from ..maps import build_name
-from ..metrics import metrics_from_synth, write_metrics
+from qaccel.report.metrics import metrics_from_synth, write_metrics
 from ..pack import pack, saturation_warning
-from ..report import synth_markdown, write_json
+from qaccel.report.flow import synth_markdown, write_json
 from ..runconfig import DEFAULT_COUNTER_BITS, RunConfig
 from ..synth import FPGA_DEVICES, synthesize
-from ..verilog import TOP, build_top
+from qaccel.backends.verilog import TOP, build_top
 from ..word import DEFAULT_VALUE_BITS
 from .common import add_agents, add_arch, add_ecc, add_map, add_qtable, get_map, get_qtable, int_arg
 

@@ -2,7 +2,7 @@
 
 from ..pack import pack, saturation_warning
 from ..runconfig import DEFAULT_COUNTER_BITS, RunConfig
-from ..verilog import LINT_WAIVERS, write_verilog
+from qaccel.backends.verilog import LINT_WAIVERS, write_verilog
 from ..word import DEFAULT_VALUE_BITS
 from .common import add_agents, add_arch, add_ecc, add_map, add_qtable, get_map, get_qtable, int_arg
 

@@ -4,8 +4,8 @@ layout stage of ``qaccel flow`` and of the Table 3.1 sweep."""
 import json
 from pathlib import Path
 
-from ..metrics import write_metrics
-from ..report import write_json
+from qaccel.report.metrics import write_metrics
+from qaccel.report.flow import write_json
 from .deffile import lef_macros, read_def
 from .gaterun import inference_run
 from .picture import draw

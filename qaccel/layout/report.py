@@ -2,12 +2,12 @@
 Tables 3.6 and 4.3)."""
 
 from .. import thesis, toolchain
-from ..report import THESIS_BLOCKS
+from qaccel.report.flow import THESIS_BLOCKS
 from .netlist import CLOCK_BLOCK, CLOCK_BUFFER, CLOCK_FANOUT
 
 
 def metrics(res):
-    """The :data:`qaccel.metrics.METRICS` figures of a :class:`~qaccel.layout.result.LayoutResult`."""
+    """The :data:`qaccel.report.metrics.METRICS` figures of a :class:`~qaccel.layout.result.LayoutResult`."""
     m = {
         "design__die__area": res.die_area_um2,
         "design__core__area": res.core_area_um2,

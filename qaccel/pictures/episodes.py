@@ -3,7 +3,7 @@
 The trace is a list of steps with the fields of :class:`sw.model.Step`
 (``episode``, ``step``, ``a``, ``b`` after the move, the executed ``action``,
 ``tile``, and ``chosen``, the action before the slip), as
-:func:`qaccel.sim_amaranth.simulate_amaranth` reads them from the gateware's
+:func:`qaccel.backends.amaranth.inference.simulate_amaranth` reads them from the gateware's
 ``trace`` port.
 
 - :func:`episode_path`: one episode on the map. The path runs through the

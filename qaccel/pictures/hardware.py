@@ -18,8 +18,8 @@ from sw.model import run as model_run
 from ..actions import action_set
 from ..pack import pack
 from ..runconfig import RunConfig
-from ..sim_amaranth import simulate_amaranth
-from ..simulate import first_difference
+from qaccel.backends.amaranth.inference import simulate_amaranth
+from qaccel.runs.inference import first_difference
 from ..tiles import Tile
 from .episodes import episode_path, episode_steps, pick_episodes, visitation
 from .report_md import ENDS

@@ -19,8 +19,8 @@ from pathlib import Path
 from sw.learn import learn as model_learn
 
 from ..actions import action_set
-from ..learn_amaranth import learn_amaranth
-from ..learning import first_learn_difference
+from qaccel.backends.amaranth.learner import learn_amaranth
+from qaccel.runs.learning import first_learn_difference
 from ..memmap import MemMap
 from ..tiles import Tile
 from .vcd import read_vcd

@@ -1,6 +1,6 @@
 """The picture sections of the flow's ``report.md``, from a :class:`qaccel.pictures.flow_pictures.FlowPictures`.
 
-Nothing heavy is imported here: :mod:`qaccel.report` imports this module, and
+Nothing heavy is imported here: :mod:`qaccel.report.flow` imports this module, and
 the command line imports that one at start-up.
 """
 

@@ -1,14 +1,14 @@
 """The Table 3.1 sweep as plots: area, Fmax and throughput against the number of states.
 
-:func:`sweep_figure` draws the rows of :func:`qaccel.sweep.run_sweep`
-(:class:`qaccel.sweep.SweepRow`, or their ``sweep.json`` dicts) in five
+:func:`sweep_figure` draws the rows of :func:`qaccel.flow.sweep.run_sweep`
+(:class:`qaccel.flow.sweep.SweepRow`, or their ``sweep.json`` dicts) in five
 panels -- ASIC cell area, FPGA LUTs, ASIC Fmax, FPGA Fmax, and steps or
 updates per second -- with one line per top (``thesis``, ``pipelined``,
 ``pipelined x2``: docs/spec.md sections 4.2 and 4.3; every top takes one step
 per cycle), action count (4, 8) and, on an FPGA, device; the
 on-chip learner where the rows have one. The thesis's chip and the published
 accelerators the project compares itself with (the anchors, as
-:data:`qaccel.learn_report.PUBLISHED` cites them) are marked where they give a
+:data:`qaccel.report.learn.PUBLISHED` cites them) are marked where they give a
 number for a number of states; one without a state count is a horizontal
 line. Returns the :class:`SweepPlot` of every point drawn.
 """
@@ -19,7 +19,7 @@ from pathlib import Path
 from .. import thesis
 from .canvas import LABEL, SMALL, TICK, TITLE, figure
 
-#: Published points (see qaccel.learn_report.PUBLISHED): (label, states, samples per second).
+#: Published points (see qaccel.report.learn.PUBLISHED): (label, states, samples per second).
 ANCHOR_RATES = [("Spanò 2019: 8x4 Q-matrix, 222 M samples/s", 8, 222e6),
                 ("Spanò 2019: 256x16 Q-matrix, 93 M samples/s", 256, 93e6)]
 #: Published rates without a state count: (label, samples per second).
@@ -164,7 +164,7 @@ def sweep_figure(rows, path, title="qaccel: thesis Table 3.1 configurations"):
 
 def _learner_area(x):
     """A learner's area with its Q memory: the cells (which hold the memory when it is flip-flops),
-    plus the memory's modelled area when it is a macro (qaccel.sweep.SweepLearner)."""
+    plus the memory's modelled area when it is a macro (qaccel.flow.sweep.SweepLearner)."""
     return x["area_um2"] + (x["q_memory_model_um2"] if x["q_memory"] == "macro" else 0)
 
 

@@ -1,7 +1,7 @@
 """Synthesis, area, timing and FPGA reports for an Amaranth component.
 
 :func:`synthesize` takes any :class:`amaranth.lib.wiring.Component` (the real
-top is ``gateware.top.QAccelerator``), runs the steps below in ``outdir`` and
+top is ``gateware.tops.thesis.QAccelerator``), runs the steps below in ``outdir`` and
 returns a :class:`SynthReport` (also written to ``outdir/synth.json`` with
 :func:`dataclasses.asdict`). One module per step:
 
@@ -18,7 +18,7 @@ returns a :class:`SynthReport` (also written to ``outdir/synth.json`` with
     OpenSTA on ``asic_flat.v`` (:class:`Timing`);
 :mod:`.fpga`
     Yosys and nextpnr for an iCE40 or ECP5 (:class:`FpgaReport`), behind
-    :class:`gateware.serial_io.SerialIO` when the package has too few pins.
+    :class:`gateware.link.serial_io.SerialIO` when the package has too few pins.
 
 Every intermediate file (scripts, logs, statistics, netlists) stays in ``outdir``.
 """
@@ -83,7 +83,7 @@ class VariantSummary:
     """Area and timing of another variant of the design, synthesised for comparison: ASIC figures,
     and per FPGA device its LUTs, FFs, block RAMs, Fmax and where each memory went (``fpga``);
     ``backends`` is filled by callers that also run the variant against the model
-    (backend -> :class:`qaccel.report.BackendRun`)."""
+    (backend -> :class:`qaccel.report.flow.BackendRun`)."""
 
     description: str
     total_um2: float
@@ -110,7 +110,7 @@ class SynthReport:
     ``static_variant`` is filled by callers that also synthesise a variant (``qaccel flow``);
     ``ecc`` is the memory code of the component (its ``ecc`` attribute, docs/spec.md section 10),
     ``ecc_costs`` filled by callers that synthesise it under other codes too
-    (:class:`qaccel.ecc_report.EccCost` rows)."""
+    (:class:`qaccel.report.ecc.EccCost` rows)."""
 
     design: DesignInfo
     generic: GenericReport | None

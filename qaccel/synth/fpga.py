@@ -11,7 +11,7 @@ memory. iCE40 block RAM reads synchronously, so an async-read memory becomes
 flip-flops there; on the ECP5 it becomes LUT RAM.
 
 If the design has more port bits than the package has pins (the UP5K SG48 has
-39), it is placed behind :class:`gateware.serial_io.SerialIO` (pins clk, rst,
+39), it is placed behind :class:`gateware.link.serial_io.SerialIO` (pins clk, rst,
 sin, load, sout). The core is kept as one module during synthesis
 (``keep_hierarchy``) so that its LUTs and FFs are counted apart
 (``luts_design``, ``ffs_design``; ``wrapper_ffs`` = the rest) and none of its
@@ -23,7 +23,7 @@ import re
 import time
 from dataclasses import dataclass
 
-from gateware.serial_io import SerialIO
+from gateware.link.serial_io import SerialIO
 
 from ..errors import UserError
 from ..tools import run_tool
@@ -137,7 +137,7 @@ def check_io_mode(fpga_io):
 
 
 #: Yosys commands run before synthesis, per family. On the iCE40 a memory read synchronously (the
-#: pipelined top's, marked ``no_rw_check`` by :func:`gateware.sram.add_sram`) goes to block RAM
+#: pipelined top's, marked ``no_rw_check`` by :func:`gateware.blocks.sram.add_sram`) goes to block RAM
 #: whatever its size: in flip-flops its read mux would sit in the step's loop. The ECP5 keeps
 #: Yosys's choice (LUT RAM for small memories, whose read is faster than a DP16KD's).
 PRE_SYNTH = {"ice40": 'setattr -set ram_style "block" m:* a:no_rw_check %i\n', "ecp5": ""}

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 from amaranth.back import rtlil
 
-from gateware.serial_io import port_values
+from gateware.link.serial_io import port_values
 
 from ..errors import UserError
 from ..tools import run_tool

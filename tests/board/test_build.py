@@ -18,7 +18,7 @@ from qaccel.maps import load_map
 from qaccel.qtable import from_gymnasium
 from qaccel.record import Record
 from qaccel.runconfig import RunConfig
-from qaccel.simulate import run_model
+from qaccel.runs.inference import run_model
 from qaccel.thesis import FIG_3_9_GYM
 
 

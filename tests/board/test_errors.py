@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gateware.board import BoardDesign
+from gateware.link.board import BoardDesign
 from qaccel.board import Board
 from qaccel.board.protocol import (Command, Error, FrameParser, Reply, Status, config_payload, encode,
                                    write_payloads)
@@ -16,7 +16,7 @@ from qaccel.board.sim_port import SimSerial
 from qaccel.maps import load_map
 from qaccel.pack import pack
 from qaccel.runconfig import RunConfig
-from qaccel.simulate import run_model
+from qaccel.runs.inference import run_model
 
 from conftest import random_q
 

@@ -8,13 +8,13 @@ import json
 import numpy as np
 import pytest
 
-from gateware.board import BoardDesign
+from gateware.link.board import BoardDesign
 from qaccel.board import Board
 from qaccel.board.driver import BoardMismatch, LinkError
 from qaccel.board.protocol import Command, Error, encode
 from qaccel.board.sim_port import SimSerial
 from qaccel.learnconfig import LearnConfig
-from qaccel.learning import first_learn_difference
+from qaccel.runs.learning import first_learn_difference
 from qaccel.maps import load_map, random_map
 from qaccel.rewards import PRESETS
 from sw.learn import learn

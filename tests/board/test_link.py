@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gateware.board import BoardDesign
+from gateware.link.board import BoardDesign
 from qaccel.board import Board
 from qaccel.board.protocol import UART_BITS_PER_BYTE, LinkFigures, Reply, write_payloads
 from qaccel.board.sim_port import SimSerial
@@ -16,7 +16,7 @@ from qaccel.maps import load_map, random_map
 from qaccel.pack import pack
 from qaccel.record import decode
 from qaccel.runconfig import RunConfig
-from qaccel.simulate import run_model
+from qaccel.runs.inference import run_model
 
 from conftest import random_q
 
@@ -108,7 +108,7 @@ def test_slow_host_loses_nothing_the_accelerator_waits():
 def test_load_time_is_the_byte_count_at_the_baud_rate():
     """The simulated wire time of loading each memory equals the protocol's byte count x 10 bits x
     divisor cycles, plus at most a few bit times per frame (engine and host turn-around) and the
-    clock crossing's wait per word (gateware/link_crossing.py: at most 5 link + 7 accelerator cycles,
+    clock crossing's wait per word (gateware/link/crossing.py: at most 5 link + 7 accelerator cycles,
     and two snapshots a frame)."""
     grid = random_map(8, 8, np.random.default_rng(3))
     for n, ratio in ((4, 1.0), (8, 0.45)):

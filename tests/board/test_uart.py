@@ -4,9 +4,9 @@
 import pytest
 from amaranth.sim import Simulator
 
-from gateware.frames import QuietTimer
-from gateware.uart import UARTRx, UARTTx
-from gateware.wide_counter import WideCounter
+from gateware.link.frames import QuietTimer
+from gateware.link.uart import UARTRx, UARTTx
+from gateware.blocks.wide_counter import WideCounter
 
 
 def line_bits(byte):

@@ -8,10 +8,10 @@ import json
 import numpy as np
 import pytest
 
-from qaccel import ecc_flow
+from qaccel.flow import ecc as ecc_flow
 from qaccel.cli import main
-from qaccel.faults import Campaign
-from qaccel.report import FlowReport
+from qaccel.runs.faults import Campaign
+from qaccel.report.flow import FlowReport
 
 
 @pytest.mark.parametrize("ecc,env_bits,policy_bits", [("parity", 3, 18), ("secded", 6, 23)])
@@ -54,7 +54,7 @@ def test_synth_learn_ecc(tmp_path):
 
 
 def test_sweep_with_a_code(tmp_path):
-    from qaccel.sweep import run_sweep
+    from qaccel.flow.sweep import run_sweep
     text = run_sweep(tmp_path, configs=[(2, 2, 4)], fpga=(), ecc="secded")
     rows = {(r["arch"], r["agents"]): r for r in json.loads((tmp_path / "sweep.json").read_text())}
     assert rows["pipelined", 2]["ecc"] is None                   # the two-agent top has no code

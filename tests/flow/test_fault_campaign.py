@@ -15,21 +15,21 @@ import sys
 import numpy as np
 import pytest
 
-from gateware.ecc import EccDecoder
-from qaccel import faults as fl
-from qaccel.learn_verilator import learn_verilator
-from qaccel.learn_verilog import learn_iverilog
+from gateware.ecc.code import EccDecoder
+from qaccel.runs import faults as fl
+from qaccel.backends.verilator.learner import learn_verilator
+from qaccel.backends.icarus.learner import learn_iverilog
 from qaccel.learnconfig import LearnConfig
-from qaccel.learning import first_learn_difference
+from qaccel.runs.learning import first_learn_difference
 from qaccel.maps import load_map, random_map
 from qaccel.pack import pack
 from qaccel.qtable import from_gymnasium
 from qaccel.runconfig import RunConfig
-from qaccel.sim_verilator import simulate_verilator
-from qaccel.sim_verilog import simulate_iverilog
+from qaccel.backends.verilator.inference import simulate_verilator
+from qaccel.backends.icarus.inference import simulate_iverilog
 from qaccel.thesis import FIG_3_9_GYM
 from qaccel.tools import run_tool
-from qaccel.verilog import lint_argv, write_verilog
+from qaccel.backends.verilog import lint_argv, write_verilog
 from sw.learn import learn
 from sw.model import run as model
 
@@ -114,14 +114,14 @@ def test_rate_controls_and_memory_choice(qfile):
 def test_a_decoder_that_does_not_correct_is_caught(monkeypatch):
     """With the decoder's data path broken (no correction), the campaign finds runs the code says must
     be corrected coming out silent: they are counted as unexpected, never as corrected."""
-    import gateware.sram
+    import gateware.blocks.sram
 
     class NoFix(EccDecoder):
         def elaborate(self, platform):
             m = super().elaborate(platform)
             m.d.comb += self.data.eq(self.word[:self.k])          # overrides the corrected data
             return m
-    monkeypatch.setattr(gateware.sram, "EccDecoder", NoFix)
+    monkeypatch.setattr(gateware.blocks.sram, "EccDecoder", NoFix)
     run = RunConfig.make(4, 30, epsilon=6554, slippery=True, ecc="secded")
     c = fl.campaign(GRID, Q, IMAGE, run, 60, backend="amaranth", seed=3)
     assert c.silent > 0 and c.unexpected == c.silent

@@ -14,8 +14,8 @@ from qaccel.pack import pack
 from qaccel.qtable import from_gymnasium
 from qaccel.record import as_dicts
 from qaccel.runconfig import RunConfig
-from qaccel.sim_verilog import simulate_iverilog
-from qaccel.simulate import BACKENDS
+from qaccel.backends.icarus.inference import simulate_iverilog
+from qaccel.runs.inference import BACKENDS
 from qaccel.thesis import FIG_3_9_GYM
 from sw.model import run as model
 
@@ -140,7 +140,7 @@ def check_flow_pictures(out, rep, md):
 
 
 def test_sweep_writes_table_and_plot(tmp_path):
-    from qaccel.sweep import run_sweep
+    from qaccel.flow.sweep import run_sweep
     text = run_sweep(tmp_path, configs=[(2, 2, 4), (3, 3, 8)], fpga=("ice40-up5k",), tops=(("thesis", 1),))
     rows = json.loads((tmp_path / "sweep.json").read_text())
     assert [(r["states"], r["actions"]) for r in rows] == [(4, 4), (9, 8)]
@@ -165,7 +165,7 @@ def test_sweep_writes_table_and_plot(tmp_path):
 
 def test_sweep_in_parallel_equals_in_order(tmp_path):
     """--jobs: configurations run at once in a process pool give the rows one by one gives, in order."""
-    from qaccel.sweep import run_sweep
+    from qaccel.flow.sweep import run_sweep
     configs = [(2, 2, 4), (3, 3, 8)]
     run_sweep(tmp_path / "one", configs=configs, fpga=(), tops=(("thesis", 1),))
     run_sweep(tmp_path / "two", configs=configs, fpga=(), tops=(("thesis", 1),), jobs=2)
@@ -179,7 +179,7 @@ def test_sweep_layout_skips_large_configurations_and_says_why(tmp_path, monkeypa
     (DRC and LVS clean, a post-route Fmax below the pre-route one); one above it is skipped with the
     reason, in sweep.json and sweep.md. A layout finding (planted here: the checker's verdict
     replaced) fails the sweep with exit status 1 after the files are written."""
-    from qaccel import sweep
+    from qaccel.flow import sweep
     from qaccel.layout.result import LayoutCheckFailed
     monkeypatch.setattr(sweep, "layout_problems", lambda res: ["DRC: 1 errors, first planted"])
     limit = 2500    # the 4x4 thesis top has about 1,400 cells, the 8x8 about 3,000 (checked below)
@@ -204,7 +204,7 @@ def test_sweep_layout_skips_large_configurations_and_says_why(tmp_path, monkeypa
 def test_sweep_both_tops_and_block_ram(tmp_path):
     """The sweep reports both tops; the pipelined one's memories are iCE40 block RAM, and its
     Verilog equals the model under Icarus too."""
-    from qaccel.sweep import run_sweep
+    from qaccel.flow.sweep import run_sweep
     text = run_sweep(tmp_path, configs=[(4, 4, 4)], fpga=("ice40-up5k",))
     rows = json.loads((tmp_path / "sweep.json").read_text())
     assert [(r["arch"], r["agents"]) for r in rows] == [("thesis", 1), ("pipelined", 1), ("pipelined", 2)]
@@ -296,8 +296,8 @@ def test_flow_reports_a_disagreeing_backend(tmp_path, capsys, monkeypatch, thesi
 
 
 def test_sweep_reports_a_disagreeing_verilog(tmp_path, monkeypatch):
-    from qaccel.simulate import BackendMismatch
-    from qaccel.sweep import run_sweep
+    from qaccel.runs.inference import BackendMismatch
+    from qaccel.flow.sweep import run_sweep
     monkeypatch.setitem(BACKENDS, "iverilog", corrupt_second_record(BACKENDS["iverilog"]))
     with pytest.raises(BackendMismatch, match="record 1 differs"):
         run_sweep(tmp_path, configs=[(2, 2, 4)], fpga=(), tops=(("thesis", 1),))
@@ -310,7 +310,7 @@ def test_sweep_learner_rows_flip_flops_and_macro(tmp_path, monkeypatch):
     """The learner's row per configuration: a small Q memory synthesised as flip-flops (its block
     measured), a larger one a macro whose modelled area is reported apart from the cell area.
     W = 4 here (the sweep's W = 16 learner takes minutes to synthesise)."""
-    from qaccel import sweep
+    from qaccel.flow import sweep
     monkeypatch.setattr(sweep, "LEARNER_Q_BITS", 4)
     text = sweep.run_sweep(tmp_path, configs=[(2, 2, 4), (3, 3, 4)], fpga=(), learner=True, ff_bits=100,
                            tops=(("thesis", 1),))

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from qaccel.cli import main
-from qaccel.learn_agents import first_agents_difference
-from qaccel.learn_agents_iverilog import learn_agents_iverilog
-from qaccel.learn_agents_verilator import learn_agents_verilator
-from qaccel.learn_interleaved import learn_interleaved_amaranth
+from qaccel.runs.eight import first_agents_difference
+from qaccel.backends.icarus.eight import learn_agents_iverilog
+from qaccel.backends.verilator.eight import learn_agents_verilator
+from qaccel.backends.amaranth.eight import learn_interleaved_amaranth
 from qaccel.learnconfig import LearnConfig
 from qaccel.maps import load_map, random_map
 from sw.learn import learn_agents
@@ -115,10 +115,10 @@ def test_synth_learn_agents_8(tmp_path, capsys):
 
 
 def test_model_runs_shared_among_processes_are_the_model_runs():
-    """The flow's long jobs split their model runs among processes (qaccel.learn_agents.ModelRuns): the
+    """The flow's long jobs split their model runs among processes (qaccel.runs.eight.ModelRuns): the
     same runs, in run order, as one process makes them."""
-    from qaccel.learn_agents import ModelRuns
-    from qaccel.learning import first_learn_difference
+    from qaccel.runs.eight import ModelRuns
+    from qaccel.runs.learning import first_learn_difference
     grid = load_map("thesis4x4")
     cfg = LearnConfig.make(40, slippery=True, grid=grid, seed=7)
     got = ModelRuns(grid, cfg, runs=11, jobs=3).result()

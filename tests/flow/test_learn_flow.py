@@ -13,18 +13,19 @@ import pytest
 
 from conftest import eight_schedule as schedule
 from conftest import exact_success
-from qaccel import flow as flow_module
-from qaccel import learn_flow, learn_verilog
-from qaccel.background import Background
+from qaccel.flow import run as flow_module
+from qaccel.flow import learn as learn_flow
+from qaccel.backends.icarus import learner as learn_verilog
+from qaccel.flow.background import Background
 from qaccel.cli import main
 from qaccel.errors import UserError
-from qaccel.flow import run_flow
-from qaccel.simulate import BackendMismatch
+from qaccel.flow.run import run_flow
+from qaccel.runs.inference import BackendMismatch
 from qaccel.learnconfig import LearnConfig
-from qaccel.learning import LEARN_BACKENDS
+from qaccel.runs.learning import LEARN_BACKENDS
 from qaccel.maps import load_map, reachable
 from qaccel.record import Record
-from qaccel.report import summary
+from qaccel.report.flow import summary
 from qaccel.thesis import FIG_3_9_GYM
 from qaccel.tiles import Tile
 from sw.learn import learn, learn_agents

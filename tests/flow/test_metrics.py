@@ -8,7 +8,7 @@ import pytest
 
 from qaccel import toolchain
 from qaccel.ecc import MODES as ECC_MODES
-from qaccel.metrics import METRICS, fpga_metric, write_metrics
+from qaccel.report.metrics import METRICS, fpga_metric, write_metrics
 from qaccel.synth import FPGA_DEVICES
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "metrics.md"

@@ -8,10 +8,10 @@ import pytest
 
 from qaccel.pack import pack
 from qaccel.runconfig import RUN_LATENCY, RunConfig
-from qaccel.sim_verilator import simulate_verilator
-from qaccel.sim_verilog import gate_netlist, simulate_gate, simulate_iverilog
+from qaccel.backends.verilator.inference import simulate_verilator
+from qaccel.backends.icarus.inference import gate_netlist, simulate_gate, simulate_iverilog
 from qaccel.synth import synthesize
-from qaccel.verilog import TOP, build_top, lint_argv, write_verilog
+from qaccel.backends.verilog import TOP, build_top, lint_argv, write_verilog
 from sw.model import run as model
 
 from test_verilog import case
@@ -120,7 +120,7 @@ def test_two_agents_lint_clean(tmp_path, rows, cols, n_actions):
 @pytest.mark.parametrize("backend", ["iverilog", "verilator"])
 def test_two_agents_stalling_consumer(tmp_path, backend):
     """Both agents under a consumer ready 40% of the time: per agent, the model's records."""
-    from qaccel.simulate import run_model
+    from qaccel.runs.inference import run_model
     grid, q = case(5, 7, 8, 9)
     run = RunConfig.make(60, 40, epsilon=20000, seed=4, slippery=True, arch=ARCH, agents=2)
     sim = simulate_iverilog if backend == "iverilog" else simulate_verilator

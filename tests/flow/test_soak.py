@@ -9,13 +9,13 @@ import pytest
 
 from qaccel.cli import main
 from qaccel.errors import FieldError
-from qaccel.faults_sim import Upset, runs_verilator
+from qaccel.backends.verilator.faults import Upset, runs_verilator
 from qaccel.maps import load_map, parse_map
 from qaccel.pack import pack
 from qaccel.qtable import from_gymnasium
 from qaccel.record import Record
 from qaccel.runconfig import RUN_LATENCY, RunConfig
-from qaccel.sim_verilator import simulate_verilator
+from qaccel.backends.verilator.inference import simulate_verilator
 from qaccel.thesis import FIG_3_9_GYM
 from qaccel.tiles import Tile
 from sw.model import run as model

@@ -27,7 +27,7 @@ from amaranth.lib import memory, wiring
 from amaranth.lib.wiring import In, Out
 from amaranth.sim import Simulator
 
-from gateware.serial_io import SerialIO
+from gateware.link.serial_io import SerialIO
 from qaccel import tools
 from qaccel.errors import UserError
 from qaccel.synth import (TOP_BLOCK, MemoryInfo, buffer_fanout, parse_liberty_cells, parse_sta_report,
@@ -453,7 +453,7 @@ class Tiny(wiring.Component):
 
 
 def test_serial_io_ports_and_timing():
-    """gateware.serial_io.SerialIO does what its docstring says: inputs shifted in MSB of the
+    """gateware.link.serial_io.SerialIO does what its docstring says: inputs shifted in MSB of the
     last port first, outputs captured by load and shifted out LSB first."""
     core = Tiny()
     dut = SerialIO(core)

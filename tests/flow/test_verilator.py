@@ -12,18 +12,18 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from qaccel import tools
-from qaccel import verilator as vl
+from qaccel.backends.verilator import build as vl
 from qaccel.errors import UserError
-from qaccel.learn_verilator import learn_verilator
-from qaccel.learn_verilog import learn_iverilog
+from qaccel.backends.verilator.learner import learn_verilator
+from qaccel.backends.icarus.learner import learn_iverilog
 from qaccel.learnconfig import LearnConfig, q_range
-from qaccel.learning import LEARN_BACKENDS, first_learn_difference
+from qaccel.runs.learning import LEARN_BACKENDS, first_learn_difference
 from qaccel.maps import load_map, random_map
 from qaccel.pack import pack
 from qaccel.runconfig import RunConfig
-from qaccel.sim_verilator import simulate_verilator
-from qaccel.sim_verilog import simulate_iverilog
-from qaccel.simulate import BACKENDS
+from qaccel.backends.verilator.inference import simulate_verilator
+from qaccel.backends.icarus.inference import simulate_iverilog
+from qaccel.runs.inference import BACKENDS
 from sw.learn import learn
 from sw.model import run as model
 

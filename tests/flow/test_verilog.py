@@ -9,8 +9,8 @@ from hypothesis import given, settings, strategies as st
 from qaccel.maps import random_map
 from qaccel.pack import pack, write_image
 from qaccel.runconfig import RunConfig
-from qaccel.sim_verilog import parse_output, plusargs, run_icarus, simulate_iverilog
-from qaccel.verilog import lint_argv, write_verilog
+from qaccel.backends.icarus.inference import parse_output, plusargs, run_icarus, simulate_iverilog
+from qaccel.backends.verilog import lint_argv, write_verilog
 from sw.model import run as model
 
 SIZES = [(4, 4), (8, 8), (16, 16), (32, 32), (1, 9), (7, 1), (5, 7)]

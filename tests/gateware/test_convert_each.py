@@ -16,8 +16,21 @@ from amaranth.back import verilog
 from amaranth.lib import wiring
 
 import gateware
-from gateware import (board, counters, ecc, epsilon_schedule, frames, host_link, interleaved_learner, learner,
-                      link_crossing, q_update, qtable_memory, row_argmax, serial_io, uart, wide_counter)
+from gateware.link import board
+from gateware.blocks import counters
+from gateware.ecc import code as ecc
+from gateware.learn import epsilon_schedule
+from gateware.link import frames
+from gateware.link import host_link
+from gateware.learn import eight as interleaved_learner
+from gateware.learn import learner
+from gateware.link import crossing as link_crossing
+from gateware.learn import q_update
+from gateware.learn import qtable_memory
+from gateware.learn import row_argmax
+from gateware.link import serial_io
+from gateware.link import uart
+from gateware.blocks import wide_counter
 from gateware.formal import broken, learner_broken
 
 #: class name -> a function building a representative instance.

@@ -1,5 +1,5 @@
 # amaranth: UnusedElaboratable=no
-"""The gateware codes (gateware.ecc) against the software twin (qaccel.ecc, itself checked in
+"""The gateware codes (gateware.ecc.code) against the software twin (qaccel.ecc, itself checked in
 tests/test_ecc.py), exhaustively over the flip patterns: for every data width a memory word can
 have, every single-bit flip of the stored word is corrected (secded) or detected (parity), every
 double-bit flip is detected (secded); for the small widths over every data value too."""
@@ -11,7 +11,7 @@ import pytest
 from amaranth.hdl import Module
 from amaranth.sim import Simulator
 
-from gateware.ecc import EccDecoder, EccEncoder
+from gateware.ecc.code import EccDecoder, EccEncoder
 from qaccel import ecc
 
 #: The widths where r changes (1, 4|5, 11|12, 26|27), the default words (env 2, policy 16/17,

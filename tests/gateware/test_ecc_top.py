@@ -11,19 +11,19 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gateware import TOPS, ActionSRAM, EnvSRAM
-from gateware.learner import QLearner
-from gateware.qtable_memory import QTableMemory
+from gateware.learn.learner import QLearner
+from gateware.learn.qtable_memory import QTableMemory
 from qaccel import ecc as code
-from qaccel.faults_sim import Upset, flip_word, runs_amaranth
-from qaccel.learn_amaranth import build as build_learner
-from qaccel.learn_amaranth import read_back, run_learner
+from qaccel.backends.verilator.faults import Upset, flip_word, runs_amaranth
+from qaccel.backends.amaranth.learner import build as build_learner
+from qaccel.backends.amaranth.learner import read_back, run_learner
 from qaccel.learnconfig import LearnConfig
 from qaccel.maps import load_map, parse_map, random_map
 from qaccel.memmap import MemMap
 from qaccel.pack import pack
 from qaccel.record import Record
 from qaccel.runconfig import RunConfig
-from qaccel.sim_amaranth import CLOCK_PERIOD, simulate_amaranth
+from qaccel.backends.amaranth.inference import CLOCK_PERIOD, simulate_amaranth
 from qaccel.tiles import Tile
 from sw.learn import learn
 from sw.model import run as model_run

@@ -29,7 +29,7 @@ from qaccel.record import Record
 from qaccel.maps import parse_map, random_map
 from qaccel.pack import pack
 from qaccel.runconfig import RunConfig
-from qaccel.sim_amaranth import build, load_image, run_job, simulate_amaranth
+from qaccel.backends.amaranth.inference import build, load_image, run_job, simulate_amaranth
 from qaccel.tiles import Tile
 from sw.model import run as model_run
 

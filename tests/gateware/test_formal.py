@@ -1,9 +1,9 @@
 # amaranth: UnusedElaboratable=no
-"""Formal proofs of the accelerator top (gateware/formal/, qaccel/formal.py, docs/formal.md).
+"""Formal proofs of the accelerator top (gateware/formal/, qaccel/flow/formal.py, docs/formal.md).
 
 Every property is proven by k-induction on small instances, and every
 deliberately broken design is refuted with a trace from reset. Nothing here
-is skipped when a tool is missing: :func:`qaccel.formal.prove` raises a
+is skipped when a tool is missing: :func:`qaccel.flow.formal.prove` raises a
 :class:`~qaccel.errors.UserError` naming the package and the test fails.
 """
 
@@ -12,16 +12,16 @@ import dataclasses
 import pytest
 from amaranth.hdl import Fragment
 
-from gateware.comparator import EqualityComparator
-from gateware.coord_unit import CoordUnit
+from gateware.blocks.comparator import EqualityComparator
+from gateware.blocks.coord_unit import CoordUnit
 from gateware.formal import (ALIASES, DEFAULT_CONFIG, DEFAULT_MUTATION, MUTATIONS, PROPERTIES,
                              FormalConfig, FormalHarness, blocks_for)
 from gateware.formal.broken import LateComparator, NoBumpCoordUnit
-from gateware.prng import PRNG
-from gateware.top import REGISTERS, Blocks, QAccelerator
+from gateware.blocks.prng import PRNG
+from gateware.tops.thesis import REGISTERS, Blocks, QAccelerator
 from qaccel import tools
 from qaccel.errors import UserError
-from qaccel.formal import PROVE_DEPTH, FormalError, failed_asserts, prove
+from qaccel.flow.formal import PROVE_DEPTH, FormalError, failed_asserts, prove
 
 pytestmark = pytest.mark.formal
 

@@ -4,15 +4,15 @@
 Every property holds for EIGHT_DEPTH cycles from reset with every input free (the map, the eight
 tables, the hyperparameters, the consumer's ready, SARSA or Q-learning), every cover is reached
 in that bound (the checks are not vacuous), and every broken variant is refuted with a trace.
-Nothing is skipped when a tool is missing: :func:`qaccel.formal.prove_eight` raises a
+Nothing is skipped when a tool is missing: :func:`qaccel.flow.formal.prove_eight` raises a
 :class:`~qaccel.errors.UserError` naming the package and the test fails.
 """
 
 import pytest
 
 from gateware.formal.ilearner_harness import EIGHT_DEFAULT_MUTATION, EIGHT_PROPERTIES, EightHarness
-from gateware.interleaved_learner import MUTATIONS
-from qaccel.formal import failed_asserts, prove_eight
+from gateware.learn.eight import MUTATIONS
+from qaccel.flow.formal import failed_asserts, prove_eight
 
 pytestmark = pytest.mark.formal
 

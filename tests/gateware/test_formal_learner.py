@@ -4,7 +4,7 @@
 Every property is proven by k-induction on small instances and per property
 at the thesis's widths (W = 16, 8-bit counters), and every deliberately broken
 design is refuted with a trace from reset. As in test_formal.py nothing is
-skipped when a tool is missing: :func:`qaccel.formal.prove_learner` raises a
+skipped when a tool is missing: :func:`qaccel.flow.formal.prove_learner` raises a
 :class:`~qaccel.errors.UserError` naming the package and the test fails.
 """
 
@@ -13,14 +13,14 @@ import dataclasses
 import pytest
 from amaranth.hdl import Fragment, Signal
 
-from gateware.coord_unit import CoordUnit
-from gateware.epsilon_schedule import EpsilonSchedule
+from gateware.blocks.coord_unit import CoordUnit
+from gateware.learn.epsilon_schedule import EpsilonSchedule
 from gateware.formal import (LEARNER_DEFAULT_MUTATION, LEARNER_MUTATIONS, LEARNER_PROPERTIES, TOP_PROPERTIES,
                              LearnerFormalConfig, LearnerHarness, QUpdateHarness, learner_blocks_for)
 from gateware.formal.learner_broken import NoFloorEpsilonSchedule, StayPutCoordUnit, WrappingQUpdate
-from gateware.learner import REGISTERS, LearnerBlocks, QLearner
-from gateware.q_update import QUpdate
-from qaccel.formal import FormalError, failed_asserts, prove_learner, write_learner_files
+from gateware.learn.learner import REGISTERS, LearnerBlocks, QLearner
+from gateware.learn.q_update import QUpdate
+from qaccel.flow.formal import FormalError, failed_asserts, prove_learner, write_learner_files
 
 pytestmark = pytest.mark.formal
 

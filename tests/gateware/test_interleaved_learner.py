@@ -1,4 +1,4 @@
-"""The eight-learner top (gateware/interleaved_learner.py) against runs of the fixed-point model
+"""The eight-learner top (gateware/learn/eight.py) against runs of the fixed-point model
 (docs/spec.md section 9.7).
 
 Every job compares each run's records, final Q table (from the ``tables`` stream) and saturation
@@ -18,11 +18,11 @@ from amaranth.sim import Simulator
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gateware.interleaved_learner import AGENTS, RUN_BITS, InterleavedLearner
+from gateware.learn.eight import AGENTS, RUN_BITS, InterleavedLearner
 from qaccel.cli import main
-from qaccel.learn_interleaved import build, learn_interleaved_amaranth, start_run
+from qaccel.backends.amaranth.eight import build, learn_interleaved_amaranth, start_run
 from qaccel.learnconfig import LearnConfig, q_range
-from qaccel.learning import first_learn_difference
+from qaccel.runs.learning import first_learn_difference
 from qaccel.maps import load_map, parse_map, random_map
 from qaccel.memmap import MemMap
 from qaccel.prng import AGENT_SEED_XOR, agent_seed

@@ -14,8 +14,8 @@ from qaccel.pack import pack
 from qaccel.prng import AGENT_SEED_XOR, agent_seed
 from qaccel.record import Record
 from qaccel.runconfig import RunConfig
-from qaccel.sim_amaranth import run_job, simulate_amaranth, simulate_amaranth_jobs
-from qaccel.simulate import run_model
+from qaccel.backends.amaranth.inference import run_job, simulate_amaranth, simulate_amaranth_jobs
+from qaccel.runs.inference import run_model
 from qaccel.tiles import Tile
 from sw.model import run as model_run
 
@@ -86,7 +86,7 @@ def test_two_agents_every_step_ends_an_episode():
 
 
 def test_two_agents_model_of_the_tools_is_the_same():
-    """qaccel.simulate.run_model, which every backend comparison uses, agrees with the expectation above."""
+    """qaccel.runs.inference.run_model, which every backend comparison uses, agrees with the expectation above."""
     grid = random_map(5, 7, np.random.default_rng(6))
     q = random_q(grid, 8, 6)
     run = RunConfig.make(7, 40, 9000, 77, True, arch="pipelined", agents=2)

@@ -1,4 +1,4 @@
-"""The learner gateware (gateware/learner.py) against the fixed-point model (sw/learn.py).
+"""The learner gateware (gateware/learn/learner.py) against the fixed-point model (sw/learn.py).
 
 Every run compares the records, the final Q-table, the policy memory read
 back, the saturation flag, the sequence of Q updates and the per-step trace
@@ -16,9 +16,9 @@ from hypothesis import strategies as st
 
 from amaranth.sim import Simulator
 
-from qaccel.learn_amaranth import build, learn_amaranth, read_back, run_learner
+from qaccel.backends.amaranth.learner import build, learn_amaranth, read_back, run_learner
 from qaccel.learnconfig import LearnConfig, q_range
-from qaccel.learning import first_learn_difference
+from qaccel.runs.learning import first_learn_difference
 from qaccel.maps import load_map, parse_map, random_map
 from qaccel.memmap import MemMap
 from qaccel.runconfig import RunConfig

@@ -12,7 +12,7 @@ from qaccel.maps import parse_map, random_map
 from qaccel.pack import pack
 from qaccel.record import Record
 from qaccel.runconfig import RunConfig
-from qaccel.sim_amaranth import simulate_amaranth_jobs
+from qaccel.backends.amaranth.inference import simulate_amaranth_jobs
 from qaccel.tiles import Tile
 from sw.model import run as model_run
 

@@ -7,7 +7,7 @@ from conftest import random_q
 from qaccel.maps import random_map
 from qaccel.pack import pack
 from qaccel.runconfig import RunConfig
-from qaccel.sim_amaranth import simulate_amaranth_jobs
+from qaccel.backends.amaranth.inference import simulate_amaranth_jobs
 from sw.model import run as model_run
 
 

@@ -17,7 +17,7 @@ from qaccel.maps import load_map, parse_map, random_map
 from qaccel.pack import pack
 from qaccel.qtable import from_gymnasium
 from qaccel.runconfig import ARCHS, RUN_LATENCY, RunConfig
-from qaccel.sim_amaranth import (load_image, run_job, simulate_amaranth,
+from qaccel.backends.amaranth.inference import (load_image, run_job, simulate_amaranth,
                                  simulate_amaranth_jobs)
 from qaccel.thesis import FIG_3_9_GYM
 from qaccel.tiles import Tile
@@ -161,7 +161,7 @@ def test_every_action_from_corners_and_walls(n):
 
 
 def test_default_counter_width_matches_the_flow():
-    from gateware.counters import DEFAULT_COUNTER_BITS
+    from gateware.blocks.counters import DEFAULT_COUNTER_BITS
     from qaccel.runconfig import DEFAULT_COUNTER_BITS as FLOW
     assert DEFAULT_COUNTER_BITS == FLOW == 8
 

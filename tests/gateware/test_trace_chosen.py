@@ -12,7 +12,7 @@ from qaccel.pack import pack
 from qaccel.prng import slip_draw, xorshift32
 from qaccel.qtable import from_gymnasium
 from qaccel.runconfig import RunConfig
-from qaccel.sim_amaranth import simulate_amaranth
+from qaccel.backends.amaranth.inference import simulate_amaranth
 from qaccel.thesis import FIG_3_9_GYM
 from qaccel.word import greedy_actions
 from sw.model import run as model_run

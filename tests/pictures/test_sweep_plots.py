@@ -9,7 +9,7 @@ import pytest
 
 from qaccel import thesis
 from qaccel.pictures.sweep_plots import sweep_figure
-from qaccel.sweep import SweepFpga, SweepLearner, SweepRow
+from qaccel.flow.sweep import SweepFpga, SweepLearner, SweepRow
 
 
 def row(states, actions, area_mm2, fmax, devices=(), learner=None, arch="thesis", agents=1):

@@ -5,7 +5,7 @@ fixed-point model (sw.learn)."""
 import numpy as np
 import pytest
 
-from qaccel.learn_flow import learn_config
+from qaccel.flow.learn import learn_config
 from qaccel.maps import load_map
 from qaccel.memmap import MemMap
 from qaccel.pack import pack
@@ -13,7 +13,7 @@ from qaccel.pictures.hazard import learner_pictures
 from qaccel.pictures.vcd import read_vcd
 from qaccel.pictures.waveform import Mark, Row, draw_waveform
 from qaccel.runconfig import RunConfig
-from qaccel.sim_amaranth import simulate_amaranth
+from qaccel.backends.amaranth.inference import simulate_amaranth
 from sw.learn import learn
 
 from conftest import random_q

@@ -1,0 +1,448 @@
+"""InterleavedLearner: eight Q-learning or SARSA learners over one pipelined datapath, one exact
+update per cycle (docs/spec.md section 9.7)."""
+
+from amaranth.hdl import Cat, Const, Module, Mux, Signal, signed
+from amaranth.lib import data, memory, stream, wiring
+from amaranth.lib.wiring import In, Out
+
+from qaccel import record
+from qaccel.actions import action_set
+from qaccel.learnconfig import FRACTION_BITS, RUN_BITS
+from qaccel.memmap import MemMap
+from qaccel.prng import AGENT_SEED_XOR, MASK32
+from qaccel.runconfig import DEFAULT_COUNTER_BITS
+from qaccel.tiles import TILE_BITS, Tile
+
+from gateware.blocks.coord_unit import CoordUnit
+from gateware.blocks.env_sram import EnvSRAM
+from gateware.blocks.prng import xorshift32_expr
+from gateware.blocks.record_register import drive_record_register
+from gateware.learn.row_argmax import RowArgmax
+from gateware.blocks.slip import drive_slipped_action
+
+#: Learners in the ring: one per pipeline stage (docs/spec.md section 9.7).
+AGENTS = 8
+AGENT_BITS = 3
+#: The kinds of update a SARSA learner owes to its next pass (docs/spec.md section 9.7).
+PENDING, ZERO, MAX = 0, 1, 2
+#: Broken variants of the design for the formal checks (gateware/formal/ilearner_harness.py), each a
+#: one-line change the proofs must refute: two ring slots given one learner, the step limit tested
+#: one step late, the epsilon floor dropped, the grid edge ignored, the output's back-pressure
+#: ignored, a learner's update written into another learner's bank, every learner given run 0.
+MUTATIONS = ("agent_reused", "limit_late", "floor_missing", "bump_ignored", "stall_ignored", "other_bank",
+             "run_reused")
+#: The inputs latched at ``start`` (``cfg_<name>`` registers).
+CONFIG = ("sarsa", "episodes", "max_steps", "start_a", "start_b", "seed", "slippery", "alpha", "gamma",
+          "eps0", "eps_min", "decay", "r_step", "r_obstacle", "r_goal", "runs")
+
+
+def table_row_layout(addr_bits, row_layout):
+    """The ``tables`` stream's payload: a drained row of a run (docs/spec.md section 9.7)."""
+    return data.StructLayout({"run": RUN_BITS, "addr": addr_bits, "saturated": 1, "row": row_layout})
+
+
+class InterleavedLearner(wiring.Component):
+    """Eight independent Q-learners, each a docs/spec.md section 9 run with its own seed and
+    Q bank, interleaved over one datapath cut into eight pipeline stages (a register ring):
+    every cycle one learner enters stage 0 and one leaves stage 7, so each learner takes a
+    step every eighth cycle and the eight together one step and one exact update per cycle.
+    A learner's update is written in its pass's last cycle and its next pass reads the table
+    in the cycle after, so no value is ever in flight for the learner that reads it: no
+    forwarding and no stall (docs/spec.md section 9.7). Q-learning applies each step's update
+    in its own pass. SARSA carries the update a step owes (``u_*`` in the learner's context:
+    the pending update, or the episode's terminal or step-limit update) to the next pass, whose
+    one update lane applies it; a pass without a step (a bubble) applies an end-of-episode
+    update owed on the start row, and the last one after the last episode.
+
+    The stages of one pass (each a clock cycle; ``Pi`` the registers in front of stage i):
+
+    0. xorshift32 draw; the eight (or four) move targets; the step-limit and last-episode
+       tests; Q row read (bank, position) starts, data in P1.
+    1. argmax of the row; the epsilon test, the random action and the slip draw decoded.
+    2. chosen action, slip, executed action, the target selected; q_old = row[chosen].
+    3. environment and Q row reads at the target start (data in P4).
+    4. tile, terminal, reward; the maximum of the target row.
+    5. m (0 if terminal); gamma_q * m as two 8-bit partial products; rho - q_old.
+    6. t - q_old = ((rho - q_old) << 16 + products) >> 16, one three-operand add.
+    7. alpha_q * (t - q_old) as two partial products; then (ring back, same cycle as the
+       write) q_old + its >> 16, the saturation, the write of the entry, the record, the
+       learner's next position, counters and epsilon, back into P0.
+
+    The epsilon decay of the learner's next episode is computed along the pass (a 16-bit
+    multiply over stages 0 to 2).
+
+    Parameters
+    ----------
+    rows, cols : int
+        Grid size, 1..32 each; addresses ``(a << col_bits) | b``.
+    n_actions : int
+        4 or 8.
+    q_bits : int
+        W (2..32).
+    episode_bits, step_bits : int
+        Counter widths (default 8).
+    env_init : list of int, optional
+        Initial environment SRAM (tile codes in address order).
+    q_init : list of list of int, optional
+        Initial Q rows in address order, the same for every bank (default all zero).
+    mutation : str, optional
+        Verification only: a name of :data:`MUTATIONS`, the broken variant to build.
+
+    Members
+    -------
+    sarsa : ``In(1)``
+        0 Q-learning, 1 SARSA.
+    episodes, max_steps, start_a, start_b, seed, slippery :
+        As for :class:`~gateware.learn.learner.QLearner`; learner k is seeded
+        :func:`qaccel.prng.agent_seed` (seed, k).
+    alpha, gamma, eps0, eps_min, decay : ``In(16)``
+        alpha_q, gamma_q, e0, e_min, decay_q.
+    r_step, r_obstacle, r_goal : ``In(W)``
+        R_T, R_O, R_E in two's complement.
+    start : ``In(1)``
+        Pulse: starts a job (of ``runs`` runs); every configuration input is latched at that edge.
+        Ignored while busy.
+    busy, done, wr_ignored : ``Out(1)``
+        As for :class:`~gateware.learn.learner.QLearner`.
+    saturated : ``Out(AGENTS)``
+        Bit k sticky: an update of learner k's current (at the end: last) run clamped. Cleared by
+        ``start`` and when learner k takes a new run.
+    env_wr : ``Out(memory.WritePort.Signature(addr_width, shape=2))``
+        Host write port of the environment SRAM (dropped while busy).
+    q_wr : ``Out(memory.WritePort.Signature(3 + addr_width, shape=ArrayLayout(signed(W), n)))``
+        Host write of a whole Q row of bank ``addr >> addr_width`` (dropped while busy).
+    q_rd : ``Out(memory.ReadPort.Signature(3 + addr_width, ...))``
+        Host read-back of a Q row while idle: ``data`` is the row at the ``addr`` of the
+        previous cycle (a block-RAM read; ``en`` is ignored).
+    runs : ``In(RUN_BITS)``
+        The runs of the job (values below 8 count as 8): run j is seeded agent_seed(seed, j);
+        a learner whose run is over drains its bank and, while runs wait, takes the next one
+        on a cleared bank (docs/spec.md section 9.7).
+    results : ``Out(stream.Signature(record.layout(episode_bits, step_bits, RUN_BITS)))``
+        One record per episode of every run, ``agent`` the run.
+    tables : ``Out(stream.Signature(table_row_layout(addr_width, row)))``
+        With more than 8 runs, every run's final table, a row per cell in cell order, loaded in the
+        drain pass's stage 2 (with 8 runs nothing is drained: read the banks through ``q_rd``).
+
+    After ``elaborate``, ``q_write`` is the Q memory's write port (``addr`` = learner * depth +
+    cell address, one ``en`` bit per entry), a hook for tests that watch the update sequence, and
+    ``registers`` the ring's stage registers and counters (for the formal harness).
+
+    Timing
+    ------
+    Cycle 0 has ``start`` = 1; learner k enters stage 0 in cycle k + 2. With a job of 8 runs
+    and a consumer that is always ready, ``cycles = max_k (8 N_k + k) + 4`` to the first cycle
+    with ``done`` for Q-learning, ``max_k (8 (N_k + B_k) + k) + 3`` for SARSA with B_k bubbles;
+    with more runs, each run is followed by a drain of rows * cols passes and ``cycles =
+    max_k (8 L_k + k) + 11``, L_k the index of learner k's last drain pass (docs/spec.md section
+    9.7). While an output holds a record or a table row that is not taken, every register of the
+    ring and both Q reads hold.
+    """
+
+    def __init__(self, rows, cols, n_actions, q_bits, *, episode_bits=DEFAULT_COUNTER_BITS,
+                 step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None, mutation=None):
+        if mutation is not None and mutation not in MUTATIONS:
+            raise ValueError(f"InterleavedLearner: mutation {mutation!r}; expected one of {', '.join(MUTATIONS)}")
+        self.mutation = mutation
+        self.registers = {}
+        self.memmap = mm = MemMap(rows, cols)
+        self.rows, self.cols = rows, cols
+        self.actions = action_set(n_actions)
+        self.n_actions, self.q_bits = n_actions, q_bits
+        self.episode_bits, self.step_bits = episode_bits, step_bits
+        self.agents = AGENTS
+        self.env_init = env_init
+        self.row_layout = data.ArrayLayout(signed(q_bits), n_actions)
+        depth = mm.depth
+        lo, hi = -(1 << (q_bits - 1)), (1 << (q_bits - 1)) - 1
+        rows_init = [[0] * n_actions for _ in range(depth)]
+        if q_init is not None:
+            q_init = [[int(v) for v in row] for row in q_init]
+            if len(q_init) > depth or any(len(r) != n_actions or not all(lo <= v <= hi for v in r)
+                                          for r in q_init):
+                raise ValueError(f"InterleavedLearner: q_init must be at most {depth} rows of "
+                                 f"{n_actions} signed {q_bits}-bit values")
+            rows_init[:len(q_init)] = q_init
+        self.q_init = rows_init * AGENTS
+        ab, fb = mm.addr_bits, FRACTION_BITS
+        qab = AGENT_BITS + ab
+        super().__init__({
+            "sarsa": In(1), "episodes": In(episode_bits), "max_steps": In(step_bits),
+            "start_a": In(mm.row_bits), "start_b": In(mm.col_bits), "seed": In(32), "slippery": In(1),
+            "alpha": In(fb), "gamma": In(fb), "eps0": In(fb), "eps_min": In(fb), "decay": In(fb),
+            "r_step": In(q_bits), "r_obstacle": In(q_bits), "r_goal": In(q_bits),
+            "start": In(1), "busy": Out(1), "done": Out(1), "wr_ignored": Out(1),
+            "saturated": Out(AGENTS),
+            "env_wr": Out(memory.WritePort.Signature(addr_width=ab, shape=TILE_BITS)),
+            "q_wr": Out(memory.WritePort.Signature(addr_width=qab, shape=self.row_layout)),
+            "q_rd": Out(memory.ReadPort.Signature(addr_width=qab, shape=self.row_layout)),
+            "runs": In(RUN_BITS),
+            "results": Out(stream.Signature(record.layout(episode_bits, step_bits, RUN_BITS))),
+            "tables": Out(stream.Signature(table_row_layout(ab, self.row_layout))),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        mm, acts, w = self.memmap, self.actions, self.q_bits
+        rb, cb, ab, abits, fb = mm.row_bits, mm.col_bits, mm.addr_bits, acts.bits, FRACTION_BITS
+        eb, sb = self.episode_bits, self.step_bits
+
+        busy, started, wr_ignored = Signal(), Signal(), Signal()
+        cfg = {name: Signal.like(getattr(self, name), name=f"cfg_{name}") for name in CONFIG}
+        accept = self.start & ~busy
+        with m.If(accept):
+            m.d.sync += [cfg[name].eq(getattr(self, name)) for name in CONFIG]
+        last_episode = Signal(eb)                       # episodes - 1, latched with the rest
+        with m.If(accept):
+            m.d.sync += last_episode.eq(self.episodes - 1)
+        # The whole ring waits while the output holds a record that is not taken.
+        run = Signal()
+        held = (self.results.valid & ~self.results.ready) | (self.tables.valid & ~self.tables.ready)
+        m.d.comb += run.eq(1 if self.mutation == "stall_ignored" else ~held)
+
+        # Memories: the environment (shared) and eight Q banks, both read synchronously.
+        m.submodules.env = env = EnvSRAM(self.rows, self.cols, init=self.env_init, sync_read=True)
+        m.submodules.qmem = qmem = memory.Memory(shape=self.row_layout, depth=len(self.q_init),
+                                                 init=self.q_init, attrs={"no_rw_check": 1})
+        rd_a = qmem.read_port()
+        rd_b = qmem.read_port()
+        wr = qmem.write_port(granularity=1)
+        self.q_write = wr   # verification hook: the Q write port of the last elaborate (tests watch it)
+        m.d.comb += [env.wr.addr.eq(self.env_wr.addr), env.wr.data.eq(self.env_wr.data),
+                     env.wr.en.eq(self.env_wr.en & ~busy),
+                     rd_a.en.eq(run | ~busy), rd_b.en.eq(run), env.rd.en.eq(run)]
+        with m.If(busy & (self.env_wr.en | self.q_wr.en)):
+            m.d.sync += wr_ignored.eq(1)
+
+        def regs(stage, **shapes):
+            """The pipeline registers in front of ``stage``, loaded while the ring runs."""
+            return {name: Signal(shape, name=f"p{stage}_{name}") for name, shape in shapes.items()}
+
+        def load(regs_, **values):
+            with m.If(run):
+                m.d.sync += [regs_[k].eq(v) for k, v in values.items()]
+
+        # The context a learner carries around the ring; u_* is the update a SARSA learner owes
+        # (docs/spec.md section 9.7): its kind, entry, reward, old value and the row of its maximum.
+        # ``job`` is the run the learner works on; ``drain`` marks its drain passes (the cell is
+        # (a, b)), ``refill`` that a waiting run follows them (docs/spec.md section 9.7).
+        ctx_shape = dict(live=1, agent=AGENT_BITS, job=RUN_BITS, drain=1, refill=1, a=rb, b=cb, steps=sb, ep=eb,
+                         x=32, e=fb,
+                         u_valid=1, u_kind=2, u_s=ab, u_c=abits, u_rho=w, u_q=signed(w), u_s2=ab, owing=1)
+        p = [None] * 8
+        p[0] = regs(0, **ctx_shape)
+        ctx_fields = tuple(ctx_shape)
+        sarsa = cfg["sarsa"]
+
+        def carry(stage, **extra):
+            """Registers of stage ``stage``: the context of ``stage - 1`` plus ``extra``."""
+            r = regs(stage, **ctx_shape, **extra)
+            load(r, **{k: p[stage - 1][k] for k in ctx_fields})
+            return r
+
+        # --- stage 0: draw, targets, limit tests, Q row read at the position -------------------
+        c0 = p[0]
+        pos0 = Cat(c0["b"], c0["a"])
+        targets = []
+        for code in range(acts.n):
+            m.submodules[f"coord_{code}"] = cu = CoordUnit(self.rows, self.cols, acts.n)
+            t = Signal(ab, name=f"s0_target_{code}")
+            m.d.comb += [cu.a.eq(c0["a"]), cu.b.eq(c0["b"]), cu.action.eq(code),
+                         t.eq(Cat(cu.tb, cu.ta) if self.mutation == "bump_ignored"
+                              else Mux(cu.bump, pos0, Cat(cu.tb, cu.ta)))]
+            targets.append(t)
+        tnames = {f"t{k}": ab for k in range(acts.n)}
+        # A bubble: an end-of-episode update owed on the start row, or after the last episode.
+        bub = Signal(name="s0_bubble")
+        m.d.comb += bub.eq(c0["u_valid"] & (c0["u_kind"] != PENDING) & ((c0["u_s"] == pos0) | c0["owing"]))
+        m.d.comb += rd_a.addr.eq(Mux(busy, Cat(pos0, c0["agent"]), self.q_rd.addr))
+        m.d.comb += self.q_rd.data.eq(rd_a.data)
+        p[1] = carry(1, bub=1, cut=1, last=1, e_lo=24, e_hi=24, **tnames)
+        load(p[1], x=Mux(bub, c0["x"], xorshift32_expr(c0["x"])), bub=bub,
+             cut=(c0["steps"] == cfg["max_steps"]) if self.mutation == "limit_late"
+             else (c0["steps"] + 1) == cfg["max_steps"],
+             last=c0["ep"] == last_episode, e_lo=c0["e"] * cfg["decay"][:8], e_hi=c0["e"] * cfg["decay"][8:],
+             **{f"t{k}": targets[k] for k in range(acts.n)})
+
+        # --- stage 1: argmax of the row, the draw decoded, the chosen action ---------------------
+        c1 = p[1]
+        m.submodules.argmax_a = am_a = RowArgmax(acts.n, w)
+        m.d.comb += am_a.row.eq(rd_a.data)
+        explore = c1["x"][:16] < c1["e"]
+        p[2] = carry(2, bub=1, cut=1, last=1, row=self.row_layout, chosen=abits, k=2, e_prod=fb, **tnames)
+        load(p[2], bub=c1["bub"], cut=c1["cut"], last=c1["last"], row=rd_a.data,
+             chosen=Mux(explore, c1["x"][16:16 + abits], am_a.argmax), k=(c1["x"][19:32] * 3) >> 13,
+             e_prod=(c1["e_lo"] + (c1["e_hi"] << 8)) >> fb, **{k: c1[k] for k in tnames})
+
+        # --- stage 2: slip, the target, the entries; environment and Q row reads ---------------
+        c2 = p[2]
+        executed = Signal(abits, name="s2_executed")
+        drive_slipped_action(m, acts, c2["chosen"], c2["k"], cfg["slippery"], executed)
+        target = c2["t0"]
+        for code in range(1, acts.n):
+            target = Mux(executed == code, c2[f"t{code}"], target)
+        target_s = Signal(ab, name="s2_target")
+        pos2 = Cat(c2["b"], c2["a"])
+        m.d.comb += [target_s.eq(target), env.rd.addr.eq(target_s),
+                     rd_b.addr.eq(Cat(Mux(sarsa & (c2["u_kind"] == MAX), c2["u_s2"], target_s), c2["agent"]))]
+        q_step = c2["row"][c2["chosen"]]
+        sat_bits = Signal(AGENTS, name="saturated_bits")
+        tables = self.tables
+        with m.If(tables.ready):
+            m.d.sync += tables.valid.eq(0)
+        with m.If(c2["live"] & c2["drain"] & busy & run):
+            m.d.sync += [tables.valid.eq(1), tables.payload.run.eq(c2["job"]), tables.payload.addr.eq(pos2),
+                         tables.payload.saturated.eq(sat_bits.bit_select(c2["agent"], 1)),
+                         tables.payload.row.eq(c2["row"])]
+        keep = dict(bub=1, cut=1, last=1, chosen=abits, target=ab, q_step=signed(w), q_old=signed(w), e_dec=fb,
+                    same=1, pend=1, w_addr=ab, w_c=abits, w_en=1)
+        p[3] = carry(3, **keep)
+        load(p[3], bub=c2["bub"], cut=c2["cut"], last=c2["last"], chosen=c2["chosen"], target=target_s,
+             q_step=q_step, q_old=Mux(c2["drain"], 0, Mux(sarsa, c2["u_q"], q_step)),
+             e_dec=c2["e_prod"] if self.mutation == "floor_missing"
+             else Mux(c2["e_prod"] < cfg["eps_min"], cfg["eps_min"], c2["e_prod"]),
+             same=c2["u_valid"] & (c2["u_s"] == pos2) & (c2["u_c"] == c2["chosen"]),
+             pend=sarsa & (c2["u_kind"] == PENDING),
+             w_addr=Mux(sarsa & ~c2["drain"], c2["u_s"], pos2), w_c=Mux(sarsa, c2["u_c"], c2["chosen"]),
+             w_en=Mux(c2["drain"], c2["refill"], Mux(sarsa, c2["u_valid"], ~c2["bub"])))
+
+        # --- stage 3: tile, reward, the bootstrap value before its last choice ------------------
+        c3 = p[3]
+        tile = env.rd.data
+        m.submodules.argmax_b = am_b = RowArgmax(acts.n, w)
+        m.d.comb += am_b.row.eq(rd_b.data)
+        rho = Mux(tile == Tile.E, cfg["r_goal"], Mux(tile == Tile.O, cfg["r_obstacle"], cfg["r_step"]))
+        terminal = (tile == Tile.O) | (tile == Tile.E)
+        keep.update(tile=TILE_BITS, terminal=1, rho=w)
+        p[4] = carry(4, **keep, rho_lane=w, zero=1, m_sel=signed(w))
+        load(p[4], **{k: c3[k] for k in keep if k in c3}, tile=tile, terminal=terminal, rho=rho,
+             rho_lane=Mux(c3["drain"], 0, Mux(sarsa, c3["u_rho"], rho)),
+             zero=Mux(sarsa, c3["u_kind"] == ZERO, terminal) | c3["drain"],
+             m_sel=Mux(c3["pend"], c3["q_step"], am_b.max))
+
+        # --- stage 4: m, gamma_q * m as two partial products, rho - q_old -----------------------
+        c4 = p[4]
+        m_val = Mux(c4["zero"], 0, c4["m_sel"])
+        g_lo, g_hi = Signal(signed(9), name="s4_g_lo"), Signal(signed(9), name="s4_g_hi")
+        m.d.comb += [g_lo.eq(cfg["gamma"][:8]), g_hi.eq(cfg["gamma"][8:])]
+        p[5] = carry(5, **keep, rq=signed(w + 1), gm_lo=signed(w + 9), gm_hi=signed(w + 9))
+        load(p[5], **{k: c4[k] for k in keep}, rq=c4["rho_lane"].as_signed() - c4["q_old"],
+             gm_lo=g_lo * m_val, gm_hi=g_hi * m_val)
+
+        # --- stage 5: t - q_old = ((rho - q_old) << 16 + gamma_q * m) >> 16 ------------------------
+        c5 = p[5]
+        p[6] = carry(6, **keep, diff=signed(w + 2))
+        load(p[6], **{k: c5[k] for k in keep},
+             diff=((c5["rq"] << fb) + c5["gm_lo"] + (c5["gm_hi"] << 8)) >> fb)
+
+        # --- stage 6: alpha_q * (t - q_old) as two partial products -----------------------------
+        c6 = p[6]
+        a_lo, a_hi = Signal(signed(9), name="s6_a_lo"), Signal(signed(9), name="s6_a_hi")
+        m.d.comb += [a_lo.eq(cfg["alpha"][:8]), a_hi.eq(cfg["alpha"][8:])]
+        p[7] = carry(7, **keep, pl=signed(w + 11), ph=signed(w + 11))
+        load(p[7], **{k: c6[k] for k in keep}, pl=a_lo * c6["diff"], ph=a_hi * c6["diff"])
+
+        # --- stage 7: the new value, the write, the record, the ring back ------------------------
+        c7 = p[7]
+        raw = Signal(signed(w + 3), name="s7_raw")
+        m.d.comb += raw.eq(((c7["q_old"] << fb) + c7["pl"] + (c7["ph"] << 8)) >> fb)
+        lo, hi = -(1 << (w - 1)), (1 << (w - 1)) - 1
+        new = Signal(signed(w), name="s7_new")
+        clamped = Signal(name="s7_clamped")
+        m.d.comb += [clamped.eq((raw > hi) | (raw < lo)),
+                     new.eq(Mux(raw > hi, hi, Mux(raw < lo, lo, raw)))]
+        live, end, step = Signal(name="s7_live"), Signal(name="s7_end"), Signal(name="s7_step")
+        m.d.comb += [live.eq(c7["live"] & busy), step.eq(live & ~c7["bub"] & ~c7["drain"]),
+                     end.eq(step & (c7["terminal"] | c7["cut"]))]
+        writes = live & c7["w_en"]
+        bank = c7["agent"] ^ 1 if self.mutation == "other_bank" else c7["agent"]
+        m.d.comb += wr.addr.eq(Mux(busy, Cat(c7["w_addr"], bank), self.q_wr.addr))
+        for code in range(acts.n):
+            m.d.comb += [wr.data[code].eq(Mux(busy, new, self.q_wr.data[code])),
+                         wr.en[code].eq(Mux(busy, writes & run & ((c7["w_c"] == code) | c7["drain"]),
+                                            self.q_wr.en))]
+        drive_record_register(m, self.results, end & run, c7["ep"], c7["tile"], c7["steps"] + 1,
+                              c7["tile"] == Tile.E)
+        with m.If(end & run):
+            m.d.sync += self.results.payload.agent.eq(c7["job"])
+
+        # The ring back into stage 0, or a fresh learner while the ring fills. A run starts with
+        # job ``next_run`` seeded agent_seed(seed, next_run) (``mult`` = next_run * 0x9E3779B9).
+        fill = Signal(range(AGENTS + 1), name="fill")
+        finished = Signal(range(AGENTS + 1), name="finished")
+        next_run = Signal(RUN_BITS + 1, name="next_run")      # the next run to start
+        claimed = Signal(RUN_BITS + 1, name="claimed")        # runs started or promised to a draining learner
+        mult = Signal(32, name="next_seed_xor")
+        seed_x = Signal(32, name="next_seed")
+        m.d.comb += seed_x.eq(cfg["seed"] ^ mult)
+        runs = Signal(RUN_BITS + 1, name="runs_total")
+        queue = Signal(name="queue")      # more runs than learners: every run's bank is drained
+        m.d.comb += [runs.eq(Mux(cfg["runs"] < AGENTS, AGENTS, cfg["runs"])), queue.eq(cfg["runs"] > AGENTS)]
+        c_in = p[0]
+
+        def begin_run():
+            """Statements that put the next run into ``c_in`` (its seed, the start, e0)."""
+            return [c_in["live"].eq(1), c_in["job"].eq(next_run), c_in["drain"].eq(0), c_in["refill"].eq(0),
+                    c_in["a"].eq(cfg["start_a"]), c_in["b"].eq(cfg["start_b"]),
+                    c_in["steps"].eq(0), c_in["ep"].eq(0), c_in["u_valid"].eq(0), c_in["owing"].eq(0),
+                    c_in["x"].eq(Mux(seed_x == 0, mult, seed_x)), c_in["e"].eq(cfg["eps0"]),
+                    next_run.eq(next_run + (self.mutation != "run_reused")), mult.eq(mult + AGENT_SEED_XOR)]
+
+        last_end = end & c7["last"]
+        done_now = Mux(sarsa, live & c7["bub"] & c7["owing"], last_end)   # the learner's run is over
+        last_cell = (c7["a"] == self.rows - 1) & (c7["b"] == self.cols - 1)
+        with m.If(run & busy):
+            with m.If(fill != AGENTS):
+                m.d.sync += [fill.eq(fill + 1),
+                             c_in["agent"].eq(fill & 0b110 if self.mutation == "agent_reused" else fill)]
+                m.d.sync += begin_run()
+            with m.Else():
+                pos7 = Cat(c7["b"], c7["a"])
+                m.d.sync += [c_in[k].eq(c7[k]) for k in ctx_fields]     # a bubble changes only the owed update
+                m.d.sync += c_in["u_valid"].eq(0)
+                with m.If(step):
+                    m.d.sync += [
+                        c_in["a"].eq(Mux(end, cfg["start_a"], c7["target"][cb:])),
+                        c_in["b"].eq(Mux(end, cfg["start_b"], c7["target"][:cb])),
+                        c_in["steps"].eq(Mux(end, 0, c7["steps"] + 1)),
+                        c_in["ep"].eq(Mux(end, c7["ep"] + 1, c7["ep"])),
+                        c_in["e"].eq(Mux(end, c7["e_dec"], c7["e"])),
+                        c_in["u_valid"].eq(sarsa),
+                        c_in["u_kind"].eq(Mux(c7["terminal"], ZERO, Mux(c7["cut"], MAX, PENDING))),
+                        c_in["u_s"].eq(pos7), c_in["u_c"].eq(c7["chosen"]), c_in["u_rho"].eq(c7["rho"]),
+                        c_in["u_q"].eq(Mux(c7["same"] & writes, new, c7["q_step"])), c_in["u_s2"].eq(c7["target"]),
+                        c_in["owing"].eq(sarsa & last_end),
+                    ]
+                with m.If(done_now & queue):
+                    # The run is over: drain the bank from cell (0, 0), clearing it if a run waits.
+                    m.d.sync += [c_in["drain"].eq(1), c_in["a"].eq(0), c_in["b"].eq(0), c_in["u_valid"].eq(0),
+                                 c_in["refill"].eq(claimed < runs)]
+                    with m.If(claimed < runs):
+                        m.d.sync += claimed.eq(claimed + 1)
+                with m.Elif(done_now):
+                    m.d.sync += [c_in["live"].eq(0), finished.eq(finished + 1)]
+                with m.Elif(live & c7["drain"]):
+                    with m.If(~last_cell):
+                        m.d.sync += [c_in["a"].eq(Mux(c7["b"] == self.cols - 1, c7["a"] + 1, c7["a"])),
+                                     c_in["b"].eq(Mux(c7["b"] == self.cols - 1, 0, c7["b"] + 1))]
+                    with m.Elif(c7["refill"]):
+                        m.d.sync += begin_run()
+                        m.d.sync += sat_bits.bit_select(c7["agent"], 1).eq(0)
+                    with m.Else():
+                        m.d.sync += [c_in["live"].eq(0), finished.eq(finished + 1)]
+                with m.Elif(~live):
+                    m.d.sync += c_in["live"].eq(0)
+            with m.If(writes & clamped):
+                m.d.sync += sat_bits.bit_select(c7["agent"], 1).eq(1)
+        with m.If(busy & (finished == AGENTS) & ~self.results.valid & ~self.tables.valid):
+            m.d.sync += busy.eq(0)
+        with m.If(accept):
+            m.d.sync += [busy.eq(1), started.eq(1), fill.eq(0), finished.eq(0), sat_bits.eq(0),
+                         self.results.valid.eq(0), self.tables.valid.eq(0), next_run.eq(0), mult.eq(0),
+                         claimed.eq(AGENTS)]
+        m.d.comb += [self.busy.eq(busy), self.done.eq(started & ~busy), self.wr_ignored.eq(wr_ignored),
+                     self.saturated.eq(sat_bits)]
+        # verification hook: the ring's registers and counters, for gateware/formal/ilearner_harness.py
+        self.registers = {"stages": p, "fill": fill, "finished": finished, "run": run, "cfg": cfg,
+                          "write_enable": writes & run, "write_agent": c7["agent"]}
+        return m

@@ -1,0 +1,463 @@
+"""QLearner: Q-learning and SARSA on the chip, one exact update per clock cycle (docs/spec.md section 9)."""
+
+import enum
+
+from amaranth.hdl import Cat, Const, Module, Mux, Signal, signed
+from amaranth.lib import data, memory, stream, wiring
+from amaranth.lib.wiring import In, Out
+
+from qaccel import ecc as code
+from qaccel import record
+from qaccel.actions import action_set
+from qaccel.learnconfig import FRACTION_BITS
+from qaccel.memmap import MemMap
+from qaccel.prng import EPSILON_BITS
+from qaccel.runconfig import DEFAULT_COUNTER_BITS
+from qaccel.tiles import TILE_BITS, Tile
+
+from gateware.ecc.status import drive_ecc_status, drive_episode_mark, ecc_status_members
+from gateware.blocks.record_register import drive_record_register
+from gateware.learn.blocks import REGISTERS, LearnerBlocks  # noqa: F401  (REGISTERS: re-exported)
+
+
+class MKind(enum.IntEnum):
+    """Where the late lane takes the bootstrap value m of its update from."""
+
+    MAX = 0      #: the maximum of the row read in the cycle it is applied (Q-learning; the step-limit rule)
+    CHOSEN = 1   #: the entry of this cycle's chosen action in the row read (SARSA's pending update)
+    ZERO = 2     #: 0 (a terminal update that had to wait a cycle)
+
+
+def learn_trace_signature(rows, cols, n_actions, q_bits, episode_bits, step_bits):
+    """The per-cycle debug outputs of :class:`QLearner` (all ``Out``)."""
+    mm = MemMap(rows, cols)
+    abits = action_set(n_actions).bits
+    return wiring.Signature({
+        "valid": Out(1), "episode": Out(episode_bits), "step": Out(step_bits),
+        "a": Out(mm.row_bits), "b": Out(mm.col_bits),
+        "chosen": Out(abits), "executed": Out(abits), "tile": Out(TILE_BITS),
+        "bubble": Out(1),
+        "a_valid": Out(1), "a_addr": Out(mm.addr_bits), "a_entry": Out(abits), "a_value": Out(signed(q_bits)),
+        "b_valid": Out(1), "b_addr": Out(mm.addr_bits), "b_entry": Out(abits), "b_value": Out(signed(q_bits)),
+    })
+
+
+class QLearner(wiring.Component):
+    """Learns a Q-table on the grid in the environment SRAM (``mode`` 0), or runs the
+    policy it learned (``mode`` 1, docs/spec.md sections 4 and 7), one step per clock cycle.
+
+    A learning run is the fixed-point Q-learning or SARSA of docs/spec.md section 9,
+    bit for bit: one step and one update per cycle. The update of a step needs
+    the next state's row, which the next cycle reads anyway, so most updates
+    are applied one cycle late by the *late lane* (its inputs held in a small
+    register set, ``L``), with the bootstrap value m taken from that cycle's
+    row read. Where the next row is the same row -- a bump into a wall, s' = s
+    -- the next choice must see the update at once, so the *now lane* applies
+    it in the same cycle, with m the maximum of the row already in hand: the
+    hazard of every wall bump is resolved by this forwarding, never by a stall.
+    Terminal updates (m = 0) also take the now lane. The two lanes write
+    different entries through the Q memory's two write ports. One cycle
+    without a step (a *bubble*) is spent only where docs/spec.md section 9.6 says:
+    a step-limit cut whose landing row is not the start row, or that ends the
+    run's last episode (the bootstrap row must be read), and two SARSA cases where the episode's last update
+    depends on the one applied in the same cycle. After the last episode the
+    policy memory is written from the final table, one row per cycle.
+
+    Parameters
+    ----------
+    rows, cols : int
+        Grid size, 1..32 each; addresses ``(a << col_bits) | b``.
+    n_actions : int
+        4 or 8.
+    q_bits : int
+        W, the width of a Q value (2..32); policy words are A + W bits (V = W).
+    episode_bits, step_bits : int
+        Counter widths (default 8).
+    env_init : list of int, optional
+        Initial environment SRAM (tile codes in address order).
+    q_init : list of list of int, optional
+        Initial Q rows in address order (default all zero).
+    trace : bool
+        Include the ``trace`` debug outputs.
+    hyper : (int, int), optional
+        ``(alpha_q, gamma_q)`` as elaboration-time constants of both update
+        lanes (a design per pair; the multipliers fold into adders). The
+        ``alpha`` and ``gamma`` inputs are then ignored; a run must use these
+        values. Default: run-time inputs (one design for every run).
+    blocks : LearnerBlocks, optional
+        A verification hook: the factories of the blocks (default the real ones).
+        After ``elaborate``, ``registers`` maps each name of :data:`REGISTERS`
+        (and ``cfg_<input>`` for every latched configuration input) to its
+        signal, and ``instances`` maps submodule names to the blocks built.
+    ecc : str
+        The code of the environment SRAM, the Q memory (per entry) and the policy memory
+        (docs/spec.md section 10): ``"none"`` (default, the design unchanged), ``"parity"`` or
+        ``"secded"``; the memory factories then get ``ecc=`` as a keyword, and the learner has the
+        ``ecc_*`` outputs and the ``ecc_error`` record field of :class:`~gateware.tops.thesis.QAccelerator`.
+        Uses counted: the environment word of every step, the Q row of every learning step,
+        bubble and write-back cycle, the policy word of every step in mode 1.
+
+    Members
+    -------
+    mode : ``In(1)``
+        0 learn, 1 run the policy memory's policy (as :class:`QAccelerator`).
+    sarsa : ``In(1)``
+        0 Q-learning, 1 SARSA.
+    episodes, max_steps, start_a, start_b, seed, slippery :
+        As for :class:`~gateware.tops.thesis.QAccelerator`.
+    alpha, gamma, eps0, eps_min, decay : ``In(16)``
+        alpha_q, gamma_q, e0, e_min, decay_q. In ``mode`` 1, ``eps0`` is the
+        fixed epsilon threshold of the run.
+    r_step, r_obstacle, r_goal : ``In(W)``
+        R_T, R_O, R_E in two's complement (unsigned ports: OpenSTA's
+        Verilog reader refuses signed ones).
+    start : ``In(1)``
+        Pulse: starts a run; every configuration input is latched at that
+        edge. Ignored while ``busy``.
+    busy, done, wr_ignored : ``Out(1)``
+        As for :class:`~gateware.tops.thesis.QAccelerator` (``wr_ignored``: a host write
+        to the environment or Q memory arrived while busy and was dropped).
+    saturated : ``Out(1)``
+        Sticky: an update of the last run clamped. Cleared by ``start``.
+    env_wr : ``Out(memory.WritePort.Signature(addr_width, shape=2))``
+        Host write port of the environment SRAM (dropped while busy).
+    q_wr : ``Out(memory.WritePort.Signature(addr_width, shape=ArrayLayout(signed(W), n)))``
+        Host write port of the Q memory, whole rows (dropped while busy):
+        loads an initial table, or zeroes it.
+    q_rd : ``Out(memory.ReadPort.Signature(...))``
+        Host read-back of a Q row, combinational; meaningful while idle.
+    policy_rd : ``Out(memory.ReadPort.Signature(addr_width, shape=A + W))``
+        Host read-back of the policy memory, combinational; meaningful while idle.
+    results : ``Out(stream.Signature(record.layout(episode_bits, step_bits)))``
+        One record per episode, as :class:`~gateware.tops.thesis.QAccelerator`'s.
+    trace : ``Out(learn_trace_signature(...))``
+        Per cycle: the step (``valid`` ... ``tile``, as the inference trace
+        plus the ``chosen`` action), ``bubble``, and the two lanes' writes.
+
+    Timing
+    ------
+    Cycle 0 has ``start`` = 1. Steps (and bubbles) take consecutive cycles
+    from cycle 1; a step that would end an episode waits while the result
+    register is full and not taken. In ``mode`` 0 the policy write-back then
+    takes ``depth`` cycles, so with an always-ready consumer ``done`` is first
+    1 in cycle steps + bubbles + depth + 1; in ``mode`` 1 in cycle steps + 2.
+    The Q and policy memories keep their contents across runs and resets, so a
+    new run continues from the current table (the host rewrites it through
+    ``q_wr`` to start afresh).
+    """
+
+    def __init__(self, rows, cols, n_actions, q_bits, *, episode_bits=DEFAULT_COUNTER_BITS,
+                 step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None, trace=True, hyper=None,
+                 blocks=None, ecc="none"):
+        if not (1 <= rows <= 32 and 1 <= cols <= 32):
+            raise ValueError(f"QLearner: grid {rows}x{cols}; expected 1..32 rows and columns")
+        for name, w in (("episode_bits", episode_bits), ("step_bits", step_bits)):
+            if not isinstance(w, int) or not 1 <= w <= 32:
+                raise ValueError(f"QLearner {name}: expected 1..32, got {w!r}")
+        if not isinstance(q_bits, int) or not 2 <= q_bits <= 32:
+            raise ValueError(f"QLearner q_bits: expected 2..32, got {q_bits!r}")
+        self.rows, self.cols = rows, cols
+        self.memmap = mm = MemMap(rows, cols)
+        self.actions = action_set(n_actions)
+        self.n_actions, self.q_bits = n_actions, q_bits
+        self.episode_bits, self.step_bits = episode_bits, step_bits
+        self.env_init = env_init
+        self.q_init = q_init
+        self.has_trace = bool(trace)
+        self.hyper = None if hyper is None else tuple(int(v) for v in hyper)
+        self.ecc = code.check_mode(ecc)
+        if blocks is not None and not isinstance(blocks, LearnerBlocks):
+            raise TypeError(f"QLearner blocks: expected a LearnerBlocks, got {type(blocks).__name__}")
+        self.blocks = blocks or LearnerBlocks()
+        self.registers = None
+        self.instances = None
+        self.record_layout = record.layout(episode_bits, step_bits, ecc=self.ecc != "none")
+        self.row_layout = data.ArrayLayout(signed(q_bits), n_actions)
+        self.word_bits = self.actions.bits + q_bits
+        ab = mm.addr_bits
+        members = {
+            "mode": In(1), "sarsa": In(1),
+            "episodes": In(episode_bits), "max_steps": In(step_bits),
+            "start_a": In(mm.row_bits), "start_b": In(mm.col_bits),
+            "alpha": In(FRACTION_BITS), "gamma": In(FRACTION_BITS),
+            "eps0": In(EPSILON_BITS), "eps_min": In(EPSILON_BITS), "decay": In(FRACTION_BITS),
+            # two's complement, declared unsigned: OpenSTA's Verilog reader refuses signed ports
+            "r_step": In(q_bits), "r_obstacle": In(q_bits), "r_goal": In(q_bits),
+            "seed": In(32), "slippery": In(1), "start": In(1),
+            "busy": Out(1), "done": Out(1), "wr_ignored": Out(1), "saturated": Out(1),
+            "env_wr": Out(memory.WritePort.Signature(addr_width=ab, shape=TILE_BITS)),
+            "q_wr": Out(memory.WritePort.Signature(addr_width=ab, shape=self.row_layout)),
+            "q_rd": Out(memory.ReadPort.Signature(addr_width=ab, shape=self.row_layout)),
+            "policy_rd": Out(memory.ReadPort.Signature(addr_width=ab, shape=self.word_bits)),
+            "results": Out(stream.Signature(self.record_layout)),
+            **ecc_status_members(self.ecc),
+        }
+        if self.has_trace:
+            members["trace"] = Out(learn_trace_signature(rows, cols, n_actions, q_bits, episode_bits, step_bits))
+        super().__init__(members)
+
+    def elaborate(self, platform):
+        m = Module()
+        mm, w, n = self.memmap, self.q_bits, self.n_actions
+        abits = self.actions.bits
+
+        # --- blocks ----------------------------------------------------------------------
+        k = self.blocks
+        code_kw = {} if self.ecc == "none" else {"ecc": self.ecc}
+        inst = {
+            "env_sram": k.env_sram(self.rows, self.cols, self.env_init, **code_kw),
+            "q_memory": k.q_memory(self.rows, self.cols, n, w, self.q_init, **code_kw),
+            "policy_sram": k.policy_sram(self.rows, self.cols, n, w, **code_kw),
+            "row_argmax": k.row_argmax(n, w),
+            "late_update": k.late_update(w, *(self.hyper or ())),
+            "now_update": k.now_update(w, *(self.hyper or ())),
+            "epsilon_schedule": k.epsilon_schedule(),
+            "prng": k.prng(),
+            "policy": k.policy(n),
+            "slip": k.slip(n),
+            "coord_unit": k.coord_unit(self.rows, self.cols, n),
+            "step_counter": k.step_counter(self.step_bits),
+            "episode_counter": k.episode_counter(self.episode_bits),
+            "cmp_obstacle": k.cmp_obstacle(TILE_BITS),
+            "cmp_goal": k.cmp_goal(TILE_BITS),
+            "cmp_step_limit": k.cmp_step_limit(self.step_bits),
+            "cmp_last_episode": k.cmp_last_episode(self.episode_bits),
+        }
+        for name, block in inst.items():
+            m.submodules[name] = block
+        self.instances = inst
+        env, qmem, pol, rmax = inst["env_sram"], inst["q_memory"], inst["policy_sram"], inst["row_argmax"]
+        upd_a, upd_b, eps, prng = inst["late_update"], inst["now_update"], inst["epsilon_schedule"], inst["prng"]
+        egreedy, slip, cu = inst["policy"], inst["slip"], inst["coord_unit"]
+        sc, ec = inst["step_counter"], inst["episode_counter"]
+        cmp_o, cmp_e, cmp_lim, cmp_last = (inst["cmp_obstacle"], inst["cmp_goal"], inst["cmp_step_limit"],
+                                           inst["cmp_last_episode"])
+
+        # --- registers ---------------------------------------------------------------------
+        a = Signal(mm.row_bits)
+        b = Signal(mm.col_bits)
+        running = Signal()               # steps (and bubbles) are being taken
+        sweeping = Signal()              # the policy memory is being written from the table
+        sweep_addr = Signal(mm.addr_bits)
+        started = Signal()
+        wr_ignored = Signal()
+        saturated = Signal()
+        bubble = Signal()                # this cycle applies L without a step
+        last_done = Signal()             # the last episode has ended (a bubble may follow)
+        cfg = {name: Signal.like(getattr(self, name), name=f"cfg_{name}") for name in (
+            "mode", "sarsa", "episodes", "max_steps", "start_a", "start_b", "alpha", "gamma",
+            "eps_min", "decay", "r_step", "r_obstacle", "r_goal", "slippery")}
+        # L: the update the late lane applies (in the next stepping cycle, or in a bubble)
+        l_valid = Signal()
+        l_addr = Signal(mm.addr_bits)
+        l_entry = Signal(abits)
+        l_q = Signal(signed(w))          # the entry's value before the update (forwarded when it was made)
+        l_rho = Signal(signed(w))
+        l_kind = Signal(MKind)
+        l_mrow = Signal(mm.addr_bits)    # the row a bubble reads for m
+
+        self.registers = {"a": a, "b": b, "running": running, "sweeping": sweeping, "sweep_addr": sweep_addr,
+                          "started": started, "saturated": saturated, "bubble": bubble, "last_done": last_done,
+                          "l_valid": l_valid, "l_addr": l_addr, "l_entry": l_entry, "l_q": l_q, "l_rho": l_rho,
+                          "l_kind": l_kind, "l_mrow": l_mrow,
+                          **{f"cfg_{name}": sig for name, sig in cfg.items()}}
+
+        results = self.results
+        busy = Signal()
+        m.d.comb += busy.eq(running | sweeping | results.valid)
+        accept = Signal()
+        m.d.comb += accept.eq(self.start & ~busy)
+        learn = ~cfg["mode"]
+        sarsa = cfg["sarsa"]
+
+        # --- the row read and the choice --------------------------------------------------------
+        s = Signal(mm.addr_bits)
+        m.d.comb += s.eq(Cat(b, a))
+        with m.If(sweeping):
+            m.d.comb += qmem.rd.addr.eq(sweep_addr)
+        with m.Elif(running & bubble):
+            m.d.comb += qmem.rd.addr.eq(l_mrow)
+        with m.Elif(running):
+            m.d.comb += qmem.rd.addr.eq(s)
+        with m.Else():
+            m.d.comb += qmem.rd.addr.eq(self.q_rd.addr)
+        row = qmem.rd.data
+        m.d.comb += [rmax.row.eq(row), self.q_rd.data.eq(row)]
+        m.d.comb += [pol.rd.addr.eq(Mux(running, s, self.policy_rd.addr)), self.policy_rd.data.eq(pol.rd.data)]
+
+        m.d.comb += [
+            egreedy.r.eq(prng.next), egreedy.epsilon.eq(eps.e),
+            egreedy.policy_action.eq(Mux(learn, rmax.argmax, pol.action)),
+            slip.r.eq(prng.next), slip.enable.eq(cfg["slippery"]), slip.action_in.eq(egreedy.action),
+        ]
+        c = egreedy.action               # the chosen action: its entry is updated
+        x = slip.action                  # the executed action
+        m.d.comb += [cu.a.eq(a), cu.b.eq(b), cu.action.eq(x)]
+        na = Signal(mm.row_bits)
+        nb = Signal(mm.col_bits)
+        m.d.comb += [na.eq(Mux(cu.bump, a, cu.ta)), nb.eq(Mux(cu.bump, b, cu.tb))]
+        s2 = Signal(mm.addr_bits)        # the state landed on
+        m.d.comb += [s2.eq(Cat(nb, na)), env.rd.addr.eq(s2)]
+        tile = env.rd.data
+        m.d.comb += [
+            cmp_o.a.eq(tile), cmp_o.b.eq(int(Tile.O)),
+            cmp_e.a.eq(tile), cmp_e.b.eq(int(Tile.E)),
+            cmp_lim.a.eq(sc.next), cmp_lim.b.eq(cfg["max_steps"]),
+            cmp_last.a.eq(ec.next), cmp_last.b.eq(cfg["episodes"]),
+        ]
+        terminal = Signal()
+        ends = Signal()
+        cut = Signal()
+        m.d.comb += [terminal.eq(cmp_o.eq | cmp_e.eq), ends.eq(terminal | cmp_lim.eq), cut.eq(cmp_lim.eq & ~terminal)]
+        rho = Signal(signed(w))
+        m.d.comb += rho.eq(Mux(cmp_e.eq, cfg["r_goal"], Mux(cmp_o.eq, cfg["r_obstacle"], cfg["r_step"])).as_signed())
+        start_addr = Signal(mm.addr_bits)
+        m.d.comb += start_addr.eq(Cat(cfg["start_b"], cfg["start_a"]))
+        row_c = Signal(signed(w))        # Q[s][c] as read
+        m.d.comb += row_c.eq(row[c])
+
+        slot = Signal()                  # a cycle that would take a step
+        step = Signal()                  # a step is taken
+        bub = Signal()                   # a bubble is taken
+        m.d.comb += [
+            slot.eq(running & ~bubble),
+            step.eq(slot & (~ends | ~results.valid | results.ready)),
+            bub.eq(running & bubble),
+        ]
+
+        # --- the late lane: L, with m from this cycle's row ------------------------------------
+        a_fire = Signal()
+        m.d.comb += a_fire.eq(learn & l_valid & (step | bub))
+        m_a = Signal(signed(w))
+        with m.Switch(l_kind):
+            with m.Case(MKind.CHOSEN):
+                m.d.comb += m_a.eq(row_c)
+            with m.Case(MKind.ZERO):
+                m.d.comb += m_a.eq(0)
+            with m.Default():
+                m.d.comb += m_a.eq(rmax.max)
+        m.d.comb += [upd_a.q_old.eq(l_q), upd_a.m.eq(m_a), upd_a.rho.eq(l_rho),
+                     upd_a.alpha.eq(cfg["alpha"]), upd_a.gamma.eq(cfg["gamma"])]
+        a_row_s = Signal()               # the late lane writes row s this cycle
+        same_a = Signal()                # ... and the entry of the chosen action
+        m.d.comb += [a_row_s.eq(a_fire & (l_addr == s)), same_a.eq(a_row_s & (l_entry == c))]
+        q_c = Signal(signed(w))          # Q[s][c] after the late lane's write
+        m.d.comb += q_c.eq(Mux(same_a, upd_a.new, row_c))
+
+        # --- this step's update: now (the now lane), or in L -----------------------------------
+        b_now = Signal()                 # the now lane applies this step's update
+        defer = Signal()                 # this step's update goes into L
+        kind = Signal(MKind)
+        mrow = Signal(mm.addr_bits)
+        need_bubble = Signal()
+        with m.If(~sarsa):
+            with m.If(terminal | cu.bump):           # m = 0, or m = max of the row in hand (s' = s)
+                m.d.comb += b_now.eq(1)
+            with m.Else():                           # m = max Q[s']: the next cycle reads it
+                m.d.comb += [defer.eq(1), kind.eq(MKind.MAX), mrow.eq(s2),
+                             need_bubble.eq(cut & (s2 != start_addr))]
+        with m.Else():
+            with m.If(terminal):
+                with m.If(same_a):                   # its old value is the late lane's result
+                    m.d.comb += [defer.eq(1), kind.eq(MKind.ZERO), mrow.eq(s), need_bubble.eq(1)]
+                with m.Else():
+                    m.d.comb += b_now.eq(1)
+            with m.Elif(cut):                        # the step limit: m = max Q[s']
+                with m.If(cu.bump & ~a_row_s):
+                    m.d.comb += b_now.eq(1)
+                with m.Elif(cu.bump):                # the row in hand is being written: read it again
+                    m.d.comb += [defer.eq(1), kind.eq(MKind.MAX), mrow.eq(s), need_bubble.eq(1)]
+                with m.Else():
+                    m.d.comb += [defer.eq(1), kind.eq(MKind.MAX), mrow.eq(s2),
+                                 need_bubble.eq(s2 != start_addr)]
+            with m.Else():                           # pending: m = Q[s'][c'] at the next step
+                m.d.comb += [defer.eq(1), kind.eq(MKind.CHOSEN), mrow.eq(s2)]
+        b_fire = Signal()
+        m.d.comb += b_fire.eq(learn & step & b_now)
+        go_bubble = Signal()             # the next cycle is a bubble (at the run's end: no next episode to ride on)
+        m.d.comb += go_bubble.eq(learn & defer & (need_bubble | (ends & cmp_last.eq)))
+        m.d.comb += [upd_b.q_old.eq(row_c), upd_b.m.eq(Mux(terminal, 0, rmax.max)), upd_b.rho.eq(rho),
+                     upd_b.alpha.eq(cfg["alpha"]), upd_b.gamma.eq(cfg["gamma"])]
+
+        # --- Q memory writes: the two lanes, or the host while idle ------------------------------
+        def entry_write(port, addr, entry, value):
+            return [port.addr.eq(addr), port.en.eq(Const(1, n) << entry),
+                    port.data.eq(Cat(*([value] * n)))]
+
+        with m.If(a_fire):
+            m.d.comb += entry_write(qmem.wr_a, l_addr, l_entry, upd_a.new)
+        with m.Elif(~busy):
+            m.d.comb += [qmem.wr_a.addr.eq(self.q_wr.addr), qmem.wr_a.data.eq(self.q_wr.data),
+                         qmem.wr_a.en.eq(Mux(self.q_wr.en, (1 << n) - 1, 0))]
+        with m.If(b_fire):
+            m.d.comb += entry_write(qmem.wr_b, s, c, upd_b.new)
+        with m.If((a_fire & upd_a.clamped) | (b_fire & upd_b.clamped)):
+            m.d.sync += saturated.eq(1)
+
+        # --- control ------------------------------------------------------------------------------
+        m.d.comb += [
+            prng.seed.eq(self.seed), prng.load.eq(accept), prng.advance.eq(step),
+            sc.clr.eq(accept | (step & ends)), sc.inc.eq(step),
+            ec.clr.eq(accept), ec.inc.eq(step & ends),
+            eps.e0.eq(self.eps0), eps.load.eq(accept), eps.decay.eq(learn & step & ends),
+            eps.e_min.eq(Mux(accept, self.eps_min, cfg["eps_min"])),
+            eps.decay_q.eq(Mux(accept, self.decay, cfg["decay"])),
+        ]
+        with m.If(accept):
+            m.d.sync += [running.eq(1), started.eq(1), wr_ignored.eq(0), saturated.eq(0),
+                         bubble.eq(0), last_done.eq(0), l_valid.eq(0),
+                         a.eq(self.start_a), b.eq(self.start_b)]
+            m.d.sync += [sig.eq(getattr(self, name)) for name, sig in cfg.items()]
+        with m.Elif(step):
+            m.d.sync += [l_valid.eq(learn & defer), l_addr.eq(s), l_entry.eq(c), l_q.eq(q_c),
+                         l_rho.eq(rho), l_kind.eq(kind), l_mrow.eq(mrow), bubble.eq(go_bubble)]
+            with m.If(ends):
+                m.d.sync += [a.eq(cfg["start_a"]), b.eq(cfg["start_b"])]
+                with m.If(cmp_last.eq):
+                    m.d.sync += last_done.eq(1)
+                    with m.If(~go_bubble):
+                        m.d.sync += [running.eq(0), sweeping.eq(learn), sweep_addr.eq(0)]
+            with m.Else():
+                m.d.sync += [a.eq(na), b.eq(nb)]
+        with m.Elif(bub):
+            m.d.sync += [bubble.eq(0), l_valid.eq(0)]
+            with m.If(last_done):
+                m.d.sync += [running.eq(0), sweeping.eq(1), sweep_addr.eq(0)]
+
+        # --- the policy write-back --------------------------------------------------------------
+        m.d.comb += [pol.wr.addr.eq(sweep_addr), pol.wr.en.eq(sweeping),
+                     pol.wr.data.eq(Cat(rmax.max, rmax.argmax))]   # (argmax << W) | max
+        with m.If(sweeping):
+            m.d.sync += sweep_addr.eq(sweep_addr + 1)
+            with m.If(sweep_addr == mm.depth - 1):
+                m.d.sync += sweeping.eq(0)
+
+        # --- results ----------------------------------------------------------------------------
+        mark = None
+        if self.ecc != "none":          # docs/spec.md section 10.2
+            uses = [step, (learn & (step | bub)) | sweeping, ~learn & step]
+            flags = [(env.ecc_corrected, env.ecc_uncorrectable), (qmem.ecc_corrected, qmem.ecc_uncorrectable),
+                     (pol.ecc_corrected, pol.ecc_uncorrectable)]
+            bad = [u & f[1] for u, f in zip(uses, flags)]
+            drive_ecc_status(m, self, accept, [u & f[0] for u, f in zip(uses, flags)], bad)
+            mark = drive_episode_mark(m, accept, step & (bad[0] | bad[1] | bad[2]), step & ends)
+        drive_record_register(m, results, step & ends, ec.count, tile, sc.next, cmp_e.eq, mark)
+
+        # --- host writes, gated by busy -------------------------------------------------------------
+        m.d.comb += [env.wr.addr.eq(self.env_wr.addr), env.wr.data.eq(self.env_wr.data),
+                     env.wr.en.eq(self.env_wr.en & ~busy)]
+        with m.If(busy & (self.env_wr.en | self.q_wr.en)):
+            m.d.sync += wr_ignored.eq(1)
+
+        m.d.comb += [self.busy.eq(busy), self.done.eq(started & ~busy), self.wr_ignored.eq(wr_ignored),
+                     self.saturated.eq(saturated)]
+        if self.has_trace:
+            tr = self.trace
+            m.d.comb += [
+                tr.valid.eq(step), tr.episode.eq(ec.count), tr.step.eq(sc.next),
+                tr.a.eq(na), tr.b.eq(nb), tr.chosen.eq(c), tr.executed.eq(x), tr.tile.eq(tile),
+                tr.bubble.eq(bub),
+                tr.a_valid.eq(a_fire), tr.a_addr.eq(l_addr), tr.a_entry.eq(l_entry), tr.a_value.eq(upd_a.new),
+                tr.b_valid.eq(b_fire), tr.b_addr.eq(s), tr.b_entry.eq(c), tr.b_value.eq(upd_b.new),
+            ]
+        return m

@@ -1,0 +1,487 @@
+"""HostLink: the protocol engine between the UART and the accelerator (docs/uart.md).
+
+It receives command frames (:class:`gateware.link.frames.FrameReceiver`), executes
+them on an inference top (:class:`gateware.tops.thesis.QAccelerator` and its pipelined
+and two-agent forms) or the on-chip learner (:class:`gateware.learn.learner.QLearner`)
+through the core's own ports (the memories' write and read ports, the run
+configuration, ``start``, ``results``, ``busy``/``done``/``wr_ignored``; which
+ones: :func:`gateware.link.target.target_of`), and sends one reply frame per
+command and one record frame per episode (:class:`gateware.link.frames.FrameSender`).
+
+Every path is kept short for the iCE40 (docs/board.md): the command is decoded
+into registers, each verdict is registered before it is acted on, replies and
+records go out of shift registers, and the accelerator's ``results.ready`` and
+the write ports are driven from registers.
+"""
+
+import enum
+
+from amaranth.hdl import Cat, Const, Module, Mux, Signal, Value
+from amaranth.lib import stream, wiring
+from amaranth.lib.wiring import In, Out
+
+from gateware.link.frames import Error, FrameReceiver, FrameSender
+from gateware.link.target import CONFIG_FIELDS, NONZERO, Command, target_of, word_bytes
+from gateware.blocks.wide_counter import WideCounter
+
+__all__ = ["HostLink", "Command", "Reply", "CONFIG_FIELDS", "CONFIG_BYTES", "STATUS_BYTES", "PROTOCOL_VERSION",
+           "word_bytes", "info_payload", "record_bytes"]
+
+#: docs/uart.md version this engine implements (the first byte of the INFO reply); 2 added the
+#: agents and W bytes at the end of INFO and the learner's commands, 3 the accelerator's clock
+#: (its own domain since 3).
+PROTOCOL_VERSION = 3
+
+
+class Reply(enum.IntEnum):
+    """Frame types board to host besides OK replies, which are ``OK | command``."""
+
+    OK = 0x80
+    ERROR = 0xC0
+    RECORD = 0xC1
+
+
+CONFIG_BYTES = sum(n for _, n in CONFIG_FIELDS)
+#: Bytes of the STATUS reply: flags, credits (2), records sent (4), cycles (4).
+STATUS_BYTES = 11
+
+
+def info_payload(accel, clk_hz, divisor, timeout, core_hz=None):
+    """The INFO reply's bytes: version, rows, cols, actions, policy word bits, episode bits,
+    step bits, record bytes, then the link's clock in Hz, the UART divisor and the frame time-out
+    in link cycles (each 4 bytes, little-endian), then the number of agents and W (1 byte each;
+    W 0 for an inference top), then the accelerator's clock in Hz (4 bytes; ``clk_hz`` if None)."""
+    head = [PROTOCOL_VERSION, accel.rows, accel.cols, accel.n_actions, accel.word_bits,
+            accel.episode_bits, accel.step_bits, record_bytes(accel)]
+    return (bytes(head) + b"".join(int(v).to_bytes(4, "little") for v in (clk_hz, divisor, timeout))
+            + bytes([getattr(accel, "agents", 1), target_of(accel).q_bits])
+            + int(clk_hz if core_hz is None else core_hz).to_bytes(4, "little"))
+
+
+def record_bytes(accel):
+    """Bytes of a RECORD payload: the record struct (docs/spec.md section 5.1), little-endian."""
+    return (accel.record_layout.size + 7) // 8
+
+
+class _Reply(enum.IntEnum):
+    EMPTY = 0
+    INFO = 1
+    STATUS = 2
+    ERROR = 3
+
+
+class HostLink(wiring.Component):
+    """Executes host commands on an inference top or the learner and streams its records.
+
+    Parameters
+    ----------
+    accel : QAccelerator, PipelinedAccelerator, InterleavedAccelerator or QLearner
+        The core it drives (built with ``trace=False``); only its signature and
+        sizes are used here, the caller connects ``acc`` to it.
+    clk_hz : int
+        The clock frequency, reported by INFO.
+    divisor : int
+        The UART's clock cycles per bit, reported by INFO.
+    timeout : int
+        The frame time-out in clock cycles (:class:`~gateware.link.frames.FrameReceiver`;
+        attribute ``timeout`` is the one it makes, which INFO reports).
+
+    Members
+    -------
+    rx : ``In(stream.Signature(8))``, rx_error : ``In(1)``
+        Bytes (and lost-character pulses) from :class:`gateware.link.uart.UARTRx`.
+    tx : ``Out(stream.Signature(8))``
+        Bytes to :class:`gateware.link.uart.UARTTx`.
+    acc : ``In(accel.signature)``
+        The accelerator's ports seen from the other side: on a board the link side of a
+        :class:`gateware.link.crossing.LinkCrossing` (``wiring.connect(m, link.acc, crossing.host)``),
+        whose snapshots its outputs are.
+    configured : ``Out(1)``
+        A CONFIG (LEARN_CONFIG) was accepted since reset.
+    exchange : ``Out(1)``, waiting : ``In(1)``, cycles : ``In(32)``
+        To :class:`gateware.link.crossing.LinkCrossing`, which ``acc`` connects to: the
+        engine asks for a snapshot of the accelerator (``acc``'s outputs and ``cycles``)
+        when a frame arrives and when it has carried a command out, and waits while
+        ``waiting`` (each write word, ``start`` and snapshot is one exchange).
+
+    Behaviour (docs/uart.md): a good frame is checked completely (length,
+    state, every field) before anything is written; a frame with an error is
+    answered by an ERROR reply and changes nothing. Records are sent only
+    against credits (back-pressure): while the host has granted none, the
+    accelerator's ``results.ready`` is 0 and it waits, losing nothing. A
+    record is taken into the link's record register (spending a credit) when
+    that is empty, and its frame is sent from there; replies go before records.
+
+    Timing: a command of n payload bytes takes about 4 n + 20 cycles from its
+    event to its reply being queued (two passes over the payload, 2 cycles a
+    byte, and a registered stage for each verdict), plus the exchanges' waits
+    (two, and one per word written); ``cycles`` of STATUS is the crossing's.
+    """
+
+    def __init__(self, accel, clk_hz, divisor, timeout, core_hz=None):
+        if getattr(accel, "has_trace", False):
+            raise ValueError("HostLink: build the accelerator with trace=False")
+        self.accel = accel
+        self.target = target_of(accel)
+        self.receiver = FrameReceiver(int(timeout))
+        self.clk_hz, self.divisor, self.timeout = int(clk_hz), int(divisor), self.receiver.timeout
+        self.core_hz = self.clk_hz if core_hz is None else int(core_hz)
+        self.info = info_payload(accel, clk_hz, divisor, self.timeout, self.core_hz)
+        self.record_bytes = record_bytes(accel)
+        super().__init__({
+            "rx": In(stream.Signature(8)), "rx_error": In(1),
+            "tx": Out(stream.Signature(8)),
+            "acc": In(accel.signature),
+            "configured": Out(1),
+            "exchange": Out(1), "waiting": In(1), "cycles": In(32),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        acc, accel = self.acc, self.accel
+        m.submodules.receiver = rcv = self.receiver
+        m.submodules.sender = snd = FrameSender()
+        wiring.connect(m, wiring.flipped(self.rx), rcv.rx)
+        m.d.comb += rcv.rx_error.eq(self.rx_error)
+        wiring.connect(m, wiring.flipped(self.tx), snd.tx)
+
+        ev = rcv.event
+        cmd, length = ev.payload.cmd, ev.payload.length
+        byte = rcv.buf.data
+
+        # --- run state: configuration, credits, counters ------------------------------------
+        tgt = self.target
+        cfg = {name: Signal.like(getattr(acc, name), name=f"cfg_{name}") for name, _ in tgt.fields}
+        m.d.comb += [getattr(acc, name).eq(sig) for name, sig in cfg.items()]
+        configured = Signal()
+        m.d.comb += self.configured.eq(configured)
+        # credits left = granted - spent (mod 2**16; never over 65535): the commands change
+        # granted, the records spent, so no register has two adders on its input
+        granted = Signal(16)
+        spent = Signal(16)
+        credits = Signal(16)       # credits left, a register a cycle behind (STATUS, the overflow check)
+        m.d.sync += credits.eq(granted - spent)
+        m.submodules.records = records_ctr = WideCounter(32)          # record frames sent since START
+        records, cycles = records_ctr.value, self.cycles
+        m.d.comb += records_ctr.restart.eq(acc.start)
+        waiting = self.waiting
+
+        # --- the reply being built and the sender's arbitration -----------------------------
+        # A reply's payload is loaded whole into a shift register (INFO's bytes, a STATUS
+        # snapshot, an error's two bytes) and goes out from its low byte, shifted on each
+        # byte the sender takes: no multiplexer between a register and the UART.
+        reply_pending = Signal()
+        reply_type = Signal(8)
+        reply_len = Signal(8)
+        reply_sh = Signal(8 * max(len(self.info), STATUS_BYTES, 2, *(word_bytes(b) for _, _, b in tgt.reads)))
+        reply_val = Signal(len(reply_sh))      # the reply's bytes, chosen a cycle before they are queued
+        saturated = acc.saturated if tgt.saturated else Const(0, 1)
+        status = Cat(acc.busy, acc.done, acc.wr_ignored, configured, saturated, Const(0, 3), credits, records, cycles)
+        info_bits = int.from_bytes(self.info, "little")
+
+        # The record register: the accelerator's record is taken into it when it is empty and the
+        # host has granted a credit (both registers, so results.ready is a register's AND); the
+        # credit is spent then, and the register is emptied when the record's frame is sent.
+        rec = Signal(8 * self.record_bytes)
+        rec_full = Signal()
+        has_credit = Signal()      # granted != spent, a cycle late: safe, since a record taken fills rec
+        record_taken = Signal()
+        ready = Signal()           # results.ready, one register: a cycle behind its terms, which is safe
+        m.d.sync += ready.eq(~rec_full & has_credit & ~record_taken)   # (a record taken fills rec at once)
+        m.d.comb += [acc.results.ready.eq(ready),
+                     record_taken.eq(acc.results.valid & acc.results.ready)]
+        m.d.sync += has_credit.eq(granted != spent)
+        with m.If(record_taken):
+            m.d.sync += [rec.eq(acc.results.payload.as_value()), rec_full.eq(1)]
+
+        # Who owns the sender, one-hot (no decoding on the shift registers' enables): a reply or a record.
+        own_reply, own_rec = Signal(), Signal()
+        with m.If(~own_reply & ~own_rec):
+            with m.If(reply_pending):
+                m.d.sync += own_reply.eq(1)
+            with m.Elif(rec_full):
+                m.d.sync += own_rec.eq(1)
+        m.d.comb += snd.frame.valid.eq(own_reply | own_rec)
+        with m.If(own_reply):
+            m.d.comb += [snd.frame.payload.type.eq(reply_type), snd.frame.payload.length.eq(reply_len)]
+        with m.Else():
+            m.d.comb += [snd.frame.payload.type.eq(Reply.RECORD),
+                         snd.frame.payload.length.eq(self.record_bytes)]
+        record_sent = Signal()
+        m.d.comb += record_sent.eq(own_rec & snd.frame.ready)
+        with m.If(snd.frame.ready):
+            m.d.sync += [own_reply.eq(0), own_rec.eq(0)]
+            with m.If(own_reply):
+                m.d.sync += reply_pending.eq(0)
+        m.d.comb += records_ctr.inc.eq(record_sent)
+        with m.If(record_sent):
+            m.d.sync += rec_full.eq(0)
+
+        # the payload byte for the sender: the low byte of the reply's or the record's register
+        m.d.comb += snd.byte.eq(Mux(own_rec, rec[:8], reply_sh[:8]))
+        with m.If(snd.advance & own_rec):
+            m.d.sync += rec.eq(rec >> 8)
+        with m.If(snd.advance & own_reply):
+            m.d.sync += reply_sh.eq(reply_sh >> 8)
+
+        # --- credits: granted by START and CREDIT, one spent per record ------------------------
+        # START and CREDIT act through registers (start pulse, set, add) one cycle after the decision.
+        start = Signal()
+        credit_set = Signal()
+        arg = Signal(16)           # payload bytes 0 and 1, little-endian
+        adding = Signal()
+        m.d.sync += [start.eq(0), credit_set.eq(0), adding.eq(0)]
+        m.d.comb += acc.start.eq(start)
+        with m.If(credit_set):
+            m.d.sync += [granted.eq(arg), spent.eq(0)]
+        with m.Else():
+            with m.If(adding):
+                m.d.sync += granted.eq(granted + arg)
+            with m.If(record_taken):
+                m.d.sync += spent.eq(spent + 1)
+
+        # --- the executor: two passes over the payload (check, then commit) -----------------
+        running = Signal()         # busy, or a record still to send: a register, a cycle late
+        m.d.sync += running.eq(acc.busy | start | rec_full)
+        mm = accel.memmap
+        ptr = Signal(8)
+        left = Signal(8)           # payload bytes from ptr on
+        commit = Signal()
+        bad = Signal()             # a field out of range (VALUE)
+        short = Signal()           # a write with a part of a word at its end (LENGTH)
+        overflow = Signal()        # the credits granted would pass 65535 (VALUE)
+        wb_max = max(word_bytes(bits) for _, _, bits in tgt.writes)
+        word = Signal(8 * wb_max)
+        sub = Signal(range(wb_max + 1))
+        waddr = Signal(16)
+        m.d.comb += [rcv.buf.addr.eq(ptr), rcv.buf.en.eq(1)]
+
+        # The command decoded into registers, from the event (held until taken): valid from the
+        # cycle after IDLE sees the event on.
+        is_ = {c: Signal(name=f"is_{c.name.lower()}") for c in Command}
+        m.d.sync += [is_[c].eq(cmd == c) for c in Command]
+        len_is = {n: Signal(name=f"len_is_{n}") for n in (0, 2, tgt.config_bytes)}
+        len_ge2 = Signal()
+        m.d.sync += [sig.eq(length == n) for n, sig in len_is.items()] + [len_ge2.eq(length >= 2)]
+        known = Signal()           # these four registered in DECODE, from the decoded command
+        ok_len = Signal()
+        busy_now = Signal()
+        unconfigured = Signal()
+        def any_of(commands):
+            return Cat(*(is_[c] for c in commands)).any()
+
+        known_c = any_of(tgt.commands)
+        is_write = any_of(c for c, _, _ in tgt.writes)
+        is_read = Signal()
+        m.d.sync += is_read.eq(any_of(c for c, _, _ in tgt.reads) if tgt.reads else 0)
+        is_config = is_[tgt.config]
+        ok_len_c = Cat(
+            (is_[Command.INFO] | is_[Command.STATUS]) & len_is[0],
+            is_write & len_ge2,
+            is_config & len_is[tgt.config_bytes],
+            (is_[Command.START] | is_[Command.CREDIT] | is_read) & len_is[2],
+        ).any()
+        needs_idle = is_write | is_config | is_[Command.START] | is_read
+
+        # the write ports, driven from registers (the word's check and address a cycle earlier)
+        wr_regs = {}
+        writing = Signal()         # a write port's en is 1: its exchange is being asked
+        for _, name, _ in tgt.writes:
+            port = getattr(acc, name)
+            r = {"addr": Signal.like(port.addr), "data": Signal.like(port.data), "en": Signal()}
+            m.d.comb += [port.addr.eq(r["addr"]), port.data.eq(r["data"]), port.en.eq(r["en"])]
+            m.d.sync += r["en"].eq(0)
+            wr_regs[name] = r
+        m.d.comb += writing.eq(Cat(*(r["en"] for r in wr_regs.values())).any())
+
+        # the read ports (combinational, read while idle): the address of a READ, its word latched
+        read_ok = Signal()         # the READ's address is inside the memory
+        read_regs = []
+        for _, name, bits in tgt.reads:
+            port = getattr(acc, name)
+            m.d.comb += [port.addr.eq(waddr), port.en.eq(1)]
+            read_regs.append((port, {"as": Signal(name=f"as_{name}"), "data": Signal(bits, name=f"{name}_word")}))
+
+        def begin_pass(m, second):
+            m.d.sync += [ptr.eq(0), left.eq(length), commit.eq(second), bad.eq(0), sub.eq(0)]
+
+        def word_step(m, wbytes, bits, port, last):
+            shifted = Cat(word[8:8 * wbytes], byte)       # the word with this byte shifted in
+            with m.If(last):                              # sub == wbytes - 1, registered in READ
+                m.d.sync += [sub.eq(0), waddr.eq(waddr_inc)]
+                ok = addr_ok & ((shifted >> bits) == 0 if bits < 8 * wbytes else 1)
+                with m.If(~ok):
+                    m.d.sync += bad.eq(1)
+                r = wr_regs[port]
+                m.d.sync += [r["addr"].eq(waddr), r["data"].eq(shifted[:bits]), r["en"].eq(commit & ok)]
+            with m.Else():
+                m.d.sync += [sub.eq(sub + 1), word[:8 * wbytes].eq(shifted)]
+
+        # CONFIG: the payload is shifted into a staging register and checked there as a whole
+        # at the end of the pass; the commit copies it into the run configuration.
+        stage = Signal(8 * tgt.config_bytes)
+        fields, offset = {}, 0
+        for name, nbytes in tgt.fields:
+            fields[name] = stage[8 * offset:8 * (offset + nbytes)]
+            offset += nbytes
+
+        # Each check of the staged configuration in a register of its own, every cycle, and their
+        # OR in the next (read in VERDICT, three cycles after the last byte is staged).
+        wrong = [(v >> len(cfg[name])) != 0 for name, v in fields.items() if len(cfg[name]) < len(v)]
+        wrong += [fields[name] == 0 for name in NONZERO]
+        wrong += [fields["start_a"] >= accel.rows, fields["start_b"] >= accel.cols]
+        checks = Signal(len(wrong))
+        cfg_wrong = Signal()
+        m.d.sync += [checks.eq(Cat(*wrong)), cfg_wrong.eq(checks.any())]
+
+        # Every verdict goes into a code register (0: OK) of its stage -- the receiver's event,
+        # ``code_disp`` of DISPATCH, ``code_exec`` of DECIDE; at most one is not 0 -- and ``kind``;
+        # ANSWER builds the reply from those registers alone.
+        code_disp = Signal(4)
+        code_exec = Signal(4)
+        code = Signal(4)
+        m.d.comb += code.eq(ev.payload.error | code_disp | code_exec)
+        kind = Signal(_Reply)
+        failed, as_info, as_status = Signal(), Signal(), Signal()
+        code_r = Signal(4)
+        status_r = Signal(8 * STATUS_BYTES)
+        at_last = Signal()         # ptr is the payload's last byte
+        in_words = Signal()        # ptr is past a write's address
+        at_0, at_1 = Signal(), Signal()   # ptr is 0, 1
+        waddr_inc = Signal.like(waddr)    # waddr + 1
+        word_end = {c: Signal(name=f"word_end_{c.name.lower()}") for c, _, _ in tgt.writes}   # sub at the last byte
+        addr_ok = Signal()         # waddr is inside the memory
+
+        # A CONFIG's commit: the staged fields into the run configuration, in the cycle after DECIDE,
+        # enabled by a register of its own (the configuration's many flip-flops see no decision logic).
+        set_config = Signal()
+        m.d.sync += set_config.eq(0)
+        with m.If(set_config):
+            m.d.sync += configured.eq(1)
+            m.d.sync += [sig.eq(fields[name]) for name, sig in cfg.items()]
+
+        def answer(m, c, k=None, reg=code_disp):
+            m.d.sync += reg.eq(c)
+            if k is not None:
+                m.d.sync += kind.eq(k)
+            m.next = "ANSWER"
+
+        with m.FSM():
+            with m.State("IDLE"):
+                begin_pass(m, False)
+                m.d.sync += [code_disp.eq(0), code_exec.eq(0), kind.eq(_Reply.EMPTY)]
+                with m.If(ev.valid & ~reply_pending & ~waiting):
+                    m.d.comb += self.exchange.eq(1)          # the accelerator's state, fresh
+                    m.next = "SNAP"
+            with m.State("SNAP"):
+                with m.If(~waiting):
+                    with m.If(ev.payload.error != 0):
+                        m.next = "ANSWER"
+                    with m.Else():
+                        m.next = "DECODE"
+            with m.State("DECODE"):
+                m.d.sync += [known.eq(known_c), ok_len.eq(ok_len_c), busy_now.eq(needs_idle & running),
+                             unconfigured.eq(is_[Command.START] & ~configured)]
+                m.next = "DISPATCH"
+            with m.State("DISPATCH"):
+                with m.If(~known):
+                    answer(m, Error.UNKNOWN)
+                with m.Elif(~ok_len):
+                    answer(m, Error.LENGTH)
+                with m.Elif(busy_now):
+                    answer(m, Error.BUSY)
+                with m.Elif(unconfigured):
+                    answer(m, Error.STATE)
+                with m.Elif(is_[Command.INFO]):
+                    answer(m, 0, _Reply.INFO)
+                with m.Elif(is_[Command.STATUS]):
+                    answer(m, 0, _Reply.STATUS)
+                with m.Else():
+                    m.next = "READ"
+            with m.State("READ"):          # the buffer's read port shows byte ptr in the next cycle
+                m.d.sync += [at_last.eq(left == 1), in_words.eq(ptr >= 2), addr_ok.eq(waddr < mm.depth),
+                             at_0.eq(ptr == 0), at_1.eq(ptr == 1), waddr_inc.eq(waddr + 1)]
+                m.d.sync += [word_end[c].eq(sub == word_bytes(bits) - 1) for c, _, bits in tgt.writes]
+                with m.If(~waiting & ~writing):      # the word written last has crossed
+                    m.next = "USE"
+            with m.State("USE"):
+                with m.If(at_0):
+                    m.d.sync += arg[:8].eq(byte)
+                with m.If(at_1):
+                    m.d.sync += [arg[8:].eq(byte), waddr.eq(Cat(arg[:8], byte))]
+                with m.If(is_config):
+                    m.d.sync += stage.eq(Cat(stage[8:], byte))
+                for c, name, bits in tgt.writes:
+                    with m.If(is_[c] & in_words):
+                        word_step(m, word_bytes(bits), bits, name, word_end[c])
+                m.d.sync += [ptr.eq(ptr + 1), left.eq(left - 1)]
+                with m.If(at_last):
+                    m.next = "END"
+                with m.Else():
+                    m.next = "READ"
+            with m.State("END"):           # the pass's verdicts, registered
+                m.d.sync += [
+                    short.eq(is_write & (sub != 0)),
+                    overflow.eq((credits + arg)[16]),
+                ]
+                m.next = "SETTLE"
+            with m.State("SETTLE"):        # cfg_wrong follows the staged bytes
+                m.d.sync += read_ok.eq(waddr < mm.depth)
+                m.next = "VERDICT"
+            with m.State("VERDICT"):
+                m.d.sync += bad.eq(bad | (is_config & cfg_wrong) | (is_[Command.CREDIT] & overflow) | (is_read & ~read_ok))
+                m.next = "DECIDE"
+            with m.State("DECIDE"):
+                with m.If(short):
+                    answer(m, Error.LENGTH, reg=code_exec)
+                with m.Elif(bad):
+                    answer(m, Error.VALUE, reg=code_exec)
+                with m.Elif(~commit):
+                    m.next = "PASS2"
+                with m.Else():
+                    m.next = "CARRY"
+            with m.State("CARRY"):         # the last word written has crossed: act
+                with m.If(~waiting & ~writing):
+                    m.d.sync += set_config.eq(is_config)     # copied in the next cycle (EXCHANGE)
+                    with m.If(is_[Command.START]):
+                        m.d.sync += [start.eq(1), credit_set.eq(1)]
+                    with m.If(is_[Command.CREDIT]):
+                        m.d.sync += adding.eq(1)
+                    m.next = "EXCHANGE"
+            with m.State("EXCHANGE"):      # start (if any) and a snapshot after it, the READ's word
+                m.d.comb += self.exchange.eq(1)
+                m.next = "AWAIT"
+            with m.State("AWAIT"):
+                with m.If(~waiting):
+                    m.next = "ANSWER"
+            with m.State("PASS2"):
+                begin_pass(m, True)
+                m.next = "READ"
+            with m.State("ANSWER"):        # the verdict and the STATUS snapshot, registered
+                m.d.sync += [failed.eq(code != 0), code_r.eq(code), status_r.eq(status),
+                             as_info.eq(kind == _Reply.INFO), as_status.eq(kind == _Reply.STATUS)]
+                for (c, _, _), (port, r) in zip(tgt.reads, read_regs):   # the word read, and which
+                    m.d.sync += [r["as"].eq(is_[c]), r["data"].eq(Value.cast(port.data))]
+                m.next = "REPLY"
+            with m.State("REPLY"):         # the reply, from those registers (its bytes into reply_val)
+                with m.If(failed):
+                    m.d.sync += [reply_type.eq(Reply.ERROR), reply_len.eq(2), reply_val.eq(Cat(code_r, Const(0, 4), cmd))]
+                with m.Else():
+                    m.d.sync += reply_type.eq(Reply.OK | cmd)
+                    with m.If(as_info):
+                        m.d.sync += [reply_len.eq(len(self.info)), reply_val.eq(info_bits)]
+                    with m.Elif(as_status):
+                        m.d.sync += [reply_len.eq(STATUS_BYTES), reply_val.eq(status_r)]
+                    for (_, _, bits), (_, r) in zip(tgt.reads, read_regs):
+                        with m.Elif(r["as"]):
+                            m.d.sync += [reply_len.eq(word_bytes(bits)), reply_val.eq(r["data"])]
+                    with m.Else():
+                        m.d.sync += reply_len.eq(0)
+                m.next = "QUEUE"
+            with m.State("QUEUE"):         # the bytes into the sender's shift register: a cycle of its own,
+                m.d.sync += [reply_sh.eq(reply_val), reply_pending.eq(1)]   # so that its load is one mux
+                m.next = "RELEASE"
+            with m.State("RELEASE"):       # the reply is queued: free the receiver for the next frame
+                m.d.comb += ev.ready.eq(1)
+                m.next = "IDLE"
+        return m

@@ -1,0 +1,83 @@
+"""What the host link drives (docs/uart.md): the commands, configuration and memories of a core.
+
+An inference top (:class:`~gateware.tops.thesis.QAccelerator` and its pipelined and
+two-agent forms) takes CONFIG and WRITE_POLICY; the on-chip learner
+(:class:`~gateware.learn.learner.QLearner`) takes LEARN_CONFIG, WRITE_Q, READ_Q and
+READ_POLICY. Both take WRITE_ENV, START, CREDIT, STATUS and INFO.
+"""
+
+import enum
+from dataclasses import dataclass
+
+
+class Command(enum.IntEnum):
+    """Command frame types, host to board (docs/uart.md, "Commands")."""
+
+    INFO = 0x01
+    WRITE_ENV = 0x02
+    WRITE_POLICY = 0x03
+    CONFIG = 0x04
+    START = 0x05
+    CREDIT = 0x06
+    STATUS = 0x07
+    WRITE_Q = 0x08
+    LEARN_CONFIG = 0x09
+    READ_Q = 0x0A
+    READ_POLICY = 0x0B
+
+
+#: The CONFIG payload: (field, bytes), little-endian, in this order (17 bytes).
+CONFIG_FIELDS = (("episodes", 4), ("max_steps", 4), ("start_a", 1), ("start_b", 1),
+                 ("epsilon", 2), ("seed", 4), ("slippery", 1))
+#: The LEARN_CONFIG payload (39 bytes): the inputs of :class:`~gateware.learn.learner.QLearner`.
+LEARN_CONFIG_FIELDS = (("mode", 1), ("sarsa", 1), ("episodes", 4), ("max_steps", 4), ("start_a", 1),
+                       ("start_b", 1), ("alpha", 2), ("gamma", 2), ("eps0", 2), ("eps_min", 2), ("decay", 2),
+                       ("r_step", 4), ("r_obstacle", 4), ("r_goal", 4), ("seed", 4), ("slippery", 1))
+#: Fields that must not be 0 (VALUE).
+NONZERO = ("episodes", "max_steps", "seed")
+
+
+def word_bytes(bits):
+    """Bytes one memory word of ``bits`` bits takes in a frame (little-endian)."""
+    return (bits + 7) // 8
+
+
+@dataclass(frozen=True)
+class LinkTarget:
+    """A core as the host link sees it.
+
+    ``config`` is the configuration command and its ``fields``; ``writes`` and ``reads`` are
+    ``(command, port name, word bits)`` of its memory ports (a write port per WRITE command,
+    a combinational read port per READ command); ``saturated`` says whether it has that
+    output (STATUS flag bit 4); ``q_bits`` is INFO's last byte.
+    """
+
+    config: Command
+    fields: tuple
+    writes: tuple
+    reads: tuple
+    saturated: bool
+    q_bits: int
+
+    @property
+    def config_bytes(self):
+        return sum(n for _, n in self.fields)
+
+    @property
+    def commands(self):
+        """Every command the target answers."""
+        return ((Command.INFO, Command.STATUS, Command.START, Command.CREDIT, self.config)
+                + tuple(c for c, _, _ in self.writes + self.reads))
+
+
+def target_of(core):
+    """The :class:`LinkTarget` of ``core``: the learner if it has a Q write port, else an inference top."""
+    if hasattr(core, "q_bits") and hasattr(core, "policy_rd"):
+        row_bits = core.n_actions * core.q_bits
+        return LinkTarget(Command.LEARN_CONFIG, LEARN_CONFIG_FIELDS,
+                          ((Command.WRITE_ENV, "env_wr", 2), (Command.WRITE_Q, "q_wr", row_bits)),
+                          ((Command.READ_Q, "q_rd", row_bits), (Command.READ_POLICY, "policy_rd", core.word_bits)),
+                          True, core.q_bits)
+    return LinkTarget(Command.CONFIG, CONFIG_FIELDS,
+                      ((Command.WRITE_ENV, "env_wr", 2), (Command.WRITE_POLICY, "policy_wr", core.word_bits)),
+                      (), False, 0)

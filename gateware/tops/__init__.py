@@ -1,0 +1,13 @@
+"""The inference tops by architecture and number of agents (docs/spec.md sections 4.2, 4.3)."""
+
+from gateware.tops.two_agent import InterleavedAccelerator
+from gateware.tops.pipelined import PipelinedAccelerator
+from gateware.tops.thesis import QAccelerator
+
+#: The one-agent inference top of each architecture of :data:`qaccel.runconfig.ARCHS`.
+TOPS = {"thesis": QAccelerator, "pipelined": PipelinedAccelerator}
+
+
+def top_class(arch, agents=1):
+    """The inference top of ``arch`` with ``agents`` agents (2 only with ``arch="pipelined"``)."""
+    return InterleavedAccelerator if agents == 2 else TOPS[arch]

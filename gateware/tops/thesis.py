@@ -1,0 +1,484 @@
+"""QAccelerator: the thesis Q-learning inference accelerator (section 3.5.1, Fig 3.13) as one Component."""
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from amaranth.hdl import Cat, Module, Mux, Signal, unsigned
+from amaranth.lib import data, memory, stream, wiring
+from amaranth.lib.wiring import In, Out
+
+from qaccel import ecc as code
+from qaccel import record
+from qaccel.actions import action_set
+from qaccel.memmap import MemMap
+from qaccel.tiles import Tile
+
+from gateware.ecc.status import drive_ecc_status, drive_episode_mark, ecc_status_members
+from gateware.blocks.record_register import drive_record_register
+from gateware.blocks.action_sram import ActionSRAM
+from gateware.blocks.comparator import EqualityComparator
+from gateware.blocks.coord_unit import CoordUnit
+from gateware.blocks.counters import DEFAULT_COUNTER_BITS, EpisodeCounter, StepCounter
+from gateware.blocks.env_sram import TILE_BITS, EnvSRAM
+from gateware.blocks.policy import EPSILON_BITS, EpsilonGreedy
+from gateware.blocks.prng import PRNG
+from gateware.blocks.slip import Slip
+
+
+def record_layout(episode_bits=DEFAULT_COUNTER_BITS, step_bits=DEFAULT_COUNTER_BITS, ecc=False):
+    """The docs/spec.md section 5 record as a struct layout: :func:`qaccel.record.layout`."""
+    return record.layout(episode_bits, step_bits, ecc=ecc)
+
+
+def trace_signature(rows, cols, n_actions, episode_bits=DEFAULT_COUNTER_BITS,
+                    step_bits=DEFAULT_COUNTER_BITS):
+    """The per-step debug outputs (all ``Out``), see :class:`QAccelerator`."""
+    mm = MemMap(rows, cols)
+    return wiring.Signature({
+        "valid": Out(1),
+        "episode": Out(episode_bits),
+        "step": Out(step_bits),
+        "a": Out(mm.row_bits),
+        "b": Out(mm.col_bits),
+        "action": Out(action_set(n_actions).bits),
+        "tile": Out(TILE_BITS),
+        "chosen": Out(action_set(n_actions).bits),
+    })
+
+
+@dataclass(frozen=True)
+class Blocks:
+    """The classes (or any factories) :class:`QAccelerator` builds its thesis blocks with.
+
+    A verification hook: the default is the real blocks, and a test or a formal
+    harness builds the top with one block replaced by passing, say,
+    ``Blocks(coord_unit=MyCoordUnit)`` (``dataclasses.replace`` works too).
+    There is one field per block instance of the top, named as its submodule;
+    each is called with the arguments of the real class and must return a
+    component with the real class's signature:
+
+    ====================  =================================================
+    field                 called as
+    ====================  =================================================
+    ``env_sram``          ``EnvSRAM(rows, cols, env_init)``
+    ``action_sram``       ``ActionSRAM(rows, cols, n_actions, value_bits, policy_init)``
+    ``prng``              ``PRNG()`` (only with ``dynamic=True``, as the next two)
+    ``policy``            ``EpsilonGreedy(n_actions)``
+    ``slip``              ``Slip(n_actions)``
+    ``coord_unit``        ``CoordUnit(rows, cols, n_actions)``
+    ``step_counter``      ``StepCounter(step_bits)``
+    ``episode_counter``   ``EpisodeCounter(episode_bits)``
+    ``cmp_obstacle``      ``EqualityComparator(TILE_BITS)``: tile == O
+    ``cmp_goal``          ``EqualityComparator(TILE_BITS)``: tile == E
+    ``cmp_step_limit``    ``EqualityComparator(step_bits)``: next step == max_steps
+    ``cmp_last_episode``  ``EqualityComparator(episode_bits)``: next episode == episodes
+    ====================  =================================================
+    """
+
+    env_sram: Callable = EnvSRAM
+    action_sram: Callable = ActionSRAM
+    prng: Callable = PRNG
+    policy: Callable = EpsilonGreedy
+    slip: Callable = Slip
+    coord_unit: Callable = CoordUnit
+    step_counter: Callable = StepCounter
+    episode_counter: Callable = EpisodeCounter
+    cmp_obstacle: Callable = EqualityComparator
+    cmp_goal: Callable = EqualityComparator
+    cmp_step_limit: Callable = EqualityComparator
+    cmp_last_episode: Callable = EqualityComparator
+
+
+#: The names of :attr:`QAccelerator.registers`, the top's own registers.
+REGISTERS = ("a", "b", "running", "started", "wr_ignored", "cfg_episodes", "cfg_max_steps",
+             "cfg_start_a", "cfg_start_b", "cfg_epsilon", "cfg_slippery")
+
+
+def drive_write_ports_and_status(m, top, env, act, busy, started, wr_ignored, accept=None):
+    """Add to ``m`` the SRAM write ports of ``top`` gated by ``busy`` (docs/spec.md section 6.1: a
+    write while busy is dropped and sets the sticky ``wr_ignored``) and the ``busy``, ``done``,
+    ``wr_ignored`` outputs. Shared by the inference tops. With ``accept`` (the start taken) given,
+    ``wr_ignored`` is cleared by it here, else the caller clears it."""
+    for port, sram in ((top.env_wr, env), (top.policy_wr, act)):
+        m.d.comb += [
+            sram.wr.addr.eq(port.addr),
+            sram.wr.data.eq(port.data),
+            sram.wr.en.eq(port.en & ~busy),
+        ]
+    ignored = busy & (top.env_wr.en | top.policy_wr.en)
+    if accept is None:
+        with m.If(ignored):
+            m.d.sync += wr_ignored.eq(1)
+    else:
+        # one expression, no enable: a LUT level or two on the D input, where an If chain would
+        # make busy a flip-flop's clock enable (on an iCE40 through a global buffer)
+        m.d.sync += wr_ignored.eq(~accept & (wr_ignored | ignored))
+    m.d.comb += [
+        top.busy.eq(busy),
+        top.done.eq(started & ~busy),
+        top.wr_ignored.eq(wr_ignored),
+    ]
+
+
+class QAccelerator(wiring.Component):
+    """Runs the greedy policy stored in the policy SRAM on the grid stored in the
+    environment SRAM, one step per clock cycle, and streams one docs/spec.md section 5
+    record per episode.
+
+    Parameters
+    ----------
+    rows, cols : int
+        Grid size, 1..32 each. Coordinates are ``row_bits`` / ``col_bits``
+        wide and both SRAMs ``MemMap(rows, cols).depth`` words deep
+        (address ``(a << col_bits) | b``, :mod:`qaccel.memmap`).
+    n_actions : int
+        4 or 8; A = 2 or 3 action bits (:mod:`qaccel.actions`).
+    value_bits : int
+        V, the value field of a policy word (docs/spec.md section 6); words are A + V bits.
+    episode_bits, step_bits : int
+        Widths of the episode and step counters (default 8, as in the thesis).
+        ``episodes`` must fit ``episode_bits`` and ``max_steps`` ``step_bits``
+        (:meth:`qaccel.runconfig.RunConfig.make` checks and widens them).
+    env_init, policy_init : list of int, optional
+        Initial SRAM contents in address order (:attr:`qaccel.pack.Image.env`,
+        :attr:`~qaccel.pack.Image.policy`); see :meth:`from_image`.
+    trace : bool
+        Include the ``trace`` debug outputs (default True).
+    dynamic : bool
+        Include the dynamic policy block and stochastic environment (PRNG,
+        epsilon-greedy, slip; default True). With False the design is the
+        thesis's static greedy architecture: ``epsilon``, ``seed`` and
+        ``slippery`` are still ports but are ignored, and every run behaves
+        as docs/spec.md section 4. Used to report what the dynamic blocks cost.
+    blocks : Blocks, optional
+        Verification hook: the factories of the thesis blocks (default
+        ``Blocks()``, the real classes). The formal harness
+        (:mod:`gateware.formal`) passes one with a deliberately broken block.
+        With the default the design (and its Verilog) is the real accelerator.
+    ecc : str
+        The code of both SRAMs (docs/spec.md section 10): ``"none"`` (default: the design is
+        exactly the thesis's), ``"parity"`` or ``"secded"``. With a code the SRAMs are built with
+        ``ecc=`` (``blocks`` factories get it as a keyword) and the top has the status outputs
+        below and the ``ecc_error`` record field.
+    src_loc_at : int
+        As for any Amaranth component: how many frames up the source location is.
+
+    Members
+    -------
+    episodes : ``In(episode_bits)``
+        Number of episodes of a run, >= 1.
+    max_steps : ``In(step_bits)``
+        Step limit of an episode, >= 1.
+    start_a, start_b : ``In(row_bits)``, ``In(col_bits)``
+        Start position (row, column) of every episode; must be inside the grid.
+    epsilon : ``In(16)``
+        Epsilon-greedy threshold (probability epsilon / 65536); 0 = greedy only.
+    seed : ``In(32)``
+        xorshift32 seed, non-zero.
+    slippery : ``In(1)``
+        Slippery dynamics on (docs/spec.md section 7).
+    start : ``In(1)``
+        Pulse: starts a run. All configuration inputs are sampled (latched)
+        at the clock edge where ``start`` is seen and may change afterwards.
+        **Ignored while** ``busy``.
+    busy : ``Out(1)``
+        A run is in progress: set from the cycle after an accepted ``start``
+        until the last record has been taken by the consumer.
+    done : ``Out(1)``
+        Level: a run has finished (every record taken) and no other has been
+        started since. 0 after reset and while ``busy``.
+    wr_ignored : ``Out(1)``
+        Sticky status: a write to either SRAM was attempted while ``busy`` (and
+        dropped). Cleared by the next accepted ``start``.
+    env_wr : ``Out(memory.WritePort.Signature(addr_width, shape=2))``
+        Write port of the environment SRAM: ``addr``, ``data`` and ``en`` are
+        inputs (``WritePort.Signature`` is written from the memory's side, so
+        ``Out`` keeps its members' directions).
+    policy_wr : ``Out(memory.WritePort.Signature(addr_width, shape=A + V))``
+        Write port of the policy SRAM. Both write ports store at the clock
+        edge when ``en`` is set and ``busy`` is 0; while ``busy`` the write is
+        dropped and ``wr_ignored`` set (the running policy and map never
+        change under the agent's feet). A write in the cycle of an accepted
+        ``start`` is stored and seen by the run's first step.
+    results : ``Out(stream.Signature(record_layout(episode_bits, step_bits)))``
+        One record per episode, in order: ``episode``, ``last_tile`` (Tile
+        code), ``steps``, ``reward``. ``valid`` and ``payload`` are registers
+        (they do not depend on ``ready``); a record is transferred in a cycle
+        where ``valid`` and ``ready`` are both 1. The output holds one record:
+        while it is full and ``ready`` is 0, a step that would end an episode
+        is not taken (the accelerator waits, PRNG and counters included);
+        steps that end no episode go on. Nothing is lost or repeated.
+    trace : ``Out(trace_signature(...))``, only with ``trace=True``
+        Per-step debug outputs, combinational. ``valid`` is 1 in each cycle
+        in which a step is taken; then ``episode`` is the episode index,
+        ``step`` the step number in the episode (1-based), ``a``/``b`` the
+        position after the move (before any return to the start), ``action``
+        the executed action (after epsilon-greedy and slip), ``tile`` the
+        tile under the agent and ``chosen`` the action before the slip (the
+        policy's, or epsilon-greedy's random one): the fields of
+        :class:`sw.model.Step`. A slip is a step whose ``action`` differs from
+        ``chosen``.
+    ecc_error, ecc_corrected, ecc_detected : only with ``ecc`` other than ``"none"``
+        ``Out(1)``, ``Out(16)``, ``Out(16)``: the sticky uncorrectable-error flag and the saturating
+        counts of uses of corrected and uncorrectable words since the last accepted ``start``
+        (docs/spec.md section 10.2; :mod:`gateware.ecc.status`). A use is the policy word at the
+        position or the environment word at the landing cell, in a cycle a step is taken.
+
+    Internals (verification hook)
+    -----------------------------
+    Set by each :meth:`elaborate` (None before), for white-box checks such as
+    the formal harness's helper lemmas; they add nothing to the design.
+
+    registers : dict of str -> Signal
+        The top's own registers, keys :data:`REGISTERS`: the position ``a``,
+        ``b``; ``running`` (steps are being taken); ``started`` (a run was
+        accepted since reset); ``wr_ignored``; the configuration latched at
+        the accepted start, ``cfg_episodes``, ``cfg_max_steps``,
+        ``cfg_start_a``, ``cfg_start_b``, ``cfg_epsilon``, ``cfg_slippery``.
+    instances : dict of str -> component
+        The block instances by submodule name (the fields of :class:`Blocks`;
+        without ``prng``, ``policy``, ``slip`` when ``dynamic=False``).
+
+    Timing
+    ------
+    The whole step is combinational between registers: policy SRAM read at
+    the position -> epsilon-greedy -> slip -> CoordUnit (ADD/SUB/BUF, bump)
+    -> next-position mux -> environment SRAM read at it -> comparators
+    (obstacle, goal, step limit, last episode) -> registers. Number the
+    clock edges so that edge 0 samples ``start`` = 1. Then:
+
+    * the first step is taken in the cycle after edge 0 and registered at
+      edge 1 (latency start -> first step: 1 cycle);
+    * consecutive steps, within an episode and across episode boundaries,
+      take consecutive cycles (0 cycles between episodes: the step that ends
+      an episode loads the start position and clears the step counter);
+    * the record of an episode is ``valid`` from the cycle after its last
+      step; a run of N steps in total, with a consumer that is always ready,
+      has ``done`` = 1 after edge N + 1 (``busy`` 1 after edges 0..N):
+      counting the cycle in which ``start`` is 1 as cycle 0, ``done`` is first
+      1 in cycle N + 2 (the ``cycles`` of :mod:`qaccel.backends.amaranth.inference`);
+    * each cycle in which the output is full, ``ready`` is 0 and the next step
+      would end an episode adds one cycle. ``results.ready`` reaches the step
+      enable combinationally (it gates the registers' enables only).
+
+    Unchecked inputs (the callers check them: :class:`qaccel.runconfig.RunConfig`,
+    :mod:`qaccel.maps`): ``episodes`` or ``max_steps`` 0 (the counters would
+    wrap), a start outside the grid, a seed of 0 (the PRNG stays 0).
+    After reset: idle, ``busy`` = ``done`` = ``wr_ignored`` = 0, PRNG state 1.
+    The reset does not touch the SRAMs: they hold their init contents after
+    power-up and whatever was last written through the write ports otherwise.
+    A ``start`` in a cycle with ``rst`` = 1 is lost.
+    """
+
+    #: Width of the record's ``agent`` field (0: none; the two-agent top has 1).
+    AGENT_BITS = 0
+
+    def __init__(self, rows, cols, n_actions, value_bits, *,
+                 episode_bits=DEFAULT_COUNTER_BITS, step_bits=DEFAULT_COUNTER_BITS,
+                 env_init=None, policy_init=None, trace=True, dynamic=True, blocks=None,
+                 ecc="none", src_loc_at=0):
+        if not (1 <= rows <= 32 and 1 <= cols <= 32):
+            raise ValueError(f"QAccelerator: grid {rows}x{cols}; expected 1..32 rows and columns")
+        for name, w in (("episode_bits", episode_bits), ("step_bits", step_bits), ("value_bits", value_bits)):
+            if not isinstance(w, int) or not 1 <= w <= 32:
+                raise ValueError(f"QAccelerator {name}: expected 1..32, got {w!r}")
+        self.rows, self.cols = rows, cols
+        self.memmap = mm = MemMap(rows, cols)
+        self.actions = action_set(n_actions)
+        self.n_actions = n_actions
+        self.value_bits = value_bits
+        self.word_bits = self.actions.bits + value_bits
+        self.episode_bits, self.step_bits = episode_bits, step_bits
+        self.env_init = None if env_init is None else [int(w) for w in env_init]
+        self.policy_init = None if policy_init is None else [int(w) for w in policy_init]
+        self.has_trace = bool(trace)
+        self.dynamic = bool(dynamic)
+        self.ecc = code.check_mode(ecc)
+        if self.ecc != "none" and self.AGENT_BITS:
+            raise ValueError(f"{type(self).__name__}: no memory code on the two-agent top (ecc {ecc!r})")
+        if blocks is None:
+            blocks = Blocks()
+        if not isinstance(blocks, Blocks):
+            raise TypeError(f"QAccelerator blocks: expected a Blocks, got {blocks!r}")
+        self.blocks = blocks
+        self.registers = None
+        self.instances = None
+        self.record_layout = record.layout(episode_bits, step_bits, self.AGENT_BITS, ecc=self.ecc != "none")
+        members = {
+            "episodes": In(episode_bits),
+            "max_steps": In(step_bits),
+            "start_a": In(mm.row_bits),
+            "start_b": In(mm.col_bits),
+            "epsilon": In(EPSILON_BITS),
+            "seed": In(32),
+            "slippery": In(1),
+            "start": In(1),
+            "busy": Out(1),
+            "done": Out(1),
+            "wr_ignored": Out(1),
+            "env_wr": Out(memory.WritePort.Signature(addr_width=mm.addr_bits, shape=TILE_BITS)),
+            "policy_wr": Out(memory.WritePort.Signature(addr_width=mm.addr_bits, shape=self.word_bits)),
+            "results": Out(stream.Signature(self.record_layout)),
+            **ecc_status_members(self.ecc),
+        }
+        if self.has_trace:
+            members["trace"] = Out(trace_signature(rows, cols, n_actions, episode_bits, step_bits))
+        super().__init__(members, src_loc_at=1 + src_loc_at)
+
+    @classmethod
+    def from_image(cls, image, *, episode_bits=DEFAULT_COUNTER_BITS,
+                   step_bits=DEFAULT_COUNTER_BITS, trace=True, dynamic=True, ecc="none"):
+        """An accelerator sized for the :class:`qaccel.pack.Image` ``image`` with its SRAMs
+        initialised from ``image.env`` and ``image.policy``."""
+        mm = image.memmap
+        return cls(mm.rows, mm.cols, image.n_actions, image.value_bits,
+                   episode_bits=episode_bits, step_bits=step_bits,
+                   env_init=image.env, policy_init=image.policy, trace=trace, dynamic=dynamic,
+                   ecc=ecc, src_loc_at=1)
+
+    def sram_options(self, **options):
+        """Keyword arguments of the SRAM factories: ``options``, and ``ecc`` when there is a code."""
+        return options if self.ecc == "none" else {**options, "ecc": self.ecc}
+
+    def elaborate(self, platform):
+        m = Module()
+        mm = self.memmap
+
+        # --- the thesis blocks -------------------------------------------------------
+        blk = self.blocks
+        m.submodules.env_sram = env = blk.env_sram(self.rows, self.cols, self.env_init, **self.sram_options())
+        m.submodules.action_sram = act = blk.action_sram(self.rows, self.cols, self.n_actions,
+                                                         self.value_bits, self.policy_init,
+                                                         **self.sram_options())
+        if self.dynamic:
+            m.submodules.prng = prng = blk.prng()
+            m.submodules.policy = pol = blk.policy(self.n_actions)
+            m.submodules.slip = slip = blk.slip(self.n_actions)
+        m.submodules.coord_unit = cu = blk.coord_unit(self.rows, self.cols, self.n_actions)
+        m.submodules.step_counter = sc = blk.step_counter(self.step_bits)
+        m.submodules.episode_counter = ec = blk.episode_counter(self.episode_bits)
+        m.submodules.cmp_obstacle = cmp_o = blk.cmp_obstacle(TILE_BITS)
+        m.submodules.cmp_goal = cmp_e = blk.cmp_goal(TILE_BITS)
+        m.submodules.cmp_step_limit = cmp_lim = blk.cmp_step_limit(self.step_bits)
+        m.submodules.cmp_last_episode = cmp_last = blk.cmp_last_episode(self.episode_bits)
+
+        # --- registers -----------------------------------------------------------------
+        a = Signal(mm.row_bits)          # current position
+        b = Signal(mm.col_bits)
+        running = Signal()               # steps are being taken
+        started = Signal()               # a run was started since reset
+        wr_ignored = Signal()
+        cfg_episodes = Signal(self.episode_bits)
+        cfg_max_steps = Signal(self.step_bits)
+        cfg_start_a = Signal(mm.row_bits)
+        cfg_start_b = Signal(mm.col_bits)
+        cfg_epsilon = Signal(EPSILON_BITS)
+        cfg_slippery = Signal()
+
+        results = self.results
+        busy = Signal()
+        m.d.comb += busy.eq(running | results.valid)
+        accept = Signal()
+        m.d.comb += accept.eq(self.start & ~busy)
+
+        # --- the step datapath (combinational) ------------------------------------------
+        m.d.comb += act.rd.addr.eq(Cat(b, a))            # (a << col_bits) | b
+        if self.dynamic:
+            m.d.comb += [
+                pol.r.eq(prng.next),
+                pol.epsilon.eq(cfg_epsilon),
+                pol.policy_action.eq(act.action),
+                slip.r.eq(prng.next),
+                slip.enable.eq(cfg_slippery),
+                slip.action_in.eq(pol.action),
+            ]
+            chosen = pol.action                         # the action after epsilon, before the slip
+            executed = slip.action                      # the action after epsilon and slip
+        else:
+            chosen = executed = act.action
+        m.d.comb += [cu.a.eq(a), cu.b.eq(b), cu.action.eq(executed)]
+        na = Signal(mm.row_bits)         # position after the move (next-state mux)
+        nb = Signal(mm.col_bits)
+        m.d.comb += [
+            na.eq(Mux(cu.bump, a, cu.ta)),
+            nb.eq(Mux(cu.bump, b, cu.tb)),
+            env.rd.addr.eq(Cat(nb, na)),
+        ]
+        tile = env.rd.data
+        m.d.comb += [
+            cmp_o.a.eq(tile), cmp_o.b.eq(int(Tile.O)),
+            cmp_e.a.eq(tile), cmp_e.b.eq(int(Tile.E)),
+            cmp_lim.a.eq(sc.next), cmp_lim.b.eq(cfg_max_steps),
+            cmp_last.a.eq(ec.next), cmp_last.b.eq(cfg_episodes),
+        ]
+        ends = Signal()                  # the thesis OR gates: the episode reset
+        m.d.comb += ends.eq(cmp_o.eq | cmp_e.eq | cmp_lim.eq)
+        step = Signal()                  # a step is taken this cycle
+        m.d.comb += step.eq(running & (~ends | ~results.valid | results.ready))
+
+        # --- control ---------------------------------------------------------------------
+        if self.dynamic:
+            m.d.comb += [
+                prng.seed.eq(self.seed),
+                prng.load.eq(accept),
+                prng.advance.eq(step),
+            ]
+        m.d.comb += [
+            sc.clr.eq(accept | (step & ends)),
+            sc.inc.eq(step),
+            ec.clr.eq(accept),
+            ec.inc.eq(step & ends),
+        ]
+        with m.If(accept):
+            m.d.sync += [
+                running.eq(1), started.eq(1), wr_ignored.eq(0),
+                a.eq(self.start_a), b.eq(self.start_b),
+                cfg_episodes.eq(self.episodes), cfg_max_steps.eq(self.max_steps),
+                cfg_start_a.eq(self.start_a), cfg_start_b.eq(self.start_b),
+                cfg_epsilon.eq(self.epsilon), cfg_slippery.eq(self.slippery),
+            ]
+        with m.Elif(step):
+            with m.If(ends):             # reset mux: back to the start
+                m.d.sync += [a.eq(cfg_start_a), b.eq(cfg_start_b)]
+                with m.If(cmp_last.eq):
+                    m.d.sync += running.eq(0)
+            with m.Else():
+                m.d.sync += [a.eq(na), b.eq(nb)]
+
+        mark = None
+        if self.ecc != "none":          # docs/spec.md section 10.2: both words are used by every step
+            bad = step & (act.ecc_uncorrectable | env.ecc_uncorrectable)
+            drive_ecc_status(m, self, accept, [step & act.ecc_corrected, step & env.ecc_corrected],
+                             [step & act.ecc_uncorrectable, step & env.ecc_uncorrectable], registered=True)
+            mark = drive_episode_mark(m, accept, bad, step & ends)
+        drive_record_register(m, results, step & ends, ec.count, tile, sc.next, cmp_e.eq, mark)
+
+        drive_write_ports_and_status(m, self, env, act, busy, started, wr_ignored)
+        if self.has_trace:
+            tr = self.trace
+            m.d.comb += [
+                tr.valid.eq(step),
+                tr.episode.eq(ec.count),
+                tr.step.eq(sc.next),
+                tr.a.eq(na), tr.b.eq(nb),
+                tr.action.eq(executed),
+                tr.tile.eq(tile),
+                tr.chosen.eq(chosen),
+            ]
+
+        # --- verification hook: the internals by name ---------------------------------------
+        self.registers = {
+            "a": a, "b": b, "running": running, "started": started, "wr_ignored": wr_ignored,
+            "cfg_episodes": cfg_episodes, "cfg_max_steps": cfg_max_steps,
+            "cfg_start_a": cfg_start_a, "cfg_start_b": cfg_start_b,
+            "cfg_epsilon": cfg_epsilon, "cfg_slippery": cfg_slippery,
+        }
+        self.instances = {
+            "env_sram": env, "action_sram": act, "coord_unit": cu,
+            "step_counter": sc, "episode_counter": ec,
+            "cmp_obstacle": cmp_o, "cmp_goal": cmp_e,
+            "cmp_step_limit": cmp_lim, "cmp_last_episode": cmp_last,
+        }
+        if self.dynamic:
+            self.instances.update(prng=prng, policy=pol, slip=slip)
+        return m

@@ -1,0 +1,1 @@
+"""The simulator backends: one package per simulator, each serving every kind of run (qaccel.backends.base)."""

@@ -1,0 +1,1 @@
+"""The amaranth backend: the gateware in amaranth.sim, for every kind of run."""

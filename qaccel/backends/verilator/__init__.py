@@ -1,0 +1,1 @@
+"""The verilator backend: generated Verilog compiled by Verilator, once per design."""

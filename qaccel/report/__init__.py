@@ -1,0 +1,1 @@
+"""report.json, report.md and metrics.json: each section's result type, its markdown and its metrics."""
