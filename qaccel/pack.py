@@ -89,15 +89,17 @@ def _hex_lines(words, bits):
     return "".join(f"{w:0{digits}x}\n" for w in words)
 
 
-def write_image(image, outdir):
-    """Write ``env.hex``, ``policy.hex`` and ``image.json`` into ``outdir``; return the paths."""
+def write_image(image, outdir, design=None):
+    """Write ``env.hex``, ``policy.hex`` and ``image.json`` into ``outdir``; return the paths.
+    ``design`` (a dict) adds the fields of the design the images are written for (the counter and
+    port widths, :func:`qaccel.backends.verilog.design_meta`) after ``image.meta``'s."""
     out = Path(outdir)
     try:
         out.mkdir(parents=True, exist_ok=True)
         paths = {name: out / name for name in ("env.hex", "policy.hex", "image.json")}
         paths["env.hex"].write_text(_hex_lines(image.env, 2))
         paths["policy.hex"].write_text(_hex_lines(image.policy, image.word_bits))
-        paths["image.json"].write_text(json.dumps(image.meta, indent=2) + "\n")
+        paths["image.json"].write_text(json.dumps({**image.meta, **(design or {})}, indent=2) + "\n")
     except OSError as err:
         raise UserError(f"output directory {outdir}: cannot write the memory images ({err.strerror})") from None
     return paths

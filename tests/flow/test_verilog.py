@@ -98,3 +98,35 @@ def test_verilog_command(tmp_path, capsys, thesis_q):
     names = sorted(p.name for p in (tmp_path / "v").iterdir())
     assert names == ["env.hex", "image.json", "policy.hex", "qaccel_top.v", "tb_qaccel.v"]
     assert "module qaccel_top" in (tmp_path / "v" / "qaccel_top.v").read_text()
+
+
+def verilog_ports(text, module):
+    """``{name: {"dir", "width"}}`` of ``module``'s ports as declared in the Verilog ``text``."""
+    import re
+    header, body = re.search(r"module %s\((.*?)\);(.*?)endmodule" % module, text, re.S).groups()
+    decl = {name: {"dir": d, "width": int(msb) + 1 if msb else 1}
+            for d, msb, name in re.findall(r"^\s*(input|output)\s+(?:\[(\d+):0\]\s+)?(\w+);", body, re.M)}
+    return {name.strip(): decl[name.strip()] for name in header.split(",")}
+
+
+@pytest.mark.parametrize("arch,agents,ecc", [("thesis", 1, "none"), ("pipelined", 1, "none"),
+                                             ("pipelined", 2, "none"), ("thesis", 1, "secded")])
+def test_timescale_and_image_json_describe_the_module(tmp_path, thesis_q, arch, agents, ecc):
+    """qaccel_top.v opens with a timescale; image.json's counter widths, record layout and ports
+    (docs/spec.md sections 6 and 8.3.1) are those of the module it was written with."""
+    import json
+    from qaccel.maps import load_map
+    from qaccel.record import field_slices
+    run = RunConfig.make(1, 1, episode_bits=9, step_bits=7, arch=arch, agents=agents, ecc=ecc)
+    paths = write_verilog(pack(load_map("thesis4x4"), thesis_q), run, tmp_path)
+    text = paths["top"].read_text()
+    assert text.splitlines()[0] == "`timescale 1ns/1ps"
+    meta = json.loads(paths["image.json"].read_text())
+    assert (meta["episode_bits"], meta["step_bits"], meta["arch"], meta["agents"], meta["ecc"]) == \
+        (9, 7, arch, agents, ecc)
+    assert meta["ports"] == verilog_ports(text, meta["top"])
+    assert list(meta["ports"])[:2] == ["clk", "rst"]
+    slices = field_slices(9, 7, 1 if agents == 2 else 0, ecc != "none")
+    assert meta["record_fields"] == {k: list(v) for k, v in slices.items()}
+    assert meta["record_bits"] == meta["ports"]["results__payload"]["width"] == sum(w for _, w in slices.values())
+    assert meta["depth"] == 16 and meta["word_bits"] == meta["ports"]["policy_wr__data"]["width"]
