@@ -1,8 +1,8 @@
 """The inference tops by architecture and number of agents (docs/spec.md sections 4.2, 4.3)."""
 
-from gateware.tops.two_agent import InterleavedAccelerator
+from gateware.tops.two_agent import InterleavedAccelerator, InterleavedBlocks
 from gateware.tops.pipelined import PipelinedAccelerator
-from gateware.tops.thesis import QAccelerator
+from gateware.tops.thesis import Blocks, QAccelerator
 
 #: The one-agent inference top of each architecture of :data:`qaccel.runconfig.ARCHS`.
 TOPS = {"thesis": QAccelerator, "pipelined": PipelinedAccelerator}

@@ -2,6 +2,7 @@
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 from amaranth.hdl import Cat, Module, Mux, Signal, unsigned
 from amaranth.lib import data, memory, stream, wiring
@@ -272,6 +273,8 @@ class QAccelerator(wiring.Component):
 
     #: Width of the record's ``agent`` field (0: none; the two-agent top has 1).
     AGENT_BITS = 0
+    #: The dataclass of block factories ``blocks`` takes (:class:`Blocks`; the two-agent top has its own).
+    BLOCKS = Blocks
 
     def __init__(self, rows, cols, n_actions, value_bits, *,
                  episode_bits=DEFAULT_COUNTER_BITS, step_bits=DEFAULT_COUNTER_BITS,
@@ -297,9 +300,9 @@ class QAccelerator(wiring.Component):
         if self.ecc != "none" and self.AGENT_BITS:
             raise ValueError(f"{type(self).__name__}: no memory code on the two-agent top (ecc {ecc!r})")
         if blocks is None:
-            blocks = Blocks()
-        if not isinstance(blocks, Blocks):
-            raise TypeError(f"QAccelerator blocks: expected a Blocks, got {blocks!r}")
+            blocks = self.BLOCKS()
+        if not isinstance(blocks, self.BLOCKS):
+            raise TypeError(f"{type(self).__name__} blocks: expected a {self.BLOCKS.__name__}, got {blocks!r}")
         self.blocks = blocks
         self.registers = None
         self.instances = None
@@ -341,144 +344,148 @@ class QAccelerator(wiring.Component):
         return options if self.ecc == "none" else {**options, "ecc": self.ecc}
 
     def elaborate(self, platform):
+        """The top of Fig 3.13: its blocks and registers, the one-cycle step, control, record, ports, trace."""
         m = Module()
-        mm = self.memmap
+        blk = self._add_blocks(m)
+        s = self._new_registers()
+        s.busy, s.accept = self._drive_busy(m, s.running)
+        self._drive_step(m, blk, s)
+        self._drive_control(m, blk, s)
+        self._drive_record(m, blk, s)
+        drive_write_ports_and_status(m, self, blk.env_sram, blk.action_sram, s.busy, s.started, s.wr_ignored)
+        if self.has_trace:
+            self._drive_trace(m, blk, s)
+        self.registers = {name: getattr(s, name) for name in REGISTERS}
+        self.instances = dict(vars(blk))
+        return m
 
-        # --- the thesis blocks -------------------------------------------------------
+    def _add_blocks(self, m):
+        """The thesis blocks, built by :attr:`blocks`, as submodules of ``m``; by submodule name."""
         blk = self.blocks
-        m.submodules.env_sram = env = blk.env_sram(self.rows, self.cols, self.env_init, **self.sram_options())
-        m.submodules.action_sram = act = blk.action_sram(self.rows, self.cols, self.n_actions,
-                                                         self.value_bits, self.policy_init,
-                                                         **self.sram_options())
+        made = {"env_sram": blk.env_sram(self.rows, self.cols, self.env_init, **self.sram_options()),
+                "action_sram": blk.action_sram(self.rows, self.cols, self.n_actions, self.value_bits,
+                                               self.policy_init, **self.sram_options())}
         if self.dynamic:
-            m.submodules.prng = prng = blk.prng()
-            m.submodules.policy = pol = blk.policy(self.n_actions)
-            m.submodules.slip = slip = blk.slip(self.n_actions)
-        m.submodules.coord_unit = cu = blk.coord_unit(self.rows, self.cols, self.n_actions)
-        m.submodules.step_counter = sc = blk.step_counter(self.step_bits)
-        m.submodules.episode_counter = ec = blk.episode_counter(self.episode_bits)
-        m.submodules.cmp_obstacle = cmp_o = blk.cmp_obstacle(TILE_BITS)
-        m.submodules.cmp_goal = cmp_e = blk.cmp_goal(TILE_BITS)
-        m.submodules.cmp_step_limit = cmp_lim = blk.cmp_step_limit(self.step_bits)
-        m.submodules.cmp_last_episode = cmp_last = blk.cmp_last_episode(self.episode_bits)
+            made.update(prng=blk.prng(), policy=blk.policy(self.n_actions), slip=blk.slip(self.n_actions))
+        made.update(coord_unit=blk.coord_unit(self.rows, self.cols, self.n_actions),
+                    step_counter=blk.step_counter(self.step_bits),
+                    episode_counter=blk.episode_counter(self.episode_bits),
+                    cmp_obstacle=blk.cmp_obstacle(TILE_BITS), cmp_goal=blk.cmp_goal(TILE_BITS),
+                    cmp_step_limit=blk.cmp_step_limit(self.step_bits),
+                    cmp_last_episode=blk.cmp_last_episode(self.episode_bits))
+        for name, inst in made.items():
+            m.submodules[name] = inst
+        return SimpleNamespace(**made)
 
-        # --- registers -----------------------------------------------------------------
-        a = Signal(mm.row_bits)          # current position
-        b = Signal(mm.col_bits)
-        running = Signal()               # steps are being taken
-        started = Signal()               # a run was started since reset
-        wr_ignored = Signal()
-        cfg_episodes = Signal(self.episode_bits)
-        cfg_max_steps = Signal(self.step_bits)
-        cfg_start_a = Signal(mm.row_bits)
-        cfg_start_b = Signal(mm.col_bits)
-        cfg_epsilon = Signal(EPSILON_BITS)
-        cfg_slippery = Signal()
+    def _new_registers(self):
+        """The top's own registers, :data:`REGISTERS` (reset 0), as the attributes of a namespace."""
+        mm = self.memmap
+        widths = {"a": mm.row_bits, "b": mm.col_bits,   # the current position
+                  "running": 1,                         # steps are being taken
+                  "started": 1,                         # a run was started since reset
+                  "wr_ignored": 1, "cfg_episodes": self.episode_bits, "cfg_max_steps": self.step_bits,
+                  "cfg_start_a": mm.row_bits, "cfg_start_b": mm.col_bits, "cfg_epsilon": EPSILON_BITS,
+                  "cfg_slippery": 1}
+        return SimpleNamespace(**{name: Signal(widths[name], name=name) for name in REGISTERS})
 
-        results = self.results
-        busy = Signal()
-        m.d.comb += busy.eq(running | results.valid)
-        accept = Signal()
+    def _drive_busy(self, m, running):
+        """``busy`` (``running``, or a record waiting) and ``accept`` (a ``start`` taken); returned."""
+        busy = Signal(name="busy")
+        m.d.comb += busy.eq(running | self.results.valid)
+        accept = Signal(name="accept")
         m.d.comb += accept.eq(self.start & ~busy)
+        return busy, accept
 
-        # --- the step datapath (combinational) ------------------------------------------
-        m.d.comb += act.rd.addr.eq(Cat(b, a))            # (a << col_bits) | b
+    def _drive_step(self, m, blk, s):
+        """The combinational step, policy read to comparators: sets ``s.na nb tile ends step chosen executed``."""
+        act, env, cu = blk.action_sram, blk.env_sram, blk.coord_unit
+        m.d.comb += act.rd.addr.eq(Cat(s.b, s.a))            # (a << col_bits) | b
         if self.dynamic:
+            pol, slip = blk.policy, blk.slip
             m.d.comb += [
-                pol.r.eq(prng.next),
-                pol.epsilon.eq(cfg_epsilon),
+                pol.r.eq(blk.prng.next),
+                pol.epsilon.eq(s.cfg_epsilon),
                 pol.policy_action.eq(act.action),
-                slip.r.eq(prng.next),
-                slip.enable.eq(cfg_slippery),
+                slip.r.eq(blk.prng.next),
+                slip.enable.eq(s.cfg_slippery),
                 slip.action_in.eq(pol.action),
             ]
-            chosen = pol.action                         # the action after epsilon, before the slip
-            executed = slip.action                      # the action after epsilon and slip
+            s.chosen = pol.action                       # the action after epsilon, before the slip
+            s.executed = slip.action                    # the action after epsilon and slip
         else:
-            chosen = executed = act.action
-        m.d.comb += [cu.a.eq(a), cu.b.eq(b), cu.action.eq(executed)]
-        na = Signal(mm.row_bits)         # position after the move (next-state mux)
-        nb = Signal(mm.col_bits)
+            s.chosen = s.executed = act.action
+        m.d.comb += [cu.a.eq(s.a), cu.b.eq(s.b), cu.action.eq(s.executed)]
+        s.na = Signal(self.memmap.row_bits, name="na")  # position after the move (next-state mux)
+        s.nb = Signal(self.memmap.col_bits, name="nb")
         m.d.comb += [
-            na.eq(Mux(cu.bump, a, cu.ta)),
-            nb.eq(Mux(cu.bump, b, cu.tb)),
-            env.rd.addr.eq(Cat(nb, na)),
+            s.na.eq(Mux(cu.bump, s.a, cu.ta)),
+            s.nb.eq(Mux(cu.bump, s.b, cu.tb)),
+            env.rd.addr.eq(Cat(s.nb, s.na)),
         ]
-        tile = env.rd.data
+        s.tile = tile = env.rd.data
         m.d.comb += [
-            cmp_o.a.eq(tile), cmp_o.b.eq(int(Tile.O)),
-            cmp_e.a.eq(tile), cmp_e.b.eq(int(Tile.E)),
-            cmp_lim.a.eq(sc.next), cmp_lim.b.eq(cfg_max_steps),
-            cmp_last.a.eq(ec.next), cmp_last.b.eq(cfg_episodes),
+            blk.cmp_obstacle.a.eq(tile), blk.cmp_obstacle.b.eq(int(Tile.O)),
+            blk.cmp_goal.a.eq(tile), blk.cmp_goal.b.eq(int(Tile.E)),
+            blk.cmp_step_limit.a.eq(blk.step_counter.next), blk.cmp_step_limit.b.eq(s.cfg_max_steps),
+            blk.cmp_last_episode.a.eq(blk.episode_counter.next), blk.cmp_last_episode.b.eq(s.cfg_episodes),
         ]
-        ends = Signal()                  # the thesis OR gates: the episode reset
-        m.d.comb += ends.eq(cmp_o.eq | cmp_e.eq | cmp_lim.eq)
-        step = Signal()                  # a step is taken this cycle
-        m.d.comb += step.eq(running & (~ends | ~results.valid | results.ready))
+        s.ends = Signal(name="ends")    # the thesis OR gates: the episode reset
+        m.d.comb += s.ends.eq(blk.cmp_obstacle.eq | blk.cmp_goal.eq | blk.cmp_step_limit.eq)
+        s.step = Signal(name="step")    # a step is taken this cycle
+        m.d.comb += s.step.eq(s.running & (~s.ends | ~self.results.valid | self.results.ready))
 
-        # --- control ---------------------------------------------------------------------
+    def _drive_control(self, m, blk, s):
+        """PRNG and counter controls; the configuration latch at ``accept``; the move or reset at a step."""
+        accept, step, ends = s.accept, s.step, s.ends
         if self.dynamic:
             m.d.comb += [
-                prng.seed.eq(self.seed),
-                prng.load.eq(accept),
-                prng.advance.eq(step),
+                blk.prng.seed.eq(self.seed),
+                blk.prng.load.eq(accept),
+                blk.prng.advance.eq(step),
             ]
         m.d.comb += [
-            sc.clr.eq(accept | (step & ends)),
-            sc.inc.eq(step),
-            ec.clr.eq(accept),
-            ec.inc.eq(step & ends),
+            blk.step_counter.clr.eq(accept | (step & ends)),
+            blk.step_counter.inc.eq(step),
+            blk.episode_counter.clr.eq(accept),
+            blk.episode_counter.inc.eq(step & ends),
         ]
         with m.If(accept):
             m.d.sync += [
-                running.eq(1), started.eq(1), wr_ignored.eq(0),
-                a.eq(self.start_a), b.eq(self.start_b),
-                cfg_episodes.eq(self.episodes), cfg_max_steps.eq(self.max_steps),
-                cfg_start_a.eq(self.start_a), cfg_start_b.eq(self.start_b),
-                cfg_epsilon.eq(self.epsilon), cfg_slippery.eq(self.slippery),
+                s.running.eq(1), s.started.eq(1), s.wr_ignored.eq(0),
+                s.a.eq(self.start_a), s.b.eq(self.start_b),
+                s.cfg_episodes.eq(self.episodes), s.cfg_max_steps.eq(self.max_steps),
+                s.cfg_start_a.eq(self.start_a), s.cfg_start_b.eq(self.start_b),
+                s.cfg_epsilon.eq(self.epsilon), s.cfg_slippery.eq(self.slippery),
             ]
         with m.Elif(step):
             with m.If(ends):             # reset mux: back to the start
-                m.d.sync += [a.eq(cfg_start_a), b.eq(cfg_start_b)]
-                with m.If(cmp_last.eq):
-                    m.d.sync += running.eq(0)
+                m.d.sync += [s.a.eq(s.cfg_start_a), s.b.eq(s.cfg_start_b)]
+                with m.If(blk.cmp_last_episode.eq):
+                    m.d.sync += s.running.eq(0)
             with m.Else():
-                m.d.sync += [a.eq(na), b.eq(nb)]
+                m.d.sync += [s.a.eq(s.na), s.b.eq(s.nb)]
 
+    def _drive_record(self, m, blk, s):
+        """The record register, loaded by the step that ends an episode, and the ECC status if any."""
+        act, env, step = blk.action_sram, blk.env_sram, s.step
         mark = None
         if self.ecc != "none":          # docs/spec.md section 10.2: both words are used by every step
             bad = step & (act.ecc_uncorrectable | env.ecc_uncorrectable)
-            drive_ecc_status(m, self, accept, [step & act.ecc_corrected, step & env.ecc_corrected],
+            drive_ecc_status(m, self, s.accept, [step & act.ecc_corrected, step & env.ecc_corrected],
                              [step & act.ecc_uncorrectable, step & env.ecc_uncorrectable], registered=True)
-            mark = drive_episode_mark(m, accept, bad, step & ends)
-        drive_record_register(m, results, step & ends, ec.count, tile, sc.next, cmp_e.eq, mark)
+            mark = drive_episode_mark(m, s.accept, bad, step & s.ends)
+        drive_record_register(m, self.results, step & s.ends, blk.episode_counter.count, s.tile,
+                              blk.step_counter.next, blk.cmp_goal.eq, mark)
 
-        drive_write_ports_and_status(m, self, env, act, busy, started, wr_ignored)
-        if self.has_trace:
-            tr = self.trace
-            m.d.comb += [
-                tr.valid.eq(step),
-                tr.episode.eq(ec.count),
-                tr.step.eq(sc.next),
-                tr.a.eq(na), tr.b.eq(nb),
-                tr.action.eq(executed),
-                tr.tile.eq(tile),
-                tr.chosen.eq(chosen),
-            ]
-
-        # --- verification hook: the internals by name ---------------------------------------
-        self.registers = {
-            "a": a, "b": b, "running": running, "started": started, "wr_ignored": wr_ignored,
-            "cfg_episodes": cfg_episodes, "cfg_max_steps": cfg_max_steps,
-            "cfg_start_a": cfg_start_a, "cfg_start_b": cfg_start_b,
-            "cfg_epsilon": cfg_epsilon, "cfg_slippery": cfg_slippery,
-        }
-        self.instances = {
-            "env_sram": env, "action_sram": act, "coord_unit": cu,
-            "step_counter": sc, "episode_counter": ec,
-            "cmp_obstacle": cmp_o, "cmp_goal": cmp_e,
-            "cmp_step_limit": cmp_lim, "cmp_last_episode": cmp_last,
-        }
-        if self.dynamic:
-            self.instances.update(prng=prng, policy=pol, slip=slip)
-        return m
+    def _drive_trace(self, m, blk, s):
+        """The ``trace`` port: the step taken in this cycle (combinational)."""
+        tr = self.trace
+        m.d.comb += [
+            tr.valid.eq(s.step),
+            tr.episode.eq(blk.episode_counter.count),
+            tr.step.eq(blk.step_counter.next),
+            tr.a.eq(s.na), tr.b.eq(s.nb),
+            tr.action.eq(s.executed),
+            tr.tile.eq(s.tile),
+            tr.chosen.eq(s.chosen),
+        ]

@@ -9,6 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gateware import InterleavedAccelerator
+from gateware.blocks.coord_unit import CoordUnit
+from gateware.tops import Blocks, InterleavedBlocks
 from qaccel.maps import parse_map, random_map
 from qaccel.pack import pack
 from qaccel.prng import AGENT_SEED_XOR, agent_seed
@@ -21,7 +23,7 @@ from sw.model import run as model_run
 
 from conftest import q_for_actions, random_q
 from test_pipelined_top import records_after_a_write_in_the_start_cycle
-from test_top import TABLE_3_1, cases, try_writes_and_start
+from test_top import TABLE_3_1, StayPut, cases, run_dut, try_writes_and_start
 
 
 def check(grid, q, episodes, max_steps, epsilon=0, seed=1, slippery=False, ready=None):
@@ -171,3 +173,24 @@ def test_two_agents_ignore_writes_starts_and_new_inputs_while_busy():
     sim.run()
     assert out["busy_run"] == want and out["again"] == want
     assert out["ignored"] == 1 and out["cleared"] == 0
+
+
+def test_two_agents_blocks_hook_replaces_the_coord_units():
+    """``blocks=`` (an :class:`InterleavedBlocks`) with a CoordUnit that always bumps: every CoordUnit
+    is the replaced one, and neither agent leaves S."""
+    grid = parse_map("STE")
+    q = q_for_actions(grid, 4, 1)                                 # right: T, then E
+    image = pack(grid, q)
+    run = RunConfig.make(2, 3, arch="pipelined", agents=2)
+    want = [Record(i, Tile.E, 2, 1, agent) for agent in (0, 1) for i in range(2)]
+    assert sorted(run_dut(InterleavedAccelerator.from_image(image, trace=False), grid.start, run),
+                  key=lambda r: r.agent) == want
+    dut = InterleavedAccelerator(1, 3, 4, image.value_bits, env_init=image.env, policy_init=image.policy,
+                                 blocks=InterleavedBlocks(coord_unit=StayPut))
+    assert sorted(run_dut(dut, grid.start, run), key=lambda r: r.agent) == \
+        [Record(i, Tile.S, 3, 0, agent) for agent in (0, 1) for i in range(2)]
+    assert {name for name, inst in dut.instances.items() if type(inst) is StayPut} == \
+        {f"coord_{c}" for c in range(4)} | {f"coord_start_{c}" for c in range(4)}
+    assert not any(type(inst) is CoordUnit for inst in dut.instances.values())
+    with pytest.raises(TypeError, match="InterleavedBlocks"):
+        InterleavedAccelerator(1, 3, 4, 2, blocks=Blocks())

@@ -8,6 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gateware import PipelinedAccelerator
+from gateware.blocks.coord_unit import CoordUnit
+from gateware.tops import Blocks
 from qaccel.maps import parse_map, random_map
 from qaccel.pack import pack
 from qaccel.record import Record
@@ -17,7 +19,7 @@ from qaccel.tiles import Tile
 from sw.model import run as model_run
 
 from conftest import q_for_actions, random_q
-from test_top import ODD, TABLE_3_1, _bench, _configure, cases, check
+from test_top import ODD, TABLE_3_1, StayPut, _bench, _configure, cases, check, run_dut
 
 ARCH = "pipelined"
 
@@ -110,3 +112,21 @@ def test_pipelined_write_in_start_cycle_is_seen_by_first_step():
     dut = PipelinedAccelerator.from_image(pack(grid, q_for_actions(grid, 4, 1)))   # right: T then E
     assert records_after_a_write_in_the_start_cycle(dut, RunConfig.make(1, 5, arch=ARCH)) == \
         [(0, 0, int(Tile.O), 1)]
+
+
+def test_pipelined_blocks_hook_replaces_the_coord_units():
+    """``blocks=`` with a CoordUnit that always bumps: every CoordUnit (from the position and from the
+    start) is the replaced one, and the agent never leaves S."""
+    grid = parse_map("STE")
+    q = q_for_actions(grid, 4, 1)                                 # right: T, then E
+    image = pack(grid, q)
+    run = RunConfig.make(2, 3, arch=ARCH)
+    want = model_run(grid, q, 2, 3)
+    assert want == [Record(i, Tile.E, 2, 1) for i in range(2)]
+    assert run_dut(PipelinedAccelerator.from_image(image), grid.start, run) == want
+    dut = PipelinedAccelerator(1, 3, 4, image.value_bits, env_init=image.env, policy_init=image.policy,
+                               blocks=Blocks(coord_unit=StayPut))
+    assert run_dut(dut, grid.start, run) == [Record(i, Tile.S, 3, 0) for i in range(2)]
+    assert {name for name, inst in dut.instances.items() if type(inst) is StayPut} == \
+        {f"coord_{c}" for c in range(4)} | {f"coord_start_{c}" for c in range(4)}
+    assert not any(type(inst) is CoordUnit for inst in dut.instances.values())

@@ -7,11 +7,15 @@ from dataclasses import astuple
 import numpy as np
 import pytest
 from amaranth.back import verilog
+from amaranth.hdl import Module
 from amaranth.sim import Simulator
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gateware import TOPS, QAccelerator
+from gateware.blocks.comparator import EqualityComparator
+from gateware.blocks.coord_unit import CoordUnit
+from gateware.tops import Blocks
 from qaccel.record import Record
 from qaccel.maps import load_map, parse_map, random_map
 from qaccel.pack import pack
@@ -421,3 +425,49 @@ def test_signature_is_the_datasheet():
     assert set(dut.record_layout.members) == {"episode", "last_tile", "steps", "reward"}
     assert dut.epsilon.shape().width == 16 and dut.seed.shape().width == 32
     assert "trace" not in QAccelerator.from_image(image, trace=False).signature.members
+
+
+# --- the blocks hook (verification): a block replaced through ``blocks=`` is the one used ---------
+
+class NeverEqual(EqualityComparator):
+    """A broken comparator for the hook tests: ``eq`` is always 0."""
+
+    def elaborate(self, platform):
+        m = Module()
+        m.d.comb += self.eq.eq(0)
+        return m
+
+
+class StayPut(CoordUnit):
+    """A broken CoordUnit for the hook tests: every move bumps (the agent never moves)."""
+
+    def elaborate(self, platform):
+        m = Module()
+        m.d.comb += [self.ta.eq(self.a), self.tb.eq(self.b), self.bump.eq(1)]
+        return m
+
+
+def run_dut(dut, start, run):
+    """The records of one run of ``dut`` (its SRAMs as initialised) from ``start``."""
+    out = {}
+
+    async def bench(ctx):
+        out["records"], _ = await run_job(ctx, dut, start, run)
+    _bench(dut, bench)
+    return out["records"]
+
+
+def test_blocks_hook_replaces_the_goal_comparator():
+    """``blocks=`` with a goal comparator that never matches: the agent stays on E to the step limit."""
+    grid = parse_map("STE")
+    q = q_for_actions(grid, 4, 1)                                 # right: T, then E
+    image = pack(grid, q)
+    run = RunConfig.make(2, 4)
+    want = model_run(grid, q, 2, 4)
+    assert want == [Record(i, Tile.E, 2, 1) for i in range(2)]
+    assert run_dut(QAccelerator.from_image(image), grid.start, run) == want
+    dut = QAccelerator(1, 3, 4, image.value_bits, env_init=image.env, policy_init=image.policy,
+                       blocks=Blocks(cmp_goal=NeverEqual))
+    assert run_dut(dut, grid.start, run) == [Record(i, Tile.E, 4, 0) for i in range(2)]
+    assert type(dut.instances["cmp_goal"]) is NeverEqual
+    assert type(dut.instances["cmp_obstacle"]) is EqualityComparator
