@@ -19,7 +19,7 @@ class Background:
     def __init__(self, fn, *args, **kwargs):
         self._dir = Path(tempfile.mkdtemp(prefix="qaccel-background-"))
         (self._dir / "job.pickle").write_bytes(pickle.dumps((fn, args, kwargs)))
-        self._proc = subprocess.Popen([sys.executable, "-c", "import sys, qaccel.flow.background as m; "
+        self._proc = subprocess.Popen([sys.executable, "-c", "import sys, qaccel.background as m; "
                                        "m.run_job(sys.argv[1])", str(self._dir)])
 
     def result(self):

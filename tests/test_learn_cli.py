@@ -11,9 +11,10 @@ import pytest
 from qaccel.runs import learning
 from qaccel.cli import main
 from qaccel.learnconfig import LearnConfig
-from qaccel.backends.amaranth.learner import learn_amaranth
-from qaccel.backends.icarus.learner import learn_gate
-from qaccel.runs.learning import LEARN_BACKENDS, first_learn_difference
+from qaccel.backends.amaranth import backend as amaranth_backend
+from qaccel.backends.icarus import backend as icarus_backend
+from qaccel.backends.registry import BACKENDS, names
+from qaccel.runs.learning import first_learn_difference
 from qaccel.maps import load_map
 from qaccel.record import Record
 from qaccel.tiles import Tile
@@ -160,7 +161,7 @@ def _fake_backend(monkeypatch, change=None, cycles=1234):
         if change:
             change(res)
         return res, cycles
-    monkeypatch.setitem(LEARN_BACKENDS, "amaranth", fake)
+    monkeypatch.setattr(BACKENDS["amaranth"], "learn", fake)
 
 
 def test_hardware_backend_equal_to_the_model(monkeypatch, capsys):
@@ -207,9 +208,17 @@ def test_first_learn_difference():
     assert "saturated" in first_learn_difference(copy(saturated=True), want)
 
 
-def test_backend_registry():
-    assert list(LEARN_BACKENDS) == ["model", "amaranth", "iverilog", "gate", "verilator"]
-    assert LEARN_BACKENDS["gate"] is learn_gate and LEARN_BACKENDS["amaranth"] is learn_amaranth
+def test_backend_registry(monkeypatch):
+    assert names("learn") == ("model", "amaranth", "iverilog", "gate", "verilator")
+    assert names("inference") == names("learn") and names("eight") == ("model", "amaranth", "iverilog", "verilator")
+    assert names("faults") == ("amaranth", "verilator")
+    # each backend's learn is its simulator's function, given the run's arguments as they came
+    calls = []
+    monkeypatch.setattr(icarus_backend, "learn_gate", lambda *a, **k: calls.append((a, k)) or ("gate", 7))
+    monkeypatch.setattr(amaranth_backend, "learn_amaranth", lambda *a, **k: calls.append((a, k)) or ("amaranth", 8))
+    assert BACKENDS["gate"].learn("g", "c", netlist="n.v") == ("gate", 7)
+    assert BACKENDS["amaranth"].learn("g", "c", ready=0.5) == ("amaranth", 8)
+    assert calls == [(("g", "c"), {"q_init": None, "netlist": "n.v"}), (("g", "c"), {"q_init": None, "ready": 0.5})]
     grid = load_map("thesis4x4")
     cfg = LearnConfig.make(5, grid=grid)
     res, cycles = learning.learn_on("model", grid, cfg)

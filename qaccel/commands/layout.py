@@ -55,7 +55,7 @@ def _outdir(args):
 def _table(args, grid):
     """The Q-table of the power run: --qtable, thesis Fig 3.9 on thesis4x4, else a trained one."""
     from ..qtable import from_gymnasium
-    from .. import thesis
+    from qaccel import thesis
     if args.qtable:
         return get_qtable(args, grid), f"the table {args.qtable}"
     if grid.name == "thesis4x4" and tuple(grid.start) == (0, 0):

@@ -18,7 +18,7 @@ from pathlib import Path
 from ..errors import FieldError, UserError
 from ..prng import agent_seed
 from qaccel.runs.eight import check_agents
-from qaccel.runs.learning import LEARN_BACKENDS
+from qaccel.backends.registry import names
 from ..qtable import read_npy
 from ..rewards import PRESETS, Rewards
 from .common import add_ecc, add_map, float_arg, get_map, int_arg
@@ -72,7 +72,7 @@ def add_arguments(p):
                    help="action set: 4 or 8 (default 4, or the columns of --qtable-init)")
     p.add_argument("--episode-bits", type=int_arg, help="episode counter width (default: 8, or wider to fit)")
     p.add_argument("--step-bits", type=int_arg, help="step counter width (default: 8, or wider to fit)")
-    p.add_argument("--backend", choices=tuple(LEARN_BACKENDS), default="model", help="default: model")
+    p.add_argument("--backend", choices=names("learn"), default="model", help="default: model")
     p.add_argument("--agents", type=int_arg, default=1,
                    help="learners: 1 (QLearner, default) or 8 independent learners interleaved over one "
                         "pipelined datapath, each seeded from --seed (docs/spec.md section 9.7; backends "

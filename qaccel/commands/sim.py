@@ -5,7 +5,8 @@ import sys
 
 from ..errors import UserError
 from qaccel.report.table import format_records
-from qaccel.runs.inference import BACKENDS, first_difference, run_model, simulate
+from qaccel.backends.registry import names
+from qaccel.runs.inference import first_difference, run_model, simulate
 from ..pack import pack, saturation_warning
 from .common import (add_agents, add_arch, add_ecc, add_map, add_qtable, add_run, get_map, get_qtable, get_run,
                      int_arg)
@@ -20,7 +21,7 @@ def add_arguments(p):
     add_arch(p)
     add_agents(p)
     add_ecc(p)
-    p.add_argument("--backend", choices=tuple(BACKENDS), default="model", help="default: model")
+    p.add_argument("--backend", choices=names("inference"), default="model", help="default: model")
     p.add_argument("--json", action="store_true", help='print {"episodes": [...], "cycles": ..., "backend": ...}')
     p.add_argument("--vcd", metavar="FILE", help="write a waveform (amaranth backend)")
     p.add_argument("--no-check", action="store_true", help="do not compare a hardware backend with the model")

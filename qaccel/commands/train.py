@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..errors import UserError
 from ..rewards import PRESETS, Rewards
-from ..thesis import ALPHA, EPSILON0, EPSILON_DECAY, EPSILON_MIN, GAMMA
+from qaccel.thesis import ALPHA, EPSILON0, EPSILON_DECAY, EPSILON_MIN, GAMMA
 from .common import add_map, float_arg, get_map, int_arg
 
 HELP = "train a Q-table on a map (Q-learning, SARSA or Double Q-learning)"

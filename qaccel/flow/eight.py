@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from qaccel.flow.background import Background
+from qaccel.background import Background
 from qaccel.runs.eight import AGENTS, ModelRuns, first_agents_difference, learn_agents_on, updates_per_cycle
 from qaccel.report.eight import EightLearners
 from qaccel.learnconfig import FLOW_RUNS

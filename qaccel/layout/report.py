@@ -1,7 +1,8 @@
 """``report.md`` and ``metrics.json`` of ``qaccel layout``, beside the thesis's chip (Figure 4.11,
 Tables 3.6 and 4.3)."""
 
-from .. import thesis, toolchain
+from qaccel import toolchain
+from qaccel import thesis
 from qaccel.report.flow import THESIS_BLOCKS
 from .netlist import CLOCK_BLOCK, CLOCK_BUFFER, CLOCK_FANOUT
 

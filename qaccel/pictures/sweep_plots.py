@@ -16,7 +16,7 @@ line. Returns the :class:`SweepPlot` of every point drawn.
 from dataclasses import asdict, dataclass, field, is_dataclass
 from pathlib import Path
 
-from .. import thesis
+from qaccel import thesis
 from .canvas import LABEL, SMALL, TICK, TITLE, figure
 
 #: Published points (see qaccel.report.learn.PUBLISHED): (label, states, samples per second).

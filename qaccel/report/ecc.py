@@ -6,8 +6,6 @@ from dataclasses import dataclass
 
 from qaccel import ecc as code
 
-#: The outcomes of a fault campaign (:data:`qaccel.runs.faults.OUTCOMES`), in the order of the tables.
-OUTCOMES = ("masked", "corrected", "detected", "silent")
 
 
 @dataclass

@@ -14,7 +14,8 @@ from dataclasses import asdict, dataclass, is_dataclass
 from pathlib import Path
 
 from qaccel.report.arch import architectures_section
-from qaccel import thesis, toolchain
+from qaccel import toolchain
+from qaccel import thesis
 from qaccel.report.ecc import campaign_lines, cost_lines
 from qaccel.report.learn import (DynamicEnvironment, OnChipLearning, dynamic_markdown, learning_markdown, summary_lines)
 from qaccel.report.learn import differences as learning_differences

@@ -1,72 +1,24 @@
 """Eight-learner jobs (docs/spec.md section 9.7) on a backend, checked against the model.
 
-Every backend function has the signature ``fn(grid, cfg, q_init=None, runs=8, **options) ->
-(list of LearnResult, cycles)``, one :class:`sw.learn.LearnResult` per run in run order
-(records carrying the run as ``agent``), ``cycles`` from start to done (None for the model).
+Every backend of :data:`qaccel.backends.registry.BACKENDS` that serves the kind ``eight``
+(model, amaranth, iverilog, verilator) has ``eight(grid, cfg, q_init=None, runs=8, **options) ->
+(list of LearnResult, cycles)``, one :class:`sw.learn.LearnResult` per run in run order (records
+carrying the run as ``agent``), ``cycles`` from start to done (None for the model).
 """
 
-import os
-
-from sw.learn import learn_agents, learn_runs
-
+from gateware.learn.eight import AGENTS
+from qaccel.backends.model import ModelRuns
+from qaccel.backends.registry import backend as get_backend
 from qaccel.errors import UserError
-from qaccel.backends.icarus.eight import learn_agents_iverilog
-from qaccel.backends.verilator.eight import learn_agents_verilator
-from qaccel.backends.amaranth.eight import learn_interleaved_amaranth
 from qaccel.learnconfig import MAX_RUNS
-from qaccel.runs.learning import first_learn_difference
 from qaccel.record import as_dicts
+from qaccel.runs.learning import first_learn_difference
 
-#: The learners of ``--agents`` other than 1 (the one-learner QLearner).
-AGENTS = 8
+__all__ = ["AGENTS", "AGENT_CHOICES", "ModelRuns", "agents_json", "check_agents", "first_agents_difference",
+           "learn_agents_on", "updates_per_cycle"]
+
+#: ``--agents``: the one learner (QLearner) or the eight-learner top.
 AGENT_CHOICES = (1, AGENTS)
-
-
-#: A job of at least this many episodes in all has its model runs shared among the machine's cores.
-PARALLEL_EPISODES = 100_000
-
-
-class ModelRuns:
-    """The model runs of a job, started: :meth:`result` waits for them and gives the list of
-    :class:`sw.learn.LearnResult` in run order; :meth:`cancel` stops the processes still running.
-    ``jobs`` processes share the runs (default: every core for a job of :data:`PARALLEL_EPISODES`
-    episodes or more, else none: :meth:`result` then makes them itself); the runs are independent,
-    so the results do not depend on it."""
-
-    def __init__(self, grid, cfg, q_init=None, runs=AGENTS, jobs=None):
-        if jobs is None:
-            jobs = (os.cpu_count() or 1) if runs * cfg.episodes >= PARALLEL_EPISODES else 1
-        jobs = max(1, min(jobs, runs))
-        self._args, self._parts = (grid, cfg, q_init, runs), []
-        if jobs > 1:
-            from qaccel.flow.background import Background
-            bounds = [runs * i // jobs for i in range(jobs + 1)]
-            self._parts = [Background(learn_runs, grid, cfg, q_init, lo, hi) for lo, hi in zip(bounds, bounds[1:])]
-
-    def result(self):
-        if not self._parts:
-            grid, cfg, q_init, runs = self._args
-            return learn_agents(grid, cfg, AGENTS, q_init=q_init, runs=runs)
-        return [res for part in self._parts for res in part.result()]
-
-    def cancel(self):
-        for part in self._parts:
-            part.cancel()
-
-
-def learn_agents_model(grid, cfg, q_init=None, runs=AGENTS, jobs=None, **options):
-    """The model as a backend: ``runs`` :func:`sw.learn.learn` runs, ``(results, None)``
-    (:class:`ModelRuns`)."""
-    return ModelRuns(grid, cfg, q_init, runs, jobs).result(), None
-
-
-#: backend name -> function (see the module docstring).
-AGENT_BACKENDS = {
-    "model": learn_agents_model,
-    "amaranth": learn_interleaved_amaranth,
-    "iverilog": learn_agents_iverilog,
-    "verilator": learn_agents_verilator,
-}
 
 
 def check_agents(agents, cfg, backend, runs=None, q_init=None):
@@ -86,16 +38,13 @@ def check_agents(agents, cfg, backend, runs=None, q_init=None):
     if cfg.ecc != "none":
         raise UserError(f"--ecc {cfg.ecc} with --agents {agents}: the eight-learner top has no memory code; "
                         f"use --agents 1")
-    if backend not in AGENT_BACKENDS:
-        raise UserError(f"--backend {backend} with --agents {agents}: expected one of {', '.join(AGENT_BACKENDS)}")
+    get_backend(backend, "eight", context=f" with --agents {agents}")
 
 
 def learn_agents_on(backend, grid, cfg, q_init=None, **options):
     """An eight-learner job on ``backend`` (``runs=N`` among ``options``, default 8):
     ``(list of LearnResult, cycles)``."""
-    if backend not in AGENT_BACKENDS:
-        raise UserError(f"--backend {backend} with --agents {AGENTS}: expected one of {', '.join(AGENT_BACKENDS)}")
-    return AGENT_BACKENDS[backend](grid, cfg, q_init, **options)
+    return get_backend(backend, "eight", context=f" with --agents {AGENTS}").eight(grid, cfg, q_init, **options)
 
 
 def first_agents_difference(got, want):

@@ -1,7 +1,8 @@
 """A fault-injection campaign on the accelerator's memories (docs/spec.md section 10.4).
 
 :func:`plan` draws the upsets (which run gets one, which stored bit(s) of which word, at which
-cycle), :mod:`qaccel.backends.verilator.faults` runs them, :func:`outcome` counts each run against the model's
+cycle), a backend that serves the kind ``faults`` runs them (:mod:`qaccel.backends.amaranth.faults`,
+:mod:`qaccel.backends.verilator.faults`), :func:`outcome` counts each run against the model's
 records of the fault-free run, and :func:`campaign` does all three and returns a
 :class:`Campaign`. Every outcome is also checked against what the software codec
 (:mod:`qaccel.ecc`) says of the flipped word (:func:`allowed`): an outcome the code cannot
@@ -16,13 +17,15 @@ import numpy as np
 from sw.model import run as model_run
 
 from qaccel import ecc as code
-from qaccel.report.ecc import OUTCOMES
+from qaccel.ecc import OUTCOMES
 from qaccel.errors import UserError
-from qaccel.backends.verilator.faults import MEMORIES, Upset, runs_amaranth, runs_verilator
+from qaccel.backends.base import MEMORIES, Upset
+from qaccel.backends.registry import backend as get_backend
+from qaccel.backends.registry import names
 from qaccel.runconfig import RUN_LATENCY
 
-#: ``--backend`` of ``qaccel faults``: verilator (fast) first.
-FAULT_BACKENDS = ("verilator", "amaranth")
+#: ``--backend`` of ``qaccel faults``: the backends that serve the kind ``faults``.
+FAULT_BACKENDS = names("faults")
 #: The inference tops' memories, and the memory names ``--memory`` knows of (the learner's ``qtable``).
 KNOWN_MEMORIES = (*MEMORIES, "qtable")
 
@@ -193,15 +196,11 @@ def campaign(grid, q, image, run, upsets, bits=1, rate=1.0, memory="all", at=Non
     """Plan, run and count a campaign of ``upsets`` runs of ``run`` (a RunConfig: episodes, steps,
     epsilon, slip, arch, ecc; its seed is replaced by each run's) on ``image`` (``pack(grid, q)``).
     ``wants`` (the :func:`reference` records) may be given to reuse them across campaigns."""
-    if backend not in FAULT_BACKENDS:
-        raise UserError(f"--backend {backend}: expected one of {', '.join(FAULT_BACKENDS)}")
+    runner = get_backend(backend, "faults")
     wants = wants if wants is not None else reference(grid, q, run, upsets)
     ups = plan(image, run, wants[:upsets], upsets, bits, rate, memory, at, seed)
     t0 = time.perf_counter()
-    if backend == "verilator":
-        outputs, _ = runs_verilator(image, grid.start, run, ups, workdir, cache)
-    else:
-        outputs = runs_amaranth(image, grid.start, run, ups)
+    outputs = runner.faults(image, grid.start, run, ups, workdir=workdir, cache=cache)
     result = Campaign(map=grid.name, arch=run.arch, ecc=run.ecc, bits=bits, backend=backend, seed=seed, runs=upsets)
     count(result, ups, outputs, wants, memory_words(image, run.ecc), run.ecc)
     result.seconds = time.perf_counter() - t0

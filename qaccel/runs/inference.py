@@ -1,34 +1,21 @@
-"""Running a packed policy on one of the backends and checking it against the model.
+"""Running a packed policy on a backend (docs/spec.md section 8) and checking it against the model.
 
-Backends (docs/spec.md section 8): ``model`` (the software reference, :mod:`sw.model`),
-``amaranth`` (the gateware in ``amaranth.sim``), ``iverilog`` (the generated
-Verilog under Icarus) and ``gate`` (the OSU018-mapped netlist under Icarus).
-Each returns the docs/spec.md section 5 records and ``cycles`` (clock cycles from start
-to done; None for the model).
+Every backend of :data:`qaccel.backends.registry.BACKENDS` that serves the kind ``inference``:
+``model`` (the software reference, :mod:`sw.model`), ``amaranth`` (the gateware in ``amaranth.sim``),
+``iverilog`` (the generated Verilog under Icarus), ``gate`` (the OSU018-mapped netlist under Icarus)
+and ``verilator``. Each gives the docs/spec.md section 5 records and ``cycles`` (clock cycles from
+start to done; None for the model).
 """
 
-import tempfile
-from dataclasses import dataclass, replace
-from pathlib import Path
+from dataclasses import dataclass
 
-from sw.model import run as model_run
-
+from qaccel.backends.model import run_model
+from qaccel.backends.registry import backend as get_backend
 from qaccel.errors import UserError
 from qaccel.pack import pack
-from qaccel.prng import agent_seed
 from qaccel.record import as_dicts
-from qaccel.backends.amaranth.inference import simulate_amaranth
-from qaccel.backends.icarus.inference import gate_netlist, simulate_gate, simulate_iverilog
-from qaccel.backends.verilator.inference import simulate_verilator
 
-#: backend name -> function ``(image, start, run, **options) -> (records, cycles)``; None for the model.
-BACKENDS = {
-    "model": None,
-    "amaranth": simulate_amaranth,
-    "iverilog": simulate_iverilog,
-    "gate": simulate_gate,
-    "verilator": simulate_verilator,
-}
+__all__ = ["BackendMismatch", "SimResult", "first_difference", "run_model", "simulate"]
 
 
 class BackendMismatch(UserError):
@@ -69,40 +56,19 @@ class SimResult:
                 f"error flag {e['error']}" + (f"; {marked} episodes marked" if marked else ""))
 
 
-def run_model(grid, q, run):
-    """The reference model's records for ``run`` (a RunConfig); with two agents, agent 0's then
-    agent 1's, each a one-agent run with its seed (docs/spec.md section 4.3)."""
-    out = []
-    for agent in range(run.agents):
-        recs = model_run(grid, q, run.episodes, run.max_steps, run.epsilon, agent_seed(run.seed, agent),
-                         run.slippery)
-        out += [replace(r, agent=agent) for r in recs]
-    return out
-
-
 def simulate(backend, grid, q, run, image=None, **options):
     """Run ``backend`` on ``grid`` with the greedy policy of ``q`` under ``run`` (a RunConfig).
 
-    ``image`` is the packed ``pack(grid, q)`` (packed here if not given);
-    ``options`` go to the backend's function. The ``gate`` backend takes the
-    netlist to run as ``netlist=``; without one the accelerator is synthesised
-    first (:func:`qaccel.backends.icarus.inference.gate_netlist`, a few minutes), into
-    ``workdir/synth`` or a temporary folder.
+    ``image`` is the packed ``pack(grid, q)`` (packed here if not given); ``options`` go to the
+    backend (the ``gate`` backend takes its netlist as ``netlist=``, else it synthesises one first).
     """
-    if backend == "model":
-        return SimResult(run_model(grid, q, run), None, "model")
-    fn = BACKENDS[backend]
-    image = image or pack(grid, q)
+    b = get_backend(backend, "inference")
+    if backend != "model":
+        image = image or pack(grid, q)
     status = None
-    if run.ecc != "none":
+    if run.ecc != "none" and backend != "model":
         status = options["status"] = {}
-    if backend == "gate" and options.get("netlist") is None:
-        with tempfile.TemporaryDirectory(prefix="qaccel-gate-synth-") as tmp:
-            where = Path(options["workdir"]) / "synth" if options.get("workdir") else Path(tmp)
-            options["netlist"] = gate_netlist(image, run, where, liberty=options.pop("liberty", None))
-            records, cycles = fn(image, grid.start, run, **options)
-    else:
-        records, cycles = fn(image, grid.start, run, **options)
+    records, cycles = b.inference(grid, q, image, run, **options)
     return SimResult(records, cycles, backend, None if status is None else {"mode": run.ecc, **status})
 
 

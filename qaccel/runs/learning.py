@@ -1,63 +1,23 @@
 """On-chip learning runs on a backend, and checking a hardware backend against the model (docs/spec.md section 9).
 
-Backends: ``model`` (the fixed-point software model, :func:`sw.learn.learn`),
-``amaranth`` (the learner gateware in ``amaranth.sim``), ``iverilog`` (its
-Verilog under Icarus) and ``gate`` (the synthesised netlist under Icarus).
-Every backend function has the signature
-``fn(grid, cfg, q_init=None, **options) -> (LearnResult, cycles)`` with ``cfg`` a
+Every backend of :data:`qaccel.backends.registry.BACKENDS` that serves the kind ``learn``:
+``model`` (the fixed-point software model, :func:`sw.learn.learn`), ``amaranth`` (the learner
+gateware in ``amaranth.sim``), ``iverilog`` (its Verilog under Icarus), ``gate`` (the synthesised
+netlist under Icarus) and ``verilator``. Each backend's ``learn`` has the signature
+``learn(grid, cfg, q_init=None, **options) -> (LearnResult, cycles)`` with ``cfg`` a
 :class:`qaccel.learnconfig.LearnConfig`, ``q_init`` the starting table of
 integers (or None), and ``cycles`` the clock cycles from start to done, the
 read-back excluded (None for the model).
 """
 
-import tempfile
-from pathlib import Path
-
-from sw.learn import learn
-
-from qaccel.errors import UserError
-from qaccel.backends.amaranth.learner import learn_amaranth
-from qaccel.backends.icarus.learner import learn_gate, learn_iverilog, learner_netlist
-from qaccel.backends.verilator.learner import learn_verilator
+from qaccel.backends.registry import backend as get_backend
 from qaccel.record import as_dicts
 
 
-def learn_model(grid, cfg, q_init=None, **options):
-    """The model as a backend: ``(sw.learn.learn(...), None)``."""
-    return learn(grid, cfg, q_init=q_init, **options), None
-
-
-#: backend name -> function; see the module docstring for the signature.
-LEARN_BACKENDS = {
-    "model": learn_model,
-    "amaranth": learn_amaranth,
-    "iverilog": learn_iverilog,
-    "gate": learn_gate,
-    "verilator": learn_verilator,
-}
-
-
-def backend_function(name):
-    """The function of backend ``name``; :class:`~qaccel.errors.UserError` when it is not in this build."""
-    if name not in LEARN_BACKENDS:
-        raise UserError(f"--backend {name}: expected one of {', '.join(LEARN_BACKENDS)}")
-    return LEARN_BACKENDS[name]
-
-
 def learn_on(backend, grid, cfg, q_init=None, **options):
-    """Run a learning run on ``backend``: ``(LearnResult, cycles)``.
-
-    The ``gate`` backend takes the learner's flat netlist as ``netlist=``; without
-    one the learner is synthesised first (:func:`qaccel.backends.icarus.learner.learner_netlist`,
-    minutes), into ``workdir/synth`` or a temporary folder.
-    """
-    fn = backend_function(backend)
-    if backend == "gate" and options.get("netlist") is None:
-        with tempfile.TemporaryDirectory(prefix="qaccel-learn-gate-synth-") as tmp:
-            where = Path(options["workdir"]) / "synth" if options.get("workdir") else Path(tmp)
-            options["netlist"] = learner_netlist(grid, cfg, where, liberty=options.pop("liberty", None))
-            return fn(grid, cfg, q_init=q_init, **options)
-    return fn(grid, cfg, q_init=q_init, **options)
+    """Run a learning run on ``backend``: ``(LearnResult, cycles)``. The ``gate`` backend takes the
+    learner's flat netlist as ``netlist=``; without one the learner is synthesised first (minutes)."""
+    return get_backend(backend, "learn").learn(grid, cfg, q_init=q_init, **options)
 
 
 def as_json(result, cycles, backend):

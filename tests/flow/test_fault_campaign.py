@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from gateware.ecc.code import EccDecoder
+from qaccel.backends.registry import BACKENDS
 from qaccel.runs import faults as fl
 from qaccel.backends.verilator.learner import learn_verilator
 from qaccel.backends.icarus.learner import learn_iverilog
@@ -61,8 +62,8 @@ def test_verilator_and_amaranth_agree_upset_for_upset(cache, arch, ecc, bits):
     run = RunConfig.make(4, 30, epsilon=6554, slippery=True, arch=arch, ecc=ecc)
     wants = fl.reference(GRID, Q, run, 25)
     ups = fl.plan(IMAGE, run, wants, 25, bits=bits, rate=0.9, seed=7)
-    vout, _ = fl.runs_verilator(IMAGE, GRID.start, run, ups, cache=cache)
-    aout = fl.runs_amaranth(IMAGE, GRID.start, run, ups)
+    vout = BACKENDS["verilator"].faults(IMAGE, GRID.start, run, ups, cache=cache)
+    aout = BACKENDS["amaranth"].faults(IMAGE, GRID.start, run, ups)
     assert vout == aout
     outcomes = {fl.outcome(r, s, w)[0] for (r, s), w in zip(vout, wants)}
     assert len(outcomes) >= 2          # the campaign is not all one outcome

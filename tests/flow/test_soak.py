@@ -9,7 +9,8 @@ import pytest
 
 from qaccel.cli import main
 from qaccel.errors import FieldError
-from qaccel.backends.verilator.faults import Upset, runs_verilator
+from qaccel.backends.base import Upset
+from qaccel.backends.verilator.faults import runs_verilator
 from qaccel.maps import load_map, parse_map
 from qaccel.pack import pack
 from qaccel.qtable import from_gymnasium

@@ -17,13 +17,15 @@ from qaccel.errors import UserError
 from qaccel.backends.verilator.learner import learn_verilator
 from qaccel.backends.icarus.learner import learn_iverilog
 from qaccel.learnconfig import LearnConfig, q_range
-from qaccel.runs.learning import LEARN_BACKENDS, first_learn_difference
+from qaccel.runs.learning import first_learn_difference
 from qaccel.maps import load_map, random_map
 from qaccel.pack import pack
 from qaccel.runconfig import RunConfig
 from qaccel.backends.verilator.inference import simulate_verilator
 from qaccel.backends.icarus.inference import simulate_iverilog
-from qaccel.runs.inference import BACKENDS
+from qaccel.backends.base import KINDS
+from qaccel.backends.registry import BACKENDS
+from qaccel.backends.verilator import backend as verilator_backend
 from sw.learn import learn
 from sw.model import run as model
 
@@ -42,9 +44,14 @@ def inference_case(rows, cols, n_actions, seed):
     return grid, rng.normal(size=(grid.n_states, n_actions))
 
 
-def test_registered():
-    assert BACKENDS["verilator"] is simulate_verilator
-    assert LEARN_BACKENDS["verilator"] is learn_verilator
+def test_registered(monkeypatch):
+    vb = BACKENDS["verilator"]
+    assert all(vb.serves(kind) for kind in KINDS)
+    monkeypatch.setattr(verilator_backend, "simulate_verilator", lambda *a, **k: ("inference", a, k))
+    monkeypatch.setattr(verilator_backend, "learn_verilator", lambda *a, **k: ("learn", a, k))
+    grid = load_map("thesis4x4")
+    assert vb.inference(grid, "q", "image", "run", cache="c") == ("inference", ("image", grid.start, "run"), {"cache": "c"})
+    assert vb.learn(grid, "cfg") == ("learn", (grid, "cfg"), {"q_init": None})
 
 
 # 8-bit counters throughout, so every example of a geometry runs the same executable.

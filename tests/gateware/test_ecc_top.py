@@ -14,7 +14,8 @@ from gateware import TOPS, ActionSRAM, EnvSRAM
 from gateware.learn.learner import QLearner
 from gateware.learn.qtable_memory import QTableMemory
 from qaccel import ecc as code
-from qaccel.backends.verilator.faults import Upset, flip_word, runs_amaranth
+from qaccel.backends.amaranth.faults import flip_word, runs_amaranth
+from qaccel.backends.base import Upset
 from qaccel.backends.amaranth.learner import build as build_learner
 from qaccel.backends.amaranth.learner import read_back, run_learner
 from qaccel.learnconfig import LearnConfig

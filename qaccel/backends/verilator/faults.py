@@ -1,93 +1,26 @@
-"""The runs of a fault campaign (docs/spec.md section 10.4): many runs of one accelerator, each with
-at most one upset flipped into a stored memory word from the simulator.
+"""The runs of a fault campaign (docs/spec.md section 10.4) under Verilator: the generated Verilog
+with the two SRAM arrays marked ``/*verilator public_flat_rw*/`` (:func:`mark_memories`: a comment,
+the logic is untouched), compiled once (cached like every Verilator build) with :func:`harness`, a
+C++ ``main`` that reads the upsets from ``upsets.txt`` and runs them back to back, flipping the array
+element from C++. The design under test is the normal design (:func:`qaccel.backends.verilog.build_top`).
 
-The design under test is the normal design (:func:`qaccel.backends.verilog.build_top`): no injection port.
-
-- :func:`runs_amaranth`: one ``amaranth.sim`` simulation runs every upset in turn; the word is flipped
-  through the memory's ``data`` (``ctx.set``) at the start of its cycle and restored after the run.
-- :func:`runs_verilator`: the generated Verilog with the two SRAM arrays marked
-  ``/*verilator public_flat_rw*/`` (:func:`mark_memories`: a comment, the logic is untouched),
-  compiled once (cached like every Verilator build) with :func:`harness`, a C++ ``main`` that reads
-  the upsets from ``upsets.txt`` and runs them back to back, flipping the array element from C++.
-
-Both take the upsets as :class:`Upset` objects and return, per upset, ``(records, status)``: the
-records taken from the result stream (marks included) and the ``ecc_*`` outputs at ``done``
-(``{"corrected", "detected", "error"}``, zeros for a design without a code).
+:func:`runs_verilator` takes the upsets as :class:`qaccel.backends.base.Upset` objects and returns,
+per upset, ``(records, status)`` as :func:`qaccel.backends.amaranth.faults.runs_amaranth` does.
 """
 
 import re
 import tempfile
-from dataclasses import dataclass, replace
 from pathlib import Path
 from string import Template
 
-from amaranth.lib import data
-from amaranth.sim import Simulator
-
-from qaccel.backends.amaranth.inference import CLOCK_PERIOD, build, run_job
-from qaccel.backends.verilator.inference import record_print
+from qaccel.backends.base import MEMORIES, zero_status
 from qaccel.backends.icarus.inference import record_line
-from qaccel.backends.verilator.build import (HARNESS_LIB, HARNESS_MAIN_END, HARNESS_MAIN_OPENING, build as verilator_build, cpp_name, mask, model_includes)
+from qaccel.backends.verilator.build import (HARNESS_LIB, HARNESS_MAIN_END, HARNESS_MAIN_OPENING, cpp_name, mask,
+                                             model_includes)
+from qaccel.backends.verilator.build import build as verilator_build
 from qaccel.backends.verilator.build import run as run_binary
+from qaccel.backends.verilator.inference import record_print
 from qaccel.backends.verilog import TOP, build_top, convert
-
-#: The memories of the inference tops a campaign can hit: name -> submodule (docs/spec.md section 10.4).
-MEMORIES = {"env": "env_sram", "policy": "action_sram"}
-
-
-@dataclass(frozen=True)
-class Upset:
-    """One run of a campaign: its PRNG ``seed`` and, unless it is a control run (``memory`` None),
-    the stored word ``address`` of ``memory`` XORed with ``flips`` at the start of ``cycle``."""
-
-    seed: int
-    cycle: int = 0
-    memory: str = None
-    address: int = 0
-    flips: int = 0
-
-
-def _zero_status():
-    return {"corrected": 0, "detected": 0, "error": 0}
-
-
-def flip_word(ctx, memory, address, flips):
-    """XOR the stored word ``address`` of the ``lib.memory.Memory`` ``memory`` with ``flips`` from an
-    ``amaranth.sim`` testbench (a word of a layout, such as a Q row of several entries, as its bits)."""
-    row = memory.data[address]
-    value = ctx.get(row)
-    if isinstance(memory.shape, data.Layout):
-        ctx.set(row, data.Const(memory.shape, value.as_value().value ^ flips))
-    else:
-        ctx.set(row, value ^ flips)
-
-
-def runs_amaranth(image, start, run, upsets):
-    """Every upset of ``upsets`` on one simulated accelerator (``run`` with each upset's seed)."""
-    dut = build(image, run.episode_bits, run.step_bits, trace=False, arch=run.arch, ecc=run.ecc)
-    out = []
-
-    async def bench(ctx):
-        for u in upsets:
-            mem = None if u.memory is None else dut.instances[MEMORIES[u.memory]].memory
-
-            def flip(ctx, cycle, u=u, mem=mem):
-                if mem is not None and cycle == u.cycle:
-                    flip_word(ctx, mem, u.address, u.flips)
-            status = {}
-            records, cycles = await run_job(ctx, dut, start, replace(run, seed=u.seed), status=status,
-                                            before_cycle=flip)
-            if mem is not None:
-                if cycles <= u.cycle:
-                    raise RuntimeError(f"upset at cycle {u.cycle} of a run of {cycles} cycles")
-                flip_word(ctx, mem, u.address, u.flips)      # restore the word for the next run
-            out.append((records, status or _zero_status()))
-
-    sim = Simulator(dut)
-    sim.add_clock(CLOCK_PERIOD)
-    sim.add_testbench(bench)
-    sim.run()
-    return out
 
 
 def mark_memories(verilog):
@@ -167,7 +100,7 @@ def parse_runs(text, count, ecc=False):
     the mark)."""
     out = []
     for block in text.split("RUN\n")[1:]:
-        records, status = [], _zero_status()
+        records, status = [], zero_status()
         for line in block.splitlines():
             parts = line.split()
             if parts[:1] == ["RECORD"]:

@@ -1,0 +1,26 @@
+"""The ``amaranth`` backend: the gateware itself in ``amaranth.sim``, every kind of run."""
+
+from gateware.learn.eight import AGENTS
+from qaccel.backends.amaranth.eight import learn_interleaved_amaranth
+from qaccel.backends.amaranth.faults import runs_amaranth
+from qaccel.backends.amaranth.inference import simulate_amaranth
+from qaccel.backends.amaranth.learner import learn_amaranth
+from qaccel.backends.base import Backend
+
+
+class AmaranthBackend(Backend):
+    """The Amaranth designs simulated by ``amaranth.sim`` (:mod:`qaccel.backends.base` for the kinds)."""
+
+    name = "amaranth"
+
+    def inference(self, grid, q, image, run, **options):
+        return simulate_amaranth(image, grid.start, run, **options)
+
+    def learn(self, grid, cfg, q_init=None, **options):
+        return learn_amaranth(grid, cfg, q_init=q_init, **options)
+
+    def eight(self, grid, cfg, q_init=None, runs=AGENTS, **options):
+        return learn_interleaved_amaranth(grid, cfg, q_init, runs=runs, **options)
+
+    def faults(self, image, start, run, upsets, **options):
+        return runs_amaranth(image, start, run, upsets)

@@ -1,0 +1,77 @@
+"""The ``model`` backend: the software reference models as a simulator backend.
+
+Inference is :func:`sw.model.run` (docs/spec.md section 4), learning :func:`sw.learn.learn`
+(section 9), an eight-learner job one :func:`sw.learn.learn` run per queued run (section 9.7),
+shared among the machine's cores for long jobs (:class:`ModelRuns`). The model has no clock:
+``cycles`` is None.
+"""
+
+import os
+from dataclasses import replace
+
+from sw.learn import learn, learn_agents, learn_runs
+from sw.model import run as model_run
+
+from gateware.learn.eight import AGENTS
+from qaccel.backends.base import Backend
+from qaccel.prng import agent_seed
+
+def run_model(grid, q, run):
+    """The reference model's records for ``run`` (a RunConfig); with two agents, agent 0's then
+    agent 1's, each a one-agent run with its seed (docs/spec.md section 4.3)."""
+    out = []
+    for agent in range(run.agents):
+        recs = model_run(grid, q, run.episodes, run.max_steps, run.epsilon, agent_seed(run.seed, agent),
+                         run.slippery)
+        out += [replace(r, agent=agent) for r in recs]
+    return out
+
+#: A job of at least this many episodes in all has its model runs shared among the machine's cores.
+PARALLEL_EPISODES = 100_000
+
+
+class ModelRuns:
+    """The model runs of a job, started: :meth:`result` waits for them and gives the list of
+    :class:`sw.learn.LearnResult` in run order; :meth:`cancel` stops the processes still running.
+    ``jobs`` processes share the runs (default: every core for a job of :data:`PARALLEL_EPISODES`
+    episodes or more, else none: :meth:`result` then makes them itself); the runs are independent,
+    so the results do not depend on it."""
+
+    def __init__(self, grid, cfg, q_init=None, runs=AGENTS, jobs=None):
+        if jobs is None:
+            jobs = (os.cpu_count() or 1) if runs * cfg.episodes >= PARALLEL_EPISODES else 1
+        jobs = max(1, min(jobs, runs))
+        self._args, self._parts = (grid, cfg, q_init, runs), []
+        if jobs > 1:
+            from qaccel.background import Background
+            bounds = [runs * i // jobs for i in range(jobs + 1)]
+            self._parts = [Background(learn_runs, grid, cfg, q_init, lo, hi) for lo, hi in zip(bounds, bounds[1:])]
+
+    def result(self):
+        if not self._parts:
+            grid, cfg, q_init, runs = self._args
+            return learn_agents(grid, cfg, AGENTS, q_init=q_init, runs=runs)
+        return [res for part in self._parts for res in part.result()]
+
+    def cancel(self):
+        for part in self._parts:
+            part.cancel()
+
+
+class ModelBackend(Backend):
+    """The reference models (module docstring)."""
+
+    name = "model"
+
+    def inference(self, grid, q, image, run, **options):
+        """The model's records of ``run`` on ``grid`` with the greedy policy of ``q`` (it runs on the
+        table, not on the packed ``image``)."""
+        return run_model(grid, q, run), None
+
+    def learn(self, grid, cfg, q_init=None, **options):
+        """``(sw.learn.learn(...), None)``."""
+        return learn(grid, cfg, q_init=q_init, **options), None
+
+    def eight(self, grid, cfg, q_init=None, runs=AGENTS, jobs=None, **options):
+        """``runs`` :func:`sw.learn.learn` runs, ``(results, None)`` (:class:`ModelRuns`)."""
+        return ModelRuns(grid, cfg, q_init, runs, jobs).result(), None
