@@ -90,121 +90,170 @@ class FrameReceiver(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        m.submodules.mem = mem = memory.Memory(shape=8, depth=MAX_PAYLOAD + 1, init=[])
-        wr = mem.write_port()
-        rd = mem.read_port()
-        m.d.comb += [rd.addr.eq(self.buf.addr), rd.en.eq(self.buf.en), self.buf.data.eq(rd.data)]
-        m.submodules.crc = crc = CRC(data_width=8).create()
+        r = _ReceiverLogic(self, m)
+        r.payload_buffer()
+        r.frame_registers()
+        r.quiet_timer()
+        r.event_taken()
+        r.crc_feed()
+        r.forget_header()
+        with m.FSM() as fsm:
+            r.frame_states()
+        r.junk_flags(fsm)
+        return m
 
-        ev = self.event
-        byte = self.rx.payload
-        got = Signal()                   # a byte is taken this cycle
+
+class _ReceiverLogic:
+    """FrameReceiver's logic as it is built into the module ``m``: one method a part, the nets as attributes."""
+
+    def __init__(self, receiver, m):
+        self.rcv, self.m = receiver, m
+        self.ev = receiver.event
+        self.byte = receiver.rx.payload
+
+    def payload_buffer(self):
+        """The payload buffer (a block RAM), read through ``buf``; its write port ``wr`` is DATA's."""
+        m, buf = self.m, self.rcv.buf
+        m.submodules.mem = mem = memory.Memory(shape=8, depth=MAX_PAYLOAD + 1, init=[])
+        self.wr = mem.write_port()
+        rd = mem.read_port()
+        m.d.comb += [rd.addr.eq(buf.addr), rd.en.eq(buf.en), buf.data.eq(rd.data)]
+
+    def frame_registers(self):
+        """The byte taken and its comparisons, the TYPE and LEN shown on ``event``, the payload's count."""
+        m, rx, ev, byte, wr = self.m, self.rcv.rx, self.ev, self.byte, self.wr
+        got = self.got = Signal()   # a byte is taken this cycle
         # A byte is taken from its second cycle on, when these registers describe it.
         seen = Signal()
-        is_sync, is_zero, is_one = Signal(), Signal(), Signal()
-        m.d.sync += [seen.eq(self.rx.valid & ~got),
-                     is_sync.eq(byte == SYNC), is_zero.eq(byte == 0), is_one.eq(byte == 1)]
+        self.is_sync, self.is_zero, self.is_one = Signal(), Signal(), Signal()
+        m.d.sync += [seen.eq(rx.valid & ~got),
+                     self.is_sync.eq(byte == SYNC), self.is_zero.eq(byte == 0), self.is_one.eq(byte == 1)]
         # The type and length bytes, each written in its state only; the event shows 0 for one
         # not received (yet) in this frame.
         cmd_rx, len_rx = Signal(8), Signal(8)
         have_cmd, have_len = Signal(), Signal()
+        self.cmd_rx, self.len_rx, self.have_cmd, self.have_len = cmd_rx, len_rx, have_cmd, have_len
         m.d.comb += [ev.payload.cmd.eq(cmd_rx & have_cmd.replicate(8)),
                      ev.payload.length.eq(len_rx & have_len.replicate(8))]
-        count = Signal(8)                # payload bytes received
-        left = Signal(8)                 # payload bytes still to come
-        last = Signal()                  # the next payload byte is the last (left == 1)
+        count = self.count = Signal(8)   # payload bytes received
+        self.left = Signal(8)            # payload bytes still to come
+        self.last = Signal()             # the next payload byte is the last (left == 1)
         m.d.comb += [
-            self.rx.ready.eq(~ev.valid & seen),
-            got.eq(self.rx.valid & self.rx.ready),
+            rx.ready.eq(~ev.valid & seen),
+            got.eq(rx.valid & rx.ready),
             wr.addr.eq(count),
             wr.data.eq(byte),
         ]
-        m.submodules.timer = timer = QuietTimer(self.asked_timeout)
-        quiet = timer.quiet
-        junk = Signal()                  # bytes outside a frame since the last event
-        lost = Signal()                  # ... and a character among them was lost on the line
-        m.d.comb += timer.restart.eq(got | self.rx_error)
-        with m.If(ev.ready):
-            m.d.sync += ev.valid.eq(0)
 
-        def emit(error):
-            m.d.sync += [ev.valid.eq(1), ev.payload.error.eq(error)]
+    def quiet_timer(self):
+        """The frame time-out: a QuietTimer restarted by each byte taken or character lost; the junk flags."""
+        m = self.m
+        m.submodules.timer = timer = QuietTimer(self.rcv.asked_timeout)
+        self.quiet = timer.quiet
+        self.junk = Signal()   # bytes outside a frame since the last event
+        self.lost = Signal()   # ... and a character among them was lost on the line
+        m.d.comb += timer.restart.eq(self.got | self.rcv.rx_error)
 
-        # the CRC register takes each byte a cycle after it is taken, from registers
-        crc_start, crc_valid = Signal(), Signal()
-        m.d.sync += [crc.start.eq(crc_start), crc.valid.eq(crc_valid), crc.data.eq(byte)]
-        # The type and length shown by the event are forgotten when the event is taken (or the
-        # frame is abandoned), not at the next SYNC, which may come while an event is out.
-        with m.If(ev.ready):
-            m.d.sync += [have_cmd.eq(0), have_len.eq(0)]
+    def event_taken(self):
+        """``event.valid`` cleared when the event is taken (:meth:`emit` sets it)."""
+        with self.m.If(self.ev.ready):
+            self.m.d.sync += self.ev.valid.eq(0)
 
-        def hunt():
-            """A byte outside a frame: a SYNC starts one (anything else is junk, below)."""
-            with m.If(got & is_sync):
-                m.d.comb += crc_start.eq(1)
-                m.next = "CMD"
+    def crc_feed(self):
+        """The CRC register's inputs, registered: it takes each byte a cycle after the byte is taken."""
+        self.m.submodules.crc = crc = self.crc = CRC(data_width=8).create()
+        self.crc_start, self.crc_valid = Signal(), Signal()
+        self.m.d.sync += [crc.start.eq(self.crc_start), crc.valid.eq(self.crc_valid), crc.data.eq(self.byte)]
 
+    def forget_header(self):
+        """The TYPE and LEN shown by ``event`` forgotten when it is taken (or the frame is abandoned)."""
+        # Not at the next SYNC, which may come while an event is out.
+        with self.m.If(self.ev.ready):
+            self.m.d.sync += [self.have_cmd.eq(0), self.have_len.eq(0)]
+
+    def emit(self, error):
+        """Offer the event, with ``error`` (0: a good frame)."""
+        self.m.d.sync += [self.ev.valid.eq(1), self.ev.payload.error.eq(error)]
+
+    def hunt(self):
+        """A byte outside a frame: a SYNC starts one (anything else is junk, :meth:`junk_flags`)."""
+        m = self.m
+        with m.If(self.got & self.is_sync):
+            m.d.comb += self.crc_start.eq(1)
+            m.next = "CMD"
+
+    def frame_states(self):
+        """The states: HUNT for a SYNC, a frame's bytes (CMD .. CRC_LO), and the event's (JUNK_OUT .. CHECK)."""
         # A byte can come in any state but CRC_WAIT and CHECK (the UART needs 10 bit times for the
         # next, these are the 2 cycles after a CRC byte was taken).
-        with m.FSM() as fsm:
-            with m.State("HUNT"):
-                with m.If(junk & quiet & ~ev.valid & ~got & ~self.rx_error):
-                    m.next = "JUNK_OUT"
-                hunt()
-            for state in ("CMD", "LEN", "DATA", "CRC_HI", "CRC_LO"):
-                with m.State(state):
-                    with m.If(self.rx_error):    # the rest of this frame is junk now
-                        m.d.sync += [have_cmd.eq(0), have_len.eq(0)]
-                        m.next = "HUNT"
-                    with m.Elif(got):
-                        m.d.comb += crc_valid.eq(1)
-                        if state == "CMD":
-                            m.d.sync += [cmd_rx.eq(byte), have_cmd.eq(1)]
-                            m.next = "LEN"
-                        elif state == "LEN":
-                            m.d.sync += [len_rx.eq(byte), have_len.eq(1), count.eq(0), left.eq(byte), last.eq(is_one)]
-                            with m.If(is_zero):
-                                m.next = "CRC_HI"
-                            with m.Else():
-                                m.next = "DATA"
-                        elif state == "DATA":
-                            m.d.comb += wr.en.eq(1)
-                            m.d.sync += [count.eq(count + 1), left.eq(left - 1), last.eq(left == 2)]
-                            with m.If(last):
-                                m.next = "CRC_HI"
-                        elif state == "CRC_HI":
-                            m.next = "CRC_LO"
-                        else:
-                            m.next = "CRC_WAIT"
-                    with m.Elif(quiet):
-                        m.next = "TIMED_OUT"
-            with m.State("JUNK_OUT"):
-                emit(Mux(lost, Error.LINE, Error.JUNK))
+        m, hunt, emit = self.m, self.hunt, self.emit
+        with m.State("HUNT"):
+            with m.If(self.junk & self.quiet & ~self.ev.valid & ~self.got & ~self.rcv.rx_error):
+                m.next = "JUNK_OUT"
+            hunt()
+        for state in ("CMD", "LEN", "DATA", "CRC_HI", "CRC_LO"):
+            self.frame_byte_state(state)
+        with m.State("JUNK_OUT"):
+            emit(Mux(self.lost, Error.LINE, Error.JUNK))
+            m.next = "HUNT"
+            hunt()
+        with m.State("TIMED_OUT"):
+            emit(Error.TIMEOUT)
+            m.next = "HUNT"
+            hunt()
+        with m.State("CRC_WAIT"):        # the last CRC byte is in the CRC's input registers
+            m.next = "CHECK"
+        with m.State("CHECK"):           # the CRC register has taken the last CRC byte
+            emit(Mux(self.crc.match_detected, 0, Error.CRC))
+            m.next = "HUNT"
+
+    def frame_byte_state(self, state):
+        """State ``state`` (CMD, LEN, DATA, CRC_HI or CRC_LO): its byte taken, or a lost character or the time-out."""
+        m, byte = self.m, self.byte
+        count, left, last = self.count, self.left, self.last
+        with m.State(state):
+            with m.If(self.rcv.rx_error):    # the rest of this frame is junk now
+                m.d.sync += [self.have_cmd.eq(0), self.have_len.eq(0)]
                 m.next = "HUNT"
-                hunt()
-            with m.State("TIMED_OUT"):
-                emit(Error.TIMEOUT)
-                m.next = "HUNT"
-                hunt()
-            with m.State("CRC_WAIT"):        # the last CRC byte is in the CRC's input registers
-                m.next = "CHECK"
-            with m.State("CHECK"):           # the CRC register has taken the last CRC byte
-                emit(Mux(crc.match_detected, 0, Error.CRC))
-                m.next = "HUNT"
+            with m.Elif(self.got):
+                m.d.comb += self.crc_valid.eq(1)
+                if state == "CMD":
+                    m.d.sync += [self.cmd_rx.eq(byte), self.have_cmd.eq(1)]
+                    m.next = "LEN"
+                elif state == "LEN":
+                    m.d.sync += [self.len_rx.eq(byte), self.have_len.eq(1), count.eq(0), left.eq(byte),
+                                 last.eq(self.is_one)]
+                    with m.If(self.is_zero):
+                        m.next = "CRC_HI"
+                    with m.Else():
+                        m.next = "DATA"
+                elif state == "DATA":
+                    m.d.comb += self.wr.en.eq(1)
+                    m.d.sync += [count.eq(count + 1), left.eq(left - 1), last.eq(left == 2)]
+                    with m.If(last):
+                        m.next = "CRC_HI"
+                elif state == "CRC_HI":
+                    m.next = "CRC_LO"
+                else:
+                    m.next = "CRC_WAIT"
+            with m.Elif(self.quiet):
+                m.next = "TIMED_OUT"
+
+    def junk_flags(self, fsm):
+        """``junk`` and ``lost``: set by a lost character or a byte outside a frame, cleared by JUNK_OUT."""
         # junk and lost, each set and cleared by one simple rule: a lost character anywhere
         # makes both (it abandons a frame being received); a byte outside a frame that is no
         # SYNC makes junk; JUNK_OUT reports them and clears them.
+        m, junk, lost, rx_error = self.m, self.junk, self.lost, self.rcv.rx_error
         hunting = fsm.ongoing("HUNT") | fsm.ongoing("JUNK_OUT") | fsm.ongoing("TIMED_OUT")
-        with m.If(self.rx_error | (got & ~is_sync & hunting)):
+        with m.If(rx_error | (self.got & ~self.is_sync & hunting)):
             m.d.sync += junk.eq(1)
         with m.Elif(fsm.ongoing("JUNK_OUT")):
             m.d.sync += junk.eq(0)
-        with m.If(self.rx_error):
+        with m.If(rx_error):
             m.d.sync += lost.eq(1)
         with m.Elif(fsm.ongoing("JUNK_OUT")):
             m.d.sync += lost.eq(0)
-        return m
-
 
 
 class QuietTimer(wiring.Component):
@@ -317,69 +366,84 @@ class FrameSender(wiring.Component):
         m = Module()
         m.submodules.crc = crc = CRC(data_width=8).create()
         tx = self.tx
-        length = self.frame.payload.length
-        index = self.index
         sent = Signal()
         last = Signal()                   # the byte in the output register is the last payload byte
         m.d.comb += [sent.eq(tx.valid & tx.ready), crc.data.eq(tx.payload)]
-
-        # tx.valid is a register: set with the byte, cleared when the byte is taken
-        def load(value):
-            m.d.sync += [tx.payload.eq(value), tx.valid.eq(1)]
-
-        def choose(state, value, then):
-            with m.State(state):
-                load(value)
-                m.next = then
-
-        def offer(state, then, checked=True):
-            with m.State(state):
-                m.d.comb += crc.valid.eq(sent & checked)
-                with m.If(sent):
-                    m.d.sync += tx.valid.eq(0)
-                    then()
-
-        def goto(name):
-            return lambda: setattr(m, "next", name)
-
         with m.FSM():
-            with m.State("IDLE"):
-                with m.If(self.frame.valid):
-                    m.d.sync += index.eq(0)
-                    load(SYNC)
-                    m.d.comb += crc.start.eq(1)
-                    m.next = "SYNC"
-            offer("SYNC", goto("C_TYPE"), checked=False)
-            choose("C_TYPE", self.frame.payload.type, "TYPE")
-            offer("TYPE", goto("C_LEN"))
-            choose("C_LEN", length, "LEN")
-
-            def after_len():
-                with m.If(length == 0):
-                    m.next = "C_CRC_HI"
-                with m.Else():
-                    m.next = "C_DATA"
-            offer("LEN", after_len)
-            with m.State("C_DATA"):           # byte is byte[index] from this cycle on
-                load(self.byte)
-                m.d.sync += last.eq(index + 1 == length)
-                m.next = "DATA"
-
-            def after_data():
-                m.d.sync += index.eq(index + 1)
-                with m.If(last):
-                    m.next = "C_CRC_HI"
-                with m.Else():
-                    m.next = "WAIT"
-            offer("DATA", after_data)
-            with m.State("WAIT"):             # index has moved on; byte follows it next cycle
-                m.d.comb += self.advance.eq(1)
-                m.next = "C_DATA"
-            choose("C_CRC_HI", crc.crc[8:], "CRC_HI")   # the CRC register has taken the last byte
-            offer("CRC_HI", goto("C_CRC_LO"), checked=False)
-            choose("C_CRC_LO", crc.crc[:8], "CRC_LO")
-            offer("CRC_LO", goto("DONE"), checked=False)
-            with m.State("DONE"):
-                m.d.comb += self.frame.ready.eq(1)
-                m.next = "IDLE"
+            self._header_states(m, crc, sent)
+            self._payload_states(m, crc, sent, last)
+            self._crc_states(m, crc, sent)
         return m
+
+    def _load(self, m, value):
+        """``value`` into the output register, offered from the next cycle (``tx.valid`` is set with it)."""
+        m.d.sync += [self.tx.payload.eq(value), self.tx.valid.eq(1)]
+
+    def _choose(self, m, state, value, then):
+        """State ``state``: ``value`` chosen into the output register, then state ``then``."""
+        with m.State(state):
+            self._load(m, value)
+            m.next = then
+
+    def _offer(self, m, crc, sent, state, then, checked=True):
+        """State ``state``: the byte offered until taken (into the CRC if ``checked``), then ``then()``."""
+        with m.State(state):
+            m.d.comb += crc.valid.eq(sent & checked)
+            with m.If(sent):
+                m.d.sync += self.tx.valid.eq(0)
+                then()
+
+    def _header_states(self, m, crc, sent):
+        """IDLE, then SYNC, TYPE and LEN, each chosen (C_...) and offered; the CRC starts at TYPE."""
+        length = self.frame.payload.length
+        with m.State("IDLE"):
+            with m.If(self.frame.valid):
+                m.d.sync += self.index.eq(0)
+                self._load(m, SYNC)
+                m.d.comb += crc.start.eq(1)
+                m.next = "SYNC"
+        self._offer(m, crc, sent, "SYNC", _goto(m, "C_TYPE"), checked=False)
+        self._choose(m, "C_TYPE", self.frame.payload.type, "TYPE")
+        self._offer(m, crc, sent, "TYPE", _goto(m, "C_LEN"))
+        self._choose(m, "C_LEN", length, "LEN")
+
+        def after_len():
+            with m.If(length == 0):
+                m.next = "C_CRC_HI"
+            with m.Else():
+                m.next = "C_DATA"
+        self._offer(m, crc, sent, "LEN", after_len)
+
+    def _payload_states(self, m, crc, sent, last):
+        """C_DATA, DATA and WAIT, once per payload byte: ``byte`` chosen, offered, ``index`` moved on."""
+        length, index = self.frame.payload.length, self.index
+        with m.State("C_DATA"):           # byte is byte[index] from this cycle on
+            self._load(m, self.byte)
+            m.d.sync += last.eq(index + 1 == length)
+            m.next = "DATA"
+
+        def after_data():
+            m.d.sync += index.eq(index + 1)
+            with m.If(last):
+                m.next = "C_CRC_HI"
+            with m.Else():
+                m.next = "WAIT"
+        self._offer(m, crc, sent, "DATA", after_data)
+        with m.State("WAIT"):             # index has moved on; byte follows it next cycle
+            m.d.comb += self.advance.eq(1)
+            m.next = "C_DATA"
+
+    def _crc_states(self, m, crc, sent):
+        """CRC_HI and CRC_LO, each chosen and offered, then DONE: the frame's transfer (``frame.ready``)."""
+        self._choose(m, "C_CRC_HI", crc.crc[8:], "CRC_HI")   # the CRC register has taken the last byte
+        self._offer(m, crc, sent, "CRC_HI", _goto(m, "C_CRC_LO"), checked=False)
+        self._choose(m, "C_CRC_LO", crc.crc[:8], "CRC_LO")
+        self._offer(m, crc, sent, "CRC_LO", _goto(m, "DONE"), checked=False)
+        with m.State("DONE"):
+            m.d.comb += self.frame.ready.eq(1)
+            m.next = "IDLE"
+
+
+def _goto(m, name):
+    """A ``then`` for :meth:`FrameSender._offer`: go to state ``name``."""
+    return lambda: setattr(m, "next", name)

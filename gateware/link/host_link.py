@@ -138,62 +138,113 @@ class HostLink(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        acc, accel = self.acc, self.accel
-        m.submodules.receiver = rcv = self.receiver
-        m.submodules.sender = snd = FrameSender()
-        wiring.connect(m, wiring.flipped(self.rx), rcv.rx)
-        m.d.comb += rcv.rx_error.eq(self.rx_error)
-        wiring.connect(m, wiring.flipped(self.tx), snd.tx)
+        e = _Engine(self, m)
+        e.frames()
+        # the run state, and the way out of replies and records
+        e.run_state()
+        e.reply_registers()
+        e.record_register()
+        e.sender_arbiter()
+        e.start_and_credits()
+        # the executor: two passes over the payload (check, then commit)
+        e.pass_registers()
+        e.decoder()
+        e.write_ports()
+        e.read_ports()
+        e.config_stage()
+        e.verdict_registers()
+        e.config_commit()
+        with m.FSM():
+            e.receive_states()
+            e.decode_states()
+            e.byte_states()
+            e.verdict_states()
+            e.carry_states()
+            e.reply_states()
+        return m
 
-        ev = rcv.event
-        cmd, length = ev.payload.cmd, ev.payload.length
-        byte = rcv.buf.data
 
-        # --- run state: configuration, credits, counters ------------------------------------
-        tgt = self.target
-        cfg = {name: Signal.like(getattr(acc, name), name=f"cfg_{name}") for name, _ in tgt.fields}
+class _Engine:
+    """HostLink's logic as it is built into the module ``m``: one method a part, the nets as attributes.
+
+    The parts are built in the order :meth:`HostLink.elaborate` calls them (a
+    part uses the nets of those before it); the FSM's states are built inside
+    its ``m.FSM()``.
+    """
+
+    def __init__(self, link, m):
+        self.link, self.m = link, m
+        self.acc, self.accel, self.tgt = link.acc, link.accel, link.target
+
+    def frames(self):
+        """The frame receiver and sender on the UART's streams; the event's ``cmd``, ``length``, the buffer's ``byte``."""
+        m, link = self.m, self.link
+        m.submodules.receiver = rcv = self.rcv = link.receiver
+        m.submodules.sender = snd = self.snd = FrameSender()
+        wiring.connect(m, wiring.flipped(link.rx), rcv.rx)
+        m.d.comb += rcv.rx_error.eq(link.rx_error)
+        wiring.connect(m, wiring.flipped(link.tx), snd.tx)
+
+        self.ev = rcv.event
+        self.cmd, self.length = self.ev.payload.cmd, self.ev.payload.length
+        self.byte = rcv.buf.data
+
+    def run_state(self):
+        """The run configuration and ``configured``, the credits (granted, spent, left) and the record counter."""
+        m, acc, tgt = self.m, self.acc, self.tgt
+        cfg = self.cfg = {name: Signal.like(getattr(acc, name), name=f"cfg_{name}") for name, _ in tgt.fields}
         m.d.comb += [getattr(acc, name).eq(sig) for name, sig in cfg.items()]
-        configured = Signal()
-        m.d.comb += self.configured.eq(configured)
+        configured = self.configured = Signal()
+        m.d.comb += self.link.configured.eq(configured)
         # credits left = granted - spent (mod 2**16; never over 65535): the commands change
         # granted, the records spent, so no register has two adders on its input
-        granted = Signal(16)
-        spent = Signal(16)
-        credits = Signal(16)       # credits left, a register a cycle behind (STATUS, the overflow check)
+        granted = self.granted = Signal(16)
+        spent = self.spent = Signal(16)
+        credits = self.credits = Signal(16)   # credits left, a register a cycle behind (STATUS, the overflow check)
         m.d.sync += credits.eq(granted - spent)
-        m.submodules.records = records_ctr = WideCounter(32)          # record frames sent since START
-        records, cycles = records_ctr.value, self.cycles
+        m.submodules.records = records_ctr = self.records_ctr = WideCounter(32)   # record frames sent since START
+        self.records, self.cycles = records_ctr.value, self.link.cycles
         m.d.comb += records_ctr.restart.eq(acc.start)
-        waiting = self.waiting
+        self.waiting = self.link.waiting
 
-        # --- the reply being built and the sender's arbitration -----------------------------
+    def reply_registers(self):
+        """The reply's type, length, payload shift register and pending flag; the STATUS and INFO bytes."""
         # A reply's payload is loaded whole into a shift register (INFO's bytes, a STATUS
         # snapshot, an error's two bytes) and goes out from its low byte, shifted on each
         # byte the sender takes: no multiplexer between a register and the UART.
-        reply_pending = Signal()
-        reply_type = Signal(8)
-        reply_len = Signal(8)
-        reply_sh = Signal(8 * max(len(self.info), STATUS_BYTES, 2, *(word_bytes(b) for _, _, b in tgt.reads)))
-        reply_val = Signal(len(reply_sh))      # the reply's bytes, chosen a cycle before they are queued
+        acc, tgt, info = self.acc, self.tgt, self.link.info
+        self.reply_pending = Signal()
+        self.reply_type = Signal(8)
+        self.reply_len = Signal(8)
+        reply_sh = self.reply_sh = Signal(8 * max(len(info), STATUS_BYTES, 2, *(word_bytes(b) for _, _, b in tgt.reads)))
+        self.reply_val = Signal(len(reply_sh))   # the reply's bytes, chosen a cycle before they are queued
         saturated = acc.saturated if tgt.saturated else Const(0, 1)
-        status = Cat(acc.busy, acc.done, acc.wr_ignored, configured, saturated, Const(0, 3), credits, records, cycles)
-        info_bits = int.from_bytes(self.info, "little")
+        self.status = Cat(acc.busy, acc.done, acc.wr_ignored, self.configured, saturated, Const(0, 3),
+                          self.credits, self.records, self.cycles)
+        self.info_bits = int.from_bytes(info, "little")
 
+    def record_register(self):
+        """The record register: the accelerator's record taken into it against a credit (``results.ready``)."""
         # The record register: the accelerator's record is taken into it when it is empty and the
         # host has granted a credit (both registers, so results.ready is a register's AND); the
         # credit is spent then, and the register is emptied when the record's frame is sent.
-        rec = Signal(8 * self.record_bytes)
-        rec_full = Signal()
+        m, acc = self.m, self.acc
+        rec = self.rec = Signal(8 * self.link.record_bytes)
+        rec_full = self.rec_full = Signal()
         has_credit = Signal()      # granted != spent, a cycle late: safe, since a record taken fills rec
-        record_taken = Signal()
+        record_taken = self.record_taken = Signal()
         ready = Signal()           # results.ready, one register: a cycle behind its terms, which is safe
         m.d.sync += ready.eq(~rec_full & has_credit & ~record_taken)   # (a record taken fills rec at once)
         m.d.comb += [acc.results.ready.eq(ready),
                      record_taken.eq(acc.results.valid & acc.results.ready)]
-        m.d.sync += has_credit.eq(granted != spent)
+        m.d.sync += has_credit.eq(self.granted != self.spent)
         with m.If(record_taken):
             m.d.sync += [rec.eq(acc.results.payload.as_value()), rec_full.eq(1)]
 
+    def sender_arbiter(self):
+        """Who owns the frame sender, a reply (first) or a record, and the payload byte it is given."""
+        m, snd = self.m, self.snd
+        rec, rec_full, reply_sh, reply_pending = self.rec, self.rec_full, self.reply_sh, self.reply_pending
         # Who owns the sender, one-hot (no decoding on the shift registers' enables): a reply or a record.
         own_reply, own_rec = Signal(), Signal()
         with m.If(~own_reply & ~own_rec):
@@ -203,17 +254,17 @@ class HostLink(wiring.Component):
                 m.d.sync += own_rec.eq(1)
         m.d.comb += snd.frame.valid.eq(own_reply | own_rec)
         with m.If(own_reply):
-            m.d.comb += [snd.frame.payload.type.eq(reply_type), snd.frame.payload.length.eq(reply_len)]
+            m.d.comb += [snd.frame.payload.type.eq(self.reply_type), snd.frame.payload.length.eq(self.reply_len)]
         with m.Else():
             m.d.comb += [snd.frame.payload.type.eq(Reply.RECORD),
-                         snd.frame.payload.length.eq(self.record_bytes)]
+                         snd.frame.payload.length.eq(self.link.record_bytes)]
         record_sent = Signal()
         m.d.comb += record_sent.eq(own_rec & snd.frame.ready)
         with m.If(snd.frame.ready):
             m.d.sync += [own_reply.eq(0), own_rec.eq(0)]
             with m.If(own_reply):
                 m.d.sync += reply_pending.eq(0)
-        m.d.comb += records_ctr.inc.eq(record_sent)
+        m.d.comb += self.records_ctr.inc.eq(record_sent)
         with m.If(record_sent):
             m.d.sync += rec_full.eq(0)
 
@@ -224,106 +275,107 @@ class HostLink(wiring.Component):
         with m.If(snd.advance & own_reply):
             m.d.sync += reply_sh.eq(reply_sh >> 8)
 
-        # --- credits: granted by START and CREDIT, one spent per record ------------------------
+    def start_and_credits(self):
+        """START's pulse, and the credits: set by START, added by CREDIT, one spent per record taken."""
         # START and CREDIT act through registers (start pulse, set, add) one cycle after the decision.
-        start = Signal()
-        credit_set = Signal()
-        arg = Signal(16)           # payload bytes 0 and 1, little-endian
-        adding = Signal()
+        m, granted, spent = self.m, self.granted, self.spent
+        start = self.start = Signal()
+        credit_set = self.credit_set = Signal()
+        arg = self.arg = Signal(16)   # payload bytes 0 and 1, little-endian
+        adding = self.adding = Signal()
         m.d.sync += [start.eq(0), credit_set.eq(0), adding.eq(0)]
-        m.d.comb += acc.start.eq(start)
+        m.d.comb += self.acc.start.eq(start)
         with m.If(credit_set):
             m.d.sync += [granted.eq(arg), spent.eq(0)]
         with m.Else():
             with m.If(adding):
                 m.d.sync += granted.eq(granted + arg)
-            with m.If(record_taken):
+            with m.If(self.record_taken):
                 m.d.sync += spent.eq(spent + 1)
 
-        # --- the executor: two passes over the payload (check, then commit) -----------------
-        running = Signal()         # busy, or a record still to send: a register, a cycle late
-        m.d.sync += running.eq(acc.busy | start | rec_full)
-        mm = accel.memmap
-        ptr = Signal(8)
-        left = Signal(8)           # payload bytes from ptr on
-        commit = Signal()
-        bad = Signal()             # a field out of range (VALUE)
-        short = Signal()           # a write with a part of a word at its end (LENGTH)
-        overflow = Signal()        # the credits granted would pass 65535 (VALUE)
+    def pass_registers(self):
+        """A pass's registers: the payload pointer, the verdicts, the word being gathered and its address."""
+        m, tgt = self.m, self.tgt
+        self.running = Signal()   # busy, or a record still to send: a register, a cycle late
+        m.d.sync += self.running.eq(self.acc.busy | self.start | self.rec_full)
+        self.mm = self.accel.memmap
+        self.ptr = Signal(8)
+        self.left = Signal(8)     # payload bytes from ptr on
+        self.commit = Signal()
+        self.bad = Signal()       # a field out of range (VALUE)
+        self.short = Signal()     # a write with a part of a word at its end (LENGTH)
+        self.overflow = Signal()  # the credits granted would pass 65535 (VALUE)
         wb_max = max(word_bytes(bits) for _, _, bits in tgt.writes)
-        word = Signal(8 * wb_max)
-        sub = Signal(range(wb_max + 1))
-        waddr = Signal(16)
-        m.d.comb += [rcv.buf.addr.eq(ptr), rcv.buf.en.eq(1)]
+        self.word = Signal(8 * wb_max)
+        self.sub = Signal(range(wb_max + 1))
+        self.waddr = Signal(16)
+        m.d.comb += [self.rcv.buf.addr.eq(self.ptr), self.rcv.buf.en.eq(1)]
 
+    def any_of(self, commands):
+        """1 if the decoded command is one of ``commands``."""
+        return Cat(*(self.is_[c] for c in commands)).any()
+
+    def decoder(self):
+        """The command decoded into registers from the event, and the terms DECODE registers from them."""
         # The command decoded into registers, from the event (held until taken): valid from the
         # cycle after IDLE sees the event on.
-        is_ = {c: Signal(name=f"is_{c.name.lower()}") for c in Command}
+        m, tgt, cmd, length = self.m, self.tgt, self.cmd, self.length
+        is_ = self.is_ = {c: Signal(name=f"is_{c.name.lower()}") for c in Command}
         m.d.sync += [is_[c].eq(cmd == c) for c in Command]
         len_is = {n: Signal(name=f"len_is_{n}") for n in (0, 2, tgt.config_bytes)}
         len_ge2 = Signal()
         m.d.sync += [sig.eq(length == n) for n, sig in len_is.items()] + [len_ge2.eq(length >= 2)]
-        known = Signal()           # these four registered in DECODE, from the decoded command
-        ok_len = Signal()
-        busy_now = Signal()
-        unconfigured = Signal()
-        def any_of(commands):
-            return Cat(*(is_[c] for c in commands)).any()
+        self.known = Signal()     # these four registered in DECODE, from the decoded command
+        self.ok_len = Signal()
+        self.busy_now = Signal()
+        self.unconfigured = Signal()
 
-        known_c = any_of(tgt.commands)
-        is_write = any_of(c for c, _, _ in tgt.writes)
-        is_read = Signal()
-        m.d.sync += is_read.eq(any_of(c for c, _, _ in tgt.reads) if tgt.reads else 0)
-        is_config = is_[tgt.config]
-        ok_len_c = Cat(
+        self.known_c = self.any_of(tgt.commands)
+        is_write = self.is_write = self.any_of(c for c, _, _ in tgt.writes)
+        is_read = self.is_read = Signal()
+        m.d.sync += is_read.eq(self.any_of(c for c, _, _ in tgt.reads) if tgt.reads else 0)
+        is_config = self.is_config = is_[tgt.config]
+        self.ok_len_c = Cat(
             (is_[Command.INFO] | is_[Command.STATUS]) & len_is[0],
             is_write & len_ge2,
             is_config & len_is[tgt.config_bytes],
             (is_[Command.START] | is_[Command.CREDIT] | is_read) & len_is[2],
         ).any()
-        needs_idle = is_write | is_config | is_[Command.START] | is_read
+        self.needs_idle = is_write | is_config | is_[Command.START] | is_read
 
-        # the write ports, driven from registers (the word's check and address a cycle earlier)
-        wr_regs = {}
-        writing = Signal()         # a write port's en is 1: its exchange is being asked
-        for _, name, _ in tgt.writes:
-            port = getattr(acc, name)
+    def write_ports(self):
+        """The accelerator's write ports, driven from registers (the word's check and address a cycle earlier)."""
+        m = self.m
+        wr_regs = self.wr_regs = {}
+        writing = self.writing = Signal()   # a write port's en is 1: its exchange is being asked
+        for _, name, _ in self.tgt.writes:
+            port = getattr(self.acc, name)
             r = {"addr": Signal.like(port.addr), "data": Signal.like(port.data), "en": Signal()}
             m.d.comb += [port.addr.eq(r["addr"]), port.data.eq(r["data"]), port.en.eq(r["en"])]
             m.d.sync += r["en"].eq(0)
             wr_regs[name] = r
         m.d.comb += writing.eq(Cat(*(r["en"] for r in wr_regs.values())).any())
 
-        # the read ports (combinational, read while idle): the address of a READ, its word latched
-        read_ok = Signal()         # the READ's address is inside the memory
-        read_regs = []
-        for _, name, bits in tgt.reads:
-            port = getattr(acc, name)
-            m.d.comb += [port.addr.eq(waddr), port.en.eq(1)]
-            read_regs.append((port, {"as": Signal(name=f"as_{name}"), "data": Signal(bits, name=f"{name}_word")}))
+    def read_ports(self):
+        """The read ports (combinational, read while idle) at a READ's address; its word latched in ANSWER."""
+        self.read_ok = Signal()   # the READ's address is inside the memory
+        self.read_regs = []
+        for _, name, bits in self.tgt.reads:
+            port = getattr(self.acc, name)
+            self.m.d.comb += [port.addr.eq(self.waddr), port.en.eq(1)]
+            self.read_regs.append((port, {"as": Signal(name=f"as_{name}"), "data": Signal(bits, name=f"{name}_word")}))
 
-        def begin_pass(m, second):
-            m.d.sync += [ptr.eq(0), left.eq(length), commit.eq(second), bad.eq(0), sub.eq(0)]
-
-        def word_step(m, wbytes, bits, port, last):
-            shifted = Cat(word[8:8 * wbytes], byte)       # the word with this byte shifted in
-            with m.If(last):                              # sub == wbytes - 1, registered in READ
-                m.d.sync += [sub.eq(0), waddr.eq(waddr_inc)]
-                ok = addr_ok & ((shifted >> bits) == 0 if bits < 8 * wbytes else 1)
-                with m.If(~ok):
-                    m.d.sync += bad.eq(1)
-                r = wr_regs[port]
-                m.d.sync += [r["addr"].eq(waddr), r["data"].eq(shifted[:bits]), r["en"].eq(commit & ok)]
-            with m.Else():
-                m.d.sync += [sub.eq(sub + 1), word[:8 * wbytes].eq(shifted)]
-
+    def config_stage(self):
+        """CONFIG's staging register, its fields, and their checks (``cfg_wrong``, registered twice)."""
         # CONFIG: the payload is shifted into a staging register and checked there as a whole
         # at the end of the pass; the commit copies it into the run configuration.
-        stage = Signal(8 * tgt.config_bytes)
+        m, tgt, accel, cfg = self.m, self.tgt, self.accel, self.cfg
+        stage = self.stage = Signal(8 * tgt.config_bytes)
         fields, offset = {}, 0
         for name, nbytes in tgt.fields:
             fields[name] = stage[8 * offset:8 * (offset + nbytes)]
             offset += nbytes
+        self.fields = fields
 
         # Each check of the staged configuration in a register of its own, every cycle, and their
         # OR in the next (read in VERDICT, three cycles after the last byte is staged).
@@ -331,157 +383,207 @@ class HostLink(wiring.Component):
         wrong += [fields[name] == 0 for name in NONZERO]
         wrong += [fields["start_a"] >= accel.rows, fields["start_b"] >= accel.cols]
         checks = Signal(len(wrong))
-        cfg_wrong = Signal()
+        cfg_wrong = self.cfg_wrong = Signal()
         m.d.sync += [checks.eq(Cat(*wrong)), cfg_wrong.eq(checks.any())]
 
+    def verdict_registers(self):
+        """The verdict's code registers, one a stage (``code`` their OR), and the reply's ``kind``."""
         # Every verdict goes into a code register (0: OK) of its stage -- the receiver's event,
         # ``code_disp`` of DISPATCH, ``code_exec`` of DECIDE; at most one is not 0 -- and ``kind``;
         # ANSWER builds the reply from those registers alone.
-        code_disp = Signal(4)
-        code_exec = Signal(4)
-        code = Signal(4)
-        m.d.comb += code.eq(ev.payload.error | code_disp | code_exec)
-        kind = Signal(_Reply)
-        failed, as_info, as_status = Signal(), Signal(), Signal()
-        code_r = Signal(4)
-        status_r = Signal(8 * STATUS_BYTES)
+        code_disp = self.code_disp = Signal(4)
+        code_exec = self.code_exec = Signal(4)
+        code = self.code = Signal(4)
+        self.m.d.comb += code.eq(self.ev.payload.error | code_disp | code_exec)
+        self.kind = Signal(_Reply)
+
+    def config_commit(self):
+        """A CONFIG's commit: the staged fields into the run configuration, in the cycle after DECIDE."""
+        # Enabled by a register of its own (the configuration's many flip-flops see no decision logic).
+        m = self.m
+        set_config = self.set_config = Signal()
+        m.d.sync += set_config.eq(0)
+        with m.If(set_config):
+            m.d.sync += self.configured.eq(1)
+            m.d.sync += [sig.eq(self.fields[name]) for name, sig in self.cfg.items()]
+
+    def begin_pass(self, second):
+        """Start a pass over the payload: the check (``second`` False) or the commit."""
+        self.m.d.sync += [self.ptr.eq(0), self.left.eq(self.length), self.commit.eq(second), self.bad.eq(0),
+                          self.sub.eq(0)]
+
+    def answer(self, c, k=None, reg=None):
+        """Go to ANSWER with code ``c`` in ``reg`` (``code_disp`` if None) and, if given, kind ``k``."""
+        m = self.m
+        m.d.sync += (self.code_disp if reg is None else reg).eq(c)
+        if k is not None:
+            m.d.sync += self.kind.eq(k)
+        m.next = "ANSWER"
+
+    def receive_states(self):
+        """IDLE and SNAP: a frame's event taken, and a snapshot of the accelerator (an exchange) as it arrives."""
+        m, ev, waiting = self.m, self.ev, self.waiting
+        with m.State("IDLE"):
+            self.begin_pass(False)
+            m.d.sync += [self.code_disp.eq(0), self.code_exec.eq(0), self.kind.eq(_Reply.EMPTY)]
+            with m.If(ev.valid & ~self.reply_pending & ~waiting):
+                m.d.comb += self.link.exchange.eq(1)          # the accelerator's state, fresh
+                m.next = "SNAP"
+        with m.State("SNAP"):
+            with m.If(~waiting):
+                with m.If(ev.payload.error != 0):
+                    m.next = "ANSWER"
+                with m.Else():
+                    m.next = "DECODE"
+
+    def decode_states(self):
+        """DECODE and DISPATCH: the verdicts on the command itself (UNKNOWN, LENGTH, BUSY, STATE), INFO, STATUS."""
+        m, is_, answer = self.m, self.is_, self.answer
+        with m.State("DECODE"):
+            m.d.sync += [self.known.eq(self.known_c), self.ok_len.eq(self.ok_len_c),
+                         self.busy_now.eq(self.needs_idle & self.running),
+                         self.unconfigured.eq(is_[Command.START] & ~self.configured)]
+            m.next = "DISPATCH"
+        with m.State("DISPATCH"):
+            with m.If(~self.known):
+                answer(Error.UNKNOWN)
+            with m.Elif(~self.ok_len):
+                answer(Error.LENGTH)
+            with m.Elif(self.busy_now):
+                answer(Error.BUSY)
+            with m.Elif(self.unconfigured):
+                answer(Error.STATE)
+            with m.Elif(is_[Command.INFO]):
+                answer(0, _Reply.INFO)
+            with m.Elif(is_[Command.STATUS]):
+                answer(0, _Reply.STATUS)
+            with m.Else():
+                m.next = "READ"
+
+    def word_step(self, wbytes, bits, port, last):
+        """USE of a write's word byte: shifted into ``word``; at the word's ``last`` byte, checked and written."""
+        m, word, sub, waddr = self.m, self.word, self.sub, self.waddr
+        shifted = Cat(word[8:8 * wbytes], self.byte)     # the word with this byte shifted in
+        with m.If(last):                                 # sub == wbytes - 1, registered in READ
+            m.d.sync += [sub.eq(0), waddr.eq(self.waddr_inc)]
+            ok = self.addr_ok & ((shifted >> bits) == 0 if bits < 8 * wbytes else 1)
+            with m.If(~ok):
+                m.d.sync += self.bad.eq(1)
+            r = self.wr_regs[port]
+            m.d.sync += [r["addr"].eq(waddr), r["data"].eq(shifted[:bits]), r["en"].eq(self.commit & ok)]
+        with m.Else():
+            m.d.sync += [sub.eq(sub + 1), word[:8 * wbytes].eq(shifted)]
+
+    def byte_states(self):
+        """READ and USE, a payload byte each time round: READ registers what USE needs about byte ``ptr``."""
+        m, tgt, byte, is_ = self.m, self.tgt, self.byte, self.is_
+        ptr, left, waddr, arg = self.ptr, self.left, self.waddr, self.arg
         at_last = Signal()         # ptr is the payload's last byte
         in_words = Signal()        # ptr is past a write's address
         at_0, at_1 = Signal(), Signal()   # ptr is 0, 1
-        waddr_inc = Signal.like(waddr)    # waddr + 1
+        waddr_inc = self.waddr_inc = Signal.like(waddr)   # waddr + 1
         word_end = {c: Signal(name=f"word_end_{c.name.lower()}") for c, _, _ in tgt.writes}   # sub at the last byte
-        addr_ok = Signal()         # waddr is inside the memory
-
-        # A CONFIG's commit: the staged fields into the run configuration, in the cycle after DECIDE,
-        # enabled by a register of its own (the configuration's many flip-flops see no decision logic).
-        set_config = Signal()
-        m.d.sync += set_config.eq(0)
-        with m.If(set_config):
-            m.d.sync += configured.eq(1)
-            m.d.sync += [sig.eq(fields[name]) for name, sig in cfg.items()]
-
-        def answer(m, c, k=None, reg=code_disp):
-            m.d.sync += reg.eq(c)
-            if k is not None:
-                m.d.sync += kind.eq(k)
-            m.next = "ANSWER"
-
-        with m.FSM():
-            with m.State("IDLE"):
-                begin_pass(m, False)
-                m.d.sync += [code_disp.eq(0), code_exec.eq(0), kind.eq(_Reply.EMPTY)]
-                with m.If(ev.valid & ~reply_pending & ~waiting):
-                    m.d.comb += self.exchange.eq(1)          # the accelerator's state, fresh
-                    m.next = "SNAP"
-            with m.State("SNAP"):
-                with m.If(~waiting):
-                    with m.If(ev.payload.error != 0):
-                        m.next = "ANSWER"
-                    with m.Else():
-                        m.next = "DECODE"
-            with m.State("DECODE"):
-                m.d.sync += [known.eq(known_c), ok_len.eq(ok_len_c), busy_now.eq(needs_idle & running),
-                             unconfigured.eq(is_[Command.START] & ~configured)]
-                m.next = "DISPATCH"
-            with m.State("DISPATCH"):
-                with m.If(~known):
-                    answer(m, Error.UNKNOWN)
-                with m.Elif(~ok_len):
-                    answer(m, Error.LENGTH)
-                with m.Elif(busy_now):
-                    answer(m, Error.BUSY)
-                with m.Elif(unconfigured):
-                    answer(m, Error.STATE)
-                with m.Elif(is_[Command.INFO]):
-                    answer(m, 0, _Reply.INFO)
-                with m.Elif(is_[Command.STATUS]):
-                    answer(m, 0, _Reply.STATUS)
-                with m.Else():
-                    m.next = "READ"
-            with m.State("READ"):          # the buffer's read port shows byte ptr in the next cycle
-                m.d.sync += [at_last.eq(left == 1), in_words.eq(ptr >= 2), addr_ok.eq(waddr < mm.depth),
-                             at_0.eq(ptr == 0), at_1.eq(ptr == 1), waddr_inc.eq(waddr + 1)]
-                m.d.sync += [word_end[c].eq(sub == word_bytes(bits) - 1) for c, _, bits in tgt.writes]
-                with m.If(~waiting & ~writing):      # the word written last has crossed
-                    m.next = "USE"
-            with m.State("USE"):
-                with m.If(at_0):
-                    m.d.sync += arg[:8].eq(byte)
-                with m.If(at_1):
-                    m.d.sync += [arg[8:].eq(byte), waddr.eq(Cat(arg[:8], byte))]
-                with m.If(is_config):
-                    m.d.sync += stage.eq(Cat(stage[8:], byte))
-                for c, name, bits in tgt.writes:
-                    with m.If(is_[c] & in_words):
-                        word_step(m, word_bytes(bits), bits, name, word_end[c])
-                m.d.sync += [ptr.eq(ptr + 1), left.eq(left - 1)]
-                with m.If(at_last):
-                    m.next = "END"
-                with m.Else():
-                    m.next = "READ"
-            with m.State("END"):           # the pass's verdicts, registered
-                m.d.sync += [
-                    short.eq(is_write & (sub != 0)),
-                    overflow.eq((credits + arg)[16]),
-                ]
-                m.next = "SETTLE"
-            with m.State("SETTLE"):        # cfg_wrong follows the staged bytes
-                m.d.sync += read_ok.eq(waddr < mm.depth)
-                m.next = "VERDICT"
-            with m.State("VERDICT"):
-                m.d.sync += bad.eq(bad | (is_config & cfg_wrong) | (is_[Command.CREDIT] & overflow) | (is_read & ~read_ok))
-                m.next = "DECIDE"
-            with m.State("DECIDE"):
-                with m.If(short):
-                    answer(m, Error.LENGTH, reg=code_exec)
-                with m.Elif(bad):
-                    answer(m, Error.VALUE, reg=code_exec)
-                with m.Elif(~commit):
-                    m.next = "PASS2"
-                with m.Else():
-                    m.next = "CARRY"
-            with m.State("CARRY"):         # the last word written has crossed: act
-                with m.If(~waiting & ~writing):
-                    m.d.sync += set_config.eq(is_config)     # copied in the next cycle (EXCHANGE)
-                    with m.If(is_[Command.START]):
-                        m.d.sync += [start.eq(1), credit_set.eq(1)]
-                    with m.If(is_[Command.CREDIT]):
-                        m.d.sync += adding.eq(1)
-                    m.next = "EXCHANGE"
-            with m.State("EXCHANGE"):      # start (if any) and a snapshot after it, the READ's word
-                m.d.comb += self.exchange.eq(1)
-                m.next = "AWAIT"
-            with m.State("AWAIT"):
-                with m.If(~waiting):
-                    m.next = "ANSWER"
-            with m.State("PASS2"):
-                begin_pass(m, True)
+        addr_ok = self.addr_ok = Signal()   # waddr is inside the memory
+        with m.State("READ"):          # the buffer's read port shows byte ptr in the next cycle
+            m.d.sync += [at_last.eq(left == 1), in_words.eq(ptr >= 2), addr_ok.eq(waddr < self.mm.depth),
+                         at_0.eq(ptr == 0), at_1.eq(ptr == 1), waddr_inc.eq(waddr + 1)]
+            m.d.sync += [word_end[c].eq(self.sub == word_bytes(bits) - 1) for c, _, bits in tgt.writes]
+            with m.If(~self.waiting & ~self.writing):      # the word written last has crossed
+                m.next = "USE"
+        with m.State("USE"):
+            with m.If(at_0):
+                m.d.sync += arg[:8].eq(byte)
+            with m.If(at_1):
+                m.d.sync += [arg[8:].eq(byte), waddr.eq(Cat(arg[:8], byte))]
+            with m.If(self.is_config):
+                m.d.sync += self.stage.eq(Cat(self.stage[8:], byte))
+            for c, name, bits in tgt.writes:
+                with m.If(is_[c] & in_words):
+                    self.word_step(word_bytes(bits), bits, name, word_end[c])
+            m.d.sync += [ptr.eq(ptr + 1), left.eq(left - 1)]
+            with m.If(at_last):
+                m.next = "END"
+            with m.Else():
                 m.next = "READ"
-            with m.State("ANSWER"):        # the verdict and the STATUS snapshot, registered
-                m.d.sync += [failed.eq(code != 0), code_r.eq(code), status_r.eq(status),
-                             as_info.eq(kind == _Reply.INFO), as_status.eq(kind == _Reply.STATUS)]
-                for (c, _, _), (port, r) in zip(tgt.reads, read_regs):   # the word read, and which
-                    m.d.sync += [r["as"].eq(is_[c]), r["data"].eq(Value.cast(port.data))]
-                m.next = "REPLY"
-            with m.State("REPLY"):         # the reply, from those registers (its bytes into reply_val)
-                with m.If(failed):
-                    m.d.sync += [reply_type.eq(Reply.ERROR), reply_len.eq(2), reply_val.eq(Cat(code_r, Const(0, 4), cmd))]
+
+    def verdict_states(self):
+        """END, SETTLE, VERDICT and DECIDE: a pass's verdicts registered, then LENGTH, VALUE or on."""
+        m, bad = self.m, self.bad
+        with m.State("END"):           # the pass's verdicts, registered
+            m.d.sync += [
+                self.short.eq(self.is_write & (self.sub != 0)),
+                self.overflow.eq((self.credits + self.arg)[16]),
+            ]
+            m.next = "SETTLE"
+        with m.State("SETTLE"):        # cfg_wrong follows the staged bytes
+            m.d.sync += self.read_ok.eq(self.waddr < self.mm.depth)
+            m.next = "VERDICT"
+        with m.State("VERDICT"):
+            m.d.sync += bad.eq(bad | (self.is_config & self.cfg_wrong) | (self.is_[Command.CREDIT] & self.overflow)
+                               | (self.is_read & ~self.read_ok))
+            m.next = "DECIDE"
+        with m.State("DECIDE"):
+            with m.If(self.short):
+                self.answer(Error.LENGTH, reg=self.code_exec)
+            with m.Elif(bad):
+                self.answer(Error.VALUE, reg=self.code_exec)
+            with m.Elif(~self.commit):
+                m.next = "PASS2"
+            with m.Else():
+                m.next = "CARRY"
+
+    def carry_states(self):
+        """After a good pass: CARRY, EXCHANGE and AWAIT carry the command out; PASS2 starts the commit pass."""
+        m, is_ = self.m, self.is_
+        with m.State("CARRY"):         # the last word written has crossed: act
+            with m.If(~self.waiting & ~self.writing):
+                m.d.sync += self.set_config.eq(self.is_config)     # copied in the next cycle (EXCHANGE)
+                with m.If(is_[Command.START]):
+                    m.d.sync += [self.start.eq(1), self.credit_set.eq(1)]
+                with m.If(is_[Command.CREDIT]):
+                    m.d.sync += self.adding.eq(1)
+                m.next = "EXCHANGE"
+        with m.State("EXCHANGE"):      # start (if any) and a snapshot after it, the READ's word
+            m.d.comb += self.link.exchange.eq(1)
+            m.next = "AWAIT"
+        with m.State("AWAIT"):
+            with m.If(~self.waiting):
+                m.next = "ANSWER"
+        with m.State("PASS2"):
+            self.begin_pass(True)
+            m.next = "READ"
+
+    def reply_states(self):
+        """ANSWER, REPLY, QUEUE and RELEASE: the reply built from the verdict's registers, queued, the event taken."""
+        m, cmd, tgt, read_regs = self.m, self.cmd, self.tgt, self.read_regs
+        reply_type, reply_len, reply_val = self.reply_type, self.reply_len, self.reply_val
+        failed, as_info, as_status = Signal(), Signal(), Signal()
+        code_r = Signal(4)
+        status_r = Signal(8 * STATUS_BYTES)
+        with m.State("ANSWER"):        # the verdict and the STATUS snapshot, registered
+            m.d.sync += [failed.eq(self.code != 0), code_r.eq(self.code), status_r.eq(self.status),
+                         as_info.eq(self.kind == _Reply.INFO), as_status.eq(self.kind == _Reply.STATUS)]
+            for (c, _, _), (port, r) in zip(tgt.reads, read_regs):   # the word read, and which
+                m.d.sync += [r["as"].eq(self.is_[c]), r["data"].eq(Value.cast(port.data))]
+            m.next = "REPLY"
+        with m.State("REPLY"):         # the reply, from those registers (its bytes into reply_val)
+            with m.If(failed):
+                m.d.sync += [reply_type.eq(Reply.ERROR), reply_len.eq(2), reply_val.eq(Cat(code_r, Const(0, 4), cmd))]
+            with m.Else():
+                m.d.sync += reply_type.eq(Reply.OK | cmd)
+                with m.If(as_info):
+                    m.d.sync += [reply_len.eq(len(self.link.info)), reply_val.eq(self.info_bits)]
+                with m.Elif(as_status):
+                    m.d.sync += [reply_len.eq(STATUS_BYTES), reply_val.eq(status_r)]
+                for (_, _, bits), (_, r) in zip(tgt.reads, read_regs):
+                    with m.Elif(r["as"]):
+                        m.d.sync += [reply_len.eq(word_bytes(bits)), reply_val.eq(r["data"])]
                 with m.Else():
-                    m.d.sync += reply_type.eq(Reply.OK | cmd)
-                    with m.If(as_info):
-                        m.d.sync += [reply_len.eq(len(self.info)), reply_val.eq(info_bits)]
-                    with m.Elif(as_status):
-                        m.d.sync += [reply_len.eq(STATUS_BYTES), reply_val.eq(status_r)]
-                    for (_, _, bits), (_, r) in zip(tgt.reads, read_regs):
-                        with m.Elif(r["as"]):
-                            m.d.sync += [reply_len.eq(word_bytes(bits)), reply_val.eq(r["data"])]
-                    with m.Else():
-                        m.d.sync += reply_len.eq(0)
-                m.next = "QUEUE"
-            with m.State("QUEUE"):         # the bytes into the sender's shift register: a cycle of its own,
-                m.d.sync += [reply_sh.eq(reply_val), reply_pending.eq(1)]   # so that its load is one mux
-                m.next = "RELEASE"
-            with m.State("RELEASE"):       # the reply is queued: free the receiver for the next frame
-                m.d.comb += ev.ready.eq(1)
-                m.next = "IDLE"
-        return m
+                    m.d.sync += reply_len.eq(0)
+            m.next = "QUEUE"
+        with m.State("QUEUE"):         # the bytes into the sender's shift register: a cycle of its own,
+            m.d.sync += [self.reply_sh.eq(reply_val), self.reply_pending.eq(1)]   # so that its load is one mux
+            m.next = "RELEASE"
+        with m.State("RELEASE"):       # the reply is queued: free the receiver for the next frame
+            m.d.comb += self.ev.ready.eq(1)
+            m.next = "IDLE"
