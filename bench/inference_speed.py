@@ -21,7 +21,7 @@ from qaccel.maps import load_map
 from qaccel.pack import pack
 from qaccel.qtable import from_gymnasium
 from qaccel.runconfig import RunConfig
-from qaccel.backends.icarus.inference import simulate_iverilog
+from qaccel.backends.iverilog.inference import simulate_iverilog
 from qaccel.synth import synthesize
 from qaccel.thesis import FIG_3_9_GYM
 from qaccel.backends.verilog import TOP, build_top

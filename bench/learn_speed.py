@@ -29,7 +29,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from qaccel.backends.icarus.learner import learn_iverilog
+from qaccel.backends.iverilog.learner import learn_iverilog
 from qaccel.learnconfig import LearnConfig
 from qaccel.runs.learning import first_learn_difference
 from qaccel.maps import load_map

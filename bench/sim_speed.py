@@ -8,7 +8,7 @@ Two designs, both on thesis4x4:
 
 Each simulator runs the generated design through its own backend's driver:
 ``amaranth.sim`` (:mod:`qaccel.backends.amaranth.inference`, :mod:`qaccel.backends.amaranth.learner`), Icarus
-(the testbench of :mod:`qaccel.backends.verilog` / :mod:`qaccel.backends.icarus.learner` under ``vvp``)
+(the testbench of :mod:`qaccel.backends.verilog` / :mod:`qaccel.backends.iverilog.learner` under ``vvp``)
 and Verilator (the harness of :mod:`qaccel.backends.verilator.inference` /
 :mod:`qaccel.backends.verilator.learner`). Every result is checked against the model and the
 cycle counts against each other. Times exclude the one-time compile (Icarus's
@@ -33,8 +33,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from qaccel.backends.icarus import learner as learn_verilog
-from qaccel.backends.icarus import inference as sim_verilog
+from qaccel.backends.iverilog import learner as learn_verilog
+from qaccel.backends.iverilog import inference as sim_verilog
 from qaccel.backends.amaranth.learner import learn_amaranth
 from qaccel.backends.verilator.learner import harness as learn_harness
 from qaccel.learnconfig import LearnConfig

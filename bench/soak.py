@@ -22,7 +22,7 @@ from qaccel.pack import pack
 from qaccel.qtable import from_gymnasium
 from qaccel.runconfig import RUN_LATENCY, RunConfig, bits_for
 from qaccel.backends.verilator.inference import harness
-from qaccel.backends.icarus.inference import parse_output, plusargs
+from qaccel.backends.iverilog.inference import parse_output, plusargs
 from qaccel.runs.inference import first_difference
 from qaccel.thesis import FIG_3_9_GYM
 from qaccel.tools import run_tool

@@ -22,6 +22,9 @@ from .errors import FieldError
 #: The codes, in the order of the ``--ecc`` choices.
 MODES = ("none", "parity", "secded")
 
+#: The outcomes of a fault campaign's run (docs/spec.md section 10.4), in the order of the tables.
+OUTCOMES = ("masked", "corrected", "detected", "silent")
+
 #: What a read makes of a stored word (:func:`decode`).
 OK, CORRECTED, UNCORRECTABLE = "ok", "corrected", "uncorrectable"
 

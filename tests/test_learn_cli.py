@@ -12,7 +12,7 @@ from qaccel.runs import learning
 from qaccel.cli import main
 from qaccel.learnconfig import LearnConfig
 from qaccel.backends.amaranth import backend as amaranth_backend
-from qaccel.backends.icarus import backend as icarus_backend
+from qaccel.backends.iverilog import backend as icarus_backend
 from qaccel.backends.registry import BACKENDS, names
 from qaccel.runs.learning import first_learn_difference
 from qaccel.maps import load_map

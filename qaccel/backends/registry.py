@@ -2,13 +2,13 @@
 pick them by the kind of run (:data:`qaccel.backends.base.KINDS`)."""
 
 from qaccel.backends.amaranth.backend import AmaranthBackend
-from qaccel.backends.icarus.backend import GateBackend, IcarusBackend
+from qaccel.backends.iverilog.backend import GateBackend, IverilogBackend
 from qaccel.backends.model import ModelBackend
 from qaccel.backends.verilator.backend import VerilatorBackend
 from qaccel.errors import UserError
 
 #: ``--backend`` name -> :class:`qaccel.backends.base.Backend`, in the order the CLI lists them.
-BACKENDS = {b.name: b for b in (ModelBackend(), AmaranthBackend(), IcarusBackend(), GateBackend(),
+BACKENDS = {b.name: b for b in (ModelBackend(), AmaranthBackend(), IverilogBackend(), GateBackend(),
                                 VerilatorBackend())}
 
 

@@ -11,7 +11,7 @@ from ..errors import UserError
 from qaccel.flow.eight import EIGHT_TOP, synthesize_eight
 from qaccel.runs.eight import AGENTS
 from qaccel.flow.learn import synthesize_learner
-from qaccel.backends.icarus.learner import TOP as LEARNER_TOP
+from qaccel.backends.iverilog.learner import TOP as LEARNER_TOP
 from ..learnconfig import DEFAULT_Q_BITS, MAX_Q_BITS, MIN_Q_BITS, LearnConfig
 from ..maps import build_name
 from qaccel.report.metrics import metrics_from_synth, write_metrics

@@ -36,7 +36,7 @@ from qaccel.flow.ecc import inference_costs
 from qaccel.report.ecc import cost_metrics, sweep_lines
 from qaccel.layout.outputs import layout_stage
 from qaccel.layout.result import LayoutCheckFailed, layout_problems
-from qaccel.backends.icarus.learner import TOP as LEARNER_TOP
+from qaccel.backends.iverilog.learner import TOP as LEARNER_TOP
 from qaccel.maps import random_map
 from qaccel.memmap import MemMap
 from qaccel.report.metrics import metrics_from_learner_synth, metrics_from_synth, write_metrics

@@ -1,7 +1,7 @@
 """The gate-level run whose switching activity the power analysis uses: the laid-out netlist (the
 placed BLIF as Verilog, instance names as in the DEF) under Icarus with the OSU018 cell models,
-through the project's own testbench (the ``gate`` backend's, :mod:`qaccel.backends.icarus.inference`, or the
-gate learning backend's, :mod:`qaccel.backends.icarus.learner`), plus :func:`qaccel.layout.vcd.dump_module`.
+through the project's own testbench (the ``gate`` backend's, :mod:`qaccel.backends.iverilog.inference`, or the
+gate learning backend's, :mod:`qaccel.backends.iverilog.learner`), plus :func:`qaccel.layout.vcd.dump_module`.
 
 Its records are compared with the reference model, so the activity is that of a run known to be
 correct, on exactly the netlist that was placed, routed and checked by LVS.
@@ -11,9 +11,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from qaccel.backends.icarus import learner as learn_verilog
+from qaccel.backends.iverilog import learner as learn_verilog
 from qaccel.runs.learning import first_learn_difference, learn_on
-from qaccel.backends.icarus.inference import check_port_widths, parse_output, plusargs
+from qaccel.backends.iverilog.inference import check_port_widths, parse_output, plusargs
 from qaccel.runs.inference import first_difference, run_model
 from ..tools import require, run_tool
 from qaccel.backends.verilog import write_verilog

@@ -1,6 +1,6 @@
 """Switching activity per net from the VCD of a gate-level run.
 
-The gate-level testbench (:mod:`qaccel.backends.verilog`, :mod:`qaccel.backends.icarus.learner`) runs the netlist
+The gate-level testbench (:mod:`qaccel.backends.verilog`, :mod:`qaccel.backends.iverilog.learner`) runs the netlist
 under Icarus with a second top module, :func:`dump_module`, that starts dumping the nets of the
 design's own scope (``$dumpvars(1, TB.dut)``: its wires and ports, not the cell models' insides)
 on the rise of ``start`` and stops counting at the rise of ``done``: the window is exactly the

@@ -5,6 +5,7 @@ counts of fault campaigns. :mod:`qaccel.flow.ecc` produces the figures."""
 from dataclasses import dataclass
 
 from qaccel import ecc as code
+from qaccel.ecc import OUTCOMES
 
 
 

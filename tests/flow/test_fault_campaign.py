@@ -19,7 +19,7 @@ from gateware.ecc.code import EccDecoder
 from qaccel.backends.registry import BACKENDS
 from qaccel.runs import faults as fl
 from qaccel.backends.verilator.learner import learn_verilator
-from qaccel.backends.icarus.learner import learn_iverilog
+from qaccel.backends.iverilog.learner import learn_iverilog
 from qaccel.learnconfig import LearnConfig
 from qaccel.runs.learning import first_learn_difference
 from qaccel.maps import load_map, random_map
@@ -27,7 +27,7 @@ from qaccel.pack import pack
 from qaccel.qtable import from_gymnasium
 from qaccel.runconfig import RunConfig
 from qaccel.backends.verilator.inference import simulate_verilator
-from qaccel.backends.icarus.inference import simulate_iverilog
+from qaccel.backends.iverilog.inference import simulate_iverilog
 from qaccel.thesis import FIG_3_9_GYM
 from qaccel.tools import run_tool
 from qaccel.backends.verilog import lint_argv, write_verilog

@@ -12,7 +12,7 @@ from qaccel.errors import UserError
 from qaccel.maps import random_map
 from qaccel.pack import pack
 from qaccel.runconfig import RunConfig
-from qaccel.backends.icarus.inference import gate_netlist, simulate_gate
+from qaccel.backends.iverilog.inference import gate_netlist, simulate_gate
 from sw.model import run as model
 
 #: (rows, cols, actions, episode_bits): the 9-bit case checks a counter wider than the thesis's.

@@ -10,7 +10,7 @@ import pytest
 
 from qaccel.cli import main
 from qaccel.runs.eight import first_agents_difference
-from qaccel.backends.icarus.eight import learn_agents_iverilog
+from qaccel.backends.iverilog.eight import learn_agents_iverilog
 from qaccel.backends.verilator.eight import learn_agents_verilator
 from qaccel.backends.amaranth.eight import learn_interleaved_amaranth
 from qaccel.learnconfig import LearnConfig

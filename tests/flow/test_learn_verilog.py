@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from qaccel.backends.icarus.learner import learn_gate, learn_iverilog, learner_netlist
+from qaccel.backends.iverilog.learner import learn_gate, learn_iverilog, learner_netlist
 from qaccel.learnconfig import LearnConfig, q_range
 from qaccel.runs.learning import first_learn_difference
 from qaccel.maps import load_map, parse_map, random_map

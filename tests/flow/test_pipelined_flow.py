@@ -9,7 +9,7 @@ import pytest
 from qaccel.pack import pack
 from qaccel.runconfig import RUN_LATENCY, RunConfig
 from qaccel.backends.verilator.inference import simulate_verilator
-from qaccel.backends.icarus.inference import gate_netlist, simulate_gate, simulate_iverilog
+from qaccel.backends.iverilog.inference import gate_netlist, simulate_gate, simulate_iverilog
 from qaccel.synth import synthesize
 from qaccel.backends.verilog import TOP, build_top, lint_argv, write_verilog
 from sw.model import run as model

@@ -15,14 +15,14 @@ from qaccel import tools
 from qaccel.backends.verilator import build as vl
 from qaccel.errors import UserError
 from qaccel.backends.verilator.learner import learn_verilator
-from qaccel.backends.icarus.learner import learn_iverilog
+from qaccel.backends.iverilog.learner import learn_iverilog
 from qaccel.learnconfig import LearnConfig, q_range
 from qaccel.runs.learning import first_learn_difference
 from qaccel.maps import load_map, random_map
 from qaccel.pack import pack
 from qaccel.runconfig import RunConfig
 from qaccel.backends.verilator.inference import simulate_verilator
-from qaccel.backends.icarus.inference import simulate_iverilog
+from qaccel.backends.iverilog.inference import simulate_iverilog
 from qaccel.backends.base import KINDS
 from qaccel.backends.registry import BACKENDS
 from qaccel.backends.verilator import backend as verilator_backend

@@ -9,7 +9,7 @@ from hypothesis import given, settings, strategies as st
 from qaccel.maps import random_map
 from qaccel.pack import pack, write_image
 from qaccel.runconfig import RunConfig
-from qaccel.backends.icarus.inference import parse_output, plusargs, run_icarus, simulate_iverilog
+from qaccel.backends.iverilog.inference import parse_output, plusargs, run_icarus, simulate_iverilog
 from qaccel.backends.verilog import lint_argv, write_verilog
 from sw.model import run as model
 

@@ -22,7 +22,7 @@ from gateware.learn.eight import AGENTS, RUN_BITS, table_row_layout
 
 from qaccel.backends.amaranth.eight import build as build_learner
 from qaccel.backends.amaranth.eight import (bank_tables, check_runs, config_values, cycle_limit, split_results, table_rows)
-from qaccel.backends.icarus.learner import row_values
+from qaccel.backends.iverilog.learner import row_values
 from qaccel.memmap import MemMap
 from qaccel.record import Record, field_slices
 from qaccel.tiles import Tile

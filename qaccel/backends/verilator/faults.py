@@ -14,7 +14,7 @@ from pathlib import Path
 from string import Template
 
 from qaccel.backends.base import MEMORIES, zero_status
-from qaccel.backends.icarus.inference import record_line
+from qaccel.backends.iverilog.inference import record_line
 from qaccel.backends.verilator.build import (HARNESS_LIB, HARNESS_MAIN_END, HARNESS_MAIN_OPENING, cpp_name, mask,
                                              model_includes)
 from qaccel.backends.verilator.build import build as verilator_build

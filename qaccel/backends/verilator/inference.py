@@ -2,10 +2,10 @@
 
 :func:`harness` is a C++ ``main`` that drives :class:`gateware.tops.thesis.QAccelerator`
 exactly as the Icarus testbench of :mod:`qaccel.backends.verilog` does -- the same
-plusargs (:func:`qaccel.backends.icarus.inference.plusargs`), the same reset, ``+load``
+plusargs (:func:`qaccel.backends.iverilog.inference.plusargs`), the same reset, ``+load``
 through the write ports, start, and the same consumer (``+ready_pct`` /
 ``+ready_seed`` xorshift) -- and prints the same ``RECORD``, ``CYCLES`` and
-``END`` (or ``TIMEOUT``) lines, so :func:`qaccel.backends.icarus.inference.parse_output` reads
+``END`` (or ``TIMEOUT``) lines, so :func:`qaccel.backends.iverilog.inference.parse_output` reads
 them and ``cycles`` is the same number (docs/spec.md section 8.2). It also
 prints ``SECONDS s``, the wall time of the run from start to done.
 
@@ -26,7 +26,7 @@ from string import Template
 from gateware import top_class
 
 from qaccel.record import field_slices
-from qaccel.backends.icarus.inference import parse_output, plusargs
+from qaccel.backends.iverilog.inference import parse_output, plusargs
 from qaccel.backends.verilator.build import (HARNESS_LIB, HARNESS_MAIN_END, HARNESS_MAIN_OPENING, HARNESS_RECORD_OR_TIMEOUT, HARNESS_START_LOOP, build, cpp_name, mask, model_includes)
 from qaccel.backends.verilator.build import run as run_binary
 from qaccel.backends.verilog import TOP, convert, write_verilog
@@ -122,7 +122,7 @@ def simulate_verilator(image, start, run, workdir=None, ready_pct=100, ready_see
     ``load`` writes the images through the write ports first and compiles a
     design shared by every image of this geometry (module docstring);
     ``cache`` is the root of the cached builds (:func:`qaccel.backends.verilator.build.cache_root`); ``status``
-    receives the ECC status (:func:`qaccel.backends.icarus.inference.parse_output`).
+    receives the ECC status (:func:`qaccel.backends.iverilog.inference.parse_output`).
     """
     with tempfile.TemporaryDirectory(prefix="qaccel-verilator-") as tmp:
         work = Path(workdir or tmp)

@@ -1,11 +1,11 @@
 """The ``verilator`` learning backend: the learner's generated Verilog compiled by Verilator.
 
 :func:`harness` is a C++ ``main`` that drives :class:`gateware.learn.learner.QLearner`
-exactly as the Icarus testbench of :mod:`qaccel.backends.icarus.learner` does -- the same
-plusargs (:func:`qaccel.backends.icarus.learner.plusargs`), reset, ``+load`` of
+exactly as the Icarus testbench of :mod:`qaccel.backends.iverilog.learner` does -- the same
+plusargs (:func:`qaccel.backends.iverilog.learner.plusargs`), reset, ``+load`` of
 ``env.hex`` and ``q.hex`` through the host write ports, start, an always-ready
 consumer -- and prints the same ``RECORD``, ``CYCLES``, ``SATURATED``, ``Q``,
-``POLICY`` and ``END`` lines, so :func:`qaccel.backends.icarus.learner.parse_output` reads
+``POLICY`` and ``END`` lines, so :func:`qaccel.backends.iverilog.learner.parse_output` reads
 them and ``cycles`` is the same number (docs/spec.md section 9.6). It also
 prints ``SECONDS s``, the wall time of the run from start to done.
 
@@ -26,7 +26,7 @@ from amaranth.back import verilog as amaranth_verilog
 
 from gateware.learn.learner import QLearner
 
-from qaccel.backends.icarus.learner import TOP, parse_output, plusargs, write_learner_verilog
+from qaccel.backends.iverilog.learner import TOP, parse_output, plusargs, write_learner_verilog
 from qaccel.memmap import MemMap
 from qaccel.backends.verilator.inference import record_print
 from qaccel.backends.verilator.build import (HARNESS_LIB, HARNESS_MAIN_END, HARNESS_MAIN_OPENING, HARNESS_RECORD_OR_TIMEOUT, HARNESS_START_LOOP, build, cpp_name, mask, model_includes)

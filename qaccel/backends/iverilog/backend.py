@@ -6,12 +6,12 @@ from pathlib import Path
 
 from gateware.learn.eight import AGENTS
 from qaccel.backends.base import Backend
-from qaccel.backends.icarus.eight import learn_agents_iverilog
-from qaccel.backends.icarus.inference import gate_netlist, simulate_gate, simulate_iverilog
-from qaccel.backends.icarus.learner import learn_gate, learn_iverilog, learner_netlist
+from qaccel.backends.iverilog.eight import learn_agents_iverilog
+from qaccel.backends.iverilog.inference import gate_netlist, simulate_gate, simulate_iverilog
+from qaccel.backends.iverilog.learner import learn_gate, learn_iverilog, learner_netlist
 
 
-class IcarusBackend(Backend):
+class IverilogBackend(Backend):
     """The generated Verilog under Icarus (:mod:`qaccel.backends.base` for the kinds)."""
 
     name = "iverilog"
