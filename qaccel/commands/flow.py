@@ -66,7 +66,7 @@ def _fpgas(text):
 def run(args):
     # Lazy imports: the flow and the sweep bring in the trainer (numba) and matplotlib, which
     # would add about half a second to every `qaccel --help`.
-    from qaccel.flow.run import run_flow
+    from qaccel.flow.run import FlowConfig, run_flow
     from qaccel.flow.sweep import run_sweep
 
     from qaccel.flow.sweep import LAYOUT_MAX_CELLS
@@ -104,12 +104,12 @@ def run(args):
     if args.epsilon is not None or args.seed is not None or args.slippery:
         user_run = RunConfig.make(args.episodes, args.max_steps, args.epsilon or 0,
                                   1 if args.seed is None else args.seed, args.slippery)
-    rep = run_flow(args.map, start, args.qtable, args.qtable_order, args.out, fpga, args.liberty,
-                   args.train_episodes, args.train_seed, args.episodes, args.max_steps, user_run,
-                   learn_episodes=args.learn_episodes, dynamic_episodes=args.dynamic_episodes,
-                   learn_runs=args.learn_runs, layout=args.layout,
-                   allow_drc=args.allow_drc,
-                   ecc=args.ecc)
+    rep = run_flow(FlowConfig(map_name=args.map, start=start, qtable=args.qtable, qtable_order=args.qtable_order,
+                              outdir=args.out, fpga=fpga, liberty=args.liberty, train_episodes=args.train_episodes,
+                              train_seed=args.train_seed, sim_episodes=args.episodes, max_steps=args.max_steps,
+                              user_run=user_run, learn_episodes=args.learn_episodes,
+                              dynamic_episodes=args.dynamic_episodes, learn_runs=args.learn_runs, layout=args.layout,
+                              allow_drc=args.allow_drc, ecc=args.ecc))
     out = Path(args.out) if args.out else Path("build") / build_name(args.map)
     print(summary(rep, out))
     return 0

@@ -37,8 +37,8 @@ from sw.plots import success_curve, success_per_block
 
 from qaccel.report.ecc import EccCost, learner_words
 from qaccel.report.learn import DynamicEnvironment, LearnRun, LearnThroughput, OnChipLearning, PolicySuccess
-from qaccel.backends.icarus.learner import TOP as LEARNER_TOP
-from qaccel.backends.icarus.learner import build_learner
+from qaccel.backends.iverilog.learner import TOP as LEARNER_TOP
+from qaccel.backends.iverilog.learner import build_learner
 from qaccel.learnconfig import LearnConfig
 from qaccel.runs.learning import first_learn_difference, learn_on
 from qaccel.maps import parse_map, reachable

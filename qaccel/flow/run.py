@@ -14,7 +14,7 @@ recorded in the report, and after the report is written the flow raises
 
 import sys
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from sw.gym_ref import gymnasium_success
@@ -22,7 +22,7 @@ from sw.train import TrainConfig, save_run, train
 
 from qaccel import thesis
 from qaccel.flow import learn as learn_flow
-from qaccel.flow.background import Background
+from qaccel.background import Background
 from qaccel.flow.ecc import flow_campaigns, inference_costs
 from qaccel.report.ecc import campaign_metrics
 from qaccel.errors import UserError
@@ -304,97 +304,137 @@ def layout_figures(grid, q, image, synth, outdir, sim_episodes, max_steps, user_
                                                     "qaccel__fmax__mhz")}, problems
 
 
-def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel", outdir=None,
-             fpga=("ice40-up5k", "ecp5-25k"), liberty=None, train_episodes=10000, train_seed=0,
-             sim_episodes=200, max_steps=100, user_run=None, learn_episodes=learn_flow.LEARN_EPISODES,
-             dynamic_episodes=learn_flow.DYNAMIC_EPISODES, gate_learn_episodes=learn_flow.GATE_EPISODES,
-             learn_eval_episodes=learn_flow.EVAL_EPISODES, layout=False, ecc="none", allow_drc=False,
-             learn_runs=FLOW_RUNS):
-    """The whole pipeline on ``map_name``; returns the :class:`~qaccel.report.flow.FlowReport`
-    (written to ``outdir/report.json``, ``report.md`` and ``metrics.json``).
+@dataclass(frozen=True)
+class FlowConfig:
+    """The options of :func:`run_flow` (those of ``qaccel flow``), with its defaults.
 
-    On thesis4x4 from its own start it also reproduces the thesis's Fig 3.9 results and runs the
-    on-chip learning sections (:mod:`qaccel.flow.learn`): ``learn_episodes`` on the learner
-    (0 skips the sections), ``dynamic_episodes`` per run of the dynamic environment (0 skips it)
-    and ``gate_learn_episodes`` on the learner's netlist (0 skips that check); the learned table
-    runs ``learn_eval_episodes`` slippery episodes on the inference hardware. The learner is
-    synthesised in a second process while the simulations run. ``layout`` (``qaccel flow --layout``,
-    about a minute on thesis4x4) also places, routes and checks the synthesised netlist into
-    ``outdir/layout`` (:mod:`qaccel.layout`), with the power of the flow's slippery run, and adds its
-    figures to ``metrics.json``. ``ecc`` (docs/spec.md section 10) is the memory code of every
-    inference artefact; with a code the flow also synthesises the other codes for their cost and
-    runs a short fault campaign (:func:`qaccel.flow.ecc.flow_campaigns`) into ``outdir/faults``.
-
-    Raises :class:`~qaccel.runs.inference.BackendMismatch` after writing them if any hardware
-    run disagreed with the model.
+    map_name, start
+        the map (:func:`qaccel.maps.load_map`) and its start (row, column); None: the map's own.
+    qtable, qtable_order
+        a ``.npy`` Q-table to use instead of training one (None: train), and its action order
+        (``"qaccel"`` or ``"gymnasium"``).
+    outdir
+        the output folder (None: ``build/NAME``).
+    fpga, liberty
+        the FPGA devices to synthesise for (empty: none), and the liberty file (None: OSU018).
+    train_episodes, train_seed
+        the float trainer's slippery episodes and seed (thesis Table 3.4 hyperparameters).
+    sim_episodes, max_steps, user_run
+        episodes of the slippery and epsilon runs of every backend, the step limit of an episode,
+        and a further :class:`~qaccel.runconfig.RunConfig` run on every backend (None: none).
+    learn_episodes, dynamic_episodes, gate_learn_episodes, learn_eval_episodes
+        thesis4x4 only: episodes on the learner (0 skips the on-chip learning sections), per run
+        of the dynamic environment (0 skips it), on the learner's netlist (0 skips that check),
+        and the learned table's slippery episodes on the inference hardware.
+    learn_runs
+        runs of the eight learners (8 to :data:`qaccel.learnconfig.MAX_RUNS`).
+    layout, allow_drc
+        also place, route and check the netlist into ``outdir/layout``; accept its DRC or LVS errors.
+    ecc
+        the memory code of every inference artefact (docs/spec.md section 10).
     """
-    t_start = time.perf_counter()
-    grid = load_map(map_name, start)
-    outdir = Path(outdir or Path("build") / build_name(map_name))
+
+    map_name: str = "thesis4x4"
+    start: tuple | None = None
+    qtable: str | None = None
+    qtable_order: str = "qaccel"
+    outdir: str | Path | None = None
+    fpga: tuple = ("ice40-up5k", "ecp5-25k")
+    liberty: str | None = None
+    train_episodes: int = 10000
+    train_seed: int = 0
+    sim_episodes: int = 200
+    max_steps: int = 100
+    user_run: RunConfig | None = None
+    learn_episodes: int = learn_flow.LEARN_EPISODES
+    dynamic_episodes: int = learn_flow.DYNAMIC_EPISODES
+    gate_learn_episodes: int = learn_flow.GATE_EPISODES
+    learn_eval_episodes: int = learn_flow.EVAL_EPISODES
+    layout: bool = False
+    ecc: str = "none"
+    allow_drc: bool = False
+    learn_runs: int = FLOW_RUNS
+
+
+def _output_dir(config):
+    """``config.outdir`` (default ``build/NAME``), created."""
+    outdir = Path(config.outdir or Path("build") / build_name(config.map_name))
     try:
         outdir.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise UserError(f"flow: cannot create the output directory {outdir} ({err.strerror})") from None
-    if qtable:
-        q = load_qtable(qtable, grid.n_states, qtable_order)
-        qinfo = QTableInfo(source=str(qtable), order=qtable_order)
-    else:
-        say(f"training {train_episodes} slippery episodes (thesis Table 3.4 hyperparameters) ...")
-        q, qinfo = train_table(grid, outdir / "q.npy", train_episodes, train_seed)
-    image = pack(grid, q)
-    thesis_case = grid.name == "thesis4x4" and tuple(grid.start) == (0, 0)
-    learner = None
-    if thesis_case and learn_episodes:
-        say("synthesis of the learner and of the eight-learner top (Yosys, OSU018, OpenSTA), in the background ...")
-        learner = Background(learn_flow.synthesize_learner, grid,
-                                        learn_flow.learn_config(grid, learn_episodes), outdir / "synth_learn",
-                                        liberty=liberty)
-        eight_synth = Background(synthesize_eight, grid, learn_flow.learn_config(grid, learn_episodes),
-                                            outdir / "synth_learn8", liberty=liberty)
-    try:
-        sim, verilog, synth = backends_check(grid, q, image, outdir, list(fpga or ()), liberty, sim_episodes,
-                                             max_steps, user_run, ecc)
-        th = learning = dynamic = faults = None
-        if ecc != "none":
-            say("fault campaign on the memories (Verilator; docs/spec.md section 10.4) ...")
-            faults = flow_campaigns(grid, q, image, workdir=outdir / "faults")
-        if thesis_case:
-            th = thesis_reproduction(outdir, ecc=ecc)  # FrozenLake 4x4: 100 steps, whatever --max-steps
-        if learner is not None:
-            label = "float trainer (q.npy)" if qinfo.source == "trained" else f"given table ({qinfo.source})"
-            learning, first, cfg = learn_flow.on_chip_learning(grid, outdir, q, learner, episodes=learn_episodes,
-                                                               gate_episodes=gate_learn_episodes,
-                                                               eval_episodes=learn_eval_episodes,
-                                                               eval_seed=FLOW_SEED, trainer_label=label)
-            learning.eight = eight_learners(grid, cfg, outdir, eight_synth, LONG_RUN_BACKEND, learn_eval_episodes,
-                                            FLOW_SEED, learn_flow.policy_success, say, runs=learn_runs)
-            if dynamic_episodes:
-                dynamic = learn_flow.dynamic_environment(first.q, cfg, outdir, dynamic_episodes)
-        say("pictures: policy maps; episodes, visits and waveforms from the hardware's trace and VCD ...")
-        table = "float trainer's table (q.npy)" if qinfo.source == "trained" else f"given table ({qinfo.source})"
-        pictures = flow_pictures(grid, q, image, RunConfig.make(sim_episodes, max_steps, seed=FLOW_SEED, slippery=True),
-                                 outdir, table, from_gymnasium(thesis.FIG_3_9_GYM) if thesis_case else None,
-                                 trained=qinfo.source == "trained")
-        if learning is not None:
-            add_learner(pictures, grid, first.q, cfg, outdir)
-    except BaseException:
-        if learner is not None:
-            learner.cancel()
-            eight_synth.cancel()
-        raise
-    report = FlowReport(
-        map=MapInfo(grid.name, grid.rows, grid.cols, list(grid.start), grid.letters()),
-        qtable=qinfo, image=image.meta, simulation=sim, verilog=verilog, synthesis=synth, thesis=th,
-        speed=speed(grid, q, max_steps, sim.amaranth["greedy"], synth.timing.fmax_mhz),
-        seconds=time.perf_counter() - t_start, learning=learning, dynamic=dynamic, pictures=pictures,
-        ecc=ecc, faults=faults)
-    write_report(report, outdir)
-    m = flow_metrics(report)
-    problems = []
-    if layout:
-        lm, problems = layout_figures(grid, q, image, synth, outdir, sim_episodes, max_steps, user_run, ecc)
-        m.update(lm)
-    write_metrics(outdir / "metrics.json", m)
+    return outdir
+
+
+def _qtable(config, grid, outdir):
+    """The Q-table: the given one, or trained into ``outdir/q.npy``; returns (q, QTableInfo)."""
+    if config.qtable:
+        q = load_qtable(config.qtable, grid.n_states, config.qtable_order)
+        return q, QTableInfo(source=str(config.qtable), order=config.qtable_order)
+    say(f"training {config.train_episodes} slippery episodes (thesis Table 3.4 hyperparameters) ...")
+    return train_table(grid, outdir / "q.npy", config.train_episodes, config.train_seed)
+
+
+def _learner_syntheses(config, grid, outdir):
+    """The syntheses of the learner and the eight-learner top, started in the background;
+    (None, None) when the learning sections are not run."""
+    say("synthesis of the learner and of the eight-learner top (Yosys, OSU018, OpenSTA), in the background ...")
+    cfg = learn_flow.learn_config(grid, config.learn_episodes)
+    learner = Background(learn_flow.synthesize_learner, grid, cfg, outdir / "synth_learn", liberty=config.liberty)
+    cfg = learn_flow.learn_config(grid, config.learn_episodes)
+    eight_synth = Background(synthesize_eight, grid, cfg, outdir / "synth_learn8", liberty=config.liberty)
+    return learner, eight_synth
+
+
+def _learning_sections(config, grid, outdir, q, qinfo, learner, eight_synth):
+    """The on-chip learning, eight-learner and dynamic-environment sections; returns
+    (learning, dynamic, the first learning run, its LearnConfig)."""
+    label = "float trainer (q.npy)" if qinfo.source == "trained" else f"given table ({qinfo.source})"
+    learning, first, cfg = learn_flow.on_chip_learning(grid, outdir, q, learner, episodes=config.learn_episodes,
+                                                       gate_episodes=config.gate_learn_episodes,
+                                                       eval_episodes=config.learn_eval_episodes,
+                                                       eval_seed=FLOW_SEED, trainer_label=label)
+    learning.eight = eight_learners(grid, cfg, outdir, eight_synth, LONG_RUN_BACKEND, config.learn_eval_episodes,
+                                    FLOW_SEED, learn_flow.policy_success, say, runs=config.learn_runs)
+    dynamic = None
+    if config.dynamic_episodes:
+        dynamic = learn_flow.dynamic_environment(first.q, cfg, outdir, config.dynamic_episodes)
+    return learning, dynamic, first, cfg
+
+
+def _pictures(config, grid, q, image, qinfo, outdir, thesis_case):
+    """The pictures section: policy maps, and episodes, visits and waveforms of the hardware."""
+    say("pictures: policy maps; episodes, visits and waveforms from the hardware's trace and VCD ...")
+    table = "float trainer's table (q.npy)" if qinfo.source == "trained" else f"given table ({qinfo.source})"
+    run = RunConfig.make(config.sim_episodes, config.max_steps, seed=FLOW_SEED, slippery=True)
+    return flow_pictures(grid, q, image, run, outdir, table,
+                         from_gymnasium(thesis.FIG_3_9_GYM) if thesis_case else None,
+                         trained=qinfo.source == "trained")
+
+
+def _sections(config, grid, q, image, qinfo, outdir, thesis_case, learner, eight_synth):
+    """Every section after the table: backends, Verilog and synthesis, faults, the thesis
+    reproduction, on-chip learning and pictures; returns them as FlowReport keywords."""
+    sim, verilog, synth = backends_check(grid, q, image, outdir, list(config.fpga or ()), config.liberty,
+                                         config.sim_episodes, config.max_steps, config.user_run, config.ecc)
+    th = learning = dynamic = faults = None
+    if config.ecc != "none":
+        say("fault campaign on the memories (Verilator; docs/spec.md section 10.4) ...")
+        faults = flow_campaigns(grid, q, image, workdir=outdir / "faults")
+    if thesis_case:
+        th = thesis_reproduction(outdir, ecc=config.ecc)  # FrozenLake 4x4: 100 steps, whatever --max-steps
+    if learner is not None:
+        learning, dynamic, first, cfg = _learning_sections(config, grid, outdir, q, qinfo, learner, eight_synth)
+    pictures = _pictures(config, grid, q, image, qinfo, outdir, thesis_case)
+    if learning is not None:
+        add_learner(pictures, grid, first.q, cfg, outdir)
+    return dict(simulation=sim, verilog=verilog, synthesis=synth, thesis=th, learning=learning, dynamic=dynamic,
+                pictures=pictures, faults=faults)
+
+
+def _check_results(report, problems, outdir, allow_drc):
+    """Raise :class:`BackendMismatch` for the first hardware run that disagreed with the model,
+    then :class:`LayoutCheckFailed` for layout problems unless ``allow_drc``."""
     diffs = report.differences()
     if diffs:
         where, diff = diffs[0]
@@ -404,4 +444,52 @@ def run_flow(map_name="thesis4x4", start=None, qtable=None, qtable_order="qaccel
     if problems and not allow_drc:
         raise LayoutCheckFailed("layout: " + "; ".join(problems) + f" (see {outdir / 'layout/report.md'}; "
                                 "--allow-drc to accept)")
+
+
+def run_flow(config):
+    """The whole pipeline as ``config`` (a :class:`FlowConfig`) says; returns the
+    :class:`~qaccel.report.flow.FlowReport` (written to ``outdir/report.json``, ``report.md`` and
+    ``metrics.json``).
+
+    On thesis4x4 from its own start it also reproduces the thesis's Fig 3.9 results and runs the
+    on-chip learning sections (:mod:`qaccel.flow.learn`); the learner is synthesised in a second
+    process while the simulations run. ``layout`` (about a minute on thesis4x4) also places, routes
+    and checks the netlist into ``outdir/layout`` (:mod:`qaccel.layout`), with the power of the
+    flow's slippery run, and adds its figures to ``metrics.json``. With a memory code ``ecc`` the
+    flow also synthesises the other codes for their cost and runs a short fault campaign
+    (:func:`qaccel.flow.ecc.flow_campaigns`) into ``outdir/faults``.
+
+    Raises :class:`~qaccel.runs.inference.BackendMismatch` after writing them if any hardware
+    run disagreed with the model.
+    """
+    t_start = time.perf_counter()
+    grid = load_map(config.map_name, config.start)
+    outdir = _output_dir(config)
+    q, qinfo = _qtable(config, grid, outdir)
+    image = pack(grid, q)
+    thesis_case = grid.name == "thesis4x4" and tuple(grid.start) == (0, 0)
+    learner = eight_synth = None
+    if thesis_case and config.learn_episodes:
+        learner, eight_synth = _learner_syntheses(config, grid, outdir)
+    try:
+        sections = _sections(config, grid, q, image, qinfo, outdir, thesis_case, learner, eight_synth)
+    except BaseException:
+        if learner is not None:
+            learner.cancel()
+            eight_synth.cancel()
+        raise
+    sim, synth = sections["simulation"], sections["synthesis"]
+    report = FlowReport(
+        map=MapInfo(grid.name, grid.rows, grid.cols, list(grid.start), grid.letters()), qtable=qinfo,
+        image=image.meta, speed=speed(grid, q, config.max_steps, sim.amaranth["greedy"], synth.timing.fmax_mhz),
+        seconds=time.perf_counter() - t_start, ecc=config.ecc, **sections)
+    write_report(report, outdir)
+    m = flow_metrics(report)
+    problems = []
+    if config.layout:
+        lm, problems = layout_figures(grid, q, image, synth, outdir, config.sim_episodes, config.max_steps,
+                                      config.user_run, config.ecc)
+        m.update(lm)
+    write_metrics(outdir / "metrics.json", m)
+    _check_results(report, problems, outdir, config.allow_drc)
     return report

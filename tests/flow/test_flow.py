@@ -14,8 +14,8 @@ from qaccel.pack import pack
 from qaccel.qtable import from_gymnasium
 from qaccel.record import as_dicts
 from qaccel.runconfig import RunConfig
-from qaccel.backends.icarus.inference import simulate_iverilog
-from qaccel.runs.inference import BACKENDS
+from qaccel.backends.iverilog.inference import simulate_iverilog
+from qaccel.backends.registry import BACKENDS
 from qaccel.thesis import FIG_3_9_GYM
 from sw.model import run as model
 
@@ -269,7 +269,7 @@ def test_flow_reports_a_disagreeing_backend(tmp_path, capsys, monkeypatch, thesi
     difference, metrics.json 0, and the flow exits 1 after writing them."""
     qf = tmp_path / "q.npy"
     np.save(qf, thesis_q)
-    monkeypatch.setitem(BACKENDS, "iverilog", corrupt_second_record(BACKENDS["iverilog"]))
+    monkeypatch.setattr(BACKENDS["iverilog"], "inference", corrupt_second_record(BACKENDS["iverilog"].inference))
     out = tmp_path / "f"
     # --start 0,1: not the thesis case, so no 10,000-episode reproduction
     assert main(["flow", "--qtable", str(qf), "--start", "0,1", "-o", str(out), "--fpga", "none",
@@ -298,7 +298,7 @@ def test_flow_reports_a_disagreeing_backend(tmp_path, capsys, monkeypatch, thesi
 def test_sweep_reports_a_disagreeing_verilog(tmp_path, monkeypatch):
     from qaccel.runs.inference import BackendMismatch
     from qaccel.flow.sweep import run_sweep
-    monkeypatch.setitem(BACKENDS, "iverilog", corrupt_second_record(BACKENDS["iverilog"]))
+    monkeypatch.setattr(BACKENDS["iverilog"], "inference", corrupt_second_record(BACKENDS["iverilog"].inference))
     with pytest.raises(BackendMismatch, match="record 1 differs"):
         run_sweep(tmp_path, configs=[(2, 2, 4)], fpga=(), tops=(("thesis", 1),))
     [row] = json.loads((tmp_path / "sweep.json").read_text())

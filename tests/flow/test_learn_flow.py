@@ -15,14 +15,14 @@ from conftest import eight_schedule as schedule
 from conftest import exact_success
 from qaccel.flow import run as flow_module
 from qaccel.flow import learn as learn_flow
-from qaccel.backends.icarus import learner as learn_verilog
-from qaccel.flow.background import Background
+from qaccel.backends.iverilog import learner as learn_verilog
+from qaccel.background import Background
 from qaccel.cli import main
 from qaccel.errors import UserError
 from qaccel.flow.run import run_flow
 from qaccel.runs.inference import BackendMismatch
 from qaccel.learnconfig import LearnConfig
-from qaccel.runs.learning import LEARN_BACKENDS
+from qaccel.backends.registry import BACKENDS
 from qaccel.maps import load_map, reachable
 from qaccel.record import Record
 from qaccel.report.flow import summary
@@ -163,7 +163,7 @@ def test_a_disagreeing_learner_is_recorded(tiny, tmp_path, monkeypatch):
         result.q[0, 1] += 1
         return result, cycles
 
-    monkeypatch.setitem(LEARN_BACKENDS, "iverilog", off_by_one)
+    monkeypatch.setattr(BACKENDS["iverilog"], "learn", off_by_one)
     _, run = learn_flow.compare_learning("iverilog", grid, cfg)
     assert run.equal_to_model is False
     assert run.difference == (f"Q-table entry (state 0, action 1) differs: backend gave "
@@ -205,7 +205,7 @@ def test_flow_learning_sections_and_a_disagreeing_learner(tiny, tmp_path, capsys
             pass
 
     monkeypatch.setattr(flow_module, "Background", Done)     # the syntheses, not the model's runs
-    real = LEARN_BACKENDS["verilator"]
+    real = BACKENDS["verilator"].learn
     calls = []
 
     def second_run_off(*args, **kwargs):  # the dynamic environment's first run gives one record wrong
@@ -216,11 +216,12 @@ def test_flow_learning_sections_and_a_disagreeing_learner(tiny, tmp_path, capsys
                 + result.records[2:]
         return result, cycles
 
-    monkeypatch.setitem(LEARN_BACKENDS, "verilator", second_run_off)
+    monkeypatch.setattr(BACKENDS["verilator"], "learn", second_run_off)
     out = tmp_path / "f"
     with pytest.raises(BackendMismatch, match="dynamic environment") as info:
-        run_flow(outdir=out, fpga=(), train_episodes=300, sim_episodes=6, max_steps=30, learn_episodes=1200,
-                 dynamic_episodes=1000, gate_learn_episodes=0, learn_eval_episodes=500, learn_runs=11)
+        run_flow(flow_module.FlowConfig(outdir=out, fpga=(), train_episodes=300, sim_episodes=6, max_steps=30,
+                                        learn_episodes=1200, dynamic_episodes=1000, gate_learn_episodes=0,
+                                        learn_eval_episodes=500, learn_runs=11))
     assert info.value.exit_status == 1 and "record 1 differs" in str(info.value)
     rep = json.loads((out / "report.json").read_text())
     lr, dyn = rep["learning"], rep["dynamic"]
