@@ -197,10 +197,25 @@ METRICS = {
 }
 
 
+#: Renamed metric prefixes, old -> new (one name per concept: docs/architecture.md). Every metric of a
+#: new prefix is also written under its old name, with the same value and unit, for one release
+#: (qaccel 0.2; docs/metrics.md "Renamed names"), so that readers of the old names keep working.
+RENAMED_PREFIXES = {"qaccel__learn8__": "qaccel__eight__", "qaccel__interleaved__": "qaccel__two_agent__"}
+
+
+def old_name(name):
+    """The old name a metric is also written under (None if it was not renamed)."""
+    for old, new in RENAMED_PREFIXES.items():
+        if name.startswith(new):
+            return old + name[len(new):]
+    return None
+
+
 def write_metrics(path, values):
     """Write ``values`` (metric name -> number, bool or None) to ``path`` with their units and, under
     ``"tools"``, the versions of the tools that made them (:func:`qaccel.toolchain.versions`).
 
+    A renamed metric is written under its old name too (:data:`RENAMED_PREFIXES`).
     Raises ValueError naming any name not in :data:`METRICS`. Booleans are written
     as 0/1, None as null. Returns the object written.
     """
@@ -208,7 +223,9 @@ def write_metrics(path, values):
     if unknown:
         raise ValueError(f"unknown metric name(s) {', '.join(unknown)}: add them to qaccel.report.metrics.METRICS")
     out = {name: int(v) if isinstance(v, bool) else v for name, v in values.items()}
+    out.update({old_name(name): out[name] for name in values if old_name(name)})
     out["units"] = {name: METRICS[name][0] for name in values}
+    out["units"].update({old_name(name): METRICS[name][0] for name in values if old_name(name)})
     out["tools"] = toolchain.versions()
     Path(path).write_text(json.dumps(out, indent=1) + "\n")
     return out

@@ -55,9 +55,12 @@ def test_source_modules_are_small():
 
 
 FLOW_MODULES = [*sorted((ROOT / "qaccel" / "synth").glob("*.py")),
-                *(ROOT / "qaccel" / f"{m}.py" for m in ("flow", "report", "sweep", "sim_verilog", "simulate",
-                                                        "metrics", "sim_amaranth", "verilog", "learning",
-                                                        "learn_amaranth", "learn_verilog", "formal")),
+                *(ROOT / "qaccel" / f"{m}.py" for m in ("flow/run", "report/flow", "flow/sweep",
+                                                        "backends/iverilog/inference", "runs/inference",
+                                                        "report/metrics", "backends/amaranth/inference",
+                                                        "backends/verilog", "runs/learning",
+                                                        "backends/amaranth/learner", "backends/iverilog/learner",
+                                                        "flow/formal", "backends/base", "backends/registry")),
                 ROOT / "qaccel" / "commands" / "synth.py", *sorted((ROOT / "gateware").rglob("*.py"))]
 # sw/plots.py and sw/gym_ref.py import matplotlib and gymnasium inside their functions on purpose
 # (start-up time of the CLI), not to dodge a cycle; they are not listed.
