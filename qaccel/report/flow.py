@@ -472,7 +472,9 @@ def write_json(path, obj):
 
 
 def write_report(rep, outdir):
-    """``report.json`` and ``report.md`` of a :class:`FlowReport` into ``outdir``."""
+    """``report.json``, ``report.md`` and ``summary.txt`` (the lines ``qaccel flow`` prints, which
+    ``scripts/figures.py --summary`` checks the README's copy against) of a :class:`FlowReport`."""
     outdir = Path(outdir)
     write_json(outdir / "report.json", rep)
     (outdir / "report.md").write_text(markdown(rep) + "\n")
+    (outdir / "summary.txt").write_text(summary(rep, outdir) + "\n")
