@@ -17,15 +17,17 @@ module                     holds
 :mod:`.learner_broken`     the learner's broken blocks and
                            :data:`LEARNER_MUTATIONS`
 :mod:`.ilearner_harness`   the eight-learner top's bounded checks,
-                           :class:`EightHarness` (its broken variants are
-                           ``InterleavedLearner(mutation=...)``)
+                           :class:`EightHarness`
+:mod:`.eight_broken`       the eight-learner top's broken subclasses and
+                           :data:`EIGHT_MUTATIONS`
 =========================  ===================================================
 
 The harnesses build the real tops through their public verification hooks
 (the ``blocks`` argument, :class:`gateware.tops.thesis.Blocks` and
 :class:`gateware.learn.learner.LearnerBlocks`, and the ``registers`` / ``instances``
-they set when elaborated). Writing the ``.sby`` files and
-running yowasp-sby is a flow step, :mod:`qaccel.flow.formal`.
+they set when elaborated); a broken eight-learner top is a subclass that
+overrides one named sub-block (docs/formal.md, "Broken variants: one style").
+Writing the ``.sby`` files and running yowasp-sby is a flow step, :mod:`qaccel.flow.formal`.
 """
 
 from .broken import DEFAULT_MUTATION, MUTATIONS, Mutation, blocks_for

@@ -88,6 +88,8 @@ each one from reset, so the assumptions do not make a property vacuous. The
 refuted broken variants show the same from the other side.
 """
 
+from types import SimpleNamespace
+
 from amaranth.hdl import Assert, Assume, Cover, Elaboratable, Fragment, Module, Mux, Signal
 
 from gateware.blocks.env_sram import TILE_BITS
@@ -171,20 +173,44 @@ class FormalHarness(Elaboratable):
 
     def elaborate(self, platform):
         m = Module()
-        cfg = self.config
         dut = self.dut
         self.asserts = []
         # Elaborated here, not later as a plain submodule, so that its registers and
         # block instances (the verification hook) exist for the assertions below.
         m.submodules.dut = Fragment.get(dut, platform)
-        reg = dut.registers
-        blk = dut.instances
-        sc, ec, prng = blk.get("step_counter"), blk.get("episode_counter"), blk.get("prng")
-        res, tr = dut.results, getattr(dut, "trace", None)
-        agents = getattr(dut, "agents", 1)
-        eb, sb = cfg.episode_bits, cfg.step_bits
+        self._drive_inputs(m)
+        s = self._assumptions(m)
+        self._monitors(m, s)
 
-        # --- inputs ------------------------------------------------------------------------------
+        def check(group, cond, message):
+            # src_loc_at=1: the assertion's source location (which sby reports when
+            # it fails) is the line of the check() call, one per assertion.
+            prop = Assert(cond, f"{group}: {message}", src_loc_at=1)
+            self.asserts.append((group, message, prop.src_loc))
+            m.d.comb += prop
+
+        props = set(self.props)
+        self._check_trace(check, props, s)
+        if s.agents == 2:     # the two-agent top: records counted per agent
+            self._check_agents(m, check, props, s)
+        single = props if s.agents == 1 else props - {"record_count", "stream"}   # checked above if 2 agents
+        self._check_records(check, single, s)
+        if "prng_nonzero" in props:
+            check("prng_nonzero", s.prng.state != 0, "PRNG state != 0")
+
+        # --- helper lemmas (k-induction strengthening) --------------------------------------------
+        if self.helpers:
+            _helpers(check, props, self.config, s.reg, s.sc, s.ec, s.res, s.w_started, s.w_episodes, s.w_max,
+                     s.w_start_a, s.w_start_b, s.n_rec, s.ep_cur)
+        if self.covers:
+            self._covers(m, props, s)
+        return m
+
+    def _drive_inputs(self, m):
+        """Drive the accelerator's inputs from the harness's; the ready wire: the consumer's
+        ready, or a faulty one (the mutations of no block)."""
+        dut = self.dut
+        res = dut.results
         m.d.comb += [
             dut.episodes.eq(self.episodes), dut.max_steps.eq(self.max_steps),
             dut.start_a.eq(self.start_a), dut.start_b.eq(self.start_b),
@@ -195,7 +221,6 @@ class FormalHarness(Elaboratable):
             dut.policy_wr.addr.eq(self.policy_wr_addr), dut.policy_wr.data.eq(self.policy_wr_data),
             dut.policy_wr.en.eq(self.policy_wr_en),
         ]
-        # The ready wire: the consumer's ready, or a faulty one (the mutations of no block).
         if self.mutation == "ready_ignored":
             m.d.comb += res.ready.eq(1)
         elif self.mutation == "ready_registered":
@@ -205,14 +230,17 @@ class FormalHarness(Elaboratable):
         else:
             m.d.comb += res.ready.eq(self.ready)
 
-        # --- legal configuration, assumed at an accepted start ----------------------------------
+    def _assumptions(self, m):
+        """The legal configuration, assumed at an accepted start, and the run's configuration
+        latched by the harness: the namespace ``s`` of the signals the checks use."""
+        cfg, dut = self.config, self.dut
+        eb, sb = cfg.episode_bits, cfg.step_bits
         accept = Signal()
         m.d.comb += accept.eq(self.start & ~dut.busy)
         legal = ((self.episodes >= 1) & (self.max_steps >= 1) & (self.start_a < cfg.rows)
                  & (self.start_b < cfg.cols) & (self.seed != 0))
         m.d.comb += Assume(~accept | legal, "legal configuration at start")
 
-        # --- the configuration of the run, latched by the harness --------------------------------
         w_started = Signal()
         w_episodes = Signal(eb)
         w_max = Signal(sb)
@@ -221,8 +249,16 @@ class FormalHarness(Elaboratable):
         with m.If(accept):
             m.d.sync += [w_started.eq(1), w_episodes.eq(self.episodes), w_max.eq(self.max_steps),
                          w_start_a.eq(self.start_a), w_start_b.eq(self.start_b)]
+        blk = dut.instances
+        return SimpleNamespace(accept=accept, w_started=w_started, w_episodes=w_episodes, w_max=w_max,
+                               w_start_a=w_start_a, w_start_b=w_start_b, reg=dut.registers,
+                               sc=blk.get("step_counter"), ec=blk.get("episode_counter"), prng=blk.get("prng"),
+                               res=dut.results, tr=getattr(dut, "trace", None), agents=getattr(dut, "agents", 1))
 
-        # --- monitors ---------------------------------------------------------------------------
+    def _monitors(self, m, s):
+        """Transfers, last cycle's valid, ready, stall and payload, new records; the steps of the
+        episode and the records transferred, counted by the harness."""
+        eb, sb, res, tr = self.config.episode_bits, self.config.step_bits, s.res, s.tr
         xfer = Signal()                       # a record is transferred to the consumer
         m.d.comb += xfer.eq(res.valid & self.ready)
         valid_q = Signal()                    # last cycle's valid / DUT-side ready / stall
@@ -239,7 +275,7 @@ class FormalHarness(Elaboratable):
         ep_len = Signal(sb + 2)
         ep_cur = Signal(sb + 2)
         m.d.comb += ep_cur.eq(Mux(new_rec, 0, ep_len))
-        with m.If(accept):
+        with m.If(s.accept):
             m.d.sync += ep_len.eq(0)
         with m.Elif((tr.valid if tr is not None else 0) & (ep_cur != (1 << (sb + 2)) - 1)):
             m.d.sync += ep_len.eq(ep_cur + 1)
@@ -248,93 +284,89 @@ class FormalHarness(Elaboratable):
 
         # (d), (e) records transferred since the accepted start (saturating).
         n_rec = Signal(eb + 2)
-        with m.If(accept):
+        with m.If(s.accept):
             m.d.sync += n_rec.eq(0)
         with m.Elif(xfer & (n_rec != (1 << (eb + 2)) - 1)):
             m.d.sync += n_rec.eq(n_rec + 1)
+        s.xfer, s.stall_q, s.payload_q, s.new_rec = xfer, stall_q, payload_q, new_rec
+        s.ep_len, s.ep_cur, s.n_rec = ep_len, ep_cur, n_rec
 
-        # --- properties ---------------------------------------------------------------------------
-        def check(group, cond, message):
-            # src_loc_at=1: the assertion's source location (which sby reports when
-            # it fails) is the line of the check() call, one per assertion.
-            prop = Assert(cond, f"{group}: {message}", src_loc_at=1)
-            self.asserts.append((group, message, prop.src_loc))
-            m.d.comb += prop
-
-        props = set(self.props)
+    def _check_trace(self, check, props, s):
+        """Properties (a), (b), (c): the position, the step bound, the episode length."""
+        cfg, reg, tr, res, w_max = self.config, s.reg, s.tr, s.res, s.w_max
         if "position" in props:
             check("position", reg["a"] < cfg.rows, "row register a < rows")
             check("position", reg["b"] < cfg.cols, "column register b < cols")
             check("position", ~tr.valid | ((tr.a < cfg.rows) & (tr.b < cfg.cols)),
                   "position after each step inside the grid")
         if "step_bound" in props:
-            check("step_bound", sc.count <= w_max, "step counter <= max_steps")
+            check("step_bound", s.sc.count <= w_max, "step counter <= max_steps")
             check("step_bound", ~tr.valid | ((tr.step >= 1) & (tr.step <= w_max)),
                   "step number of each step in 1..max_steps")
             check("step_bound", ~res.valid | ((res.payload.steps >= 1) & (res.payload.steps <= w_max)),
                   "record steps in 1..max_steps")
         if "episode_length" in props:
-            check("episode_length", ep_len <= w_max, "steps counted in an episode <= max_steps")
-            check("episode_length", ~new_rec | (res.payload.steps == ep_len),
+            check("episode_length", s.ep_len <= w_max, "steps counted in an episode <= max_steps")
+            check("episode_length", ~s.new_rec | (res.payload.steps == s.ep_len),
                   "a record's steps equal the steps counted in its episode")
-        if agents == 2:     # the two-agent top: records counted per agent
-            n_agent = [Signal(eb + 2, name=f"n_rec_{a}") for a in range(2)]
+
+    def _check_agents(self, m, check, props, s):
+        """Properties (d), (e) of the two-agent top: records counted per agent."""
+        eb, res, xfer, w_episodes = self.config.episode_bits, s.res, s.xfer, s.w_episodes
+        n_agent = [Signal(eb + 2, name=f"n_rec_{a}") for a in range(2)]
+        for a, cnt in enumerate(n_agent):
+            with m.If(s.accept):
+                m.d.sync += cnt.eq(0)
+            with m.Elif(xfer & (res.payload.agent == a) & (cnt != (1 << (eb + 2)) - 1)):
+                m.d.sync += cnt.eq(cnt + 1)
+        if "record_count" in props:
             for a, cnt in enumerate(n_agent):
-                with m.If(accept):
-                    m.d.sync += cnt.eq(0)
-                with m.Elif(xfer & (res.payload.agent == a) & (cnt != (1 << (eb + 2)) - 1)):
-                    m.d.sync += cnt.eq(cnt + 1)
-            if "record_count" in props:
-                for a, cnt in enumerate(n_agent):
-                    check("record_count", cnt <= w_episodes, f"agent {a}: records transferred <= episodes")
-                    check("record_count", ~dut.done | (cnt == w_episodes),
-                          f"agent {a}: records transferred == episodes when done")
-            if "stream" in props:
-                mine = Mux(res.payload.agent, n_agent[1], n_agent[0])
-                check("stream", ~xfer | ((res.payload.episode == mine[:eb]) & (mine < w_episodes)),
-                      "each agent's transferred records are episodes 0, 1, 2, ... < episodes, in order")
-                check("stream", ~stall_q | (res.valid & (res.payload.as_value() == payload_q)),
-                      "valid and payload held while valid & ~ready")
-        single = props if agents == 1 else props - {"record_count", "stream"}   # checked above if 2 agents
-        if "record_count" in single:
-            check("record_count", n_rec <= w_episodes, "records transferred <= episodes")
-            check("record_count", ~dut.done | (n_rec == w_episodes),
-                  "records transferred == episodes when done")
-        if "stream" in single:
-            check("stream", ~xfer | ((res.payload.episode == n_rec[:eb]) & (n_rec < w_episodes)),
-                  "transferred records are episodes 0, 1, 2, ... < episodes, in order")
-            check("stream", ~dut.done | (n_rec == w_episodes), "all records transferred when done")
-            check("stream", ~stall_q | (res.valid & (res.payload.as_value() == payload_q)),
+                check("record_count", cnt <= w_episodes, f"agent {a}: records transferred <= episodes")
+                check("record_count", ~self.dut.done | (cnt == w_episodes),
+                      f"agent {a}: records transferred == episodes when done")
+        if "stream" in props:
+            mine = Mux(res.payload.agent, n_agent[1], n_agent[0])
+            check("stream", ~xfer | ((res.payload.episode == mine[:eb]) & (mine < w_episodes)),
+                  "each agent's transferred records are episodes 0, 1, 2, ... < episodes, in order")
+            check("stream", ~s.stall_q | (res.valid & (res.payload.as_value() == s.payload_q)),
                   "valid and payload held while valid & ~ready")
+
+    def _check_records(self, check, props, s):
+        """Properties (d), (e) of a single-agent top: the records transferred, in order."""
+        eb, res, n_rec, w_episodes, done = self.config.episode_bits, s.res, s.n_rec, s.w_episodes, self.dut.done
+        if "record_count" in props:
+            check("record_count", n_rec <= w_episodes, "records transferred <= episodes")
+            check("record_count", ~done | (n_rec == w_episodes),
+                  "records transferred == episodes when done")
+        if "stream" in props:
+            check("stream", ~s.xfer | ((res.payload.episode == n_rec[:eb]) & (n_rec < w_episodes)),
+                  "transferred records are episodes 0, 1, 2, ... < episodes, in order")
+            check("stream", ~done | (n_rec == w_episodes), "all records transferred when done")
+            check("stream", ~s.stall_q | (res.valid & (res.payload.as_value() == s.payload_q)),
+                  "valid and payload held while valid & ~ready")
+
+    def _covers(self, m, props, s):
+        """The covers: the antecedents of the properties are reachable (non-vacuity)."""
+        cfg, tr, res, w_max, new_rec = self.config, s.tr, s.res, s.w_max, s.new_rec
+
+        def cover(group, cond, message):
+            m.d.comb += Cover(cond, f"{group}: {message}", src_loc_at=1)
+        truncated = new_rec & (res.payload.last_tile <= 1)       # S or T: step limit
+        if "position" in props:
+            cover("position", tr.valid & (tr.a == cfg.rows - 1) & (tr.b == cfg.cols - 1),
+                  "a step to the last row and column")
+        if "step_bound" in props:
+            cover("step_bound", truncated & (w_max >= 2), "an episode truncated at max_steps >= 2")
+        if "episode_length" in props:
+            cover("episode_length", truncated & (s.ep_len == w_max) & (w_max >= 2),
+                  "an episode of max_steps >= 2 counted steps")
+        if "record_count" in props:
+            cover("record_count", self.dut.done & (s.w_episodes >= 2), "done after 2 or more episodes")
+        if "stream" in props:
+            cover("stream", s.stall_q & s.xfer & (res.payload.episode == 1),
+                  "record 1 held while not ready, then taken")
         if "prng_nonzero" in props:
-            check("prng_nonzero", prng.state != 0, "PRNG state != 0")
-
-        # --- helper lemmas (k-induction strengthening) --------------------------------------------
-        if self.helpers:
-            _helpers(check, props, cfg, reg, sc, ec, res, w_started, w_episodes, w_max,
-                     w_start_a, w_start_b, n_rec, ep_cur)
-
-        # --- covers: the antecedents of the properties are reachable (non-vacuity) ---------------
-        if self.covers:
-            def cover(group, cond, message):
-                m.d.comb += Cover(cond, f"{group}: {message}", src_loc_at=1)
-            truncated = new_rec & (res.payload.last_tile <= 1)       # S or T: step limit
-            if "position" in props:
-                cover("position", tr.valid & (tr.a == cfg.rows - 1) & (tr.b == cfg.cols - 1),
-                      "a step to the last row and column")
-            if "step_bound" in props:
-                cover("step_bound", truncated & (w_max >= 2), "an episode truncated at max_steps >= 2")
-            if "episode_length" in props:
-                cover("episode_length", truncated & (ep_len == w_max) & (w_max >= 2),
-                      "an episode of max_steps >= 2 counted steps")
-            if "record_count" in props:
-                cover("record_count", dut.done & (w_episodes >= 2), "done after 2 or more episodes")
-            if "stream" in props:
-                cover("stream", stall_q & xfer & (res.payload.episode == 1),
-                      "record 1 held while not ready, then taken")
-            if "prng_nonzero" in props:
-                cover("prng_nonzero", tr.valid & (prng.state == 0x80000000), "a step from state 0x80000000")
-        return m
+            cover("prng_nonzero", tr.valid & (s.prng.state == 0x80000000), "a step from state 0x80000000")
 
     def describe(self, src_loc):
         """``"group: message"`` of the assertion at ``src_loc`` (file, line), or None."""

@@ -36,17 +36,19 @@ map and the eight tables are arbitrary -- and the read-back address).
 """
 
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 from amaranth.hdl import Assert, Assume, Cat, Cover, Elaboratable, Fragment, Module, Signal, Value
 
-from gateware.learn.eight import AGENTS, MUTATIONS, InterleavedLearner
+from gateware.learn.eight import AGENTS
+from .eight_broken import eight_class, eight_mutation_name
 from .learner_harness import _Describe, free_inputs
 
 __all__ = ["EIGHT_PROPERTIES", "EIGHT_DEFAULT_MUTATION", "EightFormalConfig", "EIGHT_DEFAULT_CONFIG",
            "EightHarness"]
 
 EIGHT_PROPERTIES = ("ring", "own_bank", "position", "step_bound", "records", "stream", "epsilon_floor")
-#: The broken variant (:data:`gateware.learn.eight.MUTATIONS`) each property must refute.
+#: The broken variant (:data:`gateware.formal.eight_broken.EIGHT_MUTATIONS`) each property must refute.
 EIGHT_DEFAULT_MUTATION = {"ring": "agent_reused", "own_bank": "other_bank", "position": "bump_ignored",
                           "step_bound": "limit_late", "records": "run_reused", "stream": "stall_ignored",
                           "epsilon_floor": "floor_missing"}
@@ -77,20 +79,19 @@ class EightHarness(_Describe, Elaboratable):
     """Free inputs, assumptions, monitors and assertions around an :class:`InterleavedLearner`.
 
     ``props`` names of :data:`EIGHT_PROPERTIES`; ``mutation`` a name of
-    :data:`gateware.learn.eight.MUTATIONS` or None; ``covers`` adds the non-vacuity
-    covers. ``asserts`` lists (group, message, src_loc) after elaboration, for :meth:`describe`.
+    :data:`gateware.formal.eight_broken.EIGHT_MUTATIONS` or None (the broken class is built in
+    place of the real one); ``covers`` adds the non-vacuity covers. ``asserts`` lists (group,
+    message, src_loc) after elaboration, for :meth:`describe`.
     """
 
     def __init__(self, props, config=EIGHT_DEFAULT_CONFIG, mutation=None, covers=False):
         for p in props:
             if p not in EIGHT_PROPERTIES:
                 raise ValueError(f"unknown property {p!r}; expected one of {', '.join(EIGHT_PROPERTIES)}")
-        if mutation is not None and mutation not in MUTATIONS:
-            raise ValueError(f"unknown mutation {mutation!r}; expected one of {', '.join(MUTATIONS)}")
-        self.props, self.config, self.mutation, self.covers = tuple(props), config, mutation, covers
-        self.dut = InterleavedLearner(config.rows, config.cols, config.n_actions, config.q_bits,
-                                      episode_bits=config.episode_bits, step_bits=config.step_bits,
-                                      mutation=mutation)
+        self.props, self.config, self.covers = tuple(props), config, covers
+        self.mutation = eight_mutation_name(mutation)
+        self.dut = eight_class(self.mutation)(config.rows, config.cols, config.n_actions, config.q_bits,
+                                              episode_bits=config.episode_bits, step_bits=config.step_bits)
         self.inputs = free_inputs(self.dut)
         self.asserts = []
 
@@ -99,25 +100,36 @@ class EightHarness(_Describe, Elaboratable):
 
     def elaborate(self, platform):
         m = Module()
-        cfg, dut = self.config, self.dut
-        eb = cfg.episode_bits
-        m.submodules.dut = Fragment.get(dut, platform)
-        reg = dut.registers
-        stages, fill = reg["stages"], reg["fill"]
-        res = dut.results
+        m.submodules.dut = Fragment.get(self.dut, platform)
+        s = self._assumptions(m, self._drive_inputs(m))
+        self._monitors(m, s)
+        for group in EIGHT_PROPERTIES:      # in this order, whatever the order of ``props``
+            if group in self.props:
+                getattr(self, f"_check_{group}")(m, s)
+        if self.covers:
+            self._covers(m, s)
+        return m
+
+    def _check(self, m, group, cond, message):
+        """Assert ``cond``; its source location (which sby reports) is the line of the call."""
+        prop = Assert(cond, f"{group}: {message}", src_loc_at=1)
+        self.asserts.append((group, message, prop.src_loc))
+        m.d.comb += prop
+
+    def _drive_inputs(self, m):
+        """Drive every input of the learner from the harness's free inputs; those by name."""
         inp = {"_".join(path): sig for path, sig in self.inputs.items()}
         for path, sig in self.inputs.items():
-            target = dut
+            target = self.dut
             for part in path:
                 target = getattr(target, part)
             m.d.comb += target.eq(sig)
-        ready = inp["results_ready"]
+        return inp
 
-        def check(group, cond, message):
-            prop = Assert(cond, f"{group}: {message}", src_loc_at=1)
-            self.asserts.append((group, message, prop.src_loc))
-            m.d.comb += prop
-
+    def _assumptions(self, m, inp):
+        """The legal configuration, assumed at an accepted start, and the harness's latch of it
+        (``s.w``): the namespace ``s`` of the signals the checks use."""
+        cfg, dut = self.config, self.dut
         accept = Signal()
         m.d.comb += accept.eq(inp["start"] & ~dut.busy)
         legal = ((inp["episodes"] >= 1) & (inp["max_steps"] >= 1) & (inp["start_a"] < cfg.rows)
@@ -128,17 +140,22 @@ class EightHarness(_Describe, Elaboratable):
         started = Signal()
         with m.If(accept):
             m.d.sync += [started.eq(1)] + [w[name].eq(inp[name]) for name in latched]
+        reg = dut.registers
+        return SimpleNamespace(inp=inp, accept=accept, w=w, started=started, stages=reg["stages"],
+                               fill=reg["fill"], res=dut.results, tab=dut.tables)
 
-        # --- monitors --------------------------------------------------------------------------
+    def _monitors(self, m, s):
+        """Transfers, last cycle's stalls and payloads, the records counted per run."""
+        eb, res, tab, accept = self.config.episode_bits, s.res, s.tab, s.accept
+        ready = s.inp["results_ready"]
         xfer = Signal()
         m.d.comb += xfer.eq(res.valid & ready)
         stall_q = Signal()
         payload_q = Signal.like(res.payload.as_value())
         m.d.sync += [stall_q.eq(res.valid & ~ready), payload_q.eq(res.payload.as_value())]
-        tab = dut.tables
         t_stall_q = Signal()
         t_payload_q = Signal.like(tab.payload.as_value())
-        m.d.sync += [t_stall_q.eq(tab.valid & ~inp["tables_ready"]), t_payload_q.eq(tab.payload.as_value())]
+        m.d.sync += [t_stall_q.eq(tab.valid & ~s.inp["tables_ready"]), t_payload_q.eq(tab.payload.as_value())]
         count = [Signal(eb + 1, name=f"records_{k}") for k in range(AGENTS)]   # records per learner
         agent = res.payload.agent
         for k in range(AGENTS):
@@ -150,65 +167,82 @@ class EightHarness(_Describe, Elaboratable):
         for k in range(AGENTS):
             with m.If(agent == k):
                 m.d.comb += this_count.eq(count[k])
-        full = started & dut.busy & (fill == AGENTS)
+        s.xfer, s.stall_q, s.payload_q, s.t_stall_q, s.t_payload_q = xfer, stall_q, payload_q, t_stall_q, t_payload_q
+        s.count, s.agent, s.this_count = count, agent, this_count
+        s.full = s.started & self.dut.busy & (s.fill == AGENTS)
 
-        def inside(addr):
-            mm = dut.memmap
-            return (addr[mm.col_bits:] < cfg.rows) & (addr[:mm.col_bits] < cfg.cols)
+    def _inside(self, addr):
+        """The cell address ``addr`` lies inside the grid."""
+        cfg, mm = self.config, self.dut.memmap
+        return (addr[mm.col_bits:] < cfg.rows) & (addr[:mm.col_bits] < cfg.cols)
 
-        props = set(self.props)
-        if "ring" in props:
-            for i in range(1, 8):
-                check("ring", ~full | (stages[i]["agent"] == (stages[0]["agent"] - i)[:3]),
-                      f"stage {i} holds the learner of stage 0 minus {i}")
-        if "own_bank" in props:
-            wr = dut.q_write
-            en = wr.en
-            check("own_bank", ~(dut.busy & (en != 0)) | (wr.addr[dut.memmap.addr_bits:] == reg["write_agent"]),
-                  "a learner's write goes into its own bank")
-            check("own_bank", ~dut.busy | ((en & (en - 1))[:cfg.n_actions] == 0) | stages[7]["drain"],
-                  "one entry per write (a drain pass clears a whole row)")
-        if "position" in props:
-            for i, st in enumerate(stages):
-                check("position", ~started | ((st["a"] < cfg.rows) & (st["b"] < cfg.cols)),
-                      f"stage {i} position inside the grid")
-                if "target" in st:
-                    check("position", ~(started & st["live"]) | inside(st["target"]),
-                          f"stage {i} target inside the grid")
-            for i in (1, 2):
-                for code in range(cfg.n_actions):
-                    check("position", ~(started & stages[i]["live"]) | inside(stages[i][f"t{code}"]),
-                          f"stage {i} target of action {code} inside the grid")
-        if "step_bound" in props:
-            for i, st in enumerate(stages):
-                check("step_bound", ~(started & dut.busy & st["live"]) | (st["steps"] < w["max_steps"]),
-                      f"stage {i}: steps before the step < max_steps")
-            check("step_bound", ~(started & res.valid) | ((res.payload.steps >= 1)
-                                                         & (res.payload.steps <= w["max_steps"])),
-                  "record steps in 1..max_steps")
-        if "records" in props:
-            check("records", ~xfer | (agent >= AGENTS)
-                  | ((res.payload.episode == this_count[:eb]) & (this_count < w["episodes"])),
-                  "the records of each of runs 0 to 7 are its episodes 0, 1, ... < episodes, in order")
-            check("records", ~(started & dut.done) | Cat(*[count[k] == w["episodes"] for k in range(AGENTS)]).all(),
-                  "when done, every learner delivered exactly episodes records")
-        if "stream" in props:
-            check("stream", ~stall_q | (res.valid & (res.payload.as_value() == payload_q)),
-                  "valid and payload held while valid & ~ready")
-            check("stream", ~t_stall_q | (tab.valid & (tab.payload.as_value() == t_payload_q)),
-                  "tables: valid and row held while valid & ~ready")
-        if "epsilon_floor" in props:
-            for i, st in enumerate(stages):
-                check("epsilon_floor", ~(full & st["live"] & (st["ep"] == 0)) | (st["e"] == w["eps0"]),
-                      f"stage {i}: e == e0 in the first episode")
-                check("epsilon_floor", ~(full & st["live"] & (st["ep"] != 0)) | (st["e"] >= w["eps_min"]),
-                      f"stage {i}: e >= e_min after the first episode")
-        if self.covers:
-            m.d.comb += [
-                Cover(started & dut.done, "a run done"),
-                Cover(xfer & (res.payload.steps == w["max_steps"]) & (w["max_steps"] >= 2), "a record cut by the limit"),
-                Cover(full & stages[0]["live"] & (stages[0]["ep"] != 0) & (stages[0]["e"] != w["eps0"]),
-                      "a decayed threshold"),
-                Cover(stall_q & started, "a stalled record"),
-            ]
-        return m
+    def _check_ring(self, m, s):
+        for i in range(1, 8):
+            self._check(m, "ring", ~s.full | (s.stages[i]["agent"] == (s.stages[0]["agent"] - i)[:3]),
+                        f"stage {i} holds the learner of stage 0 minus {i}")
+
+    def _check_own_bank(self, m, s):
+        dut = self.dut
+        wr = dut.q_write
+        en = wr.en
+        self._check(m, "own_bank", ~(dut.busy & (en != 0))
+                    | (wr.addr[dut.memmap.addr_bits:] == dut.registers["write_agent"]),
+                    "a learner's write goes into its own bank")
+        self._check(m, "own_bank", ~dut.busy | ((en & (en - 1))[:self.config.n_actions] == 0) | s.stages[7]["drain"],
+                    "one entry per write (a drain pass clears a whole row)")
+
+    def _check_position(self, m, s):
+        cfg, started, stages = self.config, s.started, s.stages
+        for i, st in enumerate(stages):
+            self._check(m, "position", ~started | ((st["a"] < cfg.rows) & (st["b"] < cfg.cols)),
+                        f"stage {i} position inside the grid")
+            if "target" in st:
+                self._check(m, "position", ~(started & st["live"]) | self._inside(st["target"]),
+                            f"stage {i} target inside the grid")
+        for i in (1, 2):
+            for code in range(cfg.n_actions):
+                self._check(m, "position", ~(started & stages[i]["live"]) | self._inside(stages[i][f"t{code}"]),
+                            f"stage {i} target of action {code} inside the grid")
+
+    def _check_step_bound(self, m, s):
+        started, res, w_max = s.started, s.res, s.w["max_steps"]
+        for i, st in enumerate(s.stages):
+            self._check(m, "step_bound", ~(started & self.dut.busy & st["live"]) | (st["steps"] < w_max),
+                        f"stage {i}: steps before the step < max_steps")
+        self._check(m, "step_bound", ~(started & res.valid) | ((res.payload.steps >= 1)
+                                                               & (res.payload.steps <= w_max)),
+                    "record steps in 1..max_steps")
+
+    def _check_records(self, m, s):
+        eb, res, w_episodes = self.config.episode_bits, s.res, s.w["episodes"]
+        self._check(m, "records", ~s.xfer | (s.agent >= AGENTS)
+                    | ((res.payload.episode == s.this_count[:eb]) & (s.this_count < w_episodes)),
+                    "the records of each of runs 0 to 7 are its episodes 0, 1, ... < episodes, in order")
+        self._check(m, "records", ~(s.started & self.dut.done)
+                    | Cat(*[s.count[k] == w_episodes for k in range(AGENTS)]).all(),
+                    "when done, every learner delivered exactly episodes records")
+
+    def _check_stream(self, m, s):
+        res, tab = s.res, s.tab
+        self._check(m, "stream", ~s.stall_q | (res.valid & (res.payload.as_value() == s.payload_q)),
+                    "valid and payload held while valid & ~ready")
+        self._check(m, "stream", ~s.t_stall_q | (tab.valid & (tab.payload.as_value() == s.t_payload_q)),
+                    "tables: valid and row held while valid & ~ready")
+
+    def _check_epsilon_floor(self, m, s):
+        for i, st in enumerate(s.stages):
+            self._check(m, "epsilon_floor", ~(s.full & st["live"] & (st["ep"] == 0)) | (st["e"] == s.w["eps0"]),
+                        f"stage {i}: e == e0 in the first episode")
+            self._check(m, "epsilon_floor", ~(s.full & st["live"] & (st["ep"] != 0)) | (st["e"] >= s.w["eps_min"]),
+                        f"stage {i}: e >= e_min after the first episode")
+
+    def _covers(self, m, s):
+        """The non-vacuity covers."""
+        w, st0 = s.w, s.stages[0]
+        m.d.comb += [
+            Cover(s.started & self.dut.done, "a run done"),
+            Cover(s.xfer & (s.res.payload.steps == w["max_steps"]) & (w["max_steps"] >= 2),
+                  "a record cut by the limit"),
+            Cover(s.full & st0["live"] & (st0["ep"] != 0) & (st0["e"] != w["eps0"]), "a decayed threshold"),
+            Cover(s.stall_q & s.started, "a stalled record"),
+        ]

@@ -72,6 +72,7 @@ verification.
 """
 
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import NamedTuple
 
 from amaranth.hdl import (Assert, Assume, Cat, Const, Cover, Elaboratable, Fragment, Module, Signal, Value,
@@ -220,19 +221,30 @@ class LearnerHarness(_Describe, Elaboratable):
 
     def elaborate(self, platform):
         m = Module()
-        cfg, dut = self.config, self.dut
-        eb = cfg.episode_bits
         checks = _Checks(m)
         self.asserts = checks.asserts
         # Elaborated here so that its registers and blocks (the verification hook) exist below.
-        m.submodules.dut = Fragment.get(dut, platform)
-        reg, blk = dut.registers, dut.instances
-        sc, ec, eps = blk["step_counter"], blk["episode_counter"], blk["epsilon_schedule"]
-        qmem = blk["q_memory"]
-        res, tr = dut.results, dut.trace
-        inp = {"_".join(path): sig for path, sig in self.inputs.items()}
+        m.submodules.dut = Fragment.get(self.dut, platform)
+        s = self._assumptions(m, self._drive_inputs(m))
+        self._monitors(m, s)
+        self._epsilon_monitor(m, s)
+        self._saturation_monitor(m, s)
+        props = set(self.props)
+        for group in TOP_PROPERTIES:        # in this order, whatever the order of ``props``
+            if group in props:
+                getattr(self, f"_check_{group}")(checks.check, s)
+        if self.helpers:
+            _helpers(checks.check, props, self.config, self.dut.instances, s.reg, s.sc, s.ec, s.res, s.w,
+                     s.w_started, s.n_rec)
+        if self.covers:
+            self._covers(checks.cover, props, s)
+        return m
 
-        # --- inputs ----------------------------------------------------------------------------
+    def _drive_inputs(self, m):
+        """Drive every input of the learner from the harness's free inputs (``results.ready``
+        through the ready wire: stuck at 1 for ``ready_ignored``); those by name."""
+        dut = self.dut
+        inp = {"_".join(path): sig for path, sig in self.inputs.items()}
         for path, sig in self.inputs.items():
             if path != ("results", "ready"):
                 target = dut
@@ -241,26 +253,34 @@ class LearnerHarness(_Describe, Elaboratable):
                 m.d.comb += target.eq(sig)
         ready = inp["results_ready"]
         if self.mutation == "ready_ignored":
-            m.d.comb += res.ready.eq(1)
+            m.d.comb += dut.results.ready.eq(1)
         else:
-            m.d.comb += res.ready.eq(ready)
+            m.d.comb += dut.results.ready.eq(ready)
+        return inp
 
-        # --- legal configuration, assumed at an accepted start ---------------------------------
+    def _assumptions(self, m, inp):
+        """The legal configuration, assumed at an accepted start, and the run's configuration
+        latched by the harness (``s.w``): the namespace ``s`` of the signals the checks use."""
+        cfg, dut = self.config, self.dut
         accept = Signal()
         m.d.comb += accept.eq(inp["start"] & ~dut.busy)
         legal = ((inp["episodes"] >= 1) & (inp["max_steps"] >= 1) & (inp["start_a"] < cfg.rows)
                  & (inp["start_b"] < cfg.cols) & (inp["seed"] != 0))
         m.d.comb += Assume(~accept | legal, "legal configuration at start")
-
-        # --- the run's configuration, latched by the harness -----------------------------------
         latched = ("episodes", "max_steps", "start_a", "start_b", "mode", "alpha", "gamma", "eps_min", "decay")
         w = {name: Signal.like(inp[name], name=f"w_{name}") for name in latched}
         w_started = Signal()
         with m.If(accept):
             m.d.sync += [w_started.eq(1)] + [w[name].eq(inp[name]) for name in latched]
-        w_learn = ~w["mode"]
+        blk = dut.instances
+        return SimpleNamespace(inp=inp, ready=inp["results_ready"], accept=accept, w=w, w_started=w_started,
+                               w_learn=~w["mode"], reg=dut.registers, blk=blk, sc=blk["step_counter"],
+                               ec=blk["episode_counter"], eps=blk["epsilon_schedule"], qmem=blk["q_memory"],
+                               res=dut.results, tr=dut.trace)
 
-        # --- monitors --------------------------------------------------------------------------
+    def _monitors(self, m, s):
+        """Transfers, last cycle's valid, ready, stall and payload, new records, records counted."""
+        eb, res, ready = self.config.episode_bits, s.res, s.ready
         xfer = Signal()                       # a record is transferred to the consumer
         m.d.comb += xfer.eq(res.valid & ready)
         valid_q, dready_q, stall_q = Signal(), Signal(), Signal()
@@ -271,110 +291,123 @@ class LearnerHarness(_Describe, Elaboratable):
         m.d.comb += new_rec.eq(res.valid & (~valid_q | dready_q))
 
         n_rec = Signal(eb + 2)                # records transferred since the accepted start (saturating)
-        with m.If(accept):
+        with m.If(s.accept):
             m.d.sync += n_rec.eq(0)
         with m.Elif(xfer & (n_rec != (1 << (eb + 2)) - 1)):
             m.d.sync += n_rec.eq(n_rec + 1)
+        s.xfer, s.stall_q, s.payload_q, s.new_rec, s.n_rec = xfer, stall_q, payload_q, new_rec, n_rec
 
-        # epsilon: e0 of the run, last cycle's threshold, "an episode of a learning run has ended"
+    def _epsilon_monitor(self, m, s):
+        """e0 of the run, last cycle's threshold, "an episode of a learning run has ended"."""
         w_e0 = Signal(FRACTION_BITS)
         e_prev = Signal(FRACTION_BITS)
         accept_q = Signal()                   # the last edge was an accepted start
-        m.d.sync += [e_prev.eq(eps.e), accept_q.eq(accept)]
+        m.d.sync += [e_prev.eq(s.eps.e), accept_q.eq(s.accept)]
         decay_ev = Signal()                   # an episode of a learning run ended at the last edge
-        m.d.comb += decay_ev.eq(new_rec & w_learn)
+        m.d.comb += decay_ev.eq(s.new_rec & s.w_learn)
         ended = Signal()                      # ... at an earlier edge of this run
-        with m.If(accept):
-            m.d.sync += [w_e0.eq(inp["eps0"]), ended.eq(0)]
+        with m.If(s.accept):
+            m.d.sync += [w_e0.eq(s.inp["eps0"]), ended.eq(0)]
         with m.Else():
             m.d.sync += ended.eq(ended | decay_ev)
-        learned = ended | decay_ev
+        s.w_e0, s.e_prev, s.accept_q, s.decay_ev, s.ended = w_e0, e_prev, accept_q, decay_ev, ended
+        s.learned = ended | decay_ev
 
-        # saturation: what each lane must satisfy when it writes (the exact update of its operands)
+    def _saturation_monitor(self, m, s):
+        """What each lane must satisfy when it writes (the exact update of its operands); whether
+        an exact update of this run lay outside W bits."""
+        cfg, blk, qmem, tr, w = self.config, s.blk, s.qmem, s.tr, s.w
         late = _lane_conditions(blk["late_update"], qmem.wr_a, tr.a_valid, tr.a_addr, tr.a_entry, w, cfg)
         now = _lane_conditions(blk["now_update"], qmem.wr_b, tr.b_valid, tr.b_addr, tr.b_entry, w, cfg)
         w_sat = Signal()                      # an exact update of this run lay outside W bits
-        with m.If(accept):
+        with m.If(s.accept):
             m.d.sync += w_sat.eq(0)
         with m.Elif(late.fire & late.outside | now.fire & now.outside):
             m.d.sync += w_sat.eq(1)
+        s.late, s.now, s.w_sat = late, now, w_sat
 
-        # --- properties ------------------------------------------------------------------------
-        check = checks.check
-        props = set(self.props)
+    def _check_position(self, check, s):
+        cfg, reg, tr = self.config, s.reg, s.tr
+        check("position", reg["a"] < cfg.rows, "row register a < rows")
+        check("position", reg["b"] < cfg.cols, "column register b < cols")
+        check("position", ~tr.valid | ((tr.a < cfg.rows) & (tr.b < cfg.cols)),
+              "position after each step inside the grid")
+
+    def _check_step_bound(self, check, s):
+        tr, res, w_max = s.tr, s.res, s.w["max_steps"]
+        check("step_bound", s.sc.count <= w_max, "step counter <= max_steps")
+        check("step_bound", ~tr.valid | ((tr.step >= 1) & (tr.step <= w_max)),
+              "step number of each step in 1..max_steps")
+        check("step_bound", ~res.valid | ((res.payload.steps >= 1) & (res.payload.steps <= w_max)),
+              "record steps in 1..max_steps")
+
+    def _check_record_count(self, check, s):
+        check("record_count", s.n_rec <= s.w["episodes"], "records transferred <= episodes")
+        check("record_count", ~self.dut.done | (s.n_rec == s.w["episodes"]),
+              "records transferred == episodes when done")
+
+    def _check_stream(self, check, s):
+        res, n_rec, eb = s.res, s.n_rec, self.config.episode_bits
+        check("stream", ~s.stall_q | (res.valid & (res.payload.as_value() == s.payload_q)),
+              "valid and payload held while valid & ~ready")
+        check("stream", ~s.xfer | ((res.payload.episode == n_rec[:eb]) & (n_rec < s.w["episodes"])),
+              "transferred records are episodes 0, 1, 2, ... < episodes, in order")
+
+    def _check_epsilon_floor(self, check, s):
+        eps, w_started, learned = s.eps, s.w_started, s.learned
+        check("epsilon_floor", ~(w_started & learned) | (eps.e >= s.w["eps_min"]),
+              "threshold >= e_min once an episode of a learning run has ended")
+        check("epsilon_floor", ~(w_started & ~learned) | (eps.e == s.w_e0),
+              "threshold == e0 until then (a whole policy run)")
+        check("epsilon_floor", ~(w_started & ~s.accept_q & ~s.decay_ev) | (eps.e == s.e_prev),
+              "threshold changes only at the start and when an episode of a learning run ends")
+
+    def _check_saturation(self, check, s):
+        late, now = s.late, s.now
+        # One check per line: sby names a failed assertion by its source line.
+        check("saturation", late.params, "late lane: the run's alpha and gamma")
+        check("saturation", now.params, "now lane: the run's alpha and gamma")
+        check("saturation", late.one_entry, "late lane: writes exactly its entry")
+        check("saturation", now.one_entry, "now lane: writes exactly its entry")
+        check("saturation", late.writes_result, "late lane: writes its update's result")
+        check("saturation", now.writes_result, "now lane: writes its update's result")
+        check("saturation", late.exact, "late lane: its update's result is the clamped exact update")
+        check("saturation", now.exact, "now lane: its update's result is the clamped exact update")
+        check("saturation", late.flag, "late lane: its update's clamped == exact update outside W bits")
+        check("saturation", now.flag, "now lane: its update's clamped == exact update outside W bits")
+        check("saturation", self.dut.saturated == s.w_sat, "saturated == an exact update of the run lay outside W bits")
+
+    def _check_lanes_disjoint(self, check, s):
+        qmem = s.qmem
+        check("lanes_disjoint", ~(s.late.fire & s.now.fire & (qmem.wr_a.addr == qmem.wr_b.addr))
+              | ((qmem.wr_a.en & qmem.wr_b.en) == 0),
+              "the two lanes never write the same entry in one cycle")
+
+    def _covers(self, cover, props, s):
+        """The non-vacuity covers of the selected properties."""
+        cfg, tr, res, w, late, now, qmem = self.config, s.tr, s.res, s.w, s.late, s.now, s.qmem
         if "position" in props:
-            check("position", reg["a"] < cfg.rows, "row register a < rows")
-            check("position", reg["b"] < cfg.cols, "column register b < cols")
-            check("position", ~tr.valid | ((tr.a < cfg.rows) & (tr.b < cfg.cols)),
-                  "position after each step inside the grid")
+            cover("position", tr.valid & (tr.a == cfg.rows - 1) & (tr.b == cfg.cols - 1),
+                  "a step to the last row and column")
         if "step_bound" in props:
-            check("step_bound", sc.count <= w["max_steps"], "step counter <= max_steps")
-            check("step_bound", ~tr.valid | ((tr.step >= 1) & (tr.step <= w["max_steps"])),
-                  "step number of each step in 1..max_steps")
-            check("step_bound", ~res.valid | ((res.payload.steps >= 1) & (res.payload.steps <= w["max_steps"])),
-                  "record steps in 1..max_steps")
+            cover("step_bound", s.new_rec & (res.payload.last_tile <= 1) & (w["max_steps"] >= 2),
+                  "an episode truncated at max_steps >= 2")
         if "record_count" in props:
-            check("record_count", n_rec <= w["episodes"], "records transferred <= episodes")
-            check("record_count", ~dut.done | (n_rec == w["episodes"]), "records transferred == episodes when done")
+            cover("record_count", self.dut.done & s.w_learn & (w["episodes"] >= 2),
+                  "done after a learning run of 2 or more episodes")
         if "stream" in props:
-            check("stream", ~stall_q | (res.valid & (res.payload.as_value() == payload_q)),
-                  "valid and payload held while valid & ~ready")
-            check("stream", ~xfer | ((res.payload.episode == n_rec[:eb]) & (n_rec < w["episodes"])),
-                  "transferred records are episodes 0, 1, 2, ... < episodes, in order")
+            cover("stream", s.stall_q & s.xfer & (res.payload.episode == 1),
+                  "record 1 held while not ready, then taken")
         if "epsilon_floor" in props:
-            check("epsilon_floor", ~(w_started & learned) | (eps.e >= w["eps_min"]),
-                  "threshold >= e_min once an episode of a learning run has ended")
-            check("epsilon_floor", ~(w_started & ~learned) | (eps.e == w_e0),
-                  "threshold == e0 until then (a whole policy run)")
-            check("epsilon_floor", ~(w_started & ~accept_q & ~decay_ev) | (eps.e == e_prev),
-                  "threshold changes only at the start and when an episode of a learning run ends")
+            floored = ((s.e_prev * w["decay"]) >> FRACTION_BITS) < w["eps_min"]
+            cover("epsilon_floor", s.decay_ev & s.ended & floored & (s.e_prev > w["eps_min"]),
+                  "the floor raises a decayed threshold to e_min, after the second episode")
         if "saturation" in props:
-            # One check per line: sby names a failed assertion by its source line.
-            check("saturation", late.params, "late lane: the run's alpha and gamma")
-            check("saturation", now.params, "now lane: the run's alpha and gamma")
-            check("saturation", late.one_entry, "late lane: writes exactly its entry")
-            check("saturation", now.one_entry, "now lane: writes exactly its entry")
-            check("saturation", late.writes_result, "late lane: writes its update's result")
-            check("saturation", now.writes_result, "now lane: writes its update's result")
-            check("saturation", late.exact, "late lane: its update's result is the clamped exact update")
-            check("saturation", now.exact, "now lane: its update's result is the clamped exact update")
-            check("saturation", late.flag, "late lane: its update's clamped == exact update outside W bits")
-            check("saturation", now.flag, "now lane: its update's clamped == exact update outside W bits")
-            check("saturation", dut.saturated == w_sat, "saturated == an exact update of the run lay outside W bits")
-
+            cover("saturation", late.fire & late.outside, "late lane: an update clamped")
+            cover("saturation", now.fire & now.outside, "now lane: an update clamped")
         if "lanes_disjoint" in props:
-            check("lanes_disjoint", ~(late.fire & now.fire & (qmem.wr_a.addr == qmem.wr_b.addr))
-                  | ((qmem.wr_a.en & qmem.wr_b.en) == 0),
-                  "the two lanes never write the same entry in one cycle")
-
-        if self.helpers:
-            _helpers(check, props, cfg, dut.instances, reg, sc, ec, res, w, w_started, n_rec)
-
-        if self.covers:
-            cover = checks.cover
-            if "position" in props:
-                cover("position", tr.valid & (tr.a == cfg.rows - 1) & (tr.b == cfg.cols - 1),
-                      "a step to the last row and column")
-            if "step_bound" in props:
-                cover("step_bound", new_rec & (res.payload.last_tile <= 1) & (w["max_steps"] >= 2),
-                      "an episode truncated at max_steps >= 2")
-            if "record_count" in props:
-                cover("record_count", dut.done & w_learn & (w["episodes"] >= 2),
-                      "done after a learning run of 2 or more episodes")
-            if "stream" in props:
-                cover("stream", stall_q & xfer & (res.payload.episode == 1),
-                      "record 1 held while not ready, then taken")
-            if "epsilon_floor" in props:
-                floored = ((e_prev * w["decay"]) >> FRACTION_BITS) < w["eps_min"]
-                cover("epsilon_floor", decay_ev & ended & floored & (e_prev > w["eps_min"]),
-                      "the floor raises a decayed threshold to e_min, after the second episode")
-            if "saturation" in props:
-                cover("saturation", late.fire & late.outside, "late lane: an update clamped")
-                cover("saturation", now.fire & now.outside, "now lane: an update clamped")
-            if "lanes_disjoint" in props:
-                cover("lanes_disjoint", late.fire & now.fire & (qmem.wr_a.addr == qmem.wr_b.addr),
-                      "both lanes write the same row in one cycle")
-        return m
+            cover("lanes_disjoint", late.fire & now.fire & (qmem.wr_a.addr == qmem.wr_b.addr),
+                  "both lanes write the same row in one cycle")
 
 
 class _Lane(NamedTuple):

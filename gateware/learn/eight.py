@@ -1,6 +1,8 @@
 """InterleavedLearner: eight Q-learning or SARSA learners over one pipelined datapath, one exact
 update per cycle (docs/spec.md section 9.7)."""
 
+from types import SimpleNamespace
+
 from amaranth.hdl import Cat, Const, Module, Mux, Signal, signed
 from amaranth.lib import data, memory, stream, wiring
 from amaranth.lib.wiring import In, Out
@@ -25,12 +27,6 @@ AGENTS = 8
 AGENT_BITS = 3
 #: The kinds of update a SARSA learner owes to its next pass (docs/spec.md section 9.7).
 PENDING, ZERO, MAX = 0, 1, 2
-#: Broken variants of the design for the formal checks (gateware/formal/ilearner_harness.py), each a
-#: one-line change the proofs must refute: two ring slots given one learner, the step limit tested
-#: one step late, the epsilon floor dropped, the grid edge ignored, the output's back-pressure
-#: ignored, a learner's update written into another learner's bank, every learner given run 0.
-MUTATIONS = ("agent_reused", "limit_late", "floor_missing", "bump_ignored", "stall_ignored", "other_bank",
-             "run_reused")
 #: The inputs latched at ``start`` (``cfg_<name>`` registers).
 CONFIG = ("sarsa", "episodes", "max_steps", "start_a", "start_b", "seed", "slippery", "alpha", "gamma",
           "eps0", "eps_min", "decay", "r_step", "r_obstacle", "r_goal", "runs")
@@ -85,8 +81,6 @@ class InterleavedLearner(wiring.Component):
         Initial environment SRAM (tile codes in address order).
     q_init : list of list of int, optional
         Initial Q rows in address order, the same for every bank (default all zero).
-    mutation : str, optional
-        Verification only: a name of :data:`MUTATIONS`, the broken variant to build.
 
     Members
     -------
@@ -127,6 +121,10 @@ class InterleavedLearner(wiring.Component):
     After ``elaborate``, ``q_write`` is the Q memory's write port (``addr`` = learner * depth +
     cell address, one ``en`` bit per entry), a hook for tests that watch the update sequence, and
     ``registers`` the ring's stage registers and counters (for the formal harness).
+    ``elaborate`` is cut into named sub-blocks (``_stage_0`` ... ``_stage_7``, the queue of
+    runs, the ring back, ...) and the rules the proofs are about into small methods
+    (``_move_target``, ``_limit_reached``, ...); a broken variant for the formal checks is a
+    subclass overriding one of them (gateware/formal/eight_broken.py, docs/formal.md).
 
     Timing
     ------
@@ -140,10 +138,7 @@ class InterleavedLearner(wiring.Component):
     """
 
     def __init__(self, rows, cols, n_actions, q_bits, *, episode_bits=DEFAULT_COUNTER_BITS,
-                 step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None, mutation=None):
-        if mutation is not None and mutation not in MUTATIONS:
-            raise ValueError(f"InterleavedLearner: mutation {mutation!r}; expected one of {', '.join(MUTATIONS)}")
-        self.mutation = mutation
+                 step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None):
         self.registers = {}
         self.memmap = mm = MemMap(rows, cols)
         self.rows, self.cols = rows, cols
@@ -183,24 +178,76 @@ class InterleavedLearner(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        mm, acts, w = self.memmap, self.actions, self.q_bits
-        rb, cb, ab, abits, fb = mm.row_bits, mm.col_bits, mm.addr_bits, acts.bits, FRACTION_BITS
-        eb, sb = self.episode_bits, self.step_bits
+        e = self._control(m)
+        self._memories(m, e)
+        self._context(e)
+        self._stage_0(m, e)
+        self._stage_1(m, e)
+        self._stage_2(m, e)
+        self._stage_3(m, e)
+        self._stage_4(m, e)
+        self._stage_5(m, e)
+        self._stage_6(m, e)
+        self._stage_7(m, e)
+        self._queue_of_runs(m, e)
+        self._ring_back(m, e)
+        self._finish(m, e)
+        return m
 
+    # --- the rules a broken variant replaces (gateware/formal/eight_broken.py) -------------------
+
+    def _ring_runs(self, held):
+        """The ring's enable ``run``: 0 while an output holds what was not taken (``held``)."""
+        return ~held
+
+    def _move_target(self, cu, pos):
+        """The target of a move from ``pos`` by the coordinate unit ``cu``: ``pos`` on a bump."""
+        return Mux(cu.bump, pos, Cat(cu.tb, cu.ta))
+
+    def _limit_reached(self, steps, max_steps):
+        """The step limit: the step after ``steps`` steps is the ``max_steps``-th."""
+        return (steps + 1) == max_steps
+
+    def _epsilon_floor(self, e_prod, e_min):
+        """The decayed threshold ``max(e_min, e_prod)``."""
+        return Mux(e_prod < e_min, e_min, e_prod)
+
+    def _bank(self, agent):
+        """The Q bank the learner ``agent`` writes."""
+        return agent
+
+    def _run_after(self, next_run):
+        """The run to start after run ``next_run``."""
+        return next_run + 1
+
+    def _slot_agent(self, fill):
+        """The learner given the ``fill``-th ring slot while the ring fills."""
+        return fill
+
+    # --- sub-blocks of elaborate, in the order of their statements ---------------------------------
+
+    def _control(self, m):
+        """The elaboration's signals (a namespace ``e``): busy, the latched configuration, ``run``."""
+        e = SimpleNamespace(mm=self.memmap, acts=self.actions, w=self.q_bits, fb=FRACTION_BITS)
         busy, started, wr_ignored = Signal(), Signal(), Signal()
         cfg = {name: Signal.like(getattr(self, name), name=f"cfg_{name}") for name in CONFIG}
         accept = self.start & ~busy
         with m.If(accept):
             m.d.sync += [cfg[name].eq(getattr(self, name)) for name in CONFIG]
-        last_episode = Signal(eb)                       # episodes - 1, latched with the rest
+        last_episode = Signal(self.episode_bits)        # episodes - 1, latched with the rest
         with m.If(accept):
             m.d.sync += last_episode.eq(self.episodes - 1)
         # The whole ring waits while the output holds a record that is not taken.
         run = Signal()
         held = (self.results.valid & ~self.results.ready) | (self.tables.valid & ~self.tables.ready)
-        m.d.comb += run.eq(1 if self.mutation == "stall_ignored" else ~held)
+        m.d.comb += run.eq(self._ring_runs(held))
+        e.busy, e.started, e.wr_ignored, e.cfg, e.accept = busy, started, wr_ignored, cfg, accept
+        e.last_episode, e.run, e.sarsa = last_episode, run, cfg["sarsa"]
+        return e
 
-        # Memories: the environment (shared) and eight Q banks, both read synchronously.
+    def _memories(self, m, e):
+        """The environment (shared) and the eight Q banks, both read synchronously; the host ports."""
+        busy, run = e.busy, e.run
         m.submodules.env = env = EnvSRAM(self.rows, self.cols, init=self.env_init, sync_read=True)
         m.submodules.qmem = qmem = memory.Memory(shape=self.row_layout, depth=len(self.q_init),
                                                  init=self.q_init, attrs={"no_rw_check": 1})
@@ -212,70 +259,80 @@ class InterleavedLearner(wiring.Component):
                      env.wr.en.eq(self.env_wr.en & ~busy),
                      rd_a.en.eq(run | ~busy), rd_b.en.eq(run), env.rd.en.eq(run)]
         with m.If(busy & (self.env_wr.en | self.q_wr.en)):
-            m.d.sync += wr_ignored.eq(1)
+            m.d.sync += e.wr_ignored.eq(1)
+        e.env, e.rd_a, e.rd_b, e.wr = env, rd_a, rd_b, wr
 
-        def regs(stage, **shapes):
-            """The pipeline registers in front of ``stage``, loaded while the ring runs."""
-            return {name: Signal(shape, name=f"p{stage}_{name}") for name, shape in shapes.items()}
+    def _context(self, e):
+        """The context a learner carries around the ring, and P0.
 
-        def load(regs_, **values):
-            with m.If(run):
-                m.d.sync += [regs_[k].eq(v) for k, v in values.items()]
+        ``u_*`` is the update a SARSA learner owes (docs/spec.md section 9.7): its kind, entry,
+        reward, old value and the row of its maximum. ``job`` is the run the learner works on;
+        ``drain`` marks its drain passes (the cell is (a, b)), ``refill`` that a waiting run
+        follows them (docs/spec.md section 9.7)."""
+        mm, w = e.mm, e.w
+        e.ctx_shape = dict(live=1, agent=AGENT_BITS, job=RUN_BITS, drain=1, refill=1, a=mm.row_bits,
+                           b=mm.col_bits, steps=self.step_bits, ep=self.episode_bits, x=32, e=e.fb,
+                           u_valid=1, u_kind=2, u_s=mm.addr_bits, u_c=e.acts.bits, u_rho=w, u_q=signed(w),
+                           u_s2=mm.addr_bits, owing=1)
+        e.p = [None] * 8
+        e.p[0] = self._regs(0, **e.ctx_shape)
+        e.ctx_fields = tuple(e.ctx_shape)
 
-        # The context a learner carries around the ring; u_* is the update a SARSA learner owes
-        # (docs/spec.md section 9.7): its kind, entry, reward, old value and the row of its maximum.
-        # ``job`` is the run the learner works on; ``drain`` marks its drain passes (the cell is
-        # (a, b)), ``refill`` that a waiting run follows them (docs/spec.md section 9.7).
-        ctx_shape = dict(live=1, agent=AGENT_BITS, job=RUN_BITS, drain=1, refill=1, a=rb, b=cb, steps=sb, ep=eb,
-                         x=32, e=fb,
-                         u_valid=1, u_kind=2, u_s=ab, u_c=abits, u_rho=w, u_q=signed(w), u_s2=ab, owing=1)
-        p = [None] * 8
-        p[0] = regs(0, **ctx_shape)
-        ctx_fields = tuple(ctx_shape)
-        sarsa = cfg["sarsa"]
+    @staticmethod
+    def _regs(stage, /, **shapes):
+        """The pipeline registers in front of ``stage``, loaded while the ring runs."""
+        return {name: Signal(shape, name=f"p{stage}_{name}") for name, shape in shapes.items()}
 
-        def carry(stage, **extra):
-            """Registers of stage ``stage``: the context of ``stage - 1`` plus ``extra``."""
-            r = regs(stage, **ctx_shape, **extra)
-            load(r, **{k: p[stage - 1][k] for k in ctx_fields})
-            return r
+    @staticmethod
+    def _load(m, e, regs_, /, **values):
+        """Load ``values`` into the registers ``regs_`` while the ring runs."""
+        with m.If(e.run):
+            m.d.sync += [regs_[k].eq(v) for k, v in values.items()]
 
-        # --- stage 0: draw, targets, limit tests, Q row read at the position -------------------
-        c0 = p[0]
+    def _carry(self, m, e, stage, /, **extra):
+        """Registers of stage ``stage``: the context of ``stage - 1`` plus ``extra``."""
+        r = self._regs(stage, **e.ctx_shape, **extra)
+        self._load(m, e, r, **{k: e.p[stage - 1][k] for k in e.ctx_fields})
+        return r
+
+    def _stage_0(self, m, e):
+        """Stage 0: the draw, the move targets, the limit tests, the Q row read at the position."""
+        c0, cfg, ab = e.p[0], e.cfg, e.mm.addr_bits
         pos0 = Cat(c0["b"], c0["a"])
         targets = []
-        for code in range(acts.n):
-            m.submodules[f"coord_{code}"] = cu = CoordUnit(self.rows, self.cols, acts.n)
+        for code in range(e.acts.n):
+            m.submodules[f"coord_{code}"] = cu = CoordUnit(self.rows, self.cols, e.acts.n)
             t = Signal(ab, name=f"s0_target_{code}")
-            m.d.comb += [cu.a.eq(c0["a"]), cu.b.eq(c0["b"]), cu.action.eq(code),
-                         t.eq(Cat(cu.tb, cu.ta) if self.mutation == "bump_ignored"
-                              else Mux(cu.bump, pos0, Cat(cu.tb, cu.ta)))]
+            m.d.comb += [cu.a.eq(c0["a"]), cu.b.eq(c0["b"]), cu.action.eq(code), t.eq(self._move_target(cu, pos0))]
             targets.append(t)
-        tnames = {f"t{k}": ab for k in range(acts.n)}
+        e.tnames = tnames = {f"t{k}": ab for k in range(e.acts.n)}
         # A bubble: an end-of-episode update owed on the start row, or after the last episode.
         bub = Signal(name="s0_bubble")
         m.d.comb += bub.eq(c0["u_valid"] & (c0["u_kind"] != PENDING) & ((c0["u_s"] == pos0) | c0["owing"]))
-        m.d.comb += rd_a.addr.eq(Mux(busy, Cat(pos0, c0["agent"]), self.q_rd.addr))
-        m.d.comb += self.q_rd.data.eq(rd_a.data)
-        p[1] = carry(1, bub=1, cut=1, last=1, e_lo=24, e_hi=24, **tnames)
-        load(p[1], x=Mux(bub, c0["x"], xorshift32_expr(c0["x"])), bub=bub,
-             cut=(c0["steps"] == cfg["max_steps"]) if self.mutation == "limit_late"
-             else (c0["steps"] + 1) == cfg["max_steps"],
-             last=c0["ep"] == last_episode, e_lo=c0["e"] * cfg["decay"][:8], e_hi=c0["e"] * cfg["decay"][8:],
-             **{f"t{k}": targets[k] for k in range(acts.n)})
+        m.d.comb += e.rd_a.addr.eq(Mux(e.busy, Cat(pos0, c0["agent"]), self.q_rd.addr))
+        m.d.comb += self.q_rd.data.eq(e.rd_a.data)
+        e.p[1] = self._carry(m, e, 1, bub=1, cut=1, last=1, e_lo=24, e_hi=24, **tnames)
+        self._load(m, e, e.p[1], x=Mux(bub, c0["x"], xorshift32_expr(c0["x"])), bub=bub,
+                   cut=self._limit_reached(c0["steps"], cfg["max_steps"]),
+                   last=c0["ep"] == e.last_episode, e_lo=c0["e"] * cfg["decay"][:8],
+                   e_hi=c0["e"] * cfg["decay"][8:], **{f"t{k}": targets[k] for k in range(e.acts.n)})
 
-        # --- stage 1: argmax of the row, the draw decoded, the chosen action ---------------------
-        c1 = p[1]
-        m.submodules.argmax_a = am_a = RowArgmax(acts.n, w)
-        m.d.comb += am_a.row.eq(rd_a.data)
+    def _stage_1(self, m, e):
+        """Stage 1: the argmax of the row, the draw decoded, the chosen action."""
+        c1, abits, fb = e.p[1], e.acts.bits, e.fb
+        m.submodules.argmax_a = am_a = RowArgmax(e.acts.n, e.w)
+        m.d.comb += am_a.row.eq(e.rd_a.data)
         explore = c1["x"][:16] < c1["e"]
-        p[2] = carry(2, bub=1, cut=1, last=1, row=self.row_layout, chosen=abits, k=2, e_prod=fb, **tnames)
-        load(p[2], bub=c1["bub"], cut=c1["cut"], last=c1["last"], row=rd_a.data,
-             chosen=Mux(explore, c1["x"][16:16 + abits], am_a.argmax), k=(c1["x"][19:32] * 3) >> 13,
-             e_prod=(c1["e_lo"] + (c1["e_hi"] << 8)) >> fb, **{k: c1[k] for k in tnames})
+        e.p[2] = self._carry(m, e, 2, bub=1, cut=1, last=1, row=self.row_layout, chosen=abits, k=2, e_prod=fb,
+                             **e.tnames)
+        self._load(m, e, e.p[2], bub=c1["bub"], cut=c1["cut"], last=c1["last"], row=e.rd_a.data,
+                   chosen=Mux(explore, c1["x"][16:16 + abits], am_a.argmax), k=(c1["x"][19:32] * 3) >> 13,
+                   e_prod=(c1["e_lo"] + (c1["e_hi"] << 8)) >> fb, **{k: c1[k] for k in e.tnames})
 
-        # --- stage 2: slip, the target, the entries; environment and Q row reads ---------------
-        c2 = p[2]
+    def _stage_2(self, m, e):
+        """Stage 2: slip, the target, the entries; the environment and Q row reads; a drained row."""
+        c2, cfg, sarsa, acts, ab, w = e.p[2], e.cfg, e.sarsa, e.acts, e.mm.addr_bits, e.w
+        abits = acts.bits
         executed = Signal(abits, name="s2_executed")
         drive_slipped_action(m, acts, c2["chosen"], c2["k"], cfg["slippery"], executed)
         target = c2["t0"]
@@ -283,67 +340,75 @@ class InterleavedLearner(wiring.Component):
             target = Mux(executed == code, c2[f"t{code}"], target)
         target_s = Signal(ab, name="s2_target")
         pos2 = Cat(c2["b"], c2["a"])
-        m.d.comb += [target_s.eq(target), env.rd.addr.eq(target_s),
-                     rd_b.addr.eq(Cat(Mux(sarsa & (c2["u_kind"] == MAX), c2["u_s2"], target_s), c2["agent"]))]
+        m.d.comb += [target_s.eq(target), e.env.rd.addr.eq(target_s),
+                     e.rd_b.addr.eq(Cat(Mux(sarsa & (c2["u_kind"] == MAX), c2["u_s2"], target_s), c2["agent"]))]
         q_step = c2["row"][c2["chosen"]]
-        sat_bits = Signal(AGENTS, name="saturated_bits")
+        e.sat_bits = Signal(AGENTS, name="saturated_bits")
+        self._tables_output(m, e, c2, pos2)
+        e.keep = keep = dict(bub=1, cut=1, last=1, chosen=abits, target=ab, q_step=signed(w), q_old=signed(w),
+                             e_dec=e.fb, same=1, pend=1, w_addr=ab, w_c=abits, w_en=1)
+        e.p[3] = self._carry(m, e, 3, **keep)
+        self._load(m, e, e.p[3], bub=c2["bub"], cut=c2["cut"], last=c2["last"], chosen=c2["chosen"],
+                   target=target_s, q_step=q_step, q_old=Mux(c2["drain"], 0, Mux(sarsa, c2["u_q"], q_step)),
+                   e_dec=self._epsilon_floor(c2["e_prod"], cfg["eps_min"]),
+                   same=c2["u_valid"] & (c2["u_s"] == pos2) & (c2["u_c"] == c2["chosen"]),
+                   pend=sarsa & (c2["u_kind"] == PENDING),
+                   w_addr=Mux(sarsa & ~c2["drain"], c2["u_s"], pos2), w_c=Mux(sarsa, c2["u_c"], c2["chosen"]),
+                   w_en=Mux(c2["drain"], c2["refill"], Mux(sarsa, c2["u_valid"], ~c2["bub"])))
+
+    def _tables_output(self, m, e, c2, pos2):
+        """The ``tables`` stream: the row of a drain pass, loaded in its stage 2."""
         tables = self.tables
         with m.If(tables.ready):
             m.d.sync += tables.valid.eq(0)
-        with m.If(c2["live"] & c2["drain"] & busy & run):
+        with m.If(c2["live"] & c2["drain"] & e.busy & e.run):
             m.d.sync += [tables.valid.eq(1), tables.payload.run.eq(c2["job"]), tables.payload.addr.eq(pos2),
-                         tables.payload.saturated.eq(sat_bits.bit_select(c2["agent"], 1)),
+                         tables.payload.saturated.eq(e.sat_bits.bit_select(c2["agent"], 1)),
                          tables.payload.row.eq(c2["row"])]
-        keep = dict(bub=1, cut=1, last=1, chosen=abits, target=ab, q_step=signed(w), q_old=signed(w), e_dec=fb,
-                    same=1, pend=1, w_addr=ab, w_c=abits, w_en=1)
-        p[3] = carry(3, **keep)
-        load(p[3], bub=c2["bub"], cut=c2["cut"], last=c2["last"], chosen=c2["chosen"], target=target_s,
-             q_step=q_step, q_old=Mux(c2["drain"], 0, Mux(sarsa, c2["u_q"], q_step)),
-             e_dec=c2["e_prod"] if self.mutation == "floor_missing"
-             else Mux(c2["e_prod"] < cfg["eps_min"], cfg["eps_min"], c2["e_prod"]),
-             same=c2["u_valid"] & (c2["u_s"] == pos2) & (c2["u_c"] == c2["chosen"]),
-             pend=sarsa & (c2["u_kind"] == PENDING),
-             w_addr=Mux(sarsa & ~c2["drain"], c2["u_s"], pos2), w_c=Mux(sarsa, c2["u_c"], c2["chosen"]),
-             w_en=Mux(c2["drain"], c2["refill"], Mux(sarsa, c2["u_valid"], ~c2["bub"])))
 
-        # --- stage 3: tile, reward, the bootstrap value before its last choice ------------------
-        c3 = p[3]
-        tile = env.rd.data
-        m.submodules.argmax_b = am_b = RowArgmax(acts.n, w)
-        m.d.comb += am_b.row.eq(rd_b.data)
+    def _stage_3(self, m, e):
+        """Stage 3: the tile, the reward, the bootstrap value before its last choice."""
+        c3, cfg, sarsa, keep, w = e.p[3], e.cfg, e.sarsa, e.keep, e.w
+        tile = e.env.rd.data
+        m.submodules.argmax_b = am_b = RowArgmax(e.acts.n, w)
+        m.d.comb += am_b.row.eq(e.rd_b.data)
         rho = Mux(tile == Tile.E, cfg["r_goal"], Mux(tile == Tile.O, cfg["r_obstacle"], cfg["r_step"]))
         terminal = (tile == Tile.O) | (tile == Tile.E)
         keep.update(tile=TILE_BITS, terminal=1, rho=w)
-        p[4] = carry(4, **keep, rho_lane=w, zero=1, m_sel=signed(w))
-        load(p[4], **{k: c3[k] for k in keep if k in c3}, tile=tile, terminal=terminal, rho=rho,
-             rho_lane=Mux(c3["drain"], 0, Mux(sarsa, c3["u_rho"], rho)),
-             zero=Mux(sarsa, c3["u_kind"] == ZERO, terminal) | c3["drain"],
-             m_sel=Mux(c3["pend"], c3["q_step"], am_b.max))
+        e.p[4] = self._carry(m, e, 4, **keep, rho_lane=w, zero=1, m_sel=signed(w))
+        self._load(m, e, e.p[4], **{k: c3[k] for k in keep if k in c3}, tile=tile, terminal=terminal, rho=rho,
+                   rho_lane=Mux(c3["drain"], 0, Mux(sarsa, c3["u_rho"], rho)),
+                   zero=Mux(sarsa, c3["u_kind"] == ZERO, terminal) | c3["drain"],
+                   m_sel=Mux(c3["pend"], c3["q_step"], am_b.max))
 
-        # --- stage 4: m, gamma_q * m as two partial products, rho - q_old -----------------------
-        c4 = p[4]
+    def _stage_4(self, m, e):
+        """Stage 4: m, gamma_q * m as two partial products, rho - q_old."""
+        c4, w = e.p[4], e.w
         m_val = Mux(c4["zero"], 0, c4["m_sel"])
         g_lo, g_hi = Signal(signed(9), name="s4_g_lo"), Signal(signed(9), name="s4_g_hi")
-        m.d.comb += [g_lo.eq(cfg["gamma"][:8]), g_hi.eq(cfg["gamma"][8:])]
-        p[5] = carry(5, **keep, rq=signed(w + 1), gm_lo=signed(w + 9), gm_hi=signed(w + 9))
-        load(p[5], **{k: c4[k] for k in keep}, rq=c4["rho_lane"].as_signed() - c4["q_old"],
-             gm_lo=g_lo * m_val, gm_hi=g_hi * m_val)
+        m.d.comb += [g_lo.eq(e.cfg["gamma"][:8]), g_hi.eq(e.cfg["gamma"][8:])]
+        e.p[5] = self._carry(m, e, 5, **e.keep, rq=signed(w + 1), gm_lo=signed(w + 9), gm_hi=signed(w + 9))
+        self._load(m, e, e.p[5], **{k: c4[k] for k in e.keep}, rq=c4["rho_lane"].as_signed() - c4["q_old"],
+                   gm_lo=g_lo * m_val, gm_hi=g_hi * m_val)
 
-        # --- stage 5: t - q_old = ((rho - q_old) << 16 + gamma_q * m) >> 16 ------------------------
-        c5 = p[5]
-        p[6] = carry(6, **keep, diff=signed(w + 2))
-        load(p[6], **{k: c5[k] for k in keep},
-             diff=((c5["rq"] << fb) + c5["gm_lo"] + (c5["gm_hi"] << 8)) >> fb)
+    def _stage_5(self, m, e):
+        """Stage 5: t - q_old = ((rho - q_old) << 16 + gamma_q * m) >> 16."""
+        c5, fb = e.p[5], e.fb
+        e.p[6] = self._carry(m, e, 6, **e.keep, diff=signed(e.w + 2))
+        self._load(m, e, e.p[6], **{k: c5[k] for k in e.keep},
+                   diff=((c5["rq"] << fb) + c5["gm_lo"] + (c5["gm_hi"] << 8)) >> fb)
 
-        # --- stage 6: alpha_q * (t - q_old) as two partial products -----------------------------
-        c6 = p[6]
+    def _stage_6(self, m, e):
+        """Stage 6: alpha_q * (t - q_old) as two partial products."""
+        c6, w = e.p[6], e.w
         a_lo, a_hi = Signal(signed(9), name="s6_a_lo"), Signal(signed(9), name="s6_a_hi")
-        m.d.comb += [a_lo.eq(cfg["alpha"][:8]), a_hi.eq(cfg["alpha"][8:])]
-        p[7] = carry(7, **keep, pl=signed(w + 11), ph=signed(w + 11))
-        load(p[7], **{k: c6[k] for k in keep}, pl=a_lo * c6["diff"], ph=a_hi * c6["diff"])
+        m.d.comb += [a_lo.eq(e.cfg["alpha"][:8]), a_hi.eq(e.cfg["alpha"][8:])]
+        e.p[7] = self._carry(m, e, 7, **e.keep, pl=signed(w + 11), ph=signed(w + 11))
+        self._load(m, e, e.p[7], **{k: c6[k] for k in e.keep}, pl=a_lo * c6["diff"], ph=a_hi * c6["diff"])
 
-        # --- stage 7: the new value, the write, the record, the ring back ------------------------
-        c7 = p[7]
+    def _stage_7(self, m, e):
+        """Stage 7: the new value, its saturation, the write of the entry (or the host's), the record."""
+        c7, w, fb, busy = e.p[7], e.w, e.fb, e.busy
         raw = Signal(signed(w + 3), name="s7_raw")
         m.d.comb += raw.eq(((c7["q_old"] << fb) + c7["pl"] + (c7["ph"] << 8)) >> fb)
         lo, hi = -(1 << (w - 1)), (1 << (w - 1)) - 1
@@ -355,70 +420,84 @@ class InterleavedLearner(wiring.Component):
         m.d.comb += [live.eq(c7["live"] & busy), step.eq(live & ~c7["bub"] & ~c7["drain"]),
                      end.eq(step & (c7["terminal"] | c7["cut"]))]
         writes = live & c7["w_en"]
-        bank = c7["agent"] ^ 1 if self.mutation == "other_bank" else c7["agent"]
-        m.d.comb += wr.addr.eq(Mux(busy, Cat(c7["w_addr"], bank), self.q_wr.addr))
-        for code in range(acts.n):
+        wr = e.wr
+        m.d.comb += wr.addr.eq(Mux(busy, Cat(c7["w_addr"], self._bank(c7["agent"])), self.q_wr.addr))
+        for code in range(e.acts.n):
             m.d.comb += [wr.data[code].eq(Mux(busy, new, self.q_wr.data[code])),
-                         wr.en[code].eq(Mux(busy, writes & run & ((c7["w_c"] == code) | c7["drain"]),
+                         wr.en[code].eq(Mux(busy, writes & e.run & ((c7["w_c"] == code) | c7["drain"]),
                                             self.q_wr.en))]
-        drive_record_register(m, self.results, end & run, c7["ep"], c7["tile"], c7["steps"] + 1,
+        e.new, e.clamped, e.live, e.end, e.step, e.writes = new, clamped, live, end, step, writes
+        self._record_output(m, e, c7)
+
+    def _record_output(self, m, e, c7):
+        """The ``results`` stream: the record of an episode that ends in stage 7, ``agent`` its run."""
+        drive_record_register(m, self.results, e.end & e.run, c7["ep"], c7["tile"], c7["steps"] + 1,
                               c7["tile"] == Tile.E)
-        with m.If(end & run):
+        with m.If(e.end & e.run):
             m.d.sync += self.results.payload.agent.eq(c7["job"])
 
-        # The ring back into stage 0, or a fresh learner while the ring fills. A run starts with
-        # job ``next_run`` seeded agent_seed(seed, next_run) (``mult`` = next_run * 0x9E3779B9).
-        fill = Signal(range(AGENTS + 1), name="fill")
-        finished = Signal(range(AGENTS + 1), name="finished")
-        next_run = Signal(RUN_BITS + 1, name="next_run")      # the next run to start
-        claimed = Signal(RUN_BITS + 1, name="claimed")        # runs started or promised to a draining learner
-        mult = Signal(32, name="next_seed_xor")
-        seed_x = Signal(32, name="next_seed")
-        m.d.comb += seed_x.eq(cfg["seed"] ^ mult)
-        runs = Signal(RUN_BITS + 1, name="runs_total")
-        queue = Signal(name="queue")      # more runs than learners: every run's bank is drained
-        m.d.comb += [runs.eq(Mux(cfg["runs"] < AGENTS, AGENTS, cfg["runs"])), queue.eq(cfg["runs"] > AGENTS)]
-        c_in = p[0]
+    def _queue_of_runs(self, m, e):
+        """The counters of the ring and of the queue of runs. A run starts with job ``next_run``
+        seeded agent_seed(seed, next_run) (``mult`` = next_run * 0x9E3779B9)."""
+        cfg = e.cfg
+        e.fill = Signal(range(AGENTS + 1), name="fill")
+        e.finished = Signal(range(AGENTS + 1), name="finished")
+        e.next_run = Signal(RUN_BITS + 1, name="next_run")      # the next run to start
+        e.claimed = Signal(RUN_BITS + 1, name="claimed")        # runs started or promised to a draining learner
+        e.mult = Signal(32, name="next_seed_xor")
+        e.seed_x = Signal(32, name="next_seed")
+        m.d.comb += e.seed_x.eq(cfg["seed"] ^ e.mult)
+        e.runs = Signal(RUN_BITS + 1, name="runs_total")
+        e.queue = Signal(name="queue")      # more runs than learners: every run's bank is drained
+        m.d.comb += [e.runs.eq(Mux(cfg["runs"] < AGENTS, AGENTS, cfg["runs"])), e.queue.eq(cfg["runs"] > AGENTS)]
 
-        def begin_run():
-            """Statements that put the next run into ``c_in`` (its seed, the start, e0)."""
-            return [c_in["live"].eq(1), c_in["job"].eq(next_run), c_in["drain"].eq(0), c_in["refill"].eq(0),
-                    c_in["a"].eq(cfg["start_a"]), c_in["b"].eq(cfg["start_b"]),
-                    c_in["steps"].eq(0), c_in["ep"].eq(0), c_in["u_valid"].eq(0), c_in["owing"].eq(0),
-                    c_in["x"].eq(Mux(seed_x == 0, mult, seed_x)), c_in["e"].eq(cfg["eps0"]),
-                    next_run.eq(next_run + (self.mutation != "run_reused")), mult.eq(mult + AGENT_SEED_XOR)]
+    def _begin_run(self, e):
+        """Statements that put the next run into P0 (its seed, the start, e0)."""
+        c_in, cfg = e.p[0], e.cfg
+        return [c_in["live"].eq(1), c_in["job"].eq(e.next_run), c_in["drain"].eq(0), c_in["refill"].eq(0),
+                c_in["a"].eq(cfg["start_a"]), c_in["b"].eq(cfg["start_b"]),
+                c_in["steps"].eq(0), c_in["ep"].eq(0), c_in["u_valid"].eq(0), c_in["owing"].eq(0),
+                c_in["x"].eq(Mux(e.seed_x == 0, e.mult, e.seed_x)), c_in["e"].eq(cfg["eps0"]),
+                e.next_run.eq(self._run_after(e.next_run)), e.mult.eq(e.mult + AGENT_SEED_XOR)]
 
-        last_end = end & c7["last"]
-        done_now = Mux(sarsa, live & c7["bub"] & c7["owing"], last_end)   # the learner's run is over
+    def _next_step(self, e, last_end):
+        """Statements that put a learner's context after its step in stage 7 into P0."""
+        c_in, c7, cfg, cb, sarsa, end = e.p[0], e.p[7], e.cfg, e.mm.col_bits, e.sarsa, e.end
+        return [
+            c_in["a"].eq(Mux(end, cfg["start_a"], c7["target"][cb:])),
+            c_in["b"].eq(Mux(end, cfg["start_b"], c7["target"][:cb])),
+            c_in["steps"].eq(Mux(end, 0, c7["steps"] + 1)),
+            c_in["ep"].eq(Mux(end, c7["ep"] + 1, c7["ep"])),
+            c_in["e"].eq(Mux(end, c7["e_dec"], c7["e"])),
+            c_in["u_valid"].eq(sarsa),
+            c_in["u_kind"].eq(Mux(c7["terminal"], ZERO, Mux(c7["cut"], MAX, PENDING))),
+            c_in["u_s"].eq(Cat(c7["b"], c7["a"])), c_in["u_c"].eq(c7["chosen"]), c_in["u_rho"].eq(c7["rho"]),
+            c_in["u_q"].eq(Mux(c7["same"] & e.writes, e.new, c7["q_step"])), c_in["u_s2"].eq(c7["target"]),
+            c_in["owing"].eq(sarsa & last_end),
+        ]
+
+    def _ring_back(self, m, e):
+        """The ring back into stage 0 (the learner's next pass, its drain, its next run), or a
+        fresh learner while the ring fills; the sticky saturation bits."""
+        c_in, c7, live, fill, finished = e.p[0], e.p[7], e.live, e.fill, e.finished
+        last_end = e.end & c7["last"]
+        done_now = Mux(e.sarsa, live & c7["bub"] & c7["owing"], last_end)   # the learner's run is over
         last_cell = (c7["a"] == self.rows - 1) & (c7["b"] == self.cols - 1)
-        with m.If(run & busy):
+        with m.If(e.run & e.busy):
             with m.If(fill != AGENTS):
-                m.d.sync += [fill.eq(fill + 1),
-                             c_in["agent"].eq(fill & 0b110 if self.mutation == "agent_reused" else fill)]
-                m.d.sync += begin_run()
+                m.d.sync += [fill.eq(fill + 1), c_in["agent"].eq(self._slot_agent(fill))]
+                m.d.sync += self._begin_run(e)
             with m.Else():
-                pos7 = Cat(c7["b"], c7["a"])
-                m.d.sync += [c_in[k].eq(c7[k]) for k in ctx_fields]     # a bubble changes only the owed update
+                m.d.sync += [c_in[k].eq(c7[k]) for k in e.ctx_fields]     # a bubble changes only the owed update
                 m.d.sync += c_in["u_valid"].eq(0)
-                with m.If(step):
-                    m.d.sync += [
-                        c_in["a"].eq(Mux(end, cfg["start_a"], c7["target"][cb:])),
-                        c_in["b"].eq(Mux(end, cfg["start_b"], c7["target"][:cb])),
-                        c_in["steps"].eq(Mux(end, 0, c7["steps"] + 1)),
-                        c_in["ep"].eq(Mux(end, c7["ep"] + 1, c7["ep"])),
-                        c_in["e"].eq(Mux(end, c7["e_dec"], c7["e"])),
-                        c_in["u_valid"].eq(sarsa),
-                        c_in["u_kind"].eq(Mux(c7["terminal"], ZERO, Mux(c7["cut"], MAX, PENDING))),
-                        c_in["u_s"].eq(pos7), c_in["u_c"].eq(c7["chosen"]), c_in["u_rho"].eq(c7["rho"]),
-                        c_in["u_q"].eq(Mux(c7["same"] & writes, new, c7["q_step"])), c_in["u_s2"].eq(c7["target"]),
-                        c_in["owing"].eq(sarsa & last_end),
-                    ]
-                with m.If(done_now & queue):
+                with m.If(e.step):
+                    m.d.sync += self._next_step(e, last_end)
+                with m.If(done_now & e.queue):
                     # The run is over: drain the bank from cell (0, 0), clearing it if a run waits.
                     m.d.sync += [c_in["drain"].eq(1), c_in["a"].eq(0), c_in["b"].eq(0), c_in["u_valid"].eq(0),
-                                 c_in["refill"].eq(claimed < runs)]
-                    with m.If(claimed < runs):
-                        m.d.sync += claimed.eq(claimed + 1)
+                                 c_in["refill"].eq(e.claimed < e.runs)]
+                    with m.If(e.claimed < e.runs):
+                        m.d.sync += e.claimed.eq(e.claimed + 1)
                 with m.Elif(done_now):
                     m.d.sync += [c_in["live"].eq(0), finished.eq(finished + 1)]
                 with m.Elif(live & c7["drain"]):
@@ -426,23 +505,26 @@ class InterleavedLearner(wiring.Component):
                         m.d.sync += [c_in["a"].eq(Mux(c7["b"] == self.cols - 1, c7["a"] + 1, c7["a"])),
                                      c_in["b"].eq(Mux(c7["b"] == self.cols - 1, 0, c7["b"] + 1))]
                     with m.Elif(c7["refill"]):
-                        m.d.sync += begin_run()
-                        m.d.sync += sat_bits.bit_select(c7["agent"], 1).eq(0)
+                        m.d.sync += self._begin_run(e)
+                        m.d.sync += e.sat_bits.bit_select(c7["agent"], 1).eq(0)
                     with m.Else():
                         m.d.sync += [c_in["live"].eq(0), finished.eq(finished + 1)]
                 with m.Elif(~live):
                     m.d.sync += c_in["live"].eq(0)
-            with m.If(writes & clamped):
-                m.d.sync += sat_bits.bit_select(c7["agent"], 1).eq(1)
-        with m.If(busy & (finished == AGENTS) & ~self.results.valid & ~self.tables.valid):
+            with m.If(e.writes & e.clamped):
+                m.d.sync += e.sat_bits.bit_select(c7["agent"], 1).eq(1)
+
+    def _finish(self, m, e):
+        """The end of a job, the start of one, the status outputs and the ``registers`` hook."""
+        busy = e.busy
+        with m.If(busy & (e.finished == AGENTS) & ~self.results.valid & ~self.tables.valid):
             m.d.sync += busy.eq(0)
-        with m.If(accept):
-            m.d.sync += [busy.eq(1), started.eq(1), fill.eq(0), finished.eq(0), sat_bits.eq(0),
-                         self.results.valid.eq(0), self.tables.valid.eq(0), next_run.eq(0), mult.eq(0),
-                         claimed.eq(AGENTS)]
-        m.d.comb += [self.busy.eq(busy), self.done.eq(started & ~busy), self.wr_ignored.eq(wr_ignored),
-                     self.saturated.eq(sat_bits)]
+        with m.If(e.accept):
+            m.d.sync += [busy.eq(1), e.started.eq(1), e.fill.eq(0), e.finished.eq(0), e.sat_bits.eq(0),
+                         self.results.valid.eq(0), self.tables.valid.eq(0), e.next_run.eq(0), e.mult.eq(0),
+                         e.claimed.eq(AGENTS)]
+        m.d.comb += [self.busy.eq(busy), self.done.eq(e.started & ~busy), self.wr_ignored.eq(e.wr_ignored),
+                     self.saturated.eq(e.sat_bits)]
         # verification hook: the ring's registers and counters, for gateware/formal/ilearner_harness.py
-        self.registers = {"stages": p, "fill": fill, "finished": finished, "run": run, "cfg": cfg,
-                          "write_enable": writes & run, "write_agent": c7["agent"]}
-        return m
+        self.registers = {"stages": e.p, "fill": e.fill, "finished": e.finished, "run": e.run, "cfg": e.cfg,
+                          "write_enable": e.writes & e.run, "write_agent": e.p[7]["agent"]}

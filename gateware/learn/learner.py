@@ -1,6 +1,7 @@
 """QLearner: Q-learning and SARSA on the chip, one exact update per clock cycle (docs/spec.md section 9)."""
 
 import enum
+from types import SimpleNamespace
 
 from amaranth.hdl import Cat, Const, Module, Mux, Signal, signed
 from amaranth.lib import data, memory, stream, wiring
@@ -198,10 +199,24 @@ class QLearner(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        mm, w, n = self.memmap, self.q_bits, self.n_actions
-        abits = self.actions.bits
+        e = self._blocks(m)
+        self._registers(m, e)
+        self._row_and_choice(m, e)
+        self._move_and_tile(m, e)
+        self._late_lane(m, e)
+        self._now_lane(m, e)
+        self._q_writes(m, e)
+        self._control(m, e)
+        self._policy_write_back(m, e)
+        self._results(m, e)
+        self._outputs(m, e)
+        return m
 
-        # --- blocks ----------------------------------------------------------------------
+    # --- sub-blocks of elaborate, in the order of their statements; ``e`` their signals ---------
+
+    def _blocks(self, m):
+        """The blocks, built with the factories of ``blocks``; the namespace ``e`` holding them."""
+        mm, w, n = self.memmap, self.q_bits, self.n_actions
         k = self.blocks
         code_kw = {} if self.ecc == "none" else {"ecc": self.ecc}
         inst = {
@@ -226,14 +241,19 @@ class QLearner(wiring.Component):
         for name, block in inst.items():
             m.submodules[name] = block
         self.instances = inst
-        env, qmem, pol, rmax = inst["env_sram"], inst["q_memory"], inst["policy_sram"], inst["row_argmax"]
-        upd_a, upd_b, eps, prng = inst["late_update"], inst["now_update"], inst["epsilon_schedule"], inst["prng"]
-        egreedy, slip, cu = inst["policy"], inst["slip"], inst["coord_unit"]
-        sc, ec = inst["step_counter"], inst["episode_counter"]
-        cmp_o, cmp_e, cmp_lim, cmp_last = (inst["cmp_obstacle"], inst["cmp_goal"], inst["cmp_step_limit"],
-                                           inst["cmp_last_episode"])
+        e = SimpleNamespace(mm=mm, w=w, n=n, abits=self.actions.bits)
+        e.env, e.qmem, e.pol, e.rmax = inst["env_sram"], inst["q_memory"], inst["policy_sram"], inst["row_argmax"]
+        e.upd_a, e.upd_b, e.eps, e.prng = (inst["late_update"], inst["now_update"], inst["epsilon_schedule"],
+                                           inst["prng"])
+        e.egreedy, e.slip, e.cu = inst["policy"], inst["slip"], inst["coord_unit"]
+        e.sc, e.ec = inst["step_counter"], inst["episode_counter"]
+        e.cmp_o, e.cmp_e, e.cmp_lim, e.cmp_last = (inst["cmp_obstacle"], inst["cmp_goal"], inst["cmp_step_limit"],
+                                                   inst["cmp_last_episode"])
+        return e
 
-        # --- registers ---------------------------------------------------------------------
+    def _registers(self, m, e):
+        """The registers (the ``registers`` hook), ``busy`` and ``accept``."""
+        mm, w, abits = e.mm, e.w, e.abits
         a = Signal(mm.row_bits)
         b = Signal(mm.col_bits)
         running = Signal()               # steps (and bubbles) are being taken
@@ -261,22 +281,25 @@ class QLearner(wiring.Component):
                           "l_valid": l_valid, "l_addr": l_addr, "l_entry": l_entry, "l_q": l_q, "l_rho": l_rho,
                           "l_kind": l_kind, "l_mrow": l_mrow,
                           **{f"cfg_{name}": sig for name, sig in cfg.items()}}
+        vars(e).update({name: sig for name, sig in self.registers.items() if not name.startswith("cfg_")})
+        e.wr_ignored, e.cfg = wr_ignored, cfg
 
-        results = self.results
         busy = Signal()
-        m.d.comb += busy.eq(running | sweeping | results.valid)
+        m.d.comb += busy.eq(running | sweeping | self.results.valid)
         accept = Signal()
         m.d.comb += accept.eq(self.start & ~busy)
-        learn = ~cfg["mode"]
-        sarsa = cfg["sarsa"]
+        e.busy, e.accept, e.learn, e.sarsa = busy, accept, ~cfg["mode"], cfg["sarsa"]
 
-        # --- the row read and the choice --------------------------------------------------------
+    def _row_and_choice(self, m, e):
+        """The Q row read (the sweep's, a bubble's, the step's or the host's), the policy read,
+        the chosen and the executed action."""
+        mm, qmem, pol, rmax, running = e.mm, e.qmem, e.pol, e.rmax, e.running
         s = Signal(mm.addr_bits)
-        m.d.comb += s.eq(Cat(b, a))
-        with m.If(sweeping):
-            m.d.comb += qmem.rd.addr.eq(sweep_addr)
-        with m.Elif(running & bubble):
-            m.d.comb += qmem.rd.addr.eq(l_mrow)
+        m.d.comb += s.eq(Cat(e.b, e.a))
+        with m.If(e.sweeping):
+            m.d.comb += qmem.rd.addr.eq(e.sweep_addr)
+        with m.Elif(running & e.bubble):
+            m.d.comb += qmem.rd.addr.eq(e.l_mrow)
         with m.Elif(running):
             m.d.comb += qmem.rd.addr.eq(s)
         with m.Else():
@@ -285,25 +308,33 @@ class QLearner(wiring.Component):
         m.d.comb += [rmax.row.eq(row), self.q_rd.data.eq(row)]
         m.d.comb += [pol.rd.addr.eq(Mux(running, s, self.policy_rd.addr)), self.policy_rd.data.eq(pol.rd.data)]
 
+        egreedy, slip = e.egreedy, e.slip
         m.d.comb += [
-            egreedy.r.eq(prng.next), egreedy.epsilon.eq(eps.e),
-            egreedy.policy_action.eq(Mux(learn, rmax.argmax, pol.action)),
-            slip.r.eq(prng.next), slip.enable.eq(cfg["slippery"]), slip.action_in.eq(egreedy.action),
+            egreedy.r.eq(e.prng.next), egreedy.epsilon.eq(e.eps.e),
+            egreedy.policy_action.eq(Mux(e.learn, rmax.argmax, pol.action)),
+            slip.r.eq(e.prng.next), slip.enable.eq(e.cfg["slippery"]), slip.action_in.eq(egreedy.action),
         ]
-        c = egreedy.action               # the chosen action: its entry is updated
-        x = slip.action                  # the executed action
-        m.d.comb += [cu.a.eq(a), cu.b.eq(b), cu.action.eq(x)]
+        e.s, e.row = s, row
+        e.c = egreedy.action             # the chosen action: its entry is updated
+        e.x = slip.action                # the executed action
+
+    def _move_and_tile(self, m, e):
+        """The move, the state landed on and its tile; the end-of-episode tests, the reward;
+        whether this cycle takes a step or a bubble."""
+        mm, w, cu, cfg, a, b = e.mm, e.w, e.cu, e.cfg, e.a, e.b
+        cmp_o, cmp_e, cmp_lim, cmp_last = e.cmp_o, e.cmp_e, e.cmp_lim, e.cmp_last
+        m.d.comb += [cu.a.eq(a), cu.b.eq(b), cu.action.eq(e.x)]
         na = Signal(mm.row_bits)
         nb = Signal(mm.col_bits)
         m.d.comb += [na.eq(Mux(cu.bump, a, cu.ta)), nb.eq(Mux(cu.bump, b, cu.tb))]
         s2 = Signal(mm.addr_bits)        # the state landed on
-        m.d.comb += [s2.eq(Cat(nb, na)), env.rd.addr.eq(s2)]
-        tile = env.rd.data
+        m.d.comb += [s2.eq(Cat(nb, na)), e.env.rd.addr.eq(s2)]
+        tile = e.env.rd.data
         m.d.comb += [
             cmp_o.a.eq(tile), cmp_o.b.eq(int(Tile.O)),
             cmp_e.a.eq(tile), cmp_e.b.eq(int(Tile.E)),
-            cmp_lim.a.eq(sc.next), cmp_lim.b.eq(cfg["max_steps"]),
-            cmp_last.a.eq(ec.next), cmp_last.b.eq(cfg["episodes"]),
+            cmp_lim.a.eq(e.sc.next), cmp_lim.b.eq(cfg["max_steps"]),
+            cmp_last.a.eq(e.ec.next), cmp_last.b.eq(cfg["episodes"]),
         ]
         terminal = Signal()
         ends = Signal()
@@ -314,58 +345,66 @@ class QLearner(wiring.Component):
         start_addr = Signal(mm.addr_bits)
         m.d.comb += start_addr.eq(Cat(cfg["start_b"], cfg["start_a"]))
         row_c = Signal(signed(w))        # Q[s][c] as read
-        m.d.comb += row_c.eq(row[c])
+        m.d.comb += row_c.eq(e.row[e.c])
 
         slot = Signal()                  # a cycle that would take a step
         step = Signal()                  # a step is taken
         bub = Signal()                   # a bubble is taken
         m.d.comb += [
-            slot.eq(running & ~bubble),
-            step.eq(slot & (~ends | ~results.valid | results.ready)),
-            bub.eq(running & bubble),
+            slot.eq(e.running & ~e.bubble),
+            step.eq(slot & (~ends | ~self.results.valid | self.results.ready)),
+            bub.eq(e.running & e.bubble),
         ]
+        e.na, e.nb, e.s2, e.tile, e.terminal, e.ends, e.cut, e.rho = na, nb, s2, tile, terminal, ends, cut, rho
+        e.start_addr, e.row_c, e.step, e.bub = start_addr, row_c, step, bub
 
-        # --- the late lane: L, with m from this cycle's row ------------------------------------
+    def _late_lane(self, m, e):
+        """The late lane: L, with m from this cycle's row; Q[s][c] after its write."""
+        w, upd_a, cfg = e.w, e.upd_a, e.cfg
         a_fire = Signal()
-        m.d.comb += a_fire.eq(learn & l_valid & (step | bub))
+        m.d.comb += a_fire.eq(e.learn & e.l_valid & (e.step | e.bub))
         m_a = Signal(signed(w))
-        with m.Switch(l_kind):
+        with m.Switch(e.l_kind):
             with m.Case(MKind.CHOSEN):
-                m.d.comb += m_a.eq(row_c)
+                m.d.comb += m_a.eq(e.row_c)
             with m.Case(MKind.ZERO):
                 m.d.comb += m_a.eq(0)
             with m.Default():
-                m.d.comb += m_a.eq(rmax.max)
-        m.d.comb += [upd_a.q_old.eq(l_q), upd_a.m.eq(m_a), upd_a.rho.eq(l_rho),
+                m.d.comb += m_a.eq(e.rmax.max)
+        m.d.comb += [upd_a.q_old.eq(e.l_q), upd_a.m.eq(m_a), upd_a.rho.eq(e.l_rho),
                      upd_a.alpha.eq(cfg["alpha"]), upd_a.gamma.eq(cfg["gamma"])]
         a_row_s = Signal()               # the late lane writes row s this cycle
         same_a = Signal()                # ... and the entry of the chosen action
-        m.d.comb += [a_row_s.eq(a_fire & (l_addr == s)), same_a.eq(a_row_s & (l_entry == c))]
+        m.d.comb += [a_row_s.eq(a_fire & (e.l_addr == e.s)), same_a.eq(a_row_s & (e.l_entry == e.c))]
         q_c = Signal(signed(w))          # Q[s][c] after the late lane's write
-        m.d.comb += q_c.eq(Mux(same_a, upd_a.new, row_c))
+        m.d.comb += q_c.eq(Mux(same_a, upd_a.new, e.row_c))
+        e.a_fire, e.a_row_s, e.same_a, e.q_c = a_fire, a_row_s, same_a, q_c
 
-        # --- this step's update: now (the now lane), or in L -----------------------------------
+    def _now_lane(self, m, e):
+        """This step's update: now (the now lane), or in L (its kind, the row of its m, whether
+        a bubble must follow)."""
+        s, s2, terminal, cut, bump, start_addr = e.s, e.s2, e.terminal, e.cut, e.cu.bump, e.start_addr
         b_now = Signal()                 # the now lane applies this step's update
         defer = Signal()                 # this step's update goes into L
         kind = Signal(MKind)
-        mrow = Signal(mm.addr_bits)
+        mrow = Signal(e.mm.addr_bits)
         need_bubble = Signal()
-        with m.If(~sarsa):
-            with m.If(terminal | cu.bump):           # m = 0, or m = max of the row in hand (s' = s)
+        with m.If(~e.sarsa):
+            with m.If(terminal | bump):              # m = 0, or m = max of the row in hand (s' = s)
                 m.d.comb += b_now.eq(1)
             with m.Else():                           # m = max Q[s']: the next cycle reads it
                 m.d.comb += [defer.eq(1), kind.eq(MKind.MAX), mrow.eq(s2),
                              need_bubble.eq(cut & (s2 != start_addr))]
         with m.Else():
             with m.If(terminal):
-                with m.If(same_a):                   # its old value is the late lane's result
+                with m.If(e.same_a):                 # its old value is the late lane's result
                     m.d.comb += [defer.eq(1), kind.eq(MKind.ZERO), mrow.eq(s), need_bubble.eq(1)]
                 with m.Else():
                     m.d.comb += b_now.eq(1)
             with m.Elif(cut):                        # the step limit: m = max Q[s']
-                with m.If(cu.bump & ~a_row_s):
+                with m.If(bump & ~e.a_row_s):
                     m.d.comb += b_now.eq(1)
-                with m.Elif(cu.bump):                # the row in hand is being written: read it again
+                with m.Elif(bump):                   # the row in hand is being written: read it again
                     m.d.comb += [defer.eq(1), kind.eq(MKind.MAX), mrow.eq(s), need_bubble.eq(1)]
                 with m.Else():
                     m.d.comb += [defer.eq(1), kind.eq(MKind.MAX), mrow.eq(s2),
@@ -373,91 +412,105 @@ class QLearner(wiring.Component):
             with m.Else():                           # pending: m = Q[s'][c'] at the next step
                 m.d.comb += [defer.eq(1), kind.eq(MKind.CHOSEN), mrow.eq(s2)]
         b_fire = Signal()
-        m.d.comb += b_fire.eq(learn & step & b_now)
+        m.d.comb += b_fire.eq(e.learn & e.step & b_now)
         go_bubble = Signal()             # the next cycle is a bubble (at the run's end: no next episode to ride on)
-        m.d.comb += go_bubble.eq(learn & defer & (need_bubble | (ends & cmp_last.eq)))
-        m.d.comb += [upd_b.q_old.eq(row_c), upd_b.m.eq(Mux(terminal, 0, rmax.max)), upd_b.rho.eq(rho),
-                     upd_b.alpha.eq(cfg["alpha"]), upd_b.gamma.eq(cfg["gamma"])]
+        m.d.comb += go_bubble.eq(e.learn & defer & (need_bubble | (e.ends & e.cmp_last.eq)))
+        upd_b = e.upd_b
+        m.d.comb += [upd_b.q_old.eq(e.row_c), upd_b.m.eq(Mux(terminal, 0, e.rmax.max)), upd_b.rho.eq(e.rho),
+                     upd_b.alpha.eq(e.cfg["alpha"]), upd_b.gamma.eq(e.cfg["gamma"])]
+        e.defer, e.kind, e.mrow, e.b_fire, e.go_bubble = defer, kind, mrow, b_fire, go_bubble
 
-        # --- Q memory writes: the two lanes, or the host while idle ------------------------------
+    def _q_writes(self, m, e):
+        """The Q memory writes: the two lanes, or the host while idle; the sticky saturation."""
+        n, qmem, upd_a, upd_b = e.n, e.qmem, e.upd_a, e.upd_b
+
         def entry_write(port, addr, entry, value):
             return [port.addr.eq(addr), port.en.eq(Const(1, n) << entry),
                     port.data.eq(Cat(*([value] * n)))]
 
-        with m.If(a_fire):
-            m.d.comb += entry_write(qmem.wr_a, l_addr, l_entry, upd_a.new)
-        with m.Elif(~busy):
+        with m.If(e.a_fire):
+            m.d.comb += entry_write(qmem.wr_a, e.l_addr, e.l_entry, upd_a.new)
+        with m.Elif(~e.busy):
             m.d.comb += [qmem.wr_a.addr.eq(self.q_wr.addr), qmem.wr_a.data.eq(self.q_wr.data),
                          qmem.wr_a.en.eq(Mux(self.q_wr.en, (1 << n) - 1, 0))]
-        with m.If(b_fire):
-            m.d.comb += entry_write(qmem.wr_b, s, c, upd_b.new)
-        with m.If((a_fire & upd_a.clamped) | (b_fire & upd_b.clamped)):
-            m.d.sync += saturated.eq(1)
+        with m.If(e.b_fire):
+            m.d.comb += entry_write(qmem.wr_b, e.s, e.c, upd_b.new)
+        with m.If((e.a_fire & upd_a.clamped) | (e.b_fire & upd_b.clamped)):
+            m.d.sync += e.saturated.eq(1)
 
-        # --- control ------------------------------------------------------------------------------
+    def _control(self, m, e):
+        """The counters, the PRNG and the schedule; the start, a step, a bubble."""
+        accept, step, ends, learn, cfg = e.accept, e.step, e.ends, e.learn, e.cfg
+        eps, sc, ec = e.eps, e.sc, e.ec
         m.d.comb += [
-            prng.seed.eq(self.seed), prng.load.eq(accept), prng.advance.eq(step),
+            e.prng.seed.eq(self.seed), e.prng.load.eq(accept), e.prng.advance.eq(step),
             sc.clr.eq(accept | (step & ends)), sc.inc.eq(step),
             ec.clr.eq(accept), ec.inc.eq(step & ends),
             eps.e0.eq(self.eps0), eps.load.eq(accept), eps.decay.eq(learn & step & ends),
             eps.e_min.eq(Mux(accept, self.eps_min, cfg["eps_min"])),
             eps.decay_q.eq(Mux(accept, self.decay, cfg["decay"])),
         ]
+        a, b, running, sweeping, sweep_addr = e.a, e.b, e.running, e.sweeping, e.sweep_addr
         with m.If(accept):
-            m.d.sync += [running.eq(1), started.eq(1), wr_ignored.eq(0), saturated.eq(0),
-                         bubble.eq(0), last_done.eq(0), l_valid.eq(0),
+            m.d.sync += [running.eq(1), e.started.eq(1), e.wr_ignored.eq(0), e.saturated.eq(0),
+                         e.bubble.eq(0), e.last_done.eq(0), e.l_valid.eq(0),
                          a.eq(self.start_a), b.eq(self.start_b)]
             m.d.sync += [sig.eq(getattr(self, name)) for name, sig in cfg.items()]
         with m.Elif(step):
-            m.d.sync += [l_valid.eq(learn & defer), l_addr.eq(s), l_entry.eq(c), l_q.eq(q_c),
-                         l_rho.eq(rho), l_kind.eq(kind), l_mrow.eq(mrow), bubble.eq(go_bubble)]
+            m.d.sync += [e.l_valid.eq(learn & e.defer), e.l_addr.eq(e.s), e.l_entry.eq(e.c), e.l_q.eq(e.q_c),
+                         e.l_rho.eq(e.rho), e.l_kind.eq(e.kind), e.l_mrow.eq(e.mrow), e.bubble.eq(e.go_bubble)]
             with m.If(ends):
                 m.d.sync += [a.eq(cfg["start_a"]), b.eq(cfg["start_b"])]
-                with m.If(cmp_last.eq):
-                    m.d.sync += last_done.eq(1)
-                    with m.If(~go_bubble):
+                with m.If(e.cmp_last.eq):
+                    m.d.sync += e.last_done.eq(1)
+                    with m.If(~e.go_bubble):
                         m.d.sync += [running.eq(0), sweeping.eq(learn), sweep_addr.eq(0)]
             with m.Else():
-                m.d.sync += [a.eq(na), b.eq(nb)]
-        with m.Elif(bub):
-            m.d.sync += [bubble.eq(0), l_valid.eq(0)]
-            with m.If(last_done):
+                m.d.sync += [a.eq(e.na), b.eq(e.nb)]
+        with m.Elif(e.bub):
+            m.d.sync += [e.bubble.eq(0), e.l_valid.eq(0)]
+            with m.If(e.last_done):
                 m.d.sync += [running.eq(0), sweeping.eq(1), sweep_addr.eq(0)]
 
-        # --- the policy write-back --------------------------------------------------------------
+    def _policy_write_back(self, m, e):
+        """The policy write-back: after a learning run, (argmax, max) of every row in address order."""
+        pol, rmax, sweeping, sweep_addr = e.pol, e.rmax, e.sweeping, e.sweep_addr
         m.d.comb += [pol.wr.addr.eq(sweep_addr), pol.wr.en.eq(sweeping),
                      pol.wr.data.eq(Cat(rmax.max, rmax.argmax))]   # (argmax << W) | max
         with m.If(sweeping):
             m.d.sync += sweep_addr.eq(sweep_addr + 1)
-            with m.If(sweep_addr == mm.depth - 1):
+            with m.If(sweep_addr == e.mm.depth - 1):
                 m.d.sync += sweeping.eq(0)
 
-        # --- results ----------------------------------------------------------------------------
+    def _results(self, m, e):
+        """The record of every episode, with the ECC status when the memories have a code."""
         mark = None
+        step, bub, learn, env, qmem, pol = e.step, e.bub, e.learn, e.env, e.qmem, e.pol
         if self.ecc != "none":          # docs/spec.md section 10.2
-            uses = [step, (learn & (step | bub)) | sweeping, ~learn & step]
+            uses = [step, (learn & (step | bub)) | e.sweeping, ~learn & step]
             flags = [(env.ecc_corrected, env.ecc_uncorrectable), (qmem.ecc_corrected, qmem.ecc_uncorrectable),
                      (pol.ecc_corrected, pol.ecc_uncorrectable)]
             bad = [u & f[1] for u, f in zip(uses, flags)]
-            drive_ecc_status(m, self, accept, [u & f[0] for u, f in zip(uses, flags)], bad)
-            mark = drive_episode_mark(m, accept, step & (bad[0] | bad[1] | bad[2]), step & ends)
-        drive_record_register(m, results, step & ends, ec.count, tile, sc.next, cmp_e.eq, mark)
+            drive_ecc_status(m, self, e.accept, [u & f[0] for u, f in zip(uses, flags)], bad)
+            mark = drive_episode_mark(m, e.accept, step & (bad[0] | bad[1] | bad[2]), step & e.ends)
+        drive_record_register(m, self.results, step & e.ends, e.ec.count, e.tile, e.sc.next, e.cmp_e.eq, mark)
 
-        # --- host writes, gated by busy -------------------------------------------------------------
+    def _outputs(self, m, e):
+        """The host's environment writes, gated by busy; the status outputs; the trace."""
+        env, busy = e.env, e.busy
         m.d.comb += [env.wr.addr.eq(self.env_wr.addr), env.wr.data.eq(self.env_wr.data),
                      env.wr.en.eq(self.env_wr.en & ~busy)]
         with m.If(busy & (self.env_wr.en | self.q_wr.en)):
-            m.d.sync += wr_ignored.eq(1)
+            m.d.sync += e.wr_ignored.eq(1)
 
-        m.d.comb += [self.busy.eq(busy), self.done.eq(started & ~busy), self.wr_ignored.eq(wr_ignored),
-                     self.saturated.eq(saturated)]
+        m.d.comb += [self.busy.eq(busy), self.done.eq(e.started & ~busy), self.wr_ignored.eq(e.wr_ignored),
+                     self.saturated.eq(e.saturated)]
         if self.has_trace:
-            tr = self.trace
+            tr, upd_a, upd_b = self.trace, e.upd_a, e.upd_b
             m.d.comb += [
-                tr.valid.eq(step), tr.episode.eq(ec.count), tr.step.eq(sc.next),
-                tr.a.eq(na), tr.b.eq(nb), tr.chosen.eq(c), tr.executed.eq(x), tr.tile.eq(tile),
-                tr.bubble.eq(bub),
-                tr.a_valid.eq(a_fire), tr.a_addr.eq(l_addr), tr.a_entry.eq(l_entry), tr.a_value.eq(upd_a.new),
-                tr.b_valid.eq(b_fire), tr.b_addr.eq(s), tr.b_entry.eq(c), tr.b_value.eq(upd_b.new),
+                tr.valid.eq(e.step), tr.episode.eq(e.ec.count), tr.step.eq(e.sc.next),
+                tr.a.eq(e.na), tr.b.eq(e.nb), tr.chosen.eq(e.c), tr.executed.eq(e.x), tr.tile.eq(e.tile),
+                tr.bubble.eq(e.bub),
+                tr.a_valid.eq(e.a_fire), tr.a_addr.eq(e.l_addr), tr.a_entry.eq(e.l_entry), tr.a_value.eq(upd_a.new),
+                tr.b_valid.eq(e.b_fire), tr.b_addr.eq(e.s), tr.b_entry.eq(e.c), tr.b_value.eq(upd_b.new),
             ]
-        return m

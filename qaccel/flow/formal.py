@@ -235,7 +235,7 @@ def prove_eight(prop, workdir, broken=False, *, config=None, depth=None, mode="b
     smallest of :data:`EIGHT_DEPTHS` among the properties; docs/formal.md, "The eight-learner
     top"). ``prop``: names of :data:`gateware.formal.ilearner_harness.EIGHT_PROPERTIES`; ``broken``
     True is the first property's :data:`~gateware.formal.ilearner_harness.EIGHT_DEFAULT_MUTATION`, a
-    string a name of :data:`gateware.learn.eight.MUTATIONS`; ``mode`` "bmc" or "cover".
+    string a name of :data:`gateware.formal.eight_broken.EIGHT_MUTATIONS`; ``mode`` "bmc" or "cover".
     Returns ``(passed, log)``; raises as :func:`prove` does."""
     props = (prop,) if isinstance(prop, str) else tuple(prop)
     if not props:

@@ -11,7 +11,7 @@ Nothing is skipped when a tool is missing: :func:`qaccel.flow.formal.prove_eight
 import pytest
 
 from gateware.formal.ilearner_harness import EIGHT_DEFAULT_MUTATION, EIGHT_PROPERTIES, EightHarness
-from gateware.learn.eight import MUTATIONS
+from gateware.formal.eight_broken import EIGHT_MUTATIONS as MUTATIONS
 from qaccel.flow.formal import failed_asserts, prove_eight
 
 pytestmark = pytest.mark.formal
