@@ -36,8 +36,8 @@ from .harness import FormalHarness
 from .learner_broken import (LEARNER_DEFAULT_MUTATION, LEARNER_MUTATIONS, learner_blocks_for,
                              learner_mutation_name)
 from .learner_harness import (LEARNER_DEFAULT_CONFIG, LEARNER_PROPERTIES, TOP_PROPERTIES,
-                              LearnerFormalConfig, LearnerHarness, QUpdateHarness,
-                              learner_property_name)
+                              LearnerFormalConfig, LearnerHarness, learner_property_name)
+from .qupdate_harness import QUpdateHarness
 
 __all__ = ["PROPERTIES", "ALIASES", "property_name", "FormalConfig", "DEFAULT_CONFIG",
            "Mutation", "MUTATIONS", "DEFAULT_MUTATION", "blocks_for", "FormalHarness",

@@ -9,7 +9,7 @@ block in its place through the learner's verification hook
 to pass). The ``ready_ignored`` fault is in the ``ready`` wire instead,
 applied by :class:`~gateware.formal.learner_harness.LearnerHarness`; the
 mutations of ``update_exact`` replace the :class:`~gateware.learn.q_update.QUpdate`
-that :class:`~gateware.formal.learner_harness.QUpdateHarness` checks alone.
+that :class:`~gateware.formal.qupdate_harness.QUpdateHarness` checks alone.
 See docs/formal.md, "The learner top".
 """
 

@@ -75,18 +75,16 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import NamedTuple
 
-from amaranth.hdl import (Assert, Assume, Cat, Const, Cover, Elaboratable, Fragment, Module, Signal, Value,
-                          signed)
+from amaranth.hdl import (Assert, Assume, Cat, Const, Cover, Elaboratable, Fragment, Module, Signal, Value)
 from amaranth.lib.wiring import In
 
 from qaccel.learnconfig import FRACTION_BITS
 
 from gateware.learn.learner import QLearner
-from gateware.learn.q_update import QUpdate
-from .learner_broken import LEARNER_MUTATIONS, learner_blocks_for, learner_mutation_name
+from .learner_broken import learner_blocks_for, learner_mutation_name
 
 __all__ = ["LEARNER_PROPERTIES", "TOP_PROPERTIES", "learner_property_name", "LearnerFormalConfig",
-           "LEARNER_DEFAULT_CONFIG", "exact_update", "is_clamp", "LearnerHarness", "QUpdateHarness"]
+           "LEARNER_DEFAULT_CONFIG", "exact_update", "is_clamp", "LearnerHarness"]
 
 #: The learner properties, in the order of docs/formal.md; the last is of QUpdate alone.
 LEARNER_PROPERTIES = ("position", "step_bound", "record_count", "stream", "epsilon_floor", "saturation",
@@ -480,53 +478,3 @@ def _helpers(check, props, cfg, frag_instances, reg, sc, ec, res, w, w_started, 
     if "epsilon_floor" in props:
         e_next = frag_instances["epsilon_schedule"].e_next  # the schedule's public verification output
         check("helper:epsilon", ~w_started | (e_next >= w["eps_min"]), "schedule's e_next >= e_min once started")
-
-
-class QUpdateHarness(_Describe, Elaboratable):
-    """:class:`~gateware.learn.q_update.QUpdate` alone with free inputs, against the exact update.
-
-    ``config.q_bits`` is W; ``mutation`` a key of
-    :data:`~gateware.formal.learner_broken.LEARNER_MUTATIONS` of ``update_exact`` (None: the
-    real QUpdate). The checks are combinational: the harness has no registers.
-    """
-
-    props = ("update_exact",)
-
-    def __init__(self, props=("update_exact",), config=LEARNER_DEFAULT_CONFIG, mutation=None, helpers=True,
-                 covers=False):
-        if tuple(props) != ("update_exact",):
-            raise ValueError(f"QUpdateHarness checks update_exact only, not {tuple(props)}")
-        self.config = config
-        self.mutation = learner_mutation_name(mutation)
-        if self.mutation is not None and LEARNER_MUTATIONS[self.mutation].block != "update":
-            raise ValueError(f"mutation {mutation!r} is of the learner top, not of QUpdate alone")
-        self.helpers = helpers
-        self.covers = covers
-        factory = LEARNER_MUTATIONS[self.mutation].factory if self.mutation else QUpdate
-        w = config.q_bits
-        self.dut = factory(w)
-        self.q_old, self.m, self.rho = Signal(signed(w)), Signal(signed(w)), Signal(signed(w))
-        self.alpha, self.gamma = Signal(FRACTION_BITS), Signal(FRACTION_BITS)
-        self.asserts = []
-
-    def ports(self):
-        return [self.q_old, self.m, self.rho, self.alpha, self.gamma]
-
-    def elaborate(self, platform):
-        m = Module()
-        checks = _Checks(m)
-        self.asserts = checks.asserts
-        dut = self.dut
-        m.submodules.dut = dut
-        m.d.comb += [dut.q_old.eq(self.q_old), dut.m.eq(self.m), dut.rho.eq(self.rho),
-                     dut.alpha.eq(self.alpha), dut.gamma.eq(self.gamma)]
-        w = self.config.q_bits
-        raw, outside = exact_update(self.q_old, self.m, self.rho, self.alpha, self.gamma, w)
-        checks.check("update_exact", is_clamp(dut.new, raw, w), "new == clamp_W(exact update)")
-        checks.check("update_exact", dut.clamped == outside, "clamped == exact update outside W bits")
-        if self.covers:
-            t = self.rho + ((self.gamma * self.m) >> FRACTION_BITS)
-            checks.cover("update_exact", raw > (1 << (w - 1)) - 1, "an update clamped high")
-            checks.cover("update_exact", raw < -(1 << (w - 1)), "an update clamped low")
-            checks.cover("update_exact", (t - self.q_old) > (1 << w), "t - q_old needs W + 2 bits")
-        return m

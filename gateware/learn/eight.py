@@ -3,7 +3,7 @@ update per cycle (docs/spec.md section 9.7)."""
 
 from types import SimpleNamespace
 
-from amaranth.hdl import Cat, Const, Module, Mux, Signal, signed
+from amaranth.hdl import Cat, Module, Mux, Signal, signed
 from amaranth.lib import data, memory, stream, wiring
 from amaranth.lib.wiring import In, Out
 
@@ -11,7 +11,7 @@ from qaccel import record
 from qaccel.actions import action_set
 from qaccel.learnconfig import FRACTION_BITS, RUN_BITS
 from qaccel.memmap import MemMap
-from qaccel.prng import AGENT_SEED_XOR, MASK32
+
 from qaccel.runconfig import DEFAULT_COUNTER_BITS
 from qaccel.tiles import TILE_BITS, Tile
 
@@ -19,6 +19,7 @@ from gateware.blocks.coord_unit import CoordUnit
 from gateware.blocks.env_sram import EnvSRAM
 from gateware.blocks.prng import xorshift32_expr
 from gateware.blocks.record_register import drive_record_register
+from gateware.learn.eight_queue import RunQueue, table_row_layout
 from gateware.learn.row_argmax import RowArgmax
 from gateware.blocks.slip import drive_slipped_action
 
@@ -32,12 +33,7 @@ CONFIG = ("sarsa", "episodes", "max_steps", "start_a", "start_b", "seed", "slipp
           "eps0", "eps_min", "decay", "r_step", "r_obstacle", "r_goal", "runs")
 
 
-def table_row_layout(addr_bits, row_layout):
-    """The ``tables`` stream's payload: a drained row of a run (docs/spec.md section 9.7)."""
-    return data.StructLayout({"run": RUN_BITS, "addr": addr_bits, "saturated": 1, "row": row_layout})
-
-
-class InterleavedLearner(wiring.Component):
+class InterleavedLearner(RunQueue, wiring.Component):
     """Eight independent Q-learners, each a docs/spec.md section 9 run with its own seed and
     Q bank, interleaved over one datapath cut into eight pipeline stages (a register ring):
     every cycle one learner enters stage 0 and one leaves stage 7, so each learner takes a
@@ -50,22 +46,9 @@ class InterleavedLearner(wiring.Component):
     one update lane applies it; a pass without a step (a bubble) applies an end-of-episode
     update owed on the start row, and the last one after the last episode.
 
-    The stages of one pass (each a clock cycle; ``Pi`` the registers in front of stage i):
-
-    0. xorshift32 draw; the eight (or four) move targets; the step-limit and last-episode
-       tests; Q row read (bank, position) starts, data in P1.
-    1. argmax of the row; the epsilon test, the random action and the slip draw decoded.
-    2. chosen action, slip, executed action, the target selected; q_old = row[chosen].
-    3. environment and Q row reads at the target start (data in P4).
-    4. tile, terminal, reward; the maximum of the target row.
-    5. m (0 if terminal); gamma_q * m as two 8-bit partial products; rho - q_old.
-    6. t - q_old = ((rho - q_old) << 16 + products) >> 16, one three-operand add.
-    7. alpha_q * (t - q_old) as two partial products; then (ring back, same cycle as the
-       write) q_old + its >> 16, the saturation, the write of the entry, the record, the
-       learner's next position, counters and epsilon, back into P0.
-
-    The epsilon decay of the learner's next episode is computed along the pass (a 16-bit
-    multiply over stages 0 to 2).
+    The eight stages of one pass, each a clock cycle and a method ``_stage_0`` ... ``_stage_7``,
+    are the table of docs/gateware.md ("Eight learners"). The epsilon decay of the learner's
+    next episode is computed along the pass (a 16-bit multiply over stages 0 to 2).
 
     Parameters
     ----------
@@ -120,11 +103,9 @@ class InterleavedLearner(wiring.Component):
 
     After ``elaborate``, ``q_write`` is the Q memory's write port (``addr`` = learner * depth +
     cell address, one ``en`` bit per entry), a hook for tests that watch the update sequence, and
-    ``registers`` the ring's stage registers and counters (for the formal harness).
-    ``elaborate`` is cut into named sub-blocks (``_stage_0`` ... ``_stage_7``, the queue of
-    runs, the ring back, ...) and the rules the proofs are about into small methods
-    (``_move_target``, ``_limit_reached``, ...); a broken variant for the formal checks is a
-    subclass overriding one of them (gateware/formal/eight_broken.py, docs/formal.md).
+    ``registers`` the ring's stage registers and counters (for the formal harness). The rules the
+    proofs are about are small methods (``_move_target``, ``_limit_reached``, ...) that a broken
+    variant overrides (gateware/formal/eight_broken.py, docs/formal.md).
 
     Timing
     ------
@@ -356,16 +337,6 @@ class InterleavedLearner(wiring.Component):
                    w_addr=Mux(sarsa & ~c2["drain"], c2["u_s"], pos2), w_c=Mux(sarsa, c2["u_c"], c2["chosen"]),
                    w_en=Mux(c2["drain"], c2["refill"], Mux(sarsa, c2["u_valid"], ~c2["bub"])))
 
-    def _tables_output(self, m, e, c2, pos2):
-        """The ``tables`` stream: the row of a drain pass, loaded in its stage 2."""
-        tables = self.tables
-        with m.If(tables.ready):
-            m.d.sync += tables.valid.eq(0)
-        with m.If(c2["live"] & c2["drain"] & e.busy & e.run):
-            m.d.sync += [tables.valid.eq(1), tables.payload.run.eq(c2["job"]), tables.payload.addr.eq(pos2),
-                         tables.payload.saturated.eq(e.sat_bits.bit_select(c2["agent"], 1)),
-                         tables.payload.row.eq(c2["row"])]
-
     def _stage_3(self, m, e):
         """Stage 3: the tile, the reward, the bootstrap value before its last choice."""
         c3, cfg, sarsa, keep, w = e.p[3], e.cfg, e.sarsa, e.keep, e.w
@@ -435,30 +406,6 @@ class InterleavedLearner(wiring.Component):
                               c7["tile"] == Tile.E)
         with m.If(e.end & e.run):
             m.d.sync += self.results.payload.agent.eq(c7["job"])
-
-    def _queue_of_runs(self, m, e):
-        """The counters of the ring and of the queue of runs. A run starts with job ``next_run``
-        seeded agent_seed(seed, next_run) (``mult`` = next_run * 0x9E3779B9)."""
-        cfg = e.cfg
-        e.fill = Signal(range(AGENTS + 1), name="fill")
-        e.finished = Signal(range(AGENTS + 1), name="finished")
-        e.next_run = Signal(RUN_BITS + 1, name="next_run")      # the next run to start
-        e.claimed = Signal(RUN_BITS + 1, name="claimed")        # runs started or promised to a draining learner
-        e.mult = Signal(32, name="next_seed_xor")
-        e.seed_x = Signal(32, name="next_seed")
-        m.d.comb += e.seed_x.eq(cfg["seed"] ^ e.mult)
-        e.runs = Signal(RUN_BITS + 1, name="runs_total")
-        e.queue = Signal(name="queue")      # more runs than learners: every run's bank is drained
-        m.d.comb += [e.runs.eq(Mux(cfg["runs"] < AGENTS, AGENTS, cfg["runs"])), e.queue.eq(cfg["runs"] > AGENTS)]
-
-    def _begin_run(self, e):
-        """Statements that put the next run into P0 (its seed, the start, e0)."""
-        c_in, cfg = e.p[0], e.cfg
-        return [c_in["live"].eq(1), c_in["job"].eq(e.next_run), c_in["drain"].eq(0), c_in["refill"].eq(0),
-                c_in["a"].eq(cfg["start_a"]), c_in["b"].eq(cfg["start_b"]),
-                c_in["steps"].eq(0), c_in["ep"].eq(0), c_in["u_valid"].eq(0), c_in["owing"].eq(0),
-                c_in["x"].eq(Mux(e.seed_x == 0, e.mult, e.seed_x)), c_in["e"].eq(cfg["eps0"]),
-                e.next_run.eq(self._run_after(e.next_run)), e.mult.eq(e.mult + AGENT_SEED_XOR)]
 
     def _next_step(self, e, last_end):
         """Statements that put a learner's context after its step in stage 7 into P0."""

@@ -21,9 +21,10 @@ from ..record import as_dicts
 from qaccel.report.table import format_records
 from ..runconfig import ARCHS, DEFAULT_COUNTER_BITS, RunConfig
 from qaccel.runs.inference import first_difference, run_model
+from ..tools import quiet
 from ..word import DEFAULT_VALUE_BITS
 from .board_learn import add_learn_parser, add_port, check_link_options
-from .common import add_map, add_qtable, add_run, float_arg, get_map, get_qtable, get_run, int_arg
+from .common import add_map, add_qtable, add_quiet, add_run, float_arg, get_map, get_qtable, get_run, int_arg
 
 HELP = "real boards: build a bitstream (build), run a policy (run) or learn (learn) over the UART"
 
@@ -59,6 +60,7 @@ def add_arguments(p):
     b.add_argument("--q-bits", metavar="W", type=int_arg, default=16, help="with --learn: Q value width (default 16)")
     b.add_argument("--seed", type=int_arg, default=1, help="nextpnr placement seed (default 1)")
     b.add_argument("-o", "--out", metavar="DIR", help="output directory (default build/NAME/board_BOARD)")
+    add_quiet(b)
     b.set_defaults(_board=run_build)
 
     r = sub.add_parser("run", help="run a policy on a programmed board over its UART",
@@ -124,18 +126,27 @@ def run_build(args):
     if saturation_warning(image):
         print(saturation_warning(image), file=sys.stderr)
     out = _outdir(Path(args.out or Path("build") / build_name(args.map) / f"board_{args.board}"))
-    print(f"{args.board}: building {grid.name} ({grid.rows}x{grid.cols}, {image.n_actions} actions) into {out} ...",
-          file=sys.stderr)
+    if not args.quiet:
+        print(f"{args.board}: building {grid.name} ({grid.rows}x{grid.cols}, {image.n_actions} actions) into "
+              f"{out} ...", file=sys.stderr)
     try:
-        rep = build_board(args.board, image, out, episode_bits=args.episode_bits, step_bits=args.step_bits,
-                          clock_mhz=args.clock_mhz, baud=args.baud, timeout_ms=args.frame_timeout_ms,
-                          map_name=grid.name, seed=args.seed, arch=arch, agents=agents, learn=args.learn,
-                          q_bits=args.q_bits)
+        with quiet(args.quiet):
+            rep = build_board(args.board, image, out, episode_bits=args.episode_bits, step_bits=args.step_bits,
+                              clock_mhz=args.clock_mhz, baud=args.baud, timeout_ms=args.frame_timeout_ms,
+                              map_name=grid.name, seed=args.seed, arch=arch, agents=agents, learn=args.learn,
+                              q_bits=args.q_bits)
     except UserError as err:
         if (out / "report.json").is_file():
             _write_metrics(out, json.loads((out / "report.json").read_text()))
         raise err from None
     _write_metrics(out, rep.__dict__)
+    if not args.quiet:
+        print_build(rep, out)
+    return 0
+
+
+def print_build(rep, out):
+    """``board build``'s summary: utilisation, clocks and timing, UART, pins, the files written."""
     u = rep.utilization
     print(f"{rep.board} ({rep.device}): {rep.logic_cells} of {rep.logic_cells_available} logic cells, "
           f"{rep.brams} block RAMs; " + ", ".join(f"{k} {v['used']}/{v['available']}" for k, v in sorted(u.items())))
@@ -150,7 +161,6 @@ def run_build(args):
     print(f"LEDs: busy = {rep.leds['busy']}, done = {rep.leds['done']}; UART pins rx {rep.pins.get('rx')}, "
           f"tx {rep.pins.get('tx')}")
     print(f"wrote {out / rep.bitstream}, {out / 'report.json'} and {out / 'metrics.json'}")
-    return 0
 
 
 def _write_metrics(out, r):

@@ -7,7 +7,8 @@ from ..errors import UserError
 from qaccel.runs.faults import FAULT_BACKENDS, campaign
 from ..pack import pack
 from ..runconfig import RunConfig
-from .common import add_arch, add_map, add_qtable, float_arg, get_map, get_qtable, int_arg
+from ..tools import quiet
+from .common import add_arch, add_map, add_qtable, add_quiet, float_arg, get_map, get_qtable, int_arg
 
 HELP = "inject bit flips into the memories during runs and count masked, corrected, detected and silent outcomes"
 
@@ -35,6 +36,7 @@ def add_arguments(p):
     p.add_argument("--backend", choices=FAULT_BACKENDS, default="verilator",
                    help="verilator (default, fast) or amaranth (the same upsets in amaranth.sim)")
     p.add_argument("--json", action="store_true", help="print the counts as one JSON object")
+    add_quiet(p)
 
 
 def run(args):
@@ -43,7 +45,9 @@ def run(args):
     if args.seed < 0:
         raise UserError(f"--seed {args.seed}: expected 0 or more")
     cfg = RunConfig.make(args.episodes, args.max_steps, args.epsilon, 1, args.slippery, arch=args.arch, ecc=args.ecc)
-    result = campaign(grid, q, pack(grid, q), cfg, args.upsets, args.bits, args.rate, args.memory, args.at,
-                      args.seed, args.backend)
-    print(json.dumps(result.as_json()) if args.json else result.summary())
+    with quiet(args.quiet):
+        result = campaign(grid, q, pack(grid, q), cfg, args.upsets, args.bits, args.rate, args.memory, args.at,
+                          args.seed, args.backend)
+    if not args.quiet:
+        print(json.dumps(result.as_json()) if args.json else result.summary())
     return 1 if result.unexpected else 0

@@ -9,7 +9,8 @@ from ..qtable import ORDERS
 from qaccel.report.flow import summary
 from ..runconfig import RunConfig
 from ..synth import FPGA_DEVICES
-from .common import add_ecc, int_arg
+from ..tools import quiet
+from .common import add_ecc, add_quiet, int_arg
 
 HELP = "run the whole pipeline (train, pack, simulate, Verilog, synthesis, report); default: thesis4x4"
 
@@ -51,6 +52,7 @@ def add_arguments(p):
                    help="with --sweep --layout: lay out configurations of at most N cells, skip the rest and say "
                         "why (default 12000: the 32x32 tops are skipped)")
     add_ecc(p)
+    add_quiet(p)
 
 
 def _fpgas(text):
@@ -85,9 +87,13 @@ def run(args):
         raise UserError(f"--layout-max-cells {args.layout_max_cells}: expected at least 1")
     if args.sweep:
         out = Path(args.out or "build/sweep")
-        print(run_sweep(out, fpga=fpga, liberty=args.liberty, learner=args.learn_episodes != 0, layout=args.layout,
-                        ecc=args.ecc, jobs=args.jobs or 1, allow_drc=args.allow_drc,
-                        layout_max_cells=LAYOUT_MAX_CELLS if args.layout_max_cells is None else args.layout_max_cells))
+        max_cells = LAYOUT_MAX_CELLS if args.layout_max_cells is None else args.layout_max_cells
+        with quiet(args.quiet):
+            text = run_sweep(out, fpga=fpga, liberty=args.liberty, learner=args.learn_episodes != 0,
+                             layout=args.layout, ecc=args.ecc, jobs=args.jobs or 1, allow_drc=args.allow_drc,
+                             layout_max_cells=max_cells)
+        if not args.quiet:
+            print(text)
         return 0
     if args.train_episodes < 1:
         raise UserError(f"--train-episodes {args.train_episodes}: expected at least 1")
@@ -104,12 +110,15 @@ def run(args):
     if args.epsilon is not None or args.seed is not None or args.slippery:
         user_run = RunConfig.make(args.episodes, args.max_steps, args.epsilon or 0,
                                   1 if args.seed is None else args.seed, args.slippery)
-    rep = run_flow(FlowConfig(map_name=args.map, start=start, qtable=args.qtable, qtable_order=args.qtable_order,
-                              outdir=args.out, fpga=fpga, liberty=args.liberty, train_episodes=args.train_episodes,
-                              train_seed=args.train_seed, sim_episodes=args.episodes, max_steps=args.max_steps,
-                              user_run=user_run, learn_episodes=args.learn_episodes,
-                              dynamic_episodes=args.dynamic_episodes, learn_runs=args.learn_runs, layout=args.layout,
-                              allow_drc=args.allow_drc, ecc=args.ecc))
+    config = FlowConfig(map_name=args.map, start=start, qtable=args.qtable, qtable_order=args.qtable_order,
+                        outdir=args.out, fpga=fpga, liberty=args.liberty, train_episodes=args.train_episodes,
+                        train_seed=args.train_seed, sim_episodes=args.episodes, max_steps=args.max_steps,
+                        user_run=user_run, learn_episodes=args.learn_episodes,
+                        dynamic_episodes=args.dynamic_episodes, learn_runs=args.learn_runs, layout=args.layout,
+                        allow_drc=args.allow_drc, ecc=args.ecc)
+    with quiet(args.quiet):
+        rep = run_flow(config)
     out = Path(args.out) if args.out else Path("build") / build_name(args.map)
-    print(summary(rep, out))
+    if not args.quiet:
+        print(summary(rep, out))
     return 0

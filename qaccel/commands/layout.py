@@ -9,7 +9,8 @@ from ..learnconfig import DEFAULT_Q_BITS, LearnConfig
 from ..maps import build_name
 from ..pack import pack
 from ..runconfig import DEFAULT_COUNTER_BITS, RunConfig
-from .common import add_map, add_qtable, get_map, get_qtable, int_arg
+from ..tools import quiet
+from .common import add_map, add_qtable, add_quiet, get_map, get_qtable, int_arg
 
 HELP = ("place, route and check the accelerator's netlist (qflow, magic, netgen, OpenSTA): DRC, LVS, "
         "post-route Fmax, power, layout.png (build/NAME/layout/); --learn: the on-chip learner")
@@ -39,6 +40,7 @@ def add_arguments(p):
     p.add_argument("--allow-drc", action="store_true", help="write the report and exit 0 even with DRC/LVS errors")
     p.add_argument("-o", "--out", metavar="DIR", help="output directory (default build/NAME/layout, "
                                                       "with --learn build/NAME/layout_learn)")
+    add_quiet(p)
 
 
 def _outdir(args):
@@ -124,13 +126,24 @@ def run(args):
         if args.qtable:
             get_qtable(args, grid)  # a bad table is refused before any work
     out = _outdir(args)
-    synth, gate = (learner if args.learn else inference)(args, grid, out)
-    res = layout_design(synth, out, gate_run=gate,
-                        density=DEFAULT_DENSITY if args.density is None else args.density,
-                        timeout=args.stage_timeout)
+    with quiet(args.quiet):
+        synth, gate = (learner if args.learn else inference)(args, grid, out)
+        res = layout_design(synth, out, gate_run=gate,
+                            density=DEFAULT_DENSITY if args.density is None else args.density,
+                            timeout=args.stage_timeout)
     kind = "on-chip learner" if args.learn else "inference accelerator"
     title = f"qaccel layout: {grid.name} ({grid.rows}x{grid.cols}), {kind} {res.top}, OSU018 180 nm"
     write_outputs(res, title)
+    if not args.quiet:
+        print_summary(res, title, out)
+    problems = layout_problems(res)
+    if problems and not args.allow_drc:
+        raise LayoutCheckFailed("; ".join(problems) + f" (see {out / 'report.md'}; --allow-drc to accept)")
+    return 0
+
+
+def print_summary(res, title, out):
+    """The layout's figures and the files written."""
     print(f"{title}\ndie {res.die_area_um2:,.0f} um2, core {res.core_area_um2:,.0f} um2, utilisation "
           f"{100 * res.utilization:.1f}%, wire {res.wirelength_um / 1e3:.2f} mm; DRC {res.drc.errors}, "
           f"LVS {res.lvs.errors}; Fmax {res.pre_route_fmax_mhz} MHz pre-route, {res.post_route.fmax_mhz} MHz "
@@ -139,8 +152,4 @@ def run(args):
         print(f"power at {p.clock_mhz:g} MHz: {p.total_mw:.3f} mW (internal {p.internal_mw:.3f}, switching "
               f"{p.switching_mw:.3f}, leakage {p.leakage_mw:.2e}), {p.energy_per_step_pj:.1f} pJ/step")
     print(f"wrote {out / 'report.md'}, {out / 'metrics.json'} and {out / 'layout.png'} ({res.seconds.total:.0f} s)")
-    problems = layout_problems(res)
-    if problems and not args.allow_drc:
-        raise LayoutCheckFailed("; ".join(problems) + f" (see {out / 'report.md'}; --allow-drc to accept)")
-    return 0
 

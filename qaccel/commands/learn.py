@@ -13,15 +13,15 @@ the threshold nor the PRNG matters).
 
 import json
 import sys
-from pathlib import Path
 
 from ..errors import FieldError, UserError
 from ..prng import agent_seed
-from qaccel.runs.eight import check_agents
 from qaccel.backends.registry import names
 from ..qtable import read_npy
 from ..rewards import PRESETS, Rewards
-from .common import add_ecc, add_map, float_arg, get_map, int_arg
+from ..tools import quiet
+from .common import (add_ecc, add_map, add_quiet, check_writable, float_arg, get_map, int_arg, outputs,
+                     write_outputs)
 
 HELP = "learn a Q-table on the accelerator (fixed-point Q-learning or SARSA; model or hardware backend)"
 
@@ -93,6 +93,7 @@ def add_arguments(p):
                         "policy map as Q.policy.png")
     p.add_argument("--no-check", action="store_true", help="do not compare a hardware backend with the model")
     p.add_argument("--rows", type=int_arg, default=20, help="table rows to print without --json (default: 20)")
+    add_quiet(p)
 
 
 def rewards_of(args):
@@ -149,112 +150,79 @@ def run_title(args, grid, cfg):
             f"{'slippery' if cfg.slippery else 'deterministic'}, W={cfg.q_bits} F={cfg.q_frac}, {args.backend}")
 
 
-def model_check(args, learn_fn, diff_fn, grid, cfg, q_init, got):
-    """1 (and the first difference on stderr) if a hardware backend's ``got`` differs from the
-    model's run (``learn_fn("model", ...)``, compared by ``diff_fn``), else 0."""
-    if args.backend == "model" or args.no_check:
-        return 0
-    want, _ = learn_fn("model", grid, cfg, q_init)
-    diff = diff_fn(got, want)
-    if diff:
-        print(f"qaccel learn: MISMATCH with the reference model: {diff}", file=sys.stderr)
-        return 1
-    return 0
-
-
-def write_outputs(args, out, grid, table, records, title, extra=None):
-    """``-o``: the float ``table``, the learning curve of ``records``, the policy map, and each
-    ``extra`` path -> array; a file that cannot be written is exit 2."""
-    import numpy as np
-    from sw.plots import success_curve
-
-    from ..pictures.policy_map import policy_map
-    try:
-        np.save(out["npy"], table)
-        for path, array in (extra or {}).items():
-            np.save(path, array)
-        success_curve(records, out["curve"], title)
-        policy_map(grid, table, out["policy"], f"learned: {title}")
-    except OSError as err:
-        raise UserError(f"-o: cannot write {err.filename or args.out}: {err.strerror or err}") from None
+def learn_outputs(args):
+    """The ``-o`` files (npy, curve, policy), checked writable before the run; None without ``-o``."""
+    if not args.out:
+        return None
+    paths = outputs(args.out)
+    out = {"npy": paths["npy"], "curve": paths["curve"], "policy": paths["policy"]}
+    check_writable(list(out.values()))
+    return out
 
 
 def run(args):
-    import numpy as np
-
-    from qaccel.runs.learning import as_json, first_learn_difference, learn_on
-    from qaccel.report.table import format_records
+    from qaccel.runs.job import learn_job
 
     grid = get_map(args)
     if args.rows < 0:
         raise UserError(f"--rows {args.rows}: expected 0 or more")
     cfg, q_init = config_and_table(args, grid)
-    out = None
-    if args.out:
-        from .train import _check_writable, outputs
-        paths = outputs(args.out)
-        out = {"npy": paths["npy"], "curve": paths["curve"], "policy": paths["policy"]}
-        _check_writable(list(out.values()))
+    out = learn_outputs(args)
+    with quiet(args.quiet):
+        job = learn_job(args.backend, grid, cfg, q_init, agents=args.agents, netlist=args.netlist, runs=args.runs,
+                        check=not args.no_check)
+    if job.difference:
+        print(f"qaccel learn: MISMATCH with the reference model: {job.difference}", file=sys.stderr)
+    (print_one if job.agents == 1 else print_agents)(args, grid, cfg, job, out)
+    return 1 if job.difference else 0
 
-    check_agents(args.agents, cfg, args.backend, args.runs, q_init)
-    if args.agents != 1:
-        if args.netlist is not None:
-            raise UserError(f"--netlist {args.netlist}: only with --backend gate and --agents 1")
-        return run_agents(args, grid, cfg, q_init, out)
-    if args.ecc != "none" and args.backend == "model":
-        raise UserError(f"--ecc {args.ecc}: the model has no memories to protect; give a hardware --backend")
-    options = {}
-    if args.netlist is not None:
-        if args.backend != "gate":
-            raise UserError(f"--netlist {args.netlist}: only with --backend gate")
-        if not Path(args.netlist).is_file():
-            raise UserError(f"--netlist {args.netlist}: no such file")
-        options["netlist"] = args.netlist
-    result, cycles = learn_on(args.backend, grid, cfg, q_init, **options)
-    status = model_check(args, learn_on, first_learn_difference, grid, cfg, q_init, result)
+
+def print_one(args, grid, cfg, job, out):
+    """The one learner's ``-o`` files, its warning, and (unless ``--quiet``) its JSON or table and summary."""
+    import numpy as np
+
+    from qaccel.runs.learning import as_json
+    from qaccel.report.table import format_records
+
+    result, cycles = job.result, job.cycles
     if out:
         learned = np.asarray(result.q, dtype=np.float64) / 2.0 ** cfg.q_frac
         write_outputs(args, out, grid, learned, result.records, run_title(args, grid, cfg))
-
     if result.saturated:
         print(f"qaccel learn: warning: updates clamped at the {cfg.q_bits}-bit range "
               f"({cfg.q_bits} bits, {cfg.q_frac} fraction bits); the table is distorted: "
               f"give more --q-bits or a smaller --q-frac", file=sys.stderr)
+    if args.quiet:
+        return
     if args.json:
         print(json.dumps(as_json(result, cycles, args.backend)))
-    else:
-        print(format_records(result.records, args.rows))
-        n = len(result.records)
-        wins = sum(r.reward for r in result.records)
-        print(f"{'Q-learning' if cfg.algo == 'q' else 'SARSA'} ({cfg.q_bits}-bit Q, {cfg.q_frac} fraction bits): "
-              f"success rate {wins / n:.4f} ({wins}/{n}), saturated: {str(bool(result.saturated)).lower()}, "
-              f"{result.updates} updates in {result.steps} steps")
-        if cycles is not None:
-            print(f"{cycles} clock cycles ({args.backend} backend)")
-        if result.ecc is not None:
-            e = result.ecc
-            print(f"ECC ({e['mode']}): {e['corrected']} corrected, {e['detected']} uncorrectable uses; "
-                  f"error flag {e['error']}")
-        if args.backend != "model" and not args.no_check and status == 0:
-            print("records, Q-table, policy and saturation equal the reference model")
-        if out:
-            print(f"wrote {out['npy']}, {out['curve']}, {out['policy']}")
-    return status
+        return
+    print(format_records(result.records, args.rows))
+    n = len(result.records)
+    wins = sum(r.reward for r in result.records)
+    print(f"{'Q-learning' if cfg.algo == 'q' else 'SARSA'} ({cfg.q_bits}-bit Q, {cfg.q_frac} fraction bits): "
+          f"success rate {wins / n:.4f} ({wins}/{n}), saturated: {str(bool(result.saturated)).lower()}, "
+          f"{result.updates} updates in {result.steps} steps")
+    if cycles is not None:
+        print(f"{cycles} clock cycles ({args.backend} backend)")
+    if result.ecc is not None:
+        e = result.ecc
+        print(f"ECC ({e['mode']}): {e['corrected']} corrected, {e['detected']} uncorrectable uses; "
+              f"error flag {e['error']}")
+    if job.checked and not job.difference:
+        print("records, Q-table, policy and saturation equal the reference model")
+    if out:
+        print(f"wrote {out['npy']}, {out['curve']}, {out['policy']}")
 
 
-def run_agents(args, grid, cfg, q_init, out):
-    """``qaccel learn --agents 8``: the eight-learner top (docs/spec.md section 9.7)."""
+def print_agents(args, grid, cfg, job, out):
+    """``--agents 8``: the job's ``-o`` files (docs/spec.md section 9.7), its warning, and (unless
+    ``--quiet``) its JSON or one line per run."""
     import numpy as np
 
-    from qaccel.runs.eight import (AGENTS, agents_json, first_agents_difference, learn_agents_on, updates_per_cycle)
+    from qaccel.runs.eight import agents_json, updates_per_cycle
 
-    runs = AGENTS if args.runs is None else args.runs
-
-    def on(backend, grid, cfg, q_init):
-        return learn_agents_on(backend, grid, cfg, q_init, runs=runs)
-
-    results, cycles = on(args.backend, grid, cfg, q_init)
-    status = model_check(args, on, first_agents_difference, grid, cfg, q_init, results)
+    results, cycles = job.results, job.cycles
     if out:
         tables = np.stack([np.asarray(r.q, dtype=np.float64) / 2.0 ** cfg.q_frac for r in results])
         agents_npy = out["npy"].with_name(out["npy"].stem + ".agents.npy")
@@ -265,9 +233,11 @@ def run_agents(args, grid, cfg, q_init, out):
         print(f"qaccel learn: warning: updates of run(s) {', '.join(map(str, clamped))} clamped at the "
               f"{cfg.q_bits}-bit range ({cfg.q_frac} fraction bits); those tables are distorted: give more "
               f"--q-bits or a smaller --q-frac", file=sys.stderr)
+    if args.quiet:
+        return
     if args.json:
         print(json.dumps(agents_json(results, cycles, args.backend)))
-        return status
+        return
     for k, r in enumerate(results):
         n, wins = len(r.records), sum(x.reward for x in r.records)
         print(f"run {k} (seed {agent_seed(cfg.seed, k)}): success rate {wins / n:.4f} ({wins}/{n}), "
@@ -275,8 +245,7 @@ def run_agents(args, grid, cfg, q_init, out):
     if cycles is not None:
         print(f"{cycles} clock cycles ({args.backend} backend): {updates_per_cycle(results, cycles):.5f} "
               f"updates per cycle")
-    if args.backend != "model" and not args.no_check and status == 0:
+    if job.checked and not job.difference:
         print(f"records and Q-tables of all {len(results)} runs equal the reference model")
     if out:
         print(f"wrote {out['npy']} (run 0), {agents_npy} (all), {out['curve']}, {out['policy']}")
-    return status

@@ -6,10 +6,11 @@ import sys
 from ..errors import UserError
 from qaccel.report.table import format_records
 from qaccel.backends.registry import names
-from qaccel.runs.inference import first_difference, run_model, simulate
+from qaccel.runs.inference import sim_job
 from ..pack import pack, saturation_warning
-from .common import (add_agents, add_arch, add_ecc, add_map, add_qtable, add_run, get_map, get_qtable, get_run,
-                     int_arg)
+from ..tools import quiet
+from .common import (add_agents, add_arch, add_ecc, add_map, add_qtable, add_quiet, add_run, get_map, get_qtable,
+                     get_run, int_arg)
 
 HELP = "simulate a trained policy (model, amaranth, iverilog, gate or verilator backend)"
 
@@ -26,6 +27,7 @@ def add_arguments(p):
     p.add_argument("--vcd", metavar="FILE", help="write a waveform (amaranth backend)")
     p.add_argument("--no-check", action="store_true", help="do not compare a hardware backend with the model")
     p.add_argument("--rows", type=int_arg, default=20, help="table rows to print without --json (default: 20)")
+    add_quiet(p)
 
 
 def run(args):
@@ -51,23 +53,26 @@ def run(args):
         if saturation_warning(image):
             print(saturation_warning(image), file=sys.stderr)
     if args.backend == "amaranth":
-        options["progress"] = not args.json and sys.stderr.isatty()
-    result = simulate(args.backend, grid, q, cfg, **options)
-    status = 0
-    if args.backend != "model" and not args.no_check:
-        diff = first_difference(result.records, run_model(grid, q, cfg))
-        if diff:
-            print(f"qaccel sim: MISMATCH with the reference model: {diff}", file=sys.stderr)
-            status = 1
+        options["progress"] = not args.json and not args.quiet and sys.stderr.isatty()
+    with quiet(args.quiet):
+        result = sim_job(args.backend, grid, q, cfg, check=not args.no_check, **options)
+    if result.difference:
+        print(f"qaccel sim: MISMATCH with the reference model: {result.difference}", file=sys.stderr)
+    if not args.quiet:
+        print_result(args, result)
+    return 1 if result.difference else 0
+
+
+def print_result(args, result):
+    """The JSON object, or the records' table and the summary."""
     if args.json:
         print(json.dumps(result.as_json()))
-    else:
-        print(format_records(result.records, args.rows))
-        if result.cycles is not None:
-            print(f"{result.cycles} clock cycles for {sum(r.steps for r in result.records)} steps "
-                  f"({args.backend} backend)")
-        if result.ecc_summary():
-            print(result.ecc_summary())
-        if args.backend != "model" and not args.no_check and status == 0:
-            print("records equal the reference model")
-    return status
+        return
+    print(format_records(result.records, args.rows))
+    if result.cycles is not None:
+        print(f"{result.cycles} clock cycles for {sum(r.steps for r in result.records)} steps "
+              f"({args.backend} backend)")
+    if result.ecc_summary():
+        print(result.ecc_summary())
+    if result.checked and not result.difference:
+        print("records equal the reference model")

@@ -2,6 +2,7 @@
 (``report.json``, ``report.md``, ``metrics.json``); with ``--learn`` of the on-chip learner
 (``qlearner_top``, docs/spec.md section 9) into build/NAME/synth_learn/."""
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,8 +21,10 @@ from qaccel.report.flow import synth_markdown, write_json
 from ..runconfig import DEFAULT_COUNTER_BITS, RunConfig
 from ..synth import FPGA_DEVICES, synthesize
 from qaccel.backends.verilog import TOP, build_top
+from ..tools import quiet
 from ..word import DEFAULT_VALUE_BITS
-from .common import add_agents, add_arch, add_ecc, add_map, add_qtable, get_map, get_qtable, int_arg
+from .common import (add_agents, add_arch, add_ecc, add_map, add_qtable, add_quiet, get_map, get_qtable,
+                     int_arg)
 
 HELP = ("synthesise the accelerator for a map: cells, transistors, 180 nm area, timing, FPGA "
         "(build/NAME/report.json, report.md and metrics.json); --learn: the on-chip learner")
@@ -52,6 +55,7 @@ def add_arguments(p):
                    help=f"--learn: width of a Q value, {MIN_Q_BITS}..{MAX_Q_BITS} (default {DEFAULT_Q_BITS})")
     p.add_argument("-o", "--out", metavar="DIR", help="output directory (default build/NAME, with --learn "
                                                       "build/NAME/synth_learn)")
+    add_quiet(p)
 
 
 def _check_common(args):
@@ -122,7 +126,10 @@ def run_learn(args, grid):
     eight = args.agents == AGENTS
     out = _outdir(Path(args.out or Path("build") / build_name(args.map) / ("synth_learn8" if eight else "synth_learn")))
     synth_fn = synthesize_eight if eight else synthesize_learner
-    rep = synth_fn(grid, cfg, out, liberty=args.liberty, fpga=args.fpga, clock_ns=args.clock_ns)
+    with quiet(args.quiet):
+        rep = synth_fn(grid, cfg, out, liberty=args.liberty, fpga=args.fpga, clock_ns=args.clock_ns)
+    if args.quiet:
+        return 0
     top = EIGHT_TOP if eight else LEARNER_TOP
     print(f"{grid.name}: {grid.rows}x{grid.cols}, {cfg.n_actions} actions, "
           f"{'eight-learner top' if eight else 'learner'} {top} "
@@ -153,19 +160,22 @@ def run(args):
     widths = RunConfig.make(1, 1, episode_bits=args.episode_bits, step_bits=args.step_bits, arch=args.arch,
                             agents=args.agents, ecc=args.ecc)
     image = pack(grid, q, DEFAULT_VALUE_BITS if args.value_bits is None else args.value_bits)
-    if saturation_warning(image):
-        print(saturation_warning(image))
+    if saturation_warning(image):  # on stdout, as the summary; with --quiet on stderr, as the warnings
+        print(saturation_warning(image), file=sys.stderr if args.quiet else sys.stdout)
     out = Path(args.out or Path("build") / build_name(args.map))
     _check_common(args)
     _outdir(out)
-    rep = synthesize(build_top(image, widths), TOP, out, liberty=args.liberty, fpga=args.fpga,
-                     clock_ns=args.clock_ns)
-    if args.ecc != "none":            # docs/spec.md section 10: next to the same design without a code
-        rep.ecc_costs = inference_costs(image, widths, out, args.liberty, ("none", args.ecc), {args.ecc: rep})
+    with quiet(args.quiet):
+        rep = synthesize(build_top(image, widths), TOP, out, liberty=args.liberty, fpga=args.fpga,
+                         clock_ns=args.clock_ns)
+        if args.ecc != "none":            # docs/spec.md section 10: next to the same design without a code
+            rep.ecc_costs = inference_costs(image, widths, out, args.liberty, ("none", args.ecc), {args.ecc: rep})
     write_json(out / "report.json", rep)
     title = f"qaccel synth: {grid.name} ({grid.rows}x{grid.cols}, {image.n_actions} actions)"
     (out / "report.md").write_text(synth_markdown(rep, title) + "\n")
     write_metrics(out / "metrics.json", metrics_from_synth(rep))
+    if args.quiet:
+        return 0
     print(f"{grid.name}: {grid.rows}x{grid.cols}, {image.n_actions} actions")
     _print_areas(rep.asic)
     print(f"transistors (stat -tech cmos): {rep.transistors.total:,}")

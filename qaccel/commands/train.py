@@ -1,14 +1,12 @@
 """``qaccel train``: learn a Q-table for a map; write Q.npy, Q.log.json, Q.curve.png, Q.path.png and
 Q.policy.png (the table's policy map, :mod:`qaccel.pictures.policy_map`)."""
 
-import os
 import sys
-from pathlib import Path
 
 from ..errors import UserError
 from ..rewards import PRESETS, Rewards
 from qaccel.thesis import ALPHA, EPSILON0, EPSILON_DECAY, EPSILON_MIN, GAMMA
-from .common import add_map, float_arg, get_map, int_arg
+from .common import add_map, add_quiet, check_writable, float_arg, get_map, int_arg, outputs
 
 HELP = "train a Q-table on a map (Q-learning, SARSA or Double Q-learning)"
 
@@ -51,32 +49,7 @@ def add_arguments(p):
     p.add_argument("--reward-goal", metavar="X", type=float_arg, help="reward for landing on E (overrides the preset)")
     p.add_argument("--no-plots", action="store_true",
                    help="do not write the .curve.png, .path.png and .policy.png pictures")
-    p.add_argument("--quiet", action="store_true", help="print nothing on success, no progress bar")
-
-
-def outputs(out):
-    """The output paths for ``-o out``: a dict with keys npy, log, curve, path, policy."""
-    from ..pictures.policy_map import policy_png
-
-    npy = Path(out)
-    if npy.name in ("", ".", "..") or str(out).endswith(("/", "\\")):
-        raise UserError(f"-o {out!r}: expected a file name such as q.npy")
-    paths = _trainer().run_paths(npy)
-    return {**paths, "policy": policy_png(paths["npy"])}
-
-
-def _check_writable(paths):
-    for p in paths:
-        parent = p.parent
-        if p.is_dir():
-            raise UserError(f"-o: {p} is a directory; expected a file name such as {p / 'Q.npy'}")
-        if not parent.is_dir():
-            try:
-                parent.mkdir(parents=True, exist_ok=True)
-            except OSError as err:
-                raise UserError(f"-o: cannot create the directory {parent} for {p} ({err.strerror})") from None
-        if not os.access(parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
-            raise UserError(f"-o: cannot write {p}: permission denied")
+    add_quiet(p, "print nothing on success, no progress bar")
 
 
 def make_config(args):
@@ -97,7 +70,7 @@ def run(args):
     grid = get_map(args)
     cfg = make_config(args)
     out = outputs(args.out)
-    _check_writable(list(out.values()) if not args.no_plots else [out["npy"], out["log"]])
+    check_writable(list(out.values()) if not args.no_plots else [out["npy"], out["log"]])
 
     trainer = _trainer()
     result = trainer.train(grid, cfg, progress=not args.quiet and sys.stderr.isatty())

@@ -20,12 +20,7 @@ report is written. The learning backends are called through
 """
 
 import math
-import sys
 import time
-import pickle
-import shutil
-import subprocess
-import tempfile
 from dataclasses import replace
 from pathlib import Path
 
@@ -50,6 +45,7 @@ from qaccel.runconfig import RunConfig, bits_for
 from qaccel.runs.inference import first_difference, run_model, simulate
 from qaccel.synth import FAST_GENERIC_ABC_SCRIPT, synthesize
 from qaccel.tiles import Tile
+from qaccel.tools import say
 
 #: The hardware learning run of the flow: episodes, and the seed of ``qaccel learn``.
 LEARN_EPISODES, LEARN_SEED = 10000, 1
@@ -65,10 +61,6 @@ DYNAMIC_NAME = "thesis4x4-moved-goal"
 DYNAMIC_EPISODES = 5000
 #: The success to reach, over a sliding window of WINDOW episodes (or the map's best, if lower).
 TARGET_SUCCESS, WINDOW = 0.7, 1000
-
-
-def say(msg):
-    print(f"[flow] {msg}", file=sys.stderr, flush=True)
 
 
 def learn_config(grid, episodes, seed=LEARN_SEED, episode_bits=None):

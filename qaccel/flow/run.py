@@ -12,7 +12,6 @@ recorded in the report, and after the report is written the flow raises
 :class:`qaccel.runs.inference.BackendMismatch` (exit status 1) naming it.
 """
 
-import sys
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -43,15 +42,11 @@ from qaccel.report.flow import (LONG_RUN_BACKEND, BackendRun, FlowReport, Greedy
 from qaccel.runconfig import RunConfig
 from qaccel.runs.inference import BackendMismatch, first_difference, run_model, simulate
 from qaccel.synth import VariantSummary, synthesize
-from qaccel.tools import run_tool
+from qaccel.tools import run_tool, say
 from qaccel.backends.verilog import TOP, build_top, lint_argv, write_verilog
 
 #: PRNG seed used for the flow's stochastic runs (any non-zero value would do).
 FLOW_SEED = 2022
-
-
-def say(msg):
-    print(f"[flow] {msg}", file=sys.stderr, flush=True)
 
 
 def success(records):

@@ -1,13 +1,12 @@
 """The layout stages in order (:func:`layout_design`); see :mod:`qaccel.layout`."""
 
-import sys
 import time
 from dataclasses import asdict
 from pathlib import Path
 
 from ..errors import UserError
 from ..synth import read_liberty
-from ..tools import require, run_tool, tool_version
+from ..tools import require, run_tool, say, tool_version
 from . import deffile, lvs, magic, netlist, pins, power, spef, timing, viarepair
 from .qflow import DEFAULT_DENSITY, QflowProject, tech_file
 from .result import LayoutResult, Seconds, block_table, core_box
@@ -18,10 +17,6 @@ THESIS_MHZ = 62.5
 #: Debian tools the layout needs (checked before any work).
 TOOLS = ("qflow", "graywolf", "qrouter", "magic", "netgen-lvs", "blif2BSpice", "blif2Verilog", "sta", "iverilog",
          "osu018-liberty", "osu018-verilog")
-
-
-def say(msg):
-    print(f"[layout] {msg}", file=sys.stderr, flush=True)
 
 
 def check_tools():
@@ -68,7 +63,7 @@ def _netlists(synth, out, top, lib_cells):
 
 def _place(project, nl, timeout, sec):
     """Placement (qflow: GrayWolf), with the pins of its DEFs lengthened (:mod:`.pins`)."""
-    say(f"placement (qflow: GrayWolf, {nl.cells} cells) ...")
+    say(f"placement (qflow: GrayWolf, {nl.cells} cells) ...", "layout")
     t0 = time.monotonic()
     project.stage("place", timeout)
     for f in (project.file(".def"), project.file("_unroute.def")):
@@ -80,7 +75,7 @@ def _place(project, nl, timeout, sec):
 def _route(project, top, timeout, sec):
     """Routing (qrouter), with its off-grid via opens repaired (:mod:`.viarepair`); returns
     (the routed DEF, the repairs)."""
-    say(f"placement done in {sec.place:.1f} s; routing (qrouter) ...")
+    say(f"placement done in {sec.place:.1f} s; routing (qrouter) ...", "layout")
     t0 = time.monotonic()
     project.stage("route", timeout)
     sec.route = round(time.monotonic() - t0, 3)
@@ -90,8 +85,8 @@ def _route(project, top, timeout, sec):
     if repairs:                      # qrouter's own DEF kept beside it (the SPEF is from its .rc)
         routed.with_name(f"{top}_unrepaired.def").write_text(original)
         routed.write_text(text)
-        say("repaired qrouter's off-grid via open on " + ", ".join(r.net for r in repairs))
-    say(f"routing done in {sec.route:.1f} s; magic: layout, extraction, GDS, DRC ...")
+        say("repaired qrouter's off-grid via open on " + ", ".join(r.net for r in repairs), "layout")
+    say(f"routing done in {sec.route:.1f} s; magic: layout, extraction, GDS, DRC ...", "layout")
     return routed, repairs
 
 
@@ -106,7 +101,7 @@ def _drc_lvs(project, top, blif, out, timeout, sec):
     schematic = lvs.schematic_netlist(blif, lvs_dir / f"{top}.spc")
     lvs_res = lvs.run_lvs(project.file(".spice"), schematic, top, lvs_dir, timeout)
     sec.lvs = round(time.monotonic() - t0, 3)
-    say(f"DRC: {drc.errors} errors; LVS: {lvs_res.errors} errors ({lvs_res.match})")
+    say(f"DRC: {drc.errors} errors; LVS: {lvs_res.errors} errors ({lvs_res.match})", "layout")
     return drc, lvs_res
 
 
@@ -116,7 +111,7 @@ def _post_route_sta(project, out, top, liberty, verilog, nl, ins, outs, pre_rout
     rc_nets = spef.write_spef(project.file(".rc"), out / f"{top}.spef", top, ins, outs)
     post = timing.post_route_timing(out, liberty, verilog, top, out / f"{top}.spef", nl.instances)
     sec.sta = round(time.monotonic() - t0, 3)
-    say(f"post-route Fmax {post.fmax_mhz} MHz (pre-route {pre_route_mhz} MHz)")
+    say(f"post-route Fmax {post.fmax_mhz} MHz (pre-route {pre_route_mhz} MHz)", "layout")
     return rc_nets, post
 
 
@@ -149,7 +144,7 @@ def _result(synth, out, project, routed, nl, lib_cells, macros, gate_pins, densi
 def _power(res, gate_run, out, top, liberty, verilog, gate_pins, ins, nl, lib_cells, sec):
     """The gate-level run of the laid-out netlist, then its power at :data:`THESIS_MHZ` and the
     post-route Fmax, into ``res``."""
-    say("gate-level run of the laid-out netlist (Icarus, VCD) ...")
+    say("gate-level run of the laid-out netlist (Icarus, VCD) ...", "layout")
     run = gate_run(verilog, out / "gate")
     sec.gate_run = run.seconds
     res.gate_run = run

@@ -12,10 +12,11 @@ from qaccel.backends.registry import backend as get_backend
 from qaccel.errors import UserError
 from qaccel.learnconfig import MAX_RUNS
 from qaccel.record import as_dicts
-from qaccel.runs.learning import first_learn_difference
+from qaccel.runs.learning import LearnJob
+from qaccel.runs.compare import first_agents_difference
 
-__all__ = ["AGENTS", "AGENT_CHOICES", "ModelRuns", "agents_json", "check_agents", "first_agents_difference",
-           "learn_agents_on", "updates_per_cycle"]
+__all__ = ["AGENTS", "AGENT_CHOICES", "ModelRuns", "agents_json", "check_agents", "eight_job",
+           "first_agents_difference", "learn_agents_on", "updates_per_cycle"]
 
 #: ``--agents``: the one learner (QLearner) or the eight-learner top.
 AGENT_CHOICES = (1, AGENTS)
@@ -47,15 +48,17 @@ def learn_agents_on(backend, grid, cfg, q_init=None, **options):
     return get_backend(backend, "eight", context=f" with --agents {AGENTS}").eight(grid, cfg, q_init, **options)
 
 
-def first_agents_difference(got, want):
-    """A sentence naming the first run whose result differs from the model's, and how; or None."""
-    if len(got) != len(want):
-        return f"backend gave {len(got)} runs, model gives {len(want)}"
-    for k, (g, w) in enumerate(zip(got, want)):
-        diff = first_learn_difference(g, w)
-        if diff:
-            return f"run {k}: {diff}"
-    return None
+def eight_job(backend, grid, cfg, q_init=None, runs=None, check=True):
+    """``qaccel learn --agents 8``: a job of ``runs`` runs (None: 8) on ``backend``, unless ``check`` is
+    False compared with the model's job on a hardware backend; a
+    :class:`~qaccel.runs.learning.LearnJob` (the options checked first by :func:`check_agents`)."""
+    runs = AGENTS if runs is None else runs
+    results, cycles = learn_agents_on(backend, grid, cfg, q_init, runs=runs)
+    checked = backend != "model" and check
+    diff = None
+    if checked:
+        diff = first_agents_difference(results, learn_agents_on("model", grid, cfg, q_init, runs=runs)[0])
+    return LearnJob(backend, AGENTS, results, cycles, checked, diff)
 
 
 def updates_per_cycle(results, cycles):

@@ -14,8 +14,9 @@ from qaccel.backends.registry import backend as get_backend
 from qaccel.errors import UserError
 from qaccel.pack import pack
 from qaccel.record import as_dicts
+from qaccel.runs.compare import first_difference
 
-__all__ = ["BackendMismatch", "SimResult", "first_difference", "run_model", "simulate"]
+__all__ = ["BackendMismatch", "SimResult", "first_difference", "run_model", "sim_job", "simulate"]
 
 
 class BackendMismatch(UserError):
@@ -37,6 +38,8 @@ class SimResult:
     cycles: object  # int, or None for the model
     backend: str
     ecc: dict = None  # a design with a memory code: {"mode", "corrected", "detected", "error"} (section 10.3)
+    checked: bool = False  # compared with the model (sim_job)
+    difference: str = None  # then the first difference, or None: equal
 
     def as_json(self):
         agents = any(r.agent for r in self.records)
@@ -72,11 +75,11 @@ def simulate(backend, grid, q, run, image=None, **options):
     return SimResult(records, cycles, backend, None if status is None else {"mode": run.ecc, **status})
 
 
-def first_difference(got, want):
-    """A sentence naming the first record where ``got`` differs from ``want``, or None."""
-    for i, (g, w) in enumerate(zip(got, want)):
-        if g != w:
-            return f"record {i} differs: backend gave {g.as_dict()}, model gives {w.as_dict()}"
-    if len(got) != len(want):
-        return f"backend gave {len(got)} records, model gives {len(want)}"
-    return None
+def sim_job(backend, grid, q, run, check=True, **options):
+    """``qaccel sim``: :func:`simulate` and, on a hardware backend unless ``check`` is False, the
+    records compared with the model's: the SimResult with ``checked`` and ``difference`` set."""
+    result = simulate(backend, grid, q, run, **options)
+    if backend != "model" and check:
+        result.checked = True
+        result.difference = first_difference(result.records, run_model(grid, q, run))
+    return result

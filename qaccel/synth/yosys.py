@@ -22,7 +22,6 @@ top's ``elaborate``). :func:`hier_sum` adds the children;
 import json
 import os
 import re
-import sys
 from dataclasses import dataclass
 
 from amaranth.back import rtlil
@@ -30,7 +29,7 @@ from amaranth.back import rtlil
 from gateware.link.serial_io import port_values
 
 from ..errors import UserError
-from ..tools import run_tool
+from ..tools import run_tool, say
 
 #: The block-path key of the top module's own logic.
 TOP_BLOCK = "(top)"
@@ -64,7 +63,7 @@ def convert(component, name):
 
 def progress(msg):
     """One progress line on stderr (synthesis runs take minutes)."""
-    print(f"[synth] {msg}", file=sys.stderr, flush=True)
+    say(msg, "synth")
 
 
 def block_path(module, top):

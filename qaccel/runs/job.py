@@ -1,0 +1,34 @@
+"""``qaccel learn``'s run (docs/spec.md sections 9 and 9.7): one learner or the eight-learner top on a
+backend, compared with the model, as one :class:`~qaccel.runs.learning.LearnJob`."""
+
+from pathlib import Path
+
+from qaccel.errors import UserError
+from qaccel.runs.eight import check_agents, eight_job
+from qaccel.runs.learning import LearnJob, first_learn_difference, learn_on
+
+
+def learn_job(backend, grid, cfg, q_init=None, agents=1, netlist=None, runs=None, check=True):
+    """``qaccel learn``: the checked LearnConfig ``cfg`` on ``grid`` from ``q_init`` (integers, or None)
+    on ``backend`` with ``agents`` learners (1, or 8: a job of ``runs`` runs, default 8), the gate
+    backend on the flat netlist ``netlist`` (None: synthesised first); unless ``check`` is False a
+    hardware backend is compared with the model. A :class:`LearnJob`; a combination the run does not
+    do is a :class:`~qaccel.errors.UserError` naming the flag (exit 2)."""
+    check_agents(agents, cfg, backend, runs, q_init)
+    if agents != 1:
+        if netlist is not None:
+            raise UserError(f"--netlist {netlist}: only with --backend gate and --agents 1")
+        return eight_job(backend, grid, cfg, q_init, runs=runs, check=check)
+    if cfg.ecc != "none" and backend == "model":
+        raise UserError(f"--ecc {cfg.ecc}: the model has no memories to protect; give a hardware --backend")
+    options = {}
+    if netlist is not None:
+        if backend != "gate":
+            raise UserError(f"--netlist {netlist}: only with --backend gate")
+        if not Path(netlist).is_file():
+            raise UserError(f"--netlist {netlist}: no such file")
+        options["netlist"] = netlist
+    result, cycles = learn_on(backend, grid, cfg, q_init, **options)
+    checked = backend != "model" and check
+    diff = first_learn_difference(result, learn_on("model", grid, cfg, q_init)[0]) if checked else None
+    return LearnJob(backend, 1, [result], cycles, checked, diff)
