@@ -14,7 +14,7 @@ block                  thesis
 :class:`Slip`          slippery (stochastic) environment
 :class:`QAccelerator`  the top (Fig 3.13)
 :class:`PipelinedAccelerator` the same top with block-RAM reads, two stages
-:class:`InterleavedAccelerator` two agents interleaved on that datapath
+:class:`TwoAgentAccelerator` two agents interleaved on that datapath
 =====================  =====================================================
 
 The gateware imports only the contract modules of :mod:`qaccel`.
@@ -28,12 +28,12 @@ from gateware.blocks.env_sram import EnvSRAM
 from gateware.blocks.policy import EpsilonGreedy
 from gateware.blocks.prng import PRNG, xorshift32_expr
 from gateware.blocks.slip import Slip
-from gateware.tops.two_agent import InterleavedAccelerator
+from gateware.tops.two_agent import TwoAgentAccelerator
 from gateware.tops.pipelined import PipelinedAccelerator
 from gateware.tops.thesis import QAccelerator, record_layout, trace_signature
 
 from .tops import TOPS, top_class
 
 __all__ = ["ActionSRAM", "EqualityComparator", "CoordUnit", "EpisodeCounter", "StepCounter",
-           "EnvSRAM", "EpsilonGreedy", "PRNG", "xorshift32_expr", "Slip", "QAccelerator", "PipelinedAccelerator", "InterleavedAccelerator", "TOPS", "top_class",
+           "EnvSRAM", "EpsilonGreedy", "PRNG", "xorshift32_expr", "Slip", "QAccelerator", "PipelinedAccelerator", "TwoAgentAccelerator", "TOPS", "top_class",
            "record_layout", "trace_signature"]

@@ -163,7 +163,7 @@ def learn_runs(grid, cfg, q_init=None, first=0, last=1):
     return results
 
 
-def learn_agents(grid, cfg, agents, q_init=None, runs=None):
+def learn_eight(grid, cfg, agents, q_init=None, runs=None):
     """The model of an ``agents``-learner job of ``runs`` runs (default ``agents``; docs/spec.md
     section 9.7): ``runs`` independent runs, :func:`learn_runs` 0 .. runs - 1."""
     return learn_runs(grid, cfg, q_init, 0, agents if runs is None else runs)

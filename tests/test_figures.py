@@ -55,7 +55,7 @@ def test_the_flow_figures_the_readme_must_tie_are_marked():
     want = {"design__instance__area", "qaccel__fmax__mhz", "qaccel__steps_per_second", "synth__flip_flop__count",
             "fpga__ice40_up5k__fmax__mhz", "qaccel__learn__instance__area", "qaccel__learn__fmax__mhz",
             "qaccel__learn__updates_per_cycle", "qaccel__learn__updates_per_second",
-            "qaccel__learn8__fmax__mhz", "qaccel__learn8__updates_per_cycle", "qaccel__learn8__updates_per_second"}
+            "qaccel__eight__fmax__mhz", "qaccel__eight__updates_per_cycle", "qaccel__eight__updates_per_second"}
     assert {_current(n) for n in want} <= marked
 
 

@@ -1,5 +1,5 @@
 """Formal verification of :class:`gateware.tops.thesis.QAccelerator`, :class:`gateware.learn.learner.QLearner` and
-:class:`gateware.learn.eight.InterleavedLearner` (docs/formal.md).
+:class:`gateware.learn.eight.EightLearners` (docs/formal.md).
 
 For verification only; nothing in the flow imports it. One idea per module:
 
@@ -16,7 +16,7 @@ module                     holds
                            :class:`LearnerHarness` and :class:`QUpdateHarness`
 :mod:`.learner_broken`     the learner's broken blocks and
                            :data:`LEARNER_MUTATIONS`
-:mod:`.ilearner_harness`   the eight-learner top's bounded checks,
+:mod:`.eight_harness`   the eight-learner top's bounded checks,
                            :class:`EightHarness`
 :mod:`.eight_broken`       the eight-learner top's broken subclasses and
                            :data:`EIGHT_MUTATIONS`

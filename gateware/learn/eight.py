@@ -1,4 +1,4 @@
-"""InterleavedLearner: eight Q-learning or SARSA learners over one pipelined datapath, one exact
+"""EightLearners: eight Q-learning or SARSA learners over one pipelined datapath, one exact
 update per cycle (docs/spec.md section 9.7)."""
 
 from types import SimpleNamespace
@@ -33,7 +33,7 @@ CONFIG = ("sarsa", "episodes", "max_steps", "start_a", "start_b", "seed", "slipp
           "eps0", "eps_min", "decay", "r_step", "r_obstacle", "r_goal", "runs")
 
 
-class InterleavedLearner(RunQueue, wiring.Component):
+class EightLearners(RunQueue, wiring.Component):
     """Eight independent Q-learners, each a docs/spec.md section 9 run with its own seed and
     Q bank, interleaved over one datapath cut into eight pipeline stages (a register ring):
     every cycle one learner enters stage 0 and one leaves stage 7, so each learner takes a
@@ -136,7 +136,7 @@ class InterleavedLearner(RunQueue, wiring.Component):
             q_init = [[int(v) for v in row] for row in q_init]
             if len(q_init) > depth or any(len(r) != n_actions or not all(lo <= v <= hi for v in r)
                                           for r in q_init):
-                raise ValueError(f"InterleavedLearner: q_init must be at most {depth} rows of "
+                raise ValueError(f"EightLearners: q_init must be at most {depth} rows of "
                                  f"{n_actions} signed {q_bits}-bit values")
             rows_init[:len(q_init)] = q_init
         self.q_init = rows_init * AGENTS
@@ -472,6 +472,6 @@ class InterleavedLearner(RunQueue, wiring.Component):
                          e.claimed.eq(AGENTS)]
         m.d.comb += [self.busy.eq(busy), self.done.eq(e.started & ~busy), self.wr_ignored.eq(e.wr_ignored),
                      self.saturated.eq(e.sat_bits)]
-        # verification hook: the ring's registers and counters, for gateware/formal/ilearner_harness.py
+        # verification hook: the ring's registers and counters, for gateware/formal/eight_harness.py
         self.registers = {"stages": e.p, "fill": e.fill, "finished": e.finished, "run": e.run, "cfg": e.cfg,
                           "write_enable": e.writes & e.run, "write_agent": e.p[7]["agent"]}

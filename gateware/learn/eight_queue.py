@@ -15,7 +15,7 @@ def table_row_layout(addr_bits, row_layout):
 
 
 class RunQueue:
-    """The queue's part of :class:`gateware.learn.eight.InterleavedLearner`'s ``elaborate`` (a mixin:
+    """The queue's part of :class:`gateware.learn.eight.EightLearners`'s ``elaborate`` (a mixin:
     ``self.agents`` learners, ``self.tables`` the stream, ``e`` the elaboration's namespace)."""
 
     def _tables_output(self, m, e, c2, pos2):

@@ -34,7 +34,7 @@ class HostLink(wiring.Component):
 
     Parameters
     ----------
-    accel : QAccelerator, PipelinedAccelerator, InterleavedAccelerator or QLearner
+    accel : QAccelerator, PipelinedAccelerator, TwoAgentAccelerator or QLearner
         The core it drives (built with ``trace=False``); only its signature and
         sizes are used here, the caller connects ``acc`` to it.
     clk_hz : int

@@ -1,4 +1,4 @@
-"""InterleavedAccelerator: two agents over one pipelined datapath, a step every two cycles each (docs/spec.md 4.3)."""
+"""TwoAgentAccelerator: two agents over one pipelined datapath, a step every two cycles each (docs/spec.md 4.3)."""
 
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -24,8 +24,8 @@ WAIT0, WAIT, PRIME, FRESH, RUN, DONE = range(6)
 
 
 @dataclass(frozen=True)
-class InterleavedBlocks:
-    """The classes (or any factories) :class:`InterleavedAccelerator` builds its blocks with.
+class TwoAgentBlocks:
+    """The classes (or any factories) :class:`TwoAgentAccelerator` builds its blocks with.
 
     The verification hook of :class:`gateware.tops.thesis.Blocks` for the two-agent top, whose
     counters, comparators and PRNG are its own registers and expressions, not blocks: the default
@@ -68,13 +68,13 @@ class _Agent:
                 self.slipped_rand, self.start_next]
 
 
-class InterleavedAccelerator(QAccelerator):
+class TwoAgentAccelerator(QAccelerator):
     """Two agents (docs/spec.md section 4.3) on the datapath of
     :class:`~gateware.tops.pipelined.PipelinedAccelerator`, with a register rank cutting the step
     in two, so that each stage is half of one agent's step and the agents alternate.
 
     Parameters as :class:`~gateware.tops.thesis.QAccelerator` (``trace`` must be False; ``blocks`` is an
-    :class:`InterleavedBlocks`); the record stream's payload has an ``agent`` field (1 bit, most
+    :class:`TwoAgentBlocks`); the record stream's payload has an ``agent`` field (1 bit, most
     significant). :attr:`instances` has every block by submodule name.
 
     Every cycle, one agent is in **stage A** and the other in **stage B**, each agent's state in
@@ -95,11 +95,11 @@ class InterleavedAccelerator(QAccelerator):
 
     AGENT_BITS = 1
     agents = 2
-    BLOCKS = InterleavedBlocks
+    BLOCKS = TwoAgentBlocks
 
     def __init__(self, rows, cols, n_actions, value_bits, *, trace=False, **kwargs):
         if trace:
-            raise ValueError("InterleavedAccelerator: no trace port")
+            raise ValueError("TwoAgentAccelerator: no trace port")
         super().__init__(rows, cols, n_actions, value_bits, trace=False, **kwargs)
 
     def elaborate(self, platform):

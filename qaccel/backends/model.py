@@ -9,7 +9,7 @@ shared among the machine's cores for long jobs (:class:`ModelRuns`). The model h
 import os
 from dataclasses import replace
 
-from sw.learn import learn, learn_agents, learn_runs
+from sw.learn import learn, learn_eight, learn_runs
 from sw.model import run as model_run
 
 from gateware.learn.eight import AGENTS
@@ -50,7 +50,7 @@ class ModelRuns:
     def result(self):
         if not self._parts:
             grid, cfg, q_init, runs = self._args
-            return learn_agents(grid, cfg, AGENTS, q_init=q_init, runs=runs)
+            return learn_eight(grid, cfg, AGENTS, q_init=q_init, runs=runs)
         return [res for part in self._parts for res in part.result()]
 
     def cancel(self):

@@ -50,7 +50,7 @@ def add_arguments(p):
     p.add_argument("--learn", action="store_true",
                    help="synthesise the on-chip learner (qlearner_top) instead, sized by --actions, --q-bits, "
                         "--episode-bits and --step-bits (default output build/NAME/synth_learn); with --agents 8 "
-                        "the eight-learner top (ilearner_top, docs/spec.md section 9.7; build/NAME/synth_learn8)")
+                        "the eight-learner top (eight_top, docs/spec.md section 9.7; build/NAME/synth_eight)")
     p.add_argument("--q-bits", metavar="W", type=int_arg, default=None,
                    help=f"--learn: width of a Q value, {MIN_Q_BITS}..{MAX_Q_BITS} (default {DEFAULT_Q_BITS})")
     p.add_argument("-o", "--out", metavar="DIR", help="output directory (default build/NAME, with --learn "
@@ -122,9 +122,9 @@ def run_learn(args, grid):
         raise UserError(f"--ecc {args.ecc} with --learn --agents {args.agents}: the eight-learner top has no "
                         "memory code")
     if args.arch != "thesis":
-        raise UserError(f"--arch {args.arch}: not used with --learn (give --agents 8 for the pipelined learners)")
+        raise UserError(f"--arch {args.arch}: not used with --learn (give --agents 8 for the eight learners)")
     eight = args.agents == AGENTS
-    out = _outdir(Path(args.out or Path("build") / build_name(args.map) / ("synth_learn8" if eight else "synth_learn")))
+    out = _outdir(Path(args.out or Path("build") / build_name(args.map) / ("synth_eight" if eight else "synth_learn")))
     synth_fn = synthesize_eight if eight else synthesize_learner
     with quiet(args.quiet):
         rep = synth_fn(grid, cfg, out, liberty=args.liberty, fpga=args.fpga, clock_ns=args.clock_ns)

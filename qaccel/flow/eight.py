@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from qaccel.background import Background
-from qaccel.runs.eight import AGENTS, ModelRuns, first_agents_difference, learn_agents_on, updates_per_cycle
+from qaccel.runs.eight import AGENTS, ModelRuns, first_agents_difference, learn_eight_on, updates_per_cycle
 from qaccel.report.eight import EightLearners
 from qaccel.learnconfig import FLOW_RUNS
 from qaccel.backends.verilator.eight import TOP as EIGHT_TOP
@@ -31,7 +31,7 @@ def greedy_successes(grid, tables, run):
 
 
 def synthesize_eight(grid, cfg, outdir, liberty=None, fpga=None, clock_ns=None, title=None):
-    """Synthesise the eight-learner top sized for ``grid`` and ``cfg`` (module ``ilearner_top``) into
+    """Synthesise the eight-learner top sized for ``grid`` and ``cfg`` (module ``eight_top``) into
     ``outdir``; write ``report.json``, ``report.md`` and ``metrics.json`` there; return the
     :class:`~qaccel.synth.SynthReport`."""
     outdir = Path(outdir)
@@ -58,9 +58,9 @@ def eight_learners(grid, cfg, outdir, synthesis, backend, eval_episodes, eval_se
     model = ModelRuns(grid, cfg, runs=runs)
     try:
         t0 = time.perf_counter()
-        work = outdir / "learn8" / backend
+        work = outdir / "eight" / backend
         work.mkdir(parents=True, exist_ok=True)
-        got, cycles = learn_agents_on(backend, grid, cfg, runs=runs,
+        got, cycles = learn_eight_on(backend, grid, cfg, runs=runs,
                                       **({"workdir": work} if backend == "verilator" else {}))
         seconds = time.perf_counter() - t0
         want = model.result()
@@ -71,7 +71,7 @@ def eight_learners(grid, cfg, outdir, synthesis, backend, eval_episodes, eval_se
     if diff:
         say(f"MISMATCH: the {backend} eight-learner top disagrees with the fixed-point model: {diff}")
     tables = np.stack([np.asarray(r.q, dtype=np.float64) / 2.0 ** cfg.q_frac for r in got])
-    np.save(outdir / "learn8.npy", tables)
+    np.save(outdir / "eight.npy", tables)
     run = RunConfig.make(eval_episodes, cfg.max_steps, seed=eval_seed, slippery=True)
     half = len(tables) // 2
     other = Background(greedy_successes, grid, tables[half:], run)
@@ -82,9 +82,9 @@ def eight_learners(grid, cfg, outdir, synthesis, backend, eval_episodes, eval_se
         raise
     best = int(np.argmax(greedy))
     say(f"eight learners: the best table (run {best}) on the inference hardware ...")
-    (outdir / "learn8" / "policy").mkdir(parents=True, exist_ok=True)
+    (outdir / "eight" / "policy").mkdir(parents=True, exist_ok=True)
     best_policy = policy_success(grid, tables[best], f"eight-learner top, run {best} (q / 2^F)",
-                                 outdir / "learn8" / "policy", eval_episodes, eval_seed, cfg.max_steps,
+                                 outdir / "eight" / "policy", eval_episodes, eval_seed, cfg.max_steps,
                                  grid.name == "thesis4x4")
     if hasattr(synthesis, "result"):
         say("eight learners: waiting for the synthesis ...")
@@ -99,7 +99,7 @@ def eight_learners(grid, cfg, outdir, synthesis, backend, eval_episodes, eval_se
         idle_cycles=cycles - sum(steps), updates_per_cycle=upc, seconds=seconds,
         success_during=[sum(r.reward for r in res.records) / len(res.records) for res in got],
         eval_episodes=eval_episodes, eval_seed=eval_seed, greedy_success=greedy, best=best,
-        best_policy=best_policy, qtables="learn8.npy", fmax_mhz=fmax,
+        best_policy=best_policy, qtables="eight.npy", fmax_mhz=fmax,
         updates_per_second=None if fmax is None else upc * fmax * 1e6, area_um2=a.total_um2,
         flip_flops=a.total_flip_flops, critical_path=synthesis.timing.critical_path,
         logic_levels=synthesis.timing.logic_levels,

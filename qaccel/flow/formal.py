@@ -34,7 +34,7 @@ from gateware.formal import (DEFAULT_CONFIG, DEFAULT_MUTATION, LEARNER_DEFAULT_C
                              LearnerHarness, QUpdateHarness, learner_mutation_name,
                              learner_property_name, property_name)
 from gateware.formal.broken import mutation_name
-from gateware.formal.ilearner_harness import (EIGHT_DEFAULT_CONFIG, EIGHT_DEFAULT_MUTATION, EIGHT_PROPERTIES,
+from gateware.formal.eight_harness import (EIGHT_DEFAULT_CONFIG, EIGHT_DEFAULT_MUTATION, EIGHT_PROPERTIES,
                                               EightHarness)
 
 from qaccel.errors import UserError
@@ -230,11 +230,11 @@ def prove_learner(prop, workdir, broken=False, *, config=None, depth=None, mode=
 
 
 def prove_eight(prop, workdir, broken=False, *, config=None, depth=None, mode="bmc", timeout=900):
-    """Check one property (or several) of :class:`gateware.learn.eight.InterleavedLearner`
+    """Check one property (or several) of :class:`gateware.learn.eight.EightLearners`
     by bounded model checking from reset, ``depth`` cycles (default :data:`EIGHT_DEPTH`, the
     smallest of :data:`EIGHT_DEPTHS` among the properties; docs/formal.md, "The eight-learner
-    top"). ``prop``: names of :data:`gateware.formal.ilearner_harness.EIGHT_PROPERTIES`; ``broken``
-    True is the first property's :data:`~gateware.formal.ilearner_harness.EIGHT_DEFAULT_MUTATION`, a
+    top"). ``prop``: names of :data:`gateware.formal.eight_harness.EIGHT_PROPERTIES`; ``broken``
+    True is the first property's :data:`~gateware.formal.eight_harness.EIGHT_DEFAULT_MUTATION`, a
     string a name of :data:`gateware.formal.eight_broken.EIGHT_MUTATIONS`; ``mode`` "bmc" or "cover".
     Returns ``(passed, log)``; raises as :func:`prove` does."""
     props = (prop,) if isinstance(prop, str) else tuple(prop)

@@ -135,7 +135,7 @@ def backends_check(grid, q, image, outdir, fpga, liberty, sim_episodes, max_step
     synth.pipelined_variant = pipelined_check(grid, q, image, outdir, fpga, liberty, runs["slippery"],
                                               model["slippery"], widths)
     two = replace(runs["slippery"], arch="pipelined", agents=2, ecc="none")   # no memory code on two agents
-    synth.interleaved_variant = pipelined_check(grid, q, image, outdir, fpga, liberty, two,
+    synth.two_agent_variant = pipelined_check(grid, q, image, outdir, fpga, liberty, two,
                                                 run_model(grid, q, two), widths, agents=2)
     if ecc != "none":
         say("synthesis under every memory code, for their cost (docs/spec.md section 10) ...")
@@ -152,17 +152,17 @@ def pipelined_check(grid, q, image, outdir, fpga, liberty, run, want, widths, ag
     4.3): synthesised like the thesis top (ASIC and FPGA, its memories in block RAM where the
     device has it) and run on the Icarus, Verilator and gate-level backends against the model's
     records ``want`` of ``run``. Returns its :class:`~qaccel.synth.VariantSummary` with ``backends``."""
-    name = "pipelined" if agents == 1 else "interleaved"
-    say(f"the {name} top: synthesis" + (f", {', '.join(fpga)}" if fpga else "") + " ...")
+    name = "pipelined" if agents == 1 else "two_agent"
+    say(f"the {name.replace('_', '-')} top: synthesis" + (f", {', '.join(fpga)}" if fpga else "") + " ...")
     design = replace(widths, arch="pipelined", agents=agents, ecc=widths.ecc if agents == 1 else "none")
     rep = synthesize(build_top(image, design), TOP, outdir / f"synth_{name}", liberty=liberty, fpga=fpga)
     variant = VariantSummary.of(rep, "PipelinedAccelerator (--arch pipelined): block-RAM reads at the next "
                                      "position, two-stage step (docs/spec.md section 4.2)" if agents == 1 else
-                                "InterleavedAccelerator (--arch pipelined --agents 2): two agents, a step "
+                                "TwoAgentAccelerator (--arch pipelined --agents 2): two agents, a step "
                                 "every second cycle each (docs/spec.md section 4.3)")
     prun = replace(run, arch="pipelined", agents=agents, ecc=run.ecc if agents == 1 else "none")
     for backend in ("iverilog", "verilator", "gate"):
-        say(f"the {name} top on the {backend} backend vs model (slippery) ...")
+        say(f"the {name.replace('_', '-')} top on the {backend} backend vs model (slippery) ...")
         options = {"netlist": rep.netlist} if backend == "gate" else {}
         _, variant.backends[backend] = compare(backend, grid, q, image, prun, want,
                                                workdir=outdir / name / backend, **options)
@@ -232,7 +232,7 @@ def flow_metrics(rep):
         m["qaccel__static__instance__area"] = st.total_um2
         m["qaccel__static__fmax__mhz"] = st.fmax_mhz
     for name, pv in (("pipelined", rep.synthesis.pipelined_variant),
-                     ("interleaved", rep.synthesis.interleaved_variant)):
+                     ("two_agent", rep.synthesis.two_agent_variant)):
         if pv is None:
             continue
         m[f"qaccel__{name}__instance__area"] = pv.total_um2
@@ -377,7 +377,7 @@ def _learner_syntheses(config, grid, outdir):
     cfg = learn_flow.learn_config(grid, config.learn_episodes)
     learner = Background(learn_flow.synthesize_learner, grid, cfg, outdir / "synth_learn", liberty=config.liberty)
     cfg = learn_flow.learn_config(grid, config.learn_episodes)
-    eight_synth = Background(synthesize_eight, grid, cfg, outdir / "synth_learn8", liberty=config.liberty)
+    eight_synth = Background(synthesize_eight, grid, cfg, outdir / "synth_eight", liberty=config.liberty)
     return learner, eight_synth
 
 

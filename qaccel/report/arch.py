@@ -7,10 +7,10 @@ def _fmt(x, digits):
 
 def architectures_section(syn):
     """Markdown lines comparing the thesis top of :class:`qaccel.synth.SynthReport` ``syn`` with its
-    ``pipelined_variant`` and ``interleaved_variant`` (each a :class:`~qaccel.synth.VariantSummary`
+    ``pipelined_variant`` and ``two_agent_variant`` (each a :class:`~qaccel.synth.VariantSummary`
     with its backend runs), or nothing when the flow synthesised neither."""
     variants = [(name, v) for name, v in (("pipelined top", syn.pipelined_variant),
-                                          ("two agents (pipelined x2)", syn.interleaved_variant)) if v is not None]
+                                          ("two agents (pipelined x2)", syn.two_agent_variant)) if v is not None]
     if not variants:
         return []
     head = " | ".join(name for name, _ in variants)

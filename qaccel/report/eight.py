@@ -55,7 +55,7 @@ def eight_markdown(e, one_fmax_mhz=None, one_cycles=None, one_steps=None):
     ups = None if e.updates_per_second is None else e.updates_per_second / 1e6
     out = ["### Eight learners on one pipelined datapath (docs/spec.md section 9.7)", "",
            f"The one learner's clock is set by one whole step (the update feeds the next choice at every wall "
-           f"bump). `InterleavedLearner` (`gateware/learn/eight.py`, `{EIGHT_TOP}`) cuts that step into "
+           f"bump). `EightLearners` (`gateware/learn/eight.py`, `{EIGHT_TOP}`) cuts that step into "
            f"eight pipeline stages and runs **eight independent learners** (Q-learning or SARSA) through them in a ring: each takes "
            f"a step every eighth cycle, the eight together one exact update per cycle; a learner's update is "
            f"written in its pass's last cycle and its next pass reads the table in the cycle after, so nothing "
@@ -93,7 +93,7 @@ def eight_markdown(e, one_fmax_mhz=None, one_cycles=None, one_steps=None):
                 + (f"{t8 * 1e3:.2f} ms" if t8 else "n/a") + ". A single learner on the eight-stage ring would "
                 "step only every eighth cycle: this top is for runs of several learners (seeds, a "
                 "hyperparameter search, an ensemble), not for one table sooner.", ""]
-    out += [f"Synthesis (`synth_learn8/`, OSU018 cells, OpenSTA typical, no wires): {e.area_um2:,.0f} µm² "
+    out += [f"Synthesis (`synth_eight/`, OSU018 cells, OpenSTA typical, no wires): {e.area_um2:,.0f} µm² "
             f"({e.area_um2 / 1e6:.3f} mm²), {e.flip_flops:,} flip-flops (eight Q banks of flip-flops and "
             f"multiplexers), critical path `{e.critical_path}`, {e.logic_levels} cell levels."]
     if e.fpga:
@@ -113,9 +113,9 @@ def eight_summary(e):
 
 def eight_metrics(e):
     """``metrics.json`` figures of the eight-learner run (docs/metrics.md)."""
-    return {"qaccel__learn8__runs": e.runs, "qaccel__learn8__fmax__mhz": e.fmax_mhz, "qaccel__learn8__updates_per_cycle": e.updates_per_cycle,
-            "qaccel__learn8__updates_per_second": e.updates_per_second,
-            "qaccel__learn8__instance__area": e.area_um2, "qaccel__learn8__flip_flop__count": e.flip_flops,
-            "qaccel__learn8__equal_to_model": e.equal_to_model and e.best_policy.equal_to_model,
-            "qaccel__learn8__verilator__seconds": e.seconds,
-            "qaccel__learn8__policy_success": e.best_policy.hardware}
+    return {"qaccel__eight__runs": e.runs, "qaccel__eight__fmax__mhz": e.fmax_mhz, "qaccel__eight__updates_per_cycle": e.updates_per_cycle,
+            "qaccel__eight__updates_per_second": e.updates_per_second,
+            "qaccel__eight__instance__area": e.area_um2, "qaccel__eight__flip_flop__count": e.flip_flops,
+            "qaccel__eight__equal_to_model": e.equal_to_model and e.best_policy.equal_to_model,
+            "qaccel__eight__verilator__seconds": e.seconds,
+            "qaccel__eight__policy_success": e.best_policy.hardware}

@@ -191,7 +191,7 @@ class FlowReport:
             if not ss.hardware_equals_model:
                 out.append((f"{ss.backend} backend, thesis Fig 3.9 {ss.episodes} slippery episodes", ss.difference))
         for name, pv in (("pipelined", self.synthesis.pipelined_variant),
-                         ("interleaved", self.synthesis.interleaved_variant)):
+                         ("two-agent", self.synthesis.two_agent_variant)):
             if pv is not None:
                 out += [(f"{name} top, {b} backend, slippery run", r.difference) for b, r in pv.backends.items()
                         if not r.equal_to_model]
@@ -317,7 +317,7 @@ def learner_synth_markdown(syn, title, agents=1):
             "and the policy memory are flip-flops and multiplexers: there is no SRAM macro in this flow."]
     else:
         notes = [
-            f"- The eight-learner top (`InterleavedLearner`, docs/spec.md section 9.7): {agents} independent "
+            f"- The eight-learner top (`EightLearners`, docs/spec.md section 9.7): {agents} independent "
             "learners (Q-learning or SARSA) in an eight-stage register ring, each a step every eighth cycle, together one exact "
             "update per cycle; `qaccel flow` measures updates per cycle on a hardware run.",
             f"- The Q memory ({agents} banks of one row of n_actions W-bit values per cell, two synchronous "
@@ -444,7 +444,7 @@ def summary(rep, outdir):
     for f in syn.fpga:
         lines.append(f"  {f.device}: {f.luts_design} LUTs, {f.ffs_design} FFs, Fmax {_fmt(f.fmax_mhz, 1)} MHz")
     for name, pv in (("pipelined top (--arch pipelined)", syn.pipelined_variant),
-                     ("two agents (--arch pipelined --agents 2)", syn.interleaved_variant)):
+                     ("two agents (--arch pipelined --agents 2)", syn.two_agent_variant)):
         if pv is None:
             continue
         fp = "; ".join(f"{p['device']} {_fmt(p['fmax_mhz'], 1)} MHz, {p['brams']} block RAMs" for p in pv.fpga)

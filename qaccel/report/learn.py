@@ -225,7 +225,7 @@ def learning_markdown(ocl, inference_area_um2=None, inference_fmax_mhz=None):
             "wall bumps included |"]
     e = ocl.eight
     if e is not None:
-        out.append(f"| qaccel eight learners (`InterleavedLearner`, a job of {e.runs} runs) | the same cells and corner | "
+        out.append(f"| qaccel eight learners (`EightLearners`, a job of {e.runs} runs) | the same cells and corner | "
                    f"{_fmt(None if e.updates_per_second is None else e.updates_per_second / 1e6)} M updates/s at "
                    f"{_fmt(e.fmax_mhz)} MHz ({e.updates_per_cycle:.3f} updates per cycle) | Q-learning and SARSA | "
                    f"{e.area_um2:,.0f} µm² of cells; {e.runs} independent runs (seeds) of the thesis training run, "

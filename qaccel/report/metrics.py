@@ -36,8 +36,8 @@ def _fpga_rows():
         rows[f"qaccel__pipelined__{d}__fmax__mhz"] = ("MHz", f"{device}: nextpnr's Fmax of the pipelined top "
                                                              "(flow)")
         rows[f"qaccel__pipelined__{d}__bram__count"] = ("count", f"{device}: block RAMs of the pipelined top (flow)")
-        rows[f"qaccel__interleaved__{d}__fmax__mhz"] = ("MHz", f"{device}: nextpnr's Fmax of the two-agent top (flow)")
-        rows[f"qaccel__interleaved__{d}__bram__count"] = ("count", f"{device}: block RAMs of the two-agent top (flow)")
+        rows[f"qaccel__two_agent__{d}__fmax__mhz"] = ("MHz", f"{device}: nextpnr's Fmax of the two-agent top (flow)")
+        rows[f"qaccel__two_agent__{d}__bram__count"] = ("count", f"{device}: block RAMs of the two-agent top (flow)")
     return rows
 
 
@@ -102,9 +102,9 @@ METRICS = {
     "qaccel__pipelined__fmax__mhz": ("MHz", "OpenSTA Fmax of the pipelined top"),
     "qaccel__pipelined__equal_to_model": ("bool", "the pipelined top equals the model on Icarus, Verilator "
                                                    "and the gate-level netlist (slippery run)"),
-    "qaccel__interleaved__instance__area": ("um^2", "OSU018 cell area of the two-agent top (docs/spec.md 4.3)"),
-    "qaccel__interleaved__fmax__mhz": ("MHz", "OpenSTA Fmax of the two-agent top"),
-    "qaccel__interleaved__equal_to_model": ("bool", "the two-agent top equals the model (both agents) on Icarus, "
+    "qaccel__two_agent__instance__area": ("um^2", "OSU018 cell area of the two-agent top (docs/spec.md 4.3)"),
+    "qaccel__two_agent__fmax__mhz": ("MHz", "OpenSTA Fmax of the two-agent top"),
+    "qaccel__two_agent__equal_to_model": ("bool", "the two-agent top equals the model (both agents) on Icarus, "
                                                      "Verilator and the gate-level netlist (slippery run)"),
     "qaccel__train__seconds": ("s", "wall time of training the Q-table (absent when a table was given)"),
     "qaccel__flow__seconds": ("s", "wall time of the whole flow"),
@@ -130,17 +130,17 @@ METRICS = {
                                                 "limit (dynamic programming)"),
     "qaccel__learn__agents": ("count", "learners of the synthesised learning top (8: qaccel synth --learn --agents 8)"),
     # the eight-learner top (docs/spec.md section 9.7; qaccel flow on thesis4x4)
-    "qaccel__learn8__runs": ("count", "runs of the flow's eight-learner job (each the thesis training run)"),
-    "qaccel__learn8__fmax__mhz": ("MHz", "OpenSTA Fmax of the eight-learner top"),
-    "qaccel__learn8__updates_per_cycle": ("updates/cycle", "updates (all runs) / cycles of its hardware "
+    "qaccel__eight__runs": ("count", "runs of the flow's eight-learner job (each the thesis training run)"),
+    "qaccel__eight__fmax__mhz": ("MHz", "OpenSTA Fmax of the eight-learner top"),
+    "qaccel__eight__updates_per_cycle": ("updates/cycle", "updates (all runs) / cycles of its hardware "
                                                            "learning job"),
-    "qaccel__learn8__updates_per_second": ("updates/s", "exact Q updates per second at its Fmax"),
-    "qaccel__learn8__instance__area": ("um^2", "cell area of the eight-learner top (OSU018, no wires, no pads)"),
-    "qaccel__learn8__flip_flop__count": ("count", "flip-flops of the eight-learner top"),
-    "qaccel__learn8__equal_to_model": ("bool", "every run's records and table equal its model run, "
+    "qaccel__eight__updates_per_second": ("updates/s", "exact Q updates per second at its Fmax"),
+    "qaccel__eight__instance__area": ("um^2", "cell area of the eight-learner top (OSU018, no wires, no pads)"),
+    "qaccel__eight__flip_flop__count": ("count", "flip-flops of the eight-learner top"),
+    "qaccel__eight__equal_to_model": ("bool", "every run's records and table equal its model run, "
                                                "and the best table's run on the inference hardware the model's"),
-    "qaccel__learn8__verilator__seconds": ("s", "wall time of its hardware learning run (Verilator)"),
-    "qaccel__learn8__policy_success": ("fraction", "the best of the job's learned tables, 10,000 slippery "
+    "qaccel__eight__verilator__seconds": ("s", "wall time of its hardware learning run (Verilator)"),
+    "qaccel__eight__policy_success": ("fraction", "the best of the job's learned tables, 10,000 slippery "
                                                    "episodes on the inference hardware"),
     "qaccel__dynamic__target": ("fraction", "dynamic environment: the success over a sliding window of "
                                             "1,000 episodes to reach"),

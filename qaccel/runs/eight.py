@@ -16,7 +16,7 @@ from qaccel.runs.learning import LearnJob
 from qaccel.runs.compare import first_agents_difference
 
 __all__ = ["AGENTS", "AGENT_CHOICES", "ModelRuns", "agents_json", "check_agents", "eight_job",
-           "first_agents_difference", "learn_agents_on", "updates_per_cycle"]
+           "first_agents_difference", "learn_eight_on", "updates_per_cycle"]
 
 #: ``--agents``: the one learner (QLearner) or the eight-learner top.
 AGENT_CHOICES = (1, AGENTS)
@@ -42,7 +42,7 @@ def check_agents(agents, cfg, backend, runs=None, q_init=None):
     get_backend(backend, "eight", context=f" with --agents {agents}")
 
 
-def learn_agents_on(backend, grid, cfg, q_init=None, **options):
+def learn_eight_on(backend, grid, cfg, q_init=None, **options):
     """An eight-learner job on ``backend`` (``runs=N`` among ``options``, default 8):
     ``(list of LearnResult, cycles)``."""
     return get_backend(backend, "eight", context=f" with --agents {AGENTS}").eight(grid, cfg, q_init, **options)
@@ -53,11 +53,11 @@ def eight_job(backend, grid, cfg, q_init=None, runs=None, check=True):
     False compared with the model's job on a hardware backend; a
     :class:`~qaccel.runs.learning.LearnJob` (the options checked first by :func:`check_agents`)."""
     runs = AGENTS if runs is None else runs
-    results, cycles = learn_agents_on(backend, grid, cfg, q_init, runs=runs)
+    results, cycles = learn_eight_on(backend, grid, cfg, q_init, runs=runs)
     checked = backend != "model" and check
     diff = None
     if checked:
-        diff = first_agents_difference(results, learn_agents_on("model", grid, cfg, q_init, runs=runs)[0])
+        diff = first_agents_difference(results, learn_eight_on("model", grid, cfg, q_init, runs=runs)[0])
     return LearnJob(backend, AGENTS, results, cycles, checked, diff)
 
 

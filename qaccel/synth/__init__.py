@@ -123,7 +123,7 @@ class SynthReport:
     outdir: str
     static_variant: VariantSummary | None = None
     pipelined_variant: VariantSummary | None = None
-    interleaved_variant: VariantSummary | None = None
+    two_agent_variant: VariantSummary | None = None
     ecc: str = "none"
     ecc_costs: list = field(default_factory=list)
 

@@ -107,6 +107,6 @@ def test_an_unexpected_campaign_outcome_is_a_flow_difference():
     rep = FlowReport.__new__(FlowReport)
     rep.faults, rep.thesis, rep.learning, rep.dynamic = [bad], None, None, None
     rep.simulation = type("S", (), {"runs": lambda self: []})()
-    rep.synthesis = type("Y", (), {"pipelined_variant": None, "interleaved_variant": None})()
+    rep.synthesis = type("Y", (), {"pipelined_variant": None, "two_agent_variant": None})()
     [(where, what)] = rep.differences()
     assert where == "fault campaign, ecc secded, 1-bit upsets" and what.startswith("2 unexpected outcomes: Upset")

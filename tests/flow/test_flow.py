@@ -63,7 +63,7 @@ def test_flow_thesis_case_end_to_end(tmp_path, capsys):
         assert r["cycles"] == r["steps"] + 5
     assert pv["fpga"][0]["memories"] == {"env_sram": "$__ICE40_RAM4K_", "action_sram": "$__ICE40_RAM4K_"}
     assert pv["fpga"][0]["brams"] == 2 and pv["fmax_mhz"] > 0
-    iv = rep["synthesis"]["interleaved_variant"]     # docs/spec.md 4.3: both agents on three backends
+    iv = rep["synthesis"]["two_agent_variant"]     # docs/spec.md 4.3: both agents on three backends
     for r in iv["backends"].values():
         assert r["equal_to_model"] is True and r["steps"] > pv["backends"]["iverilog"]["steps"]
     assert iv["fpga"][0]["brams"] == 2
@@ -98,7 +98,7 @@ def test_flow_thesis_case_end_to_end(tmp_path, capsys):
     assert metrics["qaccel__pipelined__fmax__mhz"] == pv["fmax_mhz"]
     assert metrics["qaccel__pipelined__ice40_up5k__bram__count"] == 2
     assert "## Three tops" in md and "two agents (pipelined x2)" in md
-    assert metrics["qaccel__interleaved__equal_to_model"] == 1
+    assert metrics["qaccel__two_agent__equal_to_model"] == 1
     assert set(metrics["units"]) == set(metrics) - {"units", "tools"}
     check_flow_pictures(out, rep, md)
 

@@ -28,7 +28,7 @@ from qaccel.record import Record
 from qaccel.report.flow import summary
 from qaccel.thesis import FIG_3_9_GYM
 from qaccel.tiles import Tile
-from sw.learn import learn, learn_agents
+from sw.learn import learn, learn_eight
 from sw.model import run as model_run
 from sw.plots import success_per_block
 
@@ -244,15 +244,15 @@ def test_flow_learning_sections_and_a_disagreeing_learner(tiny, tmp_path, capsys
     assert "| NO |" in md and "record 1 differs" in md
     e = lr["eight"]                                      # docs/spec.md 9.7, on Verilator against 11 model runs
     cfg = learn_flow.learn_config(load_map("thesis4x4"), 1200)
-    want = learn_agents(load_map("thesis4x4"), cfg, 8, runs=11)
+    want = learn_eight(load_map("thesis4x4"), cfg, 8, runs=11)
     assert e["equal_to_model"] is True and e["steps"] == [w.steps for w in want] and e["runs"] == 11
     assert e["updates_per_cycle"] == sum(e["steps"]) / e["cycles"] and e["idle_cycles"] == e["cycles"] - sum(e["steps"])
     assert e["cycles"] == schedule([w.steps for w in want], 16)[0]        # docs/spec.md 9.7 timing
     assert e["best"] == int(np.argmax(e["greedy_success"])) and e["best_policy"]["equal_to_model"] is True
-    assert metrics["qaccel__learn8__updates_per_cycle"] == e["updates_per_cycle"]
-    assert metrics["qaccel__learn8__policy_success"] == e["best_policy"]["hardware"]
+    assert metrics["qaccel__eight__updates_per_cycle"] == e["updates_per_cycle"]
+    assert metrics["qaccel__eight__policy_success"] == e["best_policy"]["hardware"]
     assert "### Eight learners on one pipelined datapath" in md
-    assert np.load(out / "learn8.npy").shape == (11, 16, 4) and metrics["qaccel__learn8__runs"] == 11
+    assert np.load(out / "eight.npy").shape == (11, 16, 4) and metrics["qaccel__eight__runs"] == 11
     text = summary(info.value.report, out)
     assert "on-chip learning, 1200 slippery episodes on verilator: = model" in text
     assert "eight learners, 11 runs of 1200 slippery episodes on verilator: = model" in text

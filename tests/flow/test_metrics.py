@@ -29,6 +29,15 @@ def test_write_metrics_writes_units_and_refuses_unknown_names(tmp_path):
     assert not (tmp_path / "bad.json").exists()
 
 
+def test_renamed_metrics_are_written_under_their_old_names_too(tmp_path):
+    out = write_metrics(tmp_path / "m.json", {"qaccel__eight__runs": 128, "qaccel__two_agent__fmax__mhz": 552.2,
+                                               "qaccel__fmax__mhz": 203.0})
+    assert out["qaccel__learn8__runs"] == 128 and out["qaccel__interleaved__fmax__mhz"] == 552.2
+    assert out["units"]["qaccel__learn8__runs"] == METRICS["qaccel__eight__runs"][0]
+    assert "qaccel__fmax__mhz" in out and not any(k.startswith("qaccel__learn8__fmax") for k in out)
+    assert set(out["units"]) == set(out) - {"units", "tools"}
+
+
 def test_names_follow_the_convention():
     for name, (unit, description) in METRICS.items():
         assert re.fullmatch(r"[a-z0-9_]+(__[a-z0-9_:]+)+", name), name

@@ -22,7 +22,7 @@ from gateware.ecc import code as ecc
 from gateware.learn import epsilon_schedule
 from gateware.link import frames
 from gateware.link import host_link
-from gateware.learn import eight as interleaved_learner
+from gateware.learn import eight as eight_learners
 from gateware.learn import learner
 from gateware.link import crossing as link_crossing
 from gateware.learn import q_update
@@ -46,7 +46,7 @@ FACTORIES = {
     "Slip": lambda: gateware.Slip(4),
     "QAccelerator": lambda: gateware.QAccelerator(4, 4, 4, 14),
     "PipelinedAccelerator": lambda: gateware.PipelinedAccelerator(5, 7, 8, 14),
-    "InterleavedAccelerator": lambda: gateware.InterleavedAccelerator(5, 7, 8, 14),
+    "TwoAgentAccelerator": lambda: gateware.TwoAgentAccelerator(5, 7, 8, 14),
     "_Counter": lambda: counters._Counter(3),
     "SerialIO": lambda: serial_io.SerialIO(gateware.EqualityComparator(3)),
     "RowArgmax": lambda: row_argmax.RowArgmax(8, 5),
@@ -54,7 +54,7 @@ FACTORIES = {
     "EpsilonSchedule": lambda: epsilon_schedule.EpsilonSchedule(),
     "QTableMemory": lambda: qtable_memory.QTableMemory(3, 5, 4, 9),
     "QLearner": lambda: learner.QLearner(4, 4, 4, 16),
-    "InterleavedLearner": lambda: interleaved_learner.InterleavedLearner(3, 5, 8, 12, episode_bits=9, step_bits=6),
+    "EightLearners": lambda: eight_learners.EightLearners(3, 5, 8, 12, episode_bits=9, step_bits=6),
     # The board design (issue 13): UART, frames, the host link, the whole board core.
     "UARTRx": lambda: uart.UARTRx(104),
     "UARTTx": lambda: uart.UARTTx(104),

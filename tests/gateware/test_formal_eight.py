@@ -1,5 +1,5 @@
 # amaranth: UnusedElaboratable=no
-"""Bounded model checking of the eight-learner top (gateware/formal/ilearner_harness.py, docs/formal.md).
+"""Bounded model checking of the eight-learner top (gateware/formal/eight_harness.py, docs/formal.md).
 
 Every property holds for EIGHT_DEPTH cycles from reset with every input free (the map, the eight
 tables, the hyperparameters, the consumer's ready, SARSA or Q-learning), every cover is reached
@@ -10,7 +10,7 @@ Nothing is skipped when a tool is missing: :func:`qaccel.flow.formal.prove_eight
 
 import pytest
 
-from gateware.formal.ilearner_harness import EIGHT_DEFAULT_MUTATION, EIGHT_PROPERTIES, EightHarness
+from gateware.formal.eight_harness import EIGHT_DEFAULT_MUTATION, EIGHT_PROPERTIES, EightHarness
 from gateware.formal.eight_broken import EIGHT_MUTATIONS as MUTATIONS
 from qaccel.flow.formal import failed_asserts, prove_eight
 

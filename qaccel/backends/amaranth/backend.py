@@ -1,7 +1,7 @@
 """The ``amaranth`` backend: the gateware itself in ``amaranth.sim``, every kind of run."""
 
 from gateware.learn.eight import AGENTS
-from qaccel.backends.amaranth.eight import learn_interleaved_amaranth
+from qaccel.backends.amaranth.eight import learn_eight_amaranth
 from qaccel.backends.amaranth.faults import runs_amaranth
 from qaccel.backends.amaranth.inference import simulate_amaranth
 from qaccel.backends.amaranth.learner import learn_amaranth
@@ -20,7 +20,7 @@ class AmaranthBackend(Backend):
         return learn_amaranth(grid, cfg, q_init=q_init, **options)
 
     def eight(self, grid, cfg, q_init=None, runs=AGENTS, **options):
-        return learn_interleaved_amaranth(grid, cfg, q_init, runs=runs, **options)
+        return learn_eight_amaranth(grid, cfg, q_init, runs=runs, **options)
 
     def faults(self, image, start, run, upsets, **options):
         return runs_amaranth(image, start, run, upsets)

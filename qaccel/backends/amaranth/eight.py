@@ -1,7 +1,7 @@
-"""The eight-learner top (docs/spec.md section 9.7) in ``amaranth.sim``: :func:`learn_interleaved_amaranth`.
+"""The eight-learner top (docs/spec.md section 9.7) in ``amaranth.sim``: :func:`learn_eight_amaranth`.
 
 ``(grid, cfg, q_init=None, ready=None, runs=8) -> (list of LearnResult, cycles)``: builds
-:class:`gateware.learn.eight.InterleavedLearner` for ``grid`` (environment from the
+:class:`gateware.learn.eight.EightLearners` for ``grid`` (environment from the
 map, every Q bank from ``q_init`` or zero), runs ``cfg`` (a
 :class:`qaccel.learnconfig.LearnConfig`) as a job of ``runs`` runs, takes the records and the
 drained table rows (``tables``; with 8 runs, the banks read back through the host port, one
@@ -12,7 +12,7 @@ which ``start`` is 1 to the first with ``done`` = 1.
 import numpy as np
 from amaranth.sim import Simulator
 
-from gateware.learn.eight import AGENTS, RUN_BITS, InterleavedLearner
+from gateware.learn.eight import AGENTS, RUN_BITS, EightLearners
 from sw.learn import LearnResult
 
 from qaccel.backends.amaranth.learner import rows_in_address_order
@@ -25,7 +25,7 @@ from qaccel.backends.amaranth.inference import CLOCK_PERIOD, drive_ready, ready_
 
 def build(grid, cfg, q_init=None):
     """The eight-learner top sized for ``grid`` and ``cfg``, memories from the map and ``q_init``."""
-    return InterleavedLearner(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
+    return EightLearners(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
                               step_bits=cfg.step_bits, env_init=env_words(grid),
                               q_init=None if q_init is None else rows_in_address_order(grid, np.asarray(q_init)))
 
@@ -108,7 +108,7 @@ def cycle_limit(grid, cfg, runs):
     return AGENTS * runs * (cfg.episodes * (cfg.max_steps + 1) + 1 + grid.n_states) + 4 * AGENTS + 16
 
 
-def learn_interleaved_amaranth(grid, cfg, q_init=None, ready=None, runs=AGENTS, tables_ready=None):
+def learn_eight_amaranth(grid, cfg, q_init=None, ready=None, runs=AGENTS, tables_ready=None):
     """One eight-learner job of ``runs`` runs in ``amaranth.sim``: ``(list of LearnResult, cycles)``
     (module docstring). ``ready`` is the records consumer's (None: always ready), ``tables_ready``
     the table rows' (None: as ``ready``), each a probability, a pattern or a function of the cycle."""

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from gateware.learn.eight import AGENTS
 from qaccel.backends.base import Backend
-from qaccel.backends.iverilog.eight import learn_agents_iverilog
+from qaccel.backends.iverilog.eight import learn_eight_iverilog
 from qaccel.backends.iverilog.inference import gate_netlist, simulate_gate, simulate_iverilog
 from qaccel.backends.iverilog.learner import learn_gate, learn_iverilog, learner_netlist
 
@@ -23,7 +23,7 @@ class IverilogBackend(Backend):
         return learn_iverilog(grid, cfg, q_init=q_init, **options)
 
     def eight(self, grid, cfg, q_init=None, runs=AGENTS, **options):
-        return learn_agents_iverilog(grid, cfg, q_init, runs=runs, **options)
+        return learn_eight_iverilog(grid, cfg, q_init, runs=runs, **options)
 
 
 def _synthesised(options, prefix, make):

@@ -1,6 +1,6 @@
-"""The eight-learner top (docs/spec.md section 9.7) under Icarus Verilog: :func:`learn_agents_iverilog`.
+"""The eight-learner top (docs/spec.md section 9.7) under Icarus Verilog: :func:`learn_eight_iverilog`.
 
-The Verilog of :class:`gateware.learn.eight.InterleavedLearner` for the run's map and
+The Verilog of :class:`gateware.learn.eight.EightLearners` for the run's map and
 starting table (memories initialised inline) runs under a testbench (:func:`testbench`) that does
 what the Verilator harness of :mod:`qaccel.backends.verilator.eight` does -- the same plusargs,
 reset, ``start`` in cycle 0, an always-ready consumer -- and prints the same lines, which
@@ -26,7 +26,7 @@ from qaccel.record import field_slices
 from qaccel.tools import require, run_tool
 from qaccel.backends.verilog import testbench_run_loop
 
-TB = "tb_ilearner"
+TB = "tb_eight"
 
 
 def testbench(grid, cfg):
@@ -97,13 +97,13 @@ module {TB};
         $display("TABLE %h", tables__payload);""")
 
 
-def learn_agents_iverilog(grid, cfg, q_init=None, workdir=None, runs=AGENTS):
+def learn_eight_iverilog(grid, cfg, q_init=None, workdir=None, runs=AGENTS):
     """One eight-learner job of ``runs`` runs under Icarus: ``(list of LearnResult, cycles)``;
     ``workdir`` keeps the run's files (default a temporary folder)."""
     check_runs(runs)
     require("iverilog")
     require("vvp")
-    with tempfile.TemporaryDirectory(prefix="qaccel-learn8-iverilog-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="qaccel-eight-iverilog-") as tmp:
         work = Path(workdir or tmp)
         try:
             work.mkdir(parents=True, exist_ok=True)

@@ -2,7 +2,7 @@
 
 from gateware.learn.eight import AGENTS
 from qaccel.backends.base import Backend
-from qaccel.backends.verilator.eight import learn_agents_verilator
+from qaccel.backends.verilator.eight import learn_eight_verilator
 from qaccel.backends.verilator.faults import runs_verilator
 from qaccel.backends.verilator.inference import simulate_verilator
 from qaccel.backends.verilator.learner import learn_verilator
@@ -20,7 +20,7 @@ class VerilatorBackend(Backend):
         return learn_verilator(grid, cfg, q_init=q_init, **options)
 
     def eight(self, grid, cfg, q_init=None, runs=AGENTS, **options):
-        return learn_agents_verilator(grid, cfg, q_init, runs=runs, **options)
+        return learn_eight_verilator(grid, cfg, q_init, runs=runs, **options)
 
     def faults(self, image, start, run, upsets, workdir=None, cache=None, **options):
         outputs, _seconds = runs_verilator(image, start, run, upsets, workdir, cache)

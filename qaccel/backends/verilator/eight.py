@@ -1,6 +1,6 @@
-"""The eight-learner top (docs/spec.md section 9.7) under Verilator: :func:`learn_agents_verilator`.
+"""The eight-learner top (docs/spec.md section 9.7) under Verilator: :func:`learn_eight_verilator`.
 
-The Verilog of :class:`gateware.learn.eight.InterleavedLearner` for the run's map and
+The Verilog of :class:`gateware.learn.eight.EightLearners` for the run's map and
 starting table (memories initialised inline) is compiled with a C++ harness
 (:func:`harness`; cached per design by :func:`qaccel.backends.verilator.build.build`), which takes the run's
 numbers as plusargs, resets the design, pulses ``start`` (cycle 0), takes every record and
@@ -29,7 +29,7 @@ from qaccel.tiles import Tile
 from qaccel.backends.verilator.build import (HARNESS_LIB, HARNESS_MAIN_END, HARNESS_MAIN_OPENING, HARNESS_RECORD_OR_TIMEOUT, HARNESS_START_LOOP, build, cpp_name, mask, model_includes)
 from qaccel.backends.verilator.build import run as run_binary
 
-TOP = "ilearner_top"
+TOP = "eight_top"
 
 _MAIN = Template(HARNESS_MAIN_OPENING + r"""  top->start = 0;
   top->${ready} = 1;
@@ -131,12 +131,12 @@ def parse(text, grid, cfg, runs=AGENTS, where="verilator eight-learner"):
     return split_results(records, tables, saturated, cfg.q_bits), cycles, seconds
 
 
-def learn_agents_verilator(grid, cfg, q_init=None, workdir=None, cache=None, runs=AGENTS):
+def learn_eight_verilator(grid, cfg, q_init=None, workdir=None, cache=None, runs=AGENTS):
     """One eight-learner job of ``runs`` runs on Verilator: ``(list of LearnResult, cycles)``;
     ``workdir`` keeps the run's files (default a temporary folder), ``cache`` the root of the
     cached builds."""
     check_runs(runs)
-    with tempfile.TemporaryDirectory(prefix="qaccel-learn8-verilator-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="qaccel-eight-verilator-") as tmp:
         work = Path(workdir or tmp)
         work.mkdir(parents=True, exist_ok=True)
         verilog = amaranth_verilog.convert(build_learner(grid, cfg, q_init), name=TOP, emit_src=False)

@@ -1,4 +1,4 @@
-"""The formal harness of the eight-learner top :class:`gateware.learn.eight.InterleavedLearner`.
+"""The formal harness of the eight-learner top :class:`gateware.learn.eight.EightLearners`.
 
 For formal verification only; the runner is :func:`qaccel.flow.formal.prove_eight` (bounded model
 checking from reset); see docs/formal.md, "The eight-learner top".
@@ -76,7 +76,7 @@ EIGHT_DEFAULT_CONFIG = EightFormalConfig()
 
 
 class EightHarness(_Describe, Elaboratable):
-    """Free inputs, assumptions, monitors and assertions around an :class:`InterleavedLearner`.
+    """Free inputs, assumptions, monitors and assertions around an :class:`EightLearners`.
 
     ``props`` names of :data:`EIGHT_PROPERTIES`; ``mutation`` a name of
     :data:`gateware.formal.eight_broken.EIGHT_MUTATIONS` or None (the broken class is built in

@@ -18,9 +18,9 @@ from amaranth.sim import Simulator
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gateware.learn.eight import AGENTS, RUN_BITS, InterleavedLearner
+from gateware.learn.eight import AGENTS, RUN_BITS, EightLearners
 from qaccel.cli import main
-from qaccel.backends.amaranth.eight import build, learn_interleaved_amaranth, start_run
+from qaccel.backends.amaranth.eight import build, learn_eight_amaranth, start_run
 from qaccel.learnconfig import LearnConfig, q_range
 from qaccel.runs.learning import first_learn_difference
 from qaccel.maps import load_map, parse_map, random_map
@@ -28,7 +28,7 @@ from qaccel.memmap import MemMap
 from qaccel.prng import AGENT_SEED_XOR, agent_seed
 from qaccel.record import decode
 from qaccel.tiles import Tile
-from sw.learn import learn, learn_agents
+from sw.learn import learn, learn_eight
 
 from conftest import eight_schedule as schedule
 
@@ -89,8 +89,8 @@ def bubbles(grid, cfg, trace):
 
 def check(grid, cfg, q_init=None, ready=None, runs=AGENTS):
     """The top against ``runs`` model runs in every respect; returns (results, cycles, bubbles per run)."""
-    want = learn_agents(grid, cfg, AGENTS, q_init, runs=runs)
-    got, cycles = learn_interleaved_amaranth(grid, cfg, q_init, ready=ready, runs=runs)
+    want = learn_eight(grid, cfg, AGENTS, q_init, runs=runs)
+    got, cycles = learn_eight_amaranth(grid, cfg, q_init, ready=ready, runs=runs)
     assert len(got) == runs
     for k in range(runs):
         diff = first_learn_difference(got[k], want[k])
@@ -192,7 +192,7 @@ def test_host_ports_write_and_read_banks_and_drop_writes_while_busy():
     dropped and flags wr_ignored; the next run starts from the tables the banks hold."""
     grid = parse_map("ST\nTE")
     cfg = LearnConfig.make(2, 4, seed=6, grid=grid)
-    dut = InterleavedLearner(2, 2, 4, cfg.q_bits, episode_bits=cfg.episode_bits, step_bits=cfg.step_bits,
+    dut = EightLearners(2, 2, 4, cfg.q_bits, episode_bits=cfg.episode_bits, step_bits=cfg.step_bits,
                              env_init=[1, 0, 0, 3])
     mm = MemMap(2, 2)
     seen = {}
@@ -277,9 +277,9 @@ def test_a_queue_under_back_pressure():
     _, free, _ = check(grid, cfg, runs=11)
     _, stalled, _ = check(grid, cfg, ready=0.4, runs=11)
     assert stalled > free
-    want = learn_agents(grid, cfg, AGENTS, runs=11)
+    want = learn_eight(grid, cfg, AGENTS, runs=11)
     for ready, tables_ready in ((None, 0.3), (0.3, [1]), ([0, 1, 1], [1, 0])):   # one waits, the other not
-        got, cycles = learn_interleaved_amaranth(grid, cfg, ready=ready, tables_ready=tables_ready, runs=11)
+        got, cycles = learn_eight_amaranth(grid, cfg, ready=ready, tables_ready=tables_ready, runs=11)
         assert all(first_learn_difference(g, w) is None for g, w in zip(got, want)) and cycles > free
 
 
@@ -288,7 +288,7 @@ def test_bad_run_counts_are_refused_by_the_harnesses():
     cfg = LearnConfig.make(1, 3, grid=grid)
     for runs in (5, 256, 9.0):
         with pytest.raises(ValueError, match="expected an integer 8..255"):
-            learn_interleaved_amaranth(grid, cfg, runs=runs)
+            learn_eight_amaranth(grid, cfg, runs=runs)
 
 
 @pytest.mark.parametrize("argv, needle", [
@@ -299,20 +299,20 @@ def test_bad_run_counts_are_refused_by_the_harnesses():
     (["--agents", "8", "--ecc", "parity", "--backend", "amaranth"], "no memory code"),
     (["--agents", "8", "--backend", "gate"], "--backend gate with --agents 8"),
 ])
-def test_learn_agents_bad_options_exit_2(argv, needle, capsys):
+def test_eight_learners_bad_options_exit_2(argv, needle, capsys):
     assert main(["learn", "--map", "thesis4x4", "--episodes", "3"] + argv) == 2
     err = capsys.readouterr().err
     assert needle in err and "Traceback" not in err
 
 
-def test_learn_agents_command_json_and_outputs(capsys, tmp_path):
+def test_eight_learners_command_json_and_outputs(capsys, tmp_path):
     import json
     out = tmp_path / "q.npy"
     assert main(["learn", "--map", "thesis4x4", "--episodes", "6", "--max-steps", "20", "--slippery",
                  "--agents", "8", "--backend", "amaranth", "--json", "-o", str(out)]) == 0
     d = json.loads(capsys.readouterr().out)
     grid = load_map("thesis4x4")
-    want = learn_agents(grid, LearnConfig.make(6, 20, slippery=True), 8)
+    want = learn_eight(grid, LearnConfig.make(6, 20, slippery=True), 8)
     assert d["agents"] == 8 and len(d["q"]) == 8 and d["saturated"] == [False] * 8
     assert d["q"] == [w.q.tolist() for w in want] and d["policy"] == [w.policy for w in want]
     assert [e["agent"] for e in d["episodes"]] == sorted(e["agent"] for e in d["episodes"])
@@ -327,7 +327,7 @@ def test_learn_runs_command_json(capsys):
     assert main(["learn", "--map", "thesis4x4", "--episodes", "3", "--max-steps", "10", "--slippery",
                  "--agents", "8", "--runs", "10", "--backend", "amaranth", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    want = learn_agents(load_map("thesis4x4"), LearnConfig.make(3, 10, slippery=True), 8, runs=10)
+    want = learn_eight(load_map("thesis4x4"), LearnConfig.make(3, 10, slippery=True), 8, runs=10)
     assert d["agents"] == 8 and d["runs"] == 10 and len(d["q"]) == 10 and len(d["episodes"]) == 30
     assert d["q"] == [w.q.tolist() for w in want]
 

@@ -8,9 +8,9 @@ from amaranth.sim import Simulator
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gateware import InterleavedAccelerator
+from gateware import TwoAgentAccelerator
 from gateware.blocks.coord_unit import CoordUnit
-from gateware.tops import Blocks, InterleavedBlocks
+from gateware.tops import Blocks, TwoAgentBlocks
 from qaccel.maps import parse_map, random_map
 from qaccel.pack import pack
 from qaccel.prng import AGENT_SEED_XOR, agent_seed
@@ -97,7 +97,7 @@ def test_two_agents_model_of_the_tools_is_the_same():
 
 def test_two_agents_write_in_start_cycle_is_seen():
     grid = parse_map("STE")
-    dut = InterleavedAccelerator.from_image(pack(grid, q_for_actions(grid, 4, 1)), trace=False)
+    dut = TwoAgentAccelerator.from_image(pack(grid, q_for_actions(grid, 4, 1)), trace=False)
     got = records_after_a_write_in_the_start_cycle(dut, RunConfig.make(1, 5, arch="pipelined", agents=2))
     assert sorted(got) == [(0, 0, int(Tile.O), 1), (1, 0, int(Tile.O), 1)]
 
@@ -138,7 +138,7 @@ def test_two_agents_ignore_writes_starts_and_new_inputs_while_busy():
     grid = random_map(4, 4, np.random.default_rng(21))
     q = random_q(grid, 4, 21)
     image = pack(grid, q)
-    dut = InterleavedAccelerator.from_image(image, trace=False)
+    dut = TwoAgentAccelerator.from_image(image, trace=False)
     run = RunConfig.make(4, 30, epsilon=10000, seed=5, slippery=True, arch="pipelined", agents=2)
     want = [Record(r.episode, r.last_tile, r.steps, r.reward, agent) for agent in (0, 1)
             for r in model_run(grid, q, 4, 30, 10000, agent_seed(5, agent), True)]
@@ -176,21 +176,21 @@ def test_two_agents_ignore_writes_starts_and_new_inputs_while_busy():
 
 
 def test_two_agents_blocks_hook_replaces_the_coord_units():
-    """``blocks=`` (an :class:`InterleavedBlocks`) with a CoordUnit that always bumps: every CoordUnit
+    """``blocks=`` (an :class:`TwoAgentBlocks`) with a CoordUnit that always bumps: every CoordUnit
     is the replaced one, and neither agent leaves S."""
     grid = parse_map("STE")
     q = q_for_actions(grid, 4, 1)                                 # right: T, then E
     image = pack(grid, q)
     run = RunConfig.make(2, 3, arch="pipelined", agents=2)
     want = [Record(i, Tile.E, 2, 1, agent) for agent in (0, 1) for i in range(2)]
-    assert sorted(run_dut(InterleavedAccelerator.from_image(image, trace=False), grid.start, run),
+    assert sorted(run_dut(TwoAgentAccelerator.from_image(image, trace=False), grid.start, run),
                   key=lambda r: r.agent) == want
-    dut = InterleavedAccelerator(1, 3, 4, image.value_bits, env_init=image.env, policy_init=image.policy,
-                                 blocks=InterleavedBlocks(coord_unit=StayPut))
+    dut = TwoAgentAccelerator(1, 3, 4, image.value_bits, env_init=image.env, policy_init=image.policy,
+                                 blocks=TwoAgentBlocks(coord_unit=StayPut))
     assert sorted(run_dut(dut, grid.start, run), key=lambda r: r.agent) == \
         [Record(i, Tile.S, 3, 0, agent) for agent in (0, 1) for i in range(2)]
     assert {name for name, inst in dut.instances.items() if type(inst) is StayPut} == \
         {f"coord_{c}" for c in range(4)} | {f"coord_start_{c}" for c in range(4)}
     assert not any(type(inst) is CoordUnit for inst in dut.instances.values())
-    with pytest.raises(TypeError, match="InterleavedBlocks"):
-        InterleavedAccelerator(1, 3, 4, 2, blocks=Blocks())
+    with pytest.raises(TypeError, match="TwoAgentBlocks"):
+        TwoAgentAccelerator(1, 3, 4, 2, blocks=Blocks())
