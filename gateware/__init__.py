@@ -25,7 +25,7 @@ from gateware.blocks.comparator import EqualityComparator
 from gateware.blocks.coord_unit import CoordUnit
 from gateware.blocks.counters import EpisodeCounter, StepCounter
 from gateware.blocks.env_sram import EnvSRAM
-from gateware.blocks.policy import EpsilonGreedy
+from gateware.blocks.epsilon_greedy import EpsilonGreedy
 from gateware.blocks.prng import PRNG, xorshift32_expr
 from gateware.blocks.slip import Slip
 from gateware.tops.two_agent import TwoAgentAccelerator

@@ -93,7 +93,7 @@ from types import SimpleNamespace
 from amaranth.hdl import Assert, Assume, Cover, Elaboratable, Fragment, Module, Mux, Signal
 
 from gateware.blocks.env_sram import TILE_BITS
-from gateware.blocks.policy import EPSILON_BITS
+from gateware.blocks.epsilon_greedy import EPSILON_BITS
 from gateware.tops.thesis import QAccelerator
 from ..tops import top_class
 from .broken import MUTATIONS, blocks_for, mutation_name

@@ -9,7 +9,7 @@ from gateware.blocks.coord_unit import CoordUnit
 from gateware.blocks.counters import EpisodeCounter, StepCounter
 from gateware.blocks.env_sram import EnvSRAM
 from gateware.learn.epsilon_schedule import EpsilonSchedule
-from gateware.blocks.policy import EpsilonGreedy
+from gateware.blocks.epsilon_greedy import EpsilonGreedy
 from gateware.blocks.prng import PRNG
 from gateware.learn.q_update import QUpdate
 from gateware.learn.qtable_memory import QTableMemory

@@ -39,7 +39,7 @@ class PipelinedAccelerator(QAccelerator):
 
     The step's critical path: SRAM output -> slip -> target select -> reset mux -> SRAM address
     (and SRAM output -> a tile compare -> ``ends`` -> the reset mux, the step enable). The
-    draws are decoded two steps ahead (:class:`~gateware.blocks.policy.EpsilonGreedy` and
+    draws are decoded two steps ahead (:class:`~gateware.blocks.epsilon_greedy.EpsilonGreedy` and
     :class:`~gateware.blocks.slip.Slip` serve only for their ``explore`` and ``k`` outputs on the PRNG
     register, which runs two draws ahead), and the step-limit and last-episode comparisons one
     step ahead (``cmp_step_limit`` compares ``count + 2`` with ``max_steps``,

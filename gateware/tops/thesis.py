@@ -21,7 +21,7 @@ from gateware.blocks.comparator import EqualityComparator
 from gateware.blocks.coord_unit import CoordUnit
 from gateware.blocks.counters import DEFAULT_COUNTER_BITS, EpisodeCounter, StepCounter
 from gateware.blocks.env_sram import TILE_BITS, EnvSRAM
-from gateware.blocks.policy import EPSILON_BITS, EpsilonGreedy
+from gateware.blocks.epsilon_greedy import EPSILON_BITS, EpsilonGreedy
 from gateware.blocks.prng import PRNG
 from gateware.blocks.slip import Slip
 

@@ -11,7 +11,7 @@ from qaccel.tiles import Tile
 from gateware.blocks.coord_unit import CoordUnit
 from gateware.blocks.env_sram import TILE_BITS, EnvSRAM
 from gateware.blocks.action_sram import ActionSRAM
-from gateware.blocks.policy import EPSILON_BITS, EpsilonGreedy
+from gateware.blocks.epsilon_greedy import EPSILON_BITS, EpsilonGreedy
 from gateware.blocks.prng import xorshift32_expr
 from gateware.blocks.record_register import drive_record_register
 from gateware.blocks.select import onehot, select, select_onehot
