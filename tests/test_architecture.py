@@ -1,6 +1,7 @@
 """The house's rules (docs/architecture.md): the packages the docs name are the tree's, layers import
-only the layers above them, folders stay small, functions short, and production gateware has no
-mutation hooks."""
+only the layers above them (so the contract imports nothing but the contract), folders and modules
+stay small, functions short, production gateware has no mutation hooks, the flow's modules import at
+module level, and nothing depends on a ../shared folder a user does not have."""
 
 import ast
 import re
@@ -102,3 +103,44 @@ def test_no_mutation_hook_in_production_gateware():
     found = [f"{p.relative_to(ROOT)}" for p in _tracked("gateware")
              if "formal" not in p.relative_to(ROOT).parts and re.search(r"\bmutation", p.read_text())]
     assert not found
+
+
+def test_source_modules_are_small():
+    """One idea per module: no source file of the three packages over 500 lines."""
+    big = [f"{p.relative_to(ROOT)}: {n}" for p in _tracked(*SOURCES) if (n := len(p.read_text().splitlines())) > 500]
+    assert not big
+
+
+def test_no_file_depends_on_a_missing_shared_folder():
+    """A user who clones the repo has no ../shared: code and docs cite docs/spec.md instead."""
+    for path in _tracked(*SOURCES, "docs", "tests", "bench", "scripts", suffix=""):
+        if path.suffix in (".py", ".md") and path != Path(__file__).resolve():
+            text = path.read_text()
+            assert "SPEC.md" not in text and "../shared" not in text, path
+
+
+def _imports_in_functions(path):
+    found = []
+
+    def visit(node, in_function):
+        for child in ast.iter_child_nodes(node):
+            inner = in_function or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef))
+            if in_function and isinstance(child, (ast.Import, ast.ImportFrom)):
+                found.append(child.lineno)
+            visit(child, inner)
+
+    visit(ast.parse(path.read_text()), False)
+    return found
+
+
+#: Modules that import inside functions on purpose: the CLI's start-up time (matplotlib, gymnasium,
+#: numba and the simulators are loaded only by the commands and pictures that use them).
+LAZY = ("qaccel/commands/", "qaccel/pictures/", "sw/plots.py", "sw/gym_ref.py", "qaccel/flow/learn.py")
+
+
+@pytest.mark.parametrize("path", [p for p in _tracked(*SOURCES)
+                                  if not str(p.relative_to(ROOT)).startswith(LAZY)],
+                         ids=lambda p: str(p.relative_to(ROOT)))
+def test_modules_import_at_module_level(path):
+    """An import inside a function hides a dependency (or a cycle) from the reader."""
+    assert not _imports_in_functions(path)

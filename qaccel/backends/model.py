@@ -13,6 +13,7 @@ from sw.learn import learn, learn_eight, learn_runs
 from sw.model import run as model_run
 
 from gateware.learn.eight import AGENTS
+from qaccel.background import Background
 from qaccel.backends.base import Backend
 from qaccel.prng import agent_seed
 
@@ -43,7 +44,6 @@ class ModelRuns:
         jobs = max(1, min(jobs, runs))
         self._args, self._parts = (grid, cfg, q_init, runs), []
         if jobs > 1:
-            from qaccel.background import Background
             bounds = [runs * i // jobs for i in range(jobs + 1)]
             self._parts = [Background(learn_runs, grid, cfg, q_init, lo, hi) for lo, hi in zip(bounds, bounds[1:])]
 
