@@ -4,6 +4,8 @@ from gateware.tops.two_agent import TwoAgentAccelerator, TwoAgentBlocks
 from gateware.tops.pipelined import PipelinedAccelerator
 from gateware.tops.thesis import Blocks, QAccelerator
 
+__all__ = ["Blocks", "TwoAgentBlocks", "QAccelerator", "PipelinedAccelerator", "TwoAgentAccelerator", "TOPS", "top_class"]
+
 #: The one-agent inference top of each architecture of :data:`qaccel.runconfig.ARCHS`.
 TOPS = {"thesis": QAccelerator, "pipelined": PipelinedAccelerator}
 

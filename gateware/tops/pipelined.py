@@ -3,12 +3,10 @@
 from types import SimpleNamespace
 
 from amaranth.hdl import Cat, Module, Mux, Signal
-from amaranth.lib import wiring
 
 from qaccel.tiles import Tile
 
 from gateware.ecc.status import drive_ecc_status, drive_episode_mark
-from gateware.blocks.env_sram import TILE_BITS
 from gateware.blocks.record_register import drive_record_register
 from gateware.blocks.slip import drive_slipped_action
 from gateware.tops.thesis import QAccelerator, drive_write_ports_and_status
@@ -88,19 +86,11 @@ class PipelinedAccelerator(QAccelerator):
     def _add_blocks(self, m):
         """The blocks as submodules of ``m``, by name; ``coords``/``start_coords``: CoordUnits by action."""
         blk, n = self.blocks, self.n_actions
-        made = {"env_sram": blk.env_sram(self.rows, self.cols, self.env_init, **self.sram_options(sync_read=True)),
-                "action_sram": blk.action_sram(self.rows, self.cols, n, self.value_bits, self.policy_init,
-                                               **self.sram_options(sync_read=True))}
-        if self.dynamic:
-            made.update(prng=blk.prng(), policy=blk.policy(n), slip=blk.slip(n))
+        made = self._memory_and_policy_blocks(sync_read=True)
         for code in range(n):
             made[f"coord_{code}"] = blk.coord_unit(self.rows, self.cols, n)
             made[f"coord_start_{code}"] = blk.coord_unit(self.rows, self.cols, n)
-        made.update(step_counter=blk.step_counter(self.step_bits),
-                    episode_counter=blk.episode_counter(self.episode_bits),
-                    cmp_obstacle=blk.cmp_obstacle(TILE_BITS), cmp_goal=blk.cmp_goal(TILE_BITS),
-                    cmp_step_limit=blk.cmp_step_limit(self.step_bits),
-                    cmp_last_episode=blk.cmp_last_episode(self.episode_bits))
+        made.update(self._counter_blocks())
         for name, inst in made.items():
             m.submodules[name] = inst
         return SimpleNamespace(**made, coords=[made[f"coord_{code}"] for code in range(n)],

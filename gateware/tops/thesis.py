@@ -4,8 +4,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from types import SimpleNamespace
 
-from amaranth.hdl import Cat, Module, Mux, Signal, unsigned
-from amaranth.lib import data, memory, stream, wiring
+from amaranth.hdl import Cat, Module, Mux, Signal
+from amaranth.lib import memory, stream, wiring
 from amaranth.lib.wiring import In, Out
 
 from qaccel import ecc as code
@@ -361,21 +361,30 @@ class QAccelerator(wiring.Component):
 
     def _add_blocks(self, m):
         """The thesis blocks, built by :attr:`blocks`, as submodules of ``m``; by submodule name."""
-        blk = self.blocks
-        made = {"env_sram": blk.env_sram(self.rows, self.cols, self.env_init, **self.sram_options()),
-                "action_sram": blk.action_sram(self.rows, self.cols, self.n_actions, self.value_bits,
-                                               self.policy_init, **self.sram_options())}
-        if self.dynamic:
-            made.update(prng=blk.prng(), policy=blk.policy(self.n_actions), slip=blk.slip(self.n_actions))
-        made.update(coord_unit=blk.coord_unit(self.rows, self.cols, self.n_actions),
-                    step_counter=blk.step_counter(self.step_bits),
-                    episode_counter=blk.episode_counter(self.episode_bits),
-                    cmp_obstacle=blk.cmp_obstacle(TILE_BITS), cmp_goal=blk.cmp_goal(TILE_BITS),
-                    cmp_step_limit=blk.cmp_step_limit(self.step_bits),
-                    cmp_last_episode=blk.cmp_last_episode(self.episode_bits))
+        made = self._memory_and_policy_blocks()
+        made.update(coord_unit=self.blocks.coord_unit(self.rows, self.cols, self.n_actions))
+        made.update(self._counter_blocks())
         for name, inst in made.items():
             m.submodules[name] = inst
         return SimpleNamespace(**made)
+
+    def _memory_and_policy_blocks(self, sync_read=False):
+        """The two SRAMs and (``dynamic``) the PRNG, epsilon-greedy and slip blocks, by submodule name."""
+        blk, n = self.blocks, self.n_actions
+        options = self.sram_options(sync_read=True) if sync_read else self.sram_options()
+        made = {"env_sram": blk.env_sram(self.rows, self.cols, self.env_init, **options),
+                "action_sram": blk.action_sram(self.rows, self.cols, n, self.value_bits, self.policy_init, **options)}
+        if self.dynamic:
+            made.update(prng=blk.prng(), policy=blk.policy(n), slip=blk.slip(n))
+        return made
+
+    def _counter_blocks(self):
+        """The step and episode counters and the four comparators, by submodule name."""
+        blk = self.blocks
+        return dict(step_counter=blk.step_counter(self.step_bits), episode_counter=blk.episode_counter(self.episode_bits),
+                    cmp_obstacle=blk.cmp_obstacle(TILE_BITS), cmp_goal=blk.cmp_goal(TILE_BITS),
+                    cmp_step_limit=blk.cmp_step_limit(self.step_bits),
+                    cmp_last_episode=blk.cmp_last_episode(self.episode_bits))
 
     def _new_registers(self):
         """The top's own registers, :data:`REGISTERS` (reset 0), as the attributes of a namespace."""
