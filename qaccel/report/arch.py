@@ -1,16 +1,101 @@
-"""The flow report's section on the three inference tops: thesis, pipelined, two agents (docs/spec.md 4.2, 4.3)."""
+"""The flow report's section on the three inference tops: thesis, pipelined, two agents (docs/spec.md 4.2, 4.3),
+and the static variant of the thesis top (no PRNG, epsilon-greedy or slip)."""
+
+from dataclasses import dataclass
+
+from qaccel.synth import VariantSummary
 
 
 def _fmt(x, digits):
     return "-" if x is None else f"{x:.{digits}f}"
 
 
-def architectures_section(syn):
-    """Markdown lines comparing the thesis top of :class:`qaccel.synth.SynthReport` ``syn`` with its
-    ``pipelined_variant`` and ``two_agent_variant`` (each a :class:`~qaccel.synth.VariantSummary`
-    with its backend runs), or nothing when the flow synthesised neither."""
-    variants = [(name, v) for name, v in (("pipelined top", syn.pipelined_variant),
-                                          ("two agents (pipelined x2)", syn.two_agent_variant)) if v is not None]
+def _na(x, digits):
+    return "n/a" if x is None else f"{x:,.{digits}f}"
+
+
+@dataclass
+class Architectures:
+    """The variants the flow synthesised beside its thesis top (``report.json`` ``architectures``), each a
+    :class:`~qaccel.synth.VariantSummary` or None when not made: ``static`` (``QAccelerator(dynamic=False)``),
+    ``pipelined`` (docs/spec.md section 4.2) and ``two_agent`` (section 4.3), these two with their backend runs."""
+
+    static: VariantSummary | None = None
+    pipelined: VariantSummary | None = None
+    two_agent: VariantSummary | None = None
+
+    def differences(self):
+        """``(where, difference)`` of every backend run of the pipelined and two-agent tops that differed."""
+        out = []
+        for name, pv in (("pipelined", self.pipelined), ("two-agent", self.two_agent)):
+            if pv is not None:
+                out += [(f"{name} top, {b} backend, slippery run", r.difference) for b, r in pv.backends.items()
+                        if not r.equal_to_model]
+        return out
+
+
+def static_metrics(st):
+    """``qaccel__static__*`` of the static variant ``st`` (a VariantSummary)."""
+    return {"qaccel__static__instance__area": st.total_um2, "qaccel__static__fmax__mhz": st.fmax_mhz}
+
+
+def variant_metrics(name, pv):
+    """``qaccel__NAME__*`` (``name`` ``pipelined`` or ``two_agent``) of the VariantSummary ``pv``: area, Fmax,
+    equal to the model on every backend, and per FPGA device its Fmax and block RAMs."""
+    m = {f"qaccel__{name}__instance__area": pv.total_um2, f"qaccel__{name}__fmax__mhz": pv.fmax_mhz,
+         f"qaccel__{name}__equal_to_model": all(r.equal_to_model for r in pv.backends.values())}
+    for p in pv.fpga:
+        d = p["device"].replace("-", "_")
+        m[f"qaccel__{name}__{d}__fmax__mhz"] = p["fmax_mhz"]
+        m[f"qaccel__{name}__{d}__bram__count"] = p["brams"]
+    return m
+
+
+def static_lines(syn, st):
+    """Markdown lines: the cost of the dynamic blocks, the thesis top ``syn`` (a SynthReport) beside its
+    static variant ``st`` (None: nothing)."""
+    if st is None:
+        return []
+    asic = syn.asic
+    extra = asic.total_um2 - st.total_um2
+    return ["Cost of the dynamic policy block and stochastic environment (thesis future work: PRNG, "
+            "epsilon-greedy, slip): the same design without them (`QAccelerator(dynamic=False)`, the "
+            f"thesis's static greedy architecture) is {st.total_um2:,.0f} µm² with Fmax "
+            f"{_na(st.fmax_mhz, 1)} MHz (critical path `{st.critical_path}`); "
+            f"with them {asic.total_um2:,.0f} µm² (+{extra:,.0f} µm², +{100 * extra / st.total_um2:.0f}%) "
+            f"and {_na(syn.timing.fmax_mhz, 1)} MHz.", ""]
+
+
+def static_summary(syn, st):
+    """The line ``qaccel flow`` prints on the static variant ``st`` (None: none)."""
+    if st is None:
+        return []
+    return [f"  dynamic blocks (PRNG, epsilon, slip) cost {syn.asic.total_um2 - st.total_um2:,.0f} um2; "
+            f"Fmax without them {_na(st.fmax_mhz, 1)} MHz"]
+
+
+def variants_summary(arch):
+    """The lines ``qaccel flow`` prints on the pipelined and two-agent tops of ``arch`` (an
+    :class:`Architectures` or None)."""
+    lines = []
+    for name, pv in (("pipelined top (--arch pipelined)", arch and arch.pipelined),
+                     ("two agents (--arch pipelined --agents 2)", arch and arch.two_agent)):
+        if pv is None:
+            continue
+        fp = "; ".join(f"{p['device']} {_na(p['fmax_mhz'], 1)} MHz, {p['brams']} block RAMs" for p in pv.fpga)
+        ok = all(r.equal_to_model for r in pv.backends.values())
+        lines.append(f"  {name}: Fmax {_na(pv.fmax_mhz, 1)} MHz"
+                     + (f"; {fp}" if fp else "") + f"; {'equal to' if ok else 'DIFFERS from'} the model on "
+                     f"{', '.join(pv.backends)}")
+    return lines
+
+
+def architectures_section(syn, arch):
+    """Markdown lines comparing the thesis top of :class:`qaccel.synth.SynthReport` ``syn`` with the
+    ``pipelined`` and ``two_agent`` tops of ``arch`` (an :class:`Architectures` or None; each a
+    :class:`~qaccel.synth.VariantSummary` with its backend runs), or nothing when the flow synthesised neither."""
+    variants = [(name, v) for name, v in (("pipelined top", arch and arch.pipelined),
+                                          ("two agents (pipelined x2)", arch and arch.two_agent)) if v is not None]
     if not variants:
         return []
     head = " | ".join(name for name, _ in variants)

@@ -8,7 +8,6 @@ from qaccel import ecc as code
 from qaccel.ecc import OUTCOMES
 
 
-
 @dataclass
 class EccCost:
     """One code's synthesis figures: ``stored_bits`` per word of each memory (``{"env": 6, "policy": 22}``)."""
@@ -28,6 +27,22 @@ class EccCost:
         a, t = report.asic, report.timing
         return cls(mode, {k: code.stored_bits(mode, w) for k, w in word_bits.items()}, a.total_um2,
                    a.total_cells, a.total_flip_flops, t.fmax_mhz, t.critical_path)
+
+
+@dataclass
+class EccCosts:
+    """The flow's memory-protection section (``report.json`` ``ecc_costs``, ``qaccel flow --ecc``): the
+    :class:`EccCost` row of the inference top under each code, the first ``none``."""
+
+    costs: list  # of EccCost
+
+    def lines(self):
+        """Its markdown lines (:func:`cost_lines`)."""
+        return cost_lines(self.costs)
+
+    def metrics(self):
+        """Its metrics (:func:`cost_metrics`, ``qaccel__ecc__MODE__*``)."""
+        return cost_metrics(self.costs)
 
 
 def inference_words(image):

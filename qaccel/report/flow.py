@@ -13,14 +13,15 @@ import json
 from dataclasses import asdict, dataclass, is_dataclass
 from pathlib import Path
 
-from qaccel.report.arch import architectures_section
+from qaccel.report.arch import Architectures, architectures_section, static_lines, static_summary, variants_summary
 from qaccel import toolchain
 from qaccel import thesis
-from qaccel.report.ecc import campaign_lines, cost_lines
+from qaccel.report.ecc import EccCosts, campaign_lines, cost_lines
 from qaccel.report.learn import (DynamicEnvironment, OnChipLearning, dynamic_markdown, learning_markdown, summary_lines)
 from qaccel.report.learn import differences as learning_differences
+from qaccel.report.learn import learning_equal_to_model, learning_runs
 from qaccel.pictures.report_md import differences as picture_differences
-from qaccel.pictures.report_md import learner_markdown, table_markdown, thesis_markdown
+from qaccel.pictures.report_md import learner_markdown, picture_runs, table_markdown, thesis_markdown
 from qaccel.record import Record
 from qaccel.report.table import format_records
 
@@ -178,6 +179,8 @@ class FlowReport:
     pictures: object = None                  # qaccel.pictures.flow_pictures.FlowPictures
     ecc: str = "none"                        # the memory code of every inference artefact (--ecc)
     faults: list | None = None               # qaccel flow --ecc: qaccel.runs.faults.Campaign of each code and flip count
+    architectures: Architectures | None = None   # the static, pipelined and two-agent variants
+    ecc_costs: EccCosts | None = None        # qaccel flow --ecc: the inference top under every memory code
 
     def differences(self):
         """``(where, difference)`` for every comparison with the model that failed."""
@@ -190,11 +193,8 @@ class FlowReport:
             ss = self.thesis.slippery_success
             if not ss.hardware_equals_model:
                 out.append((f"{ss.backend} backend, thesis Fig 3.9 {ss.episodes} slippery episodes", ss.difference))
-        for name, pv in (("pipelined", self.synthesis.pipelined_variant),
-                         ("two-agent", self.synthesis.two_agent_variant)):
-            if pv is not None:
-                out += [(f"{name} top, {b} backend, slippery run", r.difference) for b, r in pv.backends.items()
-                        if not r.equal_to_model]
+        if self.architectures is not None:
+            out += self.architectures.differences()
         out += [(f"fault campaign, ecc {c.ecc}, {c.bits}-bit upsets", f"{c.unexpected} unexpected outcomes: "
                  f"{c.problems[0] if c.problems else ''}") for c in self.faults or [] if c.unexpected]
         return out + learning_differences(self.learning, self.dynamic) + picture_differences(self.pictures)
@@ -203,6 +203,28 @@ class FlowReport:
     def equal_to_model(self):
         """True if every comparison with the model in this report found the same records."""
         return not self.differences()
+
+
+# ---------------------------------------------------------------- metrics.json
+
+def thesis_metrics(th):
+    """``qaccel__thesis__*`` of the thesis reproduction ``th`` (a :class:`ThesisReproduction`)."""
+    ss = th.slippery_success
+    return {"qaccel__thesis__slippery_success": ss.hardware, "qaccel__thesis__gymnasium_success": ss.gymnasium,
+            "qaccel__thesis__equal_to_model": ss.hardware_equals_model}
+
+
+def flow_metrics(rep):
+    """The figures of ``metrics.json`` that need the whole :class:`FlowReport` ``rep``: every comparison
+    with the model (all equal, how many, how many differ), the flow's wall time, and, with the learning
+    sections, whether every learner run (the dynamic environment's too) equals the model."""
+    compared = (len(rep.simulation.runs()) + (3 if rep.thesis is not None else 0)  # + Tables 3.3, 3.2, Fig 3.9
+                + learning_runs(rep.learning, rep.dynamic) + picture_runs(rep.pictures))
+    m = {"qaccel__backends__equal_to_model": rep.equal_to_model, "qaccel__backend_runs__count": compared,
+         "qaccel__backend_runs__mismatch__count": len(rep.differences()), "qaccel__flow__seconds": rep.seconds}
+    if rep.learning is not None:
+        m["qaccel__learn__equal_to_model"] = learning_equal_to_model(rep.learning, rep.dynamic)
+    return m
 
 
 # ---------------------------------------------------------------- report.md
@@ -223,7 +245,7 @@ def _records_md(records, thesis_rows):
     return "\n".join(lines)
 
 
-def _area_section(syn):
+def _area_section(syn, arch=None):
     asic = syn.asic
     out = ["## Area: OSU018 180 nm standard cells", "",
            f"Mapping: `{asic.mapping}`, ABC script `{asic.abc_script}`. Memories: {asic.memories}.", "",
@@ -236,16 +258,7 @@ def _area_section(syn):
             f"(= {asic.total_mm2:.4f} mm²) | chip: {thesis.CHIP_AREA_MM2} mm² with pads |", "",
             f"With fanout buffer trees for STA: {asic.flat_total_um2:,.0f} µm². "
             f"Transistor estimate (Yosys `stat -tech cmos`): {syn.transistors.total:,}.", ""]
-    st = syn.static_variant
-    if st is not None:
-        extra = asic.total_um2 - st.total_um2
-        out += ["Cost of the dynamic policy block and stochastic environment (thesis future work: PRNG, "
-                "epsilon-greedy, slip): the same design without them (`QAccelerator(dynamic=False)`, the "
-                f"thesis's static greedy architecture) is {st.total_um2:,.0f} µm² with Fmax "
-                f"{_fmt(st.fmax_mhz, 1)} MHz (critical path `{st.critical_path}`); with them "
-                f"{asic.total_um2:,.0f} µm² (+{extra:,.0f} µm², +{100 * extra / st.total_um2:.0f}%) "
-                f"and {_fmt(syn.timing.fmax_mhz, 1)} MHz.", ""]
-    return out + architectures_section(syn)
+    return out + static_lines(syn, arch and arch.static) + architectures_section(syn, arch)
 
 
 def _timing_section(timing):
@@ -272,15 +285,20 @@ def _fpga_section(fpgas):
                   "few pins, is counted apart in report.json).", ""]
 
 
-def synthesis_sections(syn):
+def synthesis_sections(syn, arch=None, costs=None):
     """Markdown lines for a :class:`qaccel.synth.SynthReport`: area per block beside thesis
-    Table 4.3, the cost of the dynamic blocks (if measured), timing, FPGA."""
+    Table 4.3, the cost of the dynamic blocks and the other tops (``arch``, an
+    :class:`~qaccel.report.arch.Architectures`, if measured), timing, FPGA, and the memory codes'
+    cost (``costs``, an :class:`~qaccel.report.ecc.EccCosts`; without it, ``syn.ecc_costs``, which
+    ``qaccel synth --ecc`` fills)."""
     out = []
     if syn.asic is not None:
-        out += _area_section(syn) + _timing_section(syn.timing)
+        out += _area_section(syn, arch) + _timing_section(syn.timing)
     if syn.fpga:
         out += _fpga_section(syn.fpga)
-    if getattr(syn, "ecc_costs", None):
+    if costs is not None:
+        out += costs.lines()
+    elif getattr(syn, "ecc_costs", None):
         out += cost_lines(syn.ecc_costs, "learner" if syn.design.component == "QLearner" else "accelerator")
     return out
 
@@ -401,7 +419,7 @@ def markdown(rep):
     if rep.thesis is not None:
         out += _thesis_section(rep.thesis)
         out += thesis_markdown(rep.pictures)
-    out += synthesis_sections(rep.synthesis)
+    out += synthesis_sections(rep.synthesis, rep.architectures, rep.ecc_costs)
     if rep.faults:
         out += campaign_lines(rep.faults) + [
             f"Every inference artefact above (simulations, Verilog, netlists) has the code `{rep.ecc}`; the "
@@ -437,21 +455,10 @@ def summary(rep, outdir):
                  f"(thesis chip {thesis.CHIP_AREA_MM2} mm2 with pads)")
     lines.append(f"  Fmax (OpenSTA): {_fmt(syn.timing.fmax_mhz, 1)} MHz (thesis {thesis.CLOCK_MHZ} MHz); "
                  f"{rep.speed.steps_per_second / 1e6:,.0f} M steps/s")
-    st = syn.static_variant
-    if st is not None:
-        lines.append(f"  dynamic blocks (PRNG, epsilon, slip) cost {asic.total_um2 - st.total_um2:,.0f} um2; "
-                     f"Fmax without them {_fmt(st.fmax_mhz, 1)} MHz")
+    lines += static_summary(syn, rep.architectures and rep.architectures.static)
     for f in syn.fpga:
         lines.append(f"  {f.device}: {f.luts_design} LUTs, {f.ffs_design} FFs, Fmax {_fmt(f.fmax_mhz, 1)} MHz")
-    for name, pv in (("pipelined top (--arch pipelined)", syn.pipelined_variant),
-                     ("two agents (--arch pipelined --agents 2)", syn.two_agent_variant)):
-        if pv is None:
-            continue
-        fp = "; ".join(f"{p['device']} {_fmt(p['fmax_mhz'], 1)} MHz, {p['brams']} block RAMs" for p in pv.fpga)
-        ok = all(r.equal_to_model for r in pv.backends.values())
-        lines.append(f"  {name}: Fmax {_fmt(pv.fmax_mhz, 1)} MHz"
-                     + (f"; {fp}" if fp else "") + f"; {'equal to' if ok else 'DIFFERS from'} the model on "
-                     f"{', '.join(pv.backends)}")
+    lines += variants_summary(rep.architectures)
     for c in rep.faults or []:
         lines.append(f"  faults, ecc {c.ecc}, {c.bits}-bit: {c.injected} upsets: "
                      + ", ".join(f"{k} {100 * c.rates.get(k, 0):.1f} %" for k in ("masked", "corrected", "detected",

@@ -149,6 +149,43 @@ def learning_runs(learning, dynamic):
     return n
 
 
+def learning_metrics(ocl, dyn=None):
+    """The figures of the on-chip learning section ``ocl`` (an :class:`OnChipLearning`; its eight learners'
+    are :func:`qaccel.report.eight.eight_metrics`); ``qaccel__learn__equal_to_model`` covers the dynamic
+    environment's runs ``dyn`` too, when given."""
+    t, a = ocl.throughput, ocl.synthesis.asic
+    m = {
+        "qaccel__learn__fmax__mhz": t.fmax_mhz,
+        "qaccel__learn__updates_per_cycle": t.updates_per_cycle,
+        "qaccel__learn__updates_per_second": t.updates_per_second,
+        "qaccel__learn__instance__area": a.total_um2,
+        "qaccel__learn__flip_flop__count": a.total_flip_flops,
+        "qaccel__learn__bubble__count": t.bubbles,
+        "qaccel__learn__equal_to_model": learning_equal_to_model(ocl, dyn),
+        "qaccel__learn__iverilog__seconds": ocl.run.seconds,
+        "qaccel__learn__policy_success": ocl.learned_policy.hardware,
+        "qaccel__learn__best_success": ocl.best_success,
+    }
+    if ocl.learned_policy.gymnasium is not None:
+        m["qaccel__learn__policy_gymnasium_success"] = ocl.learned_policy.gymnasium
+    if ocl.trainer_policy is not None:
+        m["qaccel__learn__trainer_policy_success"] = ocl.trainer_policy.hardware
+    return m
+
+
+def learning_equal_to_model(ocl, dyn=None):
+    """True if the learner's runs in ``ocl`` (hardware, gate level) and ``dyn`` (None: none) equal the model's."""
+    runs = [ocl.run] + ([ocl.gate] if ocl.gate else []) + ([dyn.continued, dyn.scratch] if dyn else [])
+    return all(r.equal_to_model for r in runs)
+
+
+def dynamic_metrics(dyn):
+    """The figures of the dynamic-environment section ``dyn`` (a :class:`DynamicEnvironment`)."""
+    return {"qaccel__dynamic__target": dyn.target, "qaccel__dynamic__best_success": dyn.best_success,
+            "qaccel__dynamic__continued__episodes": dyn.continued_episodes,
+            "qaccel__dynamic__scratch__episodes": dyn.scratch_episodes}
+
+
 # ---------------------------------------------------------------- report.md
 
 def _fmt(x, digits=1):

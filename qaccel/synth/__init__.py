@@ -107,10 +107,10 @@ class VariantSummary:
 class SynthReport:
     """Everything :func:`synthesize` measured. ``generic``, ``transistors``, ``asic`` and
     ``timing`` are None when the ASIC part was skipped; ``fpga`` has one entry per device;
-    ``static_variant`` is filled by callers that also synthesise a variant (``qaccel flow``);
     ``ecc`` is the memory code of the component (its ``ecc`` attribute, docs/spec.md section 10),
-    ``ecc_costs`` filled by callers that synthesise it under other codes too
-    (:class:`qaccel.report.ecc.EccCost` rows)."""
+    ``ecc_costs`` filled by ``qaccel synth --ecc`` and ``--learn --ecc``, which synthesise it under
+    another code too (:class:`qaccel.report.ecc.EccCost` rows; ``qaccel flow`` keeps its own in
+    :class:`qaccel.report.ecc.EccCosts`, and its other variants in :class:`qaccel.report.arch.Architectures`)."""
 
     design: DesignInfo
     generic: GenericReport | None
@@ -121,9 +121,6 @@ class SynthReport:
     tools: dict  # tool -> version line
     seconds: SynthSeconds
     outdir: str
-    static_variant: VariantSummary | None = None
-    pipelined_variant: VariantSummary | None = None
-    two_agent_variant: VariantSummary | None = None
     ecc: str = "none"
     ecc_costs: list = field(default_factory=list)
 

@@ -84,9 +84,9 @@ def test_flow_with_secded_end_to_end(tmp_path, capsys, monkeypatch, thesis_q):
     assert "backends model = amaranth = iverilog = gate: yes" in summary and "faults, ecc secded, 1-bit" in summary
     rep = json.loads((out / "report.json").read_text())
     assert rep["ecc"] == "secded" and rep["synthesis"]["ecc"] == "secded"
-    assert [c["mode"] for c in rep["synthesis"]["ecc_costs"]] == ["none", "parity", "secded"]
-    assert rep["synthesis"]["ecc_costs"][2]["area_um2"] == rep["synthesis"]["asic"]["total_um2"]
-    assert all(r["equal_to_model"] for r in rep["synthesis"]["pipelined_variant"]["backends"].values())
+    assert [c["mode"] for c in rep["ecc_costs"]["costs"]] == ["none", "parity", "secded"]
+    assert rep["ecc_costs"]["costs"][2]["area_um2"] == rep["synthesis"]["asic"]["total_um2"]
+    assert all(r["equal_to_model"] for r in rep["architectures"]["pipelined"]["backends"].values())
     faults = {(c["ecc"], c["bits"]): c for c in rep["faults"]}
     assert set(faults) == {(m, b) for m in ("none", "parity", "secded") for b in (1, 2)}
     assert all(c["unexpected"] == 0 and c["injected"] == (80 if c["bits"] == 1 else 40) for c in faults.values())
@@ -95,7 +95,7 @@ def test_flow_with_secded_end_to_end(tmp_path, capsys, monkeypatch, thesis_q):
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["qaccel__faults__secded__1bit__silent__rate"] == 0
     assert metrics["qaccel__faults__none__1bit__silent__rate"] == faults["none", 1]["rates"]["silent"]
-    assert metrics["qaccel__ecc__parity__instance__area"] == rep["synthesis"]["ecc_costs"][1]["area_um2"]
+    assert metrics["qaccel__ecc__parity__instance__area"] == rep["ecc_costs"]["costs"][1]["area_um2"]
     md = (out / "report.md").read_text()
     assert "## Memory protection" in md and "## Fault injection" in md and "| secded | 1 | 80 |" in md
 
@@ -107,6 +107,6 @@ def test_an_unexpected_campaign_outcome_is_a_flow_difference():
     rep = FlowReport.__new__(FlowReport)
     rep.faults, rep.thesis, rep.learning, rep.dynamic = [bad], None, None, None
     rep.simulation = type("S", (), {"runs": lambda self: []})()
-    rep.synthesis = type("Y", (), {"pipelined_variant": None, "two_agent_variant": None})()
+    rep.architectures = None
     [(where, what)] = rep.differences()
     assert where == "fault campaign, ecc secded, 1-bit upsets" and what.startswith("2 unexpected outcomes: Upset")

@@ -54,16 +54,16 @@ def test_flow_thesis_case_end_to_end(tmp_path, capsys):
     assert rep["synthesis"]["timing"]["fmax_mhz"] > 0
     assert [f["device"] for f in rep["synthesis"]["fpga"]] == ["ice40-up5k"]
     assert rep["synthesis"]["fpga"][0]["luts"] > 0
-    static = rep["synthesis"]["static_variant"]
+    static = rep["architectures"]["static"]
     assert 0 < static["total_um2"] < asic["total_um2"]  # the dynamic blocks cost area
-    pv = rep["synthesis"]["pipelined_variant"]       # docs/spec.md 4.2, on three backends
+    pv = rep["architectures"]["pipelined"]       # docs/spec.md 4.2, on three backends
     assert set(pv["backends"]) == {"iverilog", "verilator", "gate"}
     for r in pv["backends"].values():
         assert r["equal_to_model"] is True and r["episodes"] == rep["simulation"]["iverilog"]["slippery"]["episodes"]
         assert r["cycles"] == r["steps"] + 5
     assert pv["fpga"][0]["memories"] == {"env_sram": "$__ICE40_RAM4K_", "action_sram": "$__ICE40_RAM4K_"}
     assert pv["fpga"][0]["brams"] == 2 and pv["fmax_mhz"] > 0
-    iv = rep["synthesis"]["two_agent_variant"]     # docs/spec.md 4.3: both agents on three backends
+    iv = rep["architectures"]["two_agent"]     # docs/spec.md 4.3: both agents on three backends
     for r in iv["backends"].values():
         assert r["equal_to_model"] is True and r["steps"] > pv["backends"]["iverilog"]["steps"]
     assert iv["fpga"][0]["brams"] == 2
@@ -294,7 +294,7 @@ def test_flow_reports_a_disagreeing_backend(tmp_path, capsys, monkeypatch, thesi
     assert metrics["qaccel__backends__equal_to_model"] == 0
     # three runs of the thesis top, and the slippery runs of the pipelined and the two-agent top on Icarus
     assert metrics["qaccel__backend_runs__mismatch__count"] == 5
-    pv = rep["synthesis"]["pipelined_variant"]["backends"]
+    pv = rep["architectures"]["pipelined"]["backends"]
     assert pv["iverilog"]["equal_to_model"] is False and pv["verilator"]["equal_to_model"] is True
     assert "pipelined top, iverilog backend, slippery run: record 1 differs" in md
 
