@@ -31,7 +31,26 @@ def build_parser():
         p = sub.add_parser(name, help=mod.HELP, description=mod.HELP)
         mod.add_arguments(p)
         p.set_defaults(_run=mod.run)
+        _mark_parsers(p)
     return parser
+
+
+def _mark_parsers(p):
+    """Give ``p`` and every nested subcommand's parser (``board build``, ...) its own ``_parser``."""
+    p.set_defaults(_parser=p)
+    for action in p._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                _mark_parsers(child)
+
+
+def parse(parser, argv):
+    """``argv`` parsed; an option the command does not know is the command's error (its usage, exit 2),
+    not the top-level parser's."""
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        getattr(args, "_parser", parser).error(f"unrecognized arguments: {' '.join(extra)}")
+    return args
 
 
 def main(argv=None):
@@ -40,7 +59,7 @@ def main(argv=None):
     if not argv:
         parser.print_help()
         return 0
-    args = parser.parse_args(argv)
+    args = parse(parser, argv)
     try:
         try:
             return args._run(args) or 0

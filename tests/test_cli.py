@@ -216,3 +216,18 @@ def test_saturation_reported_by_verilog_and_sim(tmp_path, capsys):
     assert main(["sim", "--map", "thesis4x4", "--qtable", str(q), "--episodes", "1", "--max-steps", "3",
                  "--backend", "amaranth"]) == 0
     assert "row maxima saturated at V=14" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv", [[c] for c in ("train", "learn", "pack", "sim", "verilog", "synth", "flow", "layout",
+                                                    "faults")]
+                         + [["learn", "--map", "thesis4x4", "--episodes", "1"], ["flow", "--fpga", "none"],
+                            ["board", "build", "--board", "icebreaker", "--map", "thesis4x4"]])
+def test_a_bad_option_prints_the_subcommand_usage(argv, capsys):
+    """An unknown option is exit 2 with the (sub)command's usage and name, never the top-level usage."""
+    command = " ".join(a for a in argv if not a.startswith("-") and a not in ("thesis4x4", "1", "none", "icebreaker"))
+    with pytest.raises(SystemExit) as stop:
+        main(argv + ["--no-such-option"])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"usage: qaccel {command} ") and f"\nqaccel {command}: error: " in err
+    assert "usage: qaccel [-h] COMMAND" not in err
