@@ -2,7 +2,7 @@
 
 from amaranth.hdl import Module, signed
 from amaranth.lib import memory, wiring
-from amaranth.lib.wiring import In, Out
+from amaranth.lib.wiring import Out
 
 from qaccel.actions import action_set
 from qaccel.memmap import MemMap

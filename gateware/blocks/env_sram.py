@@ -2,7 +2,7 @@
 
 from amaranth.hdl import Module
 from amaranth.lib import memory, wiring
-from amaranth.lib.wiring import In, Out
+from amaranth.lib.wiring import Out
 
 from qaccel import ecc as code
 from qaccel.memmap import MemMap

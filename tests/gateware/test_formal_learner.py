@@ -11,7 +11,7 @@ skipped when a tool is missing: :func:`qaccel.flow.formal.prove_learner` raises 
 import dataclasses
 
 import pytest
-from amaranth.hdl import Fragment, Signal
+from amaranth.hdl import Fragment
 
 from gateware.blocks.coord_unit import CoordUnit
 from gateware.learn.epsilon_schedule import EpsilonSchedule
