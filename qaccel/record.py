@@ -101,3 +101,8 @@ def by_agent(records):
 def as_dicts(records, agent=False, ecc=False):
     """``[r.as_dict(agent, ecc) for r in records]``: the JSON form of a run's records."""
     return [r.as_dict(agent, ecc) for r in records]
+
+
+def success_rate(records):
+    """The share of ``records`` that reached the goal (reward 1 each, docs/spec.md section 5); 0 for none."""
+    return sum(r.reward for r in records) / len(records) if records else 0.0

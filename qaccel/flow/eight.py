@@ -21,13 +21,14 @@ from qaccel.report.metrics import metrics_from_learner_synth, write_metrics
 from qaccel.prng import agent_seed
 from qaccel.report.flow import learner_synth_markdown, write_json
 from qaccel.runconfig import RunConfig
+from qaccel.record import success_rate
 from qaccel.runs.inference import run_model
 from qaccel.synth import FAST_GENERIC_ABC_SCRIPT, synthesize
 
 
 def greedy_successes(grid, tables, run):
     """The greedy success of each float table over ``run`` (a RunConfig) on the model."""
-    return [sum(r.reward for r in run_model(grid, t, run)) / run.episodes for t in tables]
+    return [success_rate(run_model(grid, t, run)) for t in tables]
 
 
 def synthesize_eight(grid, cfg, outdir, liberty=None, fpga=None, clock_ns=None, title=None):
@@ -97,7 +98,7 @@ def eight_learners(grid, cfg, outdir, synthesis, backend, eval_episodes, eval_se
         episodes=cfg.episodes, runs=runs, seeds=[agent_seed(cfg.seed, k) for k in range(runs)], backend=backend,
         equal_to_model=diff is None, difference=diff, steps=steps, cycles=cycles,
         idle_cycles=cycles - sum(steps), updates_per_cycle=upc, seconds=seconds,
-        success_during=[sum(r.reward for r in res.records) / len(res.records) for res in got],
+        success_during=[success_rate(res.records) for res in got],
         eval_episodes=eval_episodes, eval_seed=eval_seed, greedy_success=greedy, best=best,
         best_policy=best_policy, qtables="eight.npy", fmax_mhz=fmax,
         updates_per_second=None if fmax is None else upc * fmax * 1e6, area_um2=a.total_um2,

@@ -42,6 +42,7 @@ from qaccel.report.metrics import metrics_from_learner_synth, write_metrics
 from qaccel.pack import pack
 from qaccel.report.flow import LONG_RUN_BACKEND, learner_synth_markdown, write_json
 from qaccel.runconfig import RunConfig, bits_for
+from qaccel.record import success_rate
 from qaccel.runs.inference import first_difference, run_model, simulate
 from qaccel.synth import FAST_GENERIC_ABC_SCRIPT, synthesize
 from qaccel.tiles import Tile
@@ -106,12 +107,9 @@ def compare_learning(backend, grid, cfg, q_init=None, start_table="zero", **opti
     return got, LearnRun(backend=backend, map=grid.name, episodes=cfg.episodes, start_table=start_table,
                          equal_to_model=diff is None, cycles=cycles, steps=steps,
                          bubbles=None if cycles is None else cycles - steps - depth - 1,
-                         success=success(got.records), saturated=bool(got.saturated), seconds=seconds,
+                         success=success_rate(got.records), saturated=bool(got.saturated), seconds=seconds,
                          difference=diff)
 
-
-def success(records):
-    return sum(r.reward for r in records) / len(records) if records else 0.0
 
 
 def policy_success(grid, q, table, outdir, episodes, seed, max_steps, gym=True):
@@ -125,11 +123,11 @@ def policy_success(grid, q, table, outdir, episodes, seed, max_steps, gym=True):
     diff = first_difference(hw, want)
     if diff:
         say(f"MISMATCH: the {LONG_RUN_BACKEND} backend disagrees with the reference model ({table}): {diff}")
-    rate = success(hw)
+    rate = success_rate(hw)
     gym_rate = None
     if gym:
         gym_rate = gymnasium_success(q, episodes, seed=seed)
-    return PolicySuccess(table=table, episodes=episodes, seed=seed, hardware=rate, model=success(want),
+    return PolicySuccess(table=table, episodes=episodes, seed=seed, hardware=rate, model=success_rate(want),
                          backend=LONG_RUN_BACKEND,
                          equal_to_model=diff is None, gymnasium=gym_rate,
                          std_error=(rate * (1 - rate) / episodes) ** 0.5, seconds=seconds, difference=diff)

@@ -214,25 +214,12 @@ STEPS = (
          lambda r: r.metrics, when=lambda s: s["config"].layout),
 )
 
-#: The order of ``metrics.json``: these steps' metrics, with the flow's own figures (the ``report``
-#: step's) after the synthesis ones, and then those of any other step.
-METRICS_ORDER = ("synthesis", "ecc_costs", "report", "amaranth", "static", "pipelined", "two_agent", "qtable",
-                 "thesis", "learning", "eight", "dynamic", "faults", "layout")
-
-
 def _metrics(by_step):
-    """``metrics.json``'s figures from each step's (``by_step``: step name -> metrics), in the order of
-    :data:`METRICS_ORDER`; the flow's wall time after the amaranth runs' figures, and its
-    ``qaccel__learn__equal_to_model`` (the dynamic environment's runs included) over the learning step's."""
-    own = dict(by_step["report"])
-    later = {"qaccel__flow__seconds": own.pop("qaccel__flow__seconds")}
-    learn = {k: own.pop(k) for k in ("qaccel__learn__equal_to_model",) if k in own}
+    """``metrics.json``'s figures: every step's, in step order, a later step's figure over an earlier
+    one's (the report's ``qaccel__learn__equal_to_model`` counts the dynamic environment's runs too)."""
     m = {}
-    for name in METRICS_ORDER + tuple(n for n in by_step if n not in METRICS_ORDER):
-        m.update(own if name == "report" else by_step[name])
-        if name == "amaranth":
-            m.update(later)
-    m.update(learn)
+    for metrics in by_step.values():
+        m.update(metrics)
     return m
 
 

@@ -23,7 +23,7 @@ from qaccel.report.ecc import EccCosts
 from qaccel.pack import pack, write_image
 from qaccel.pictures.flow_pictures import add_learner, flow_pictures
 from qaccel.qtable import from_gymnasium, load_qtable
-from qaccel.record import as_dicts
+from qaccel.record import as_dicts, success_rate
 from qaccel.report.flow import (LONG_RUN_BACKEND, BackendRun, FlowReport, GreedyTiming, MapInfo, QTableInfo,
                                 RecordTable, SimulationSummary, SlipperySuccess, Speed, ThesisReproduction,
                                 VerilogInfo, write_report)
@@ -113,9 +113,6 @@ def run_steps(steps, state):
 FLOW_SEED = 2022
 
 
-def success(records):
-    return sum(r.reward for r in records) / len(records) if records else 0.0
-
 
 def compare(backend, grid, q, image, run, want, **options):
     """Run ``backend`` and compare its records with the model's ``want``; return
@@ -128,7 +125,7 @@ def compare(backend, grid, q, image, run, want, **options):
         say(f"MISMATCH: the {backend} backend disagrees with the reference model: {diff}")
     return result.records, BackendRun(episodes=run.episodes, equal_to_model=diff is None, cycles=result.cycles,
                                       seconds=seconds, steps=sum(r.steps for r in result.records),
-                                      success=success(result.records), difference=diff)
+                                      success=success_rate(result.records), difference=diff)
 
 
 def train_table(grid, out, episodes, seed):
@@ -218,11 +215,11 @@ def thesis_reproduction(outdir, max_steps=100, episodes=10000, ecc="none"):
                          workdir=outdir / "thesis_fig39" / LONG_RUN_BACKEND)
     say(f"thesis Fig 3.9 table: {episodes} episodes in Gymnasium FrozenLake-v1 ...")
     gym = gymnasium_success(q, episodes, seed=FLOW_SEED)
-    rate = success(hw)
+    rate = success_rate(hw)
     return ThesisReproduction(
         table_3_3=t33, table_3_2=t32,
         slippery_success=SlipperySuccess(
-            episodes=episodes, hardware=rate, model=success(model),
+            episodes=episodes, hardware=rate, model=success_rate(model),
             hardware_equals_model=hw_run.equal_to_model, gymnasium=gym,
             std_error=(rate * (1 - rate) / episodes) ** 0.5, hardware_cycles=hw_run.cycles,
             hardware_seconds=hw_run.seconds, seed=FLOW_SEED, difference=hw_run.difference))

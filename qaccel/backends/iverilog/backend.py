@@ -2,6 +2,7 @@
 cell models, under Icarus Verilog."""
 
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 from gateware.learn.eight import AGENTS
@@ -26,12 +27,11 @@ class IverilogBackend(Backend):
         return learn_eight_iverilog(grid, cfg, q_init, runs=runs, **options)
 
 
-def _synthesised(options, prefix, make):
-    """Run ``make(where)`` into ``workdir/synth`` (``options["workdir"]``) or a temporary folder and
-    call the continuation it returns: the netlist is synthesised first when ``netlist=`` is not given."""
+@contextmanager
+def _synth_dir(workdir, prefix):
+    """Where a netlist the run needs is synthesised: ``workdir/synth``, or a temporary folder."""
     with tempfile.TemporaryDirectory(prefix=prefix) as tmp:
-        where = Path(options["workdir"]) / "synth" if options.get("workdir") else Path(tmp)
-        return make(where)
+        yield Path(workdir) / "synth" if workdir else Path(tmp)
 
 
 class GateBackend(Backend):
@@ -44,11 +44,13 @@ class GateBackend(Backend):
     def inference(self, grid, q, image, run, netlist=None, liberty=None, **options):
         if netlist is not None:
             return simulate_gate(image, grid.start, run, netlist=netlist, **options)
-        return _synthesised(options, "qaccel-gate-synth-", lambda where: simulate_gate(
-            image, grid.start, run, netlist=gate_netlist(image, run, where, liberty=liberty), **options))
+        with _synth_dir(options.get("workdir"), "qaccel-gate-synth-") as where:
+            return simulate_gate(image, grid.start, run, netlist=gate_netlist(image, run, where, liberty=liberty),
+                                 **options)
 
     def learn(self, grid, cfg, q_init=None, netlist=None, liberty=None, **options):
         if netlist is not None:
             return learn_gate(grid, cfg, q_init=q_init, netlist=netlist, **options)
-        return _synthesised(options, "qaccel-learn-gate-synth-", lambda where: learn_gate(
-            grid, cfg, q_init=q_init, netlist=learner_netlist(grid, cfg, where, liberty=liberty), **options))
+        with _synth_dir(options.get("workdir"), "qaccel-learn-gate-synth-") as where:
+            return learn_gate(grid, cfg, q_init=q_init, netlist=learner_netlist(grid, cfg, where, liberty=liberty),
+                              **options)
