@@ -25,6 +25,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .ecc import MODES as ECC_MODES
+from .maps.starts import STARTS
 from .errors import FieldError, UserError
 from .prng import EPSILON_BITS
 from .rewards import PRESETS, THESIS, Rewards
@@ -32,6 +33,8 @@ from .runconfig import DEFAULT_COUNTER_BITS, bits_for
 from .word import pack_word
 
 ALGOS = ("q", "sarsa")
+#: ``--ties`` (docs/spec.md section 11.3); ``--starts`` is :data:`qaccel.maps.STARTS` (section 11.2).
+TIES = ("lowest", "random")
 
 #: Defaults of a run (thesis Table 3.4 and docs/spec.md section 9.5).
 ALPHA, GAMMA, EPSILON_START, EPSILON_DECAY, EPSILON_MIN = 0.1, 0.99, 1.0, 0.995, 0.01
@@ -102,7 +105,7 @@ def default_q_frac(q_bits, rewards):
     """The largest F in 0..W-2 with max(|R_T|, |R_O|, |R_E|, 1) <= 2^(W-2-F) (docs/spec.md section 9.5),
     so that the rewards use at most a quarter of the range; 0 when no F qualifies
     (a reward that then does not fit at F = 0 is reported by :meth:`LearnConfig.make`)."""
-    big = max(abs(rewards.step), abs(rewards.obstacle), abs(rewards.goal), 1.0)
+    big = max(abs(rewards.step), abs(rewards.obstacle), abs(rewards.goal), abs(rewards.wall), 1.0)
     for f in range(q_bits - 2, -1, -1):
         if big <= 2.0 ** (q_bits - 2 - f):
             return f
@@ -136,7 +139,9 @@ class LearnConfig:
     seed; ``slippery``; ``episode_bits`` and ``step_bits`` the hardware counter
     widths (None: 8, widened to fit ``episodes`` and ``max_steps``; given
     widths must fit them); ``ecc`` the code of the learner's memories (docs/spec.md
-    section 10; the model ignores it).
+    section 10; the model ignores it); ``r_wall`` R_W, a blocked move's reward (docs/spec.md
+    section 11.1; None: R_T); ``starts`` "fixed" or "random" (exploring starts, section 11.2);
+    ``ties`` "lowest" or "random" (section 11.3).
 
     The defaults are the thesis run (Table 3.4, thesis rewards, W = 16,
     F = 14): ``LearnConfig(episodes=N, max_steps=L) == LearnConfig.make(N, L)``.
@@ -162,8 +167,13 @@ class LearnConfig:
     episode_bits: int = None
     step_bits: int = None
     ecc: str = "none"
+    r_wall: int = None
+    starts: str = "fixed"
+    ties: str = "lowest"
 
     def __post_init__(self):
+        if self.r_wall is None:
+            object.__setattr__(self, "r_wall", self.r_step)
         def need(name, ok, expected):
             value = getattr(self, name)
             if not ok(value):
@@ -180,8 +190,10 @@ class LearnConfig:
         for name in ("gamma_q", "decay_q", "eps0", "eps_min"):
             need(name, lambda v: _is_int(v) and 0 <= v <= FRACTION_MAX, f"an integer 0..{FRACTION_MAX}")
         lo, hi = q_range(self.q_bits)
-        for name in ("r_step", "r_obstacle", "r_goal"):
+        for name in ("r_step", "r_obstacle", "r_goal", "r_wall"):
             need(name, lambda v: _is_int(v) and lo <= v <= hi, f"a signed {self.q_bits}-bit integer {lo}..{hi}")
+        need("starts", lambda v: v in STARTS, f"one of {', '.join(STARTS)}")
+        need("ties", lambda v: v in TIES, f"one of {', '.join(TIES)}")
         need("seed", lambda v: _is_int(v) and 1 <= v <= 0xFFFF_FFFF,
              "a non-zero 32-bit value 1..4294967295 (xorshift32 stays at 0 forever)")
         need("slippery", lambda v: isinstance(v, (bool, np.bool_)), "True or False")
@@ -203,7 +215,8 @@ class LearnConfig:
     def rewards(self):
         """The rewards as reals (integers / 2^F), a :class:`~qaccel.rewards.Rewards`."""
         s = 2.0 ** self.q_frac
-        return Rewards(step=self.r_step / s, obstacle=self.r_obstacle / s, goal=self.r_goal / s)
+        return Rewards(step=self.r_step / s, obstacle=self.r_obstacle / s, goal=self.r_goal / s,
+                       wall=self.r_wall / s)
 
     def as_dict(self):
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -212,7 +225,7 @@ class LearnConfig:
     def make(cls, episodes, max_steps=None, algo="q", alpha=ALPHA, gamma=GAMMA,
              epsilon_start=EPSILON_START, epsilon_decay=EPSILON_DECAY, epsilon_min=EPSILON_MIN,
              rewards=None, q_bits=DEFAULT_Q_BITS, q_frac=None, seed=1, slippery=False, n_actions=4,
-             episode_bits=None, step_bits=None, grid=None, ecc="none"):
+             episode_bits=None, step_bits=None, grid=None, ecc="none", starts="fixed", ties="lowest"):
         """Check the reals of a run and quantise them (docs/spec.md sections 9.1 and 9.5).
 
         ``rewards`` a :class:`~qaccel.rewards.Rewards`, a preset name
@@ -261,7 +274,7 @@ class LearnConfig:
              f"an integer 0..{q_bits - 1} (below --q-bits {q_bits})")
         lo, hi = q_range(q_bits)
         ints = {}
-        for name in ("step", "obstacle", "goal"):
+        for name in ("step", "obstacle", "goal", "wall"):
             value = getattr(rewards, name)
             scaled = float(value) * 2.0 ** q_frac
             r = int(round(scaled)) if math.isfinite(scaled) else hi + 1  # half to even
@@ -274,8 +287,9 @@ class LearnConfig:
                    alpha_q=fraction16(alpha), gamma_q=fraction16(gamma),
                    eps0=fraction16(epsilon_start), eps_min=fraction16(epsilon_min),
                    decay_q=fraction16(epsilon_decay),
-                   r_step=ints["step"], r_obstacle=ints["obstacle"], r_goal=ints["goal"],
-                   seed=seed, slippery=slippery, episode_bits=episode_bits, step_bits=step_bits, ecc=ecc)
+                   r_step=ints["step"], r_obstacle=ints["obstacle"], r_goal=ints["goal"], r_wall=ints["wall"],
+                   seed=seed, slippery=slippery, episode_bits=episode_bits, step_bits=step_bits, ecc=ecc,
+                   starts=starts, ties=ties)
 
 
 def quantise_table(q, q_bits, q_frac, where="Q-table", shape=None):

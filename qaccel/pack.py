@@ -1,6 +1,6 @@
 """Packing a map and a Q-table into memory images (docs/spec.md section 6).
 
-``env.hex`` holds one 2-bit tile code per line, ``policy.hex`` one
+``env.hex`` holds one tile code per line (2 bits, 3 with walls: docs/spec.md section 11.1), ``policy.hex`` one
 "action:value" word per line, both in hardware address order and readable by
 Verilog ``$readmemh``; ``image.json`` records the geometry, the word layout and
 the quantisation (V, F, saturation, worst error).
@@ -14,7 +14,7 @@ from pathlib import Path
 from .actions import action_set
 from .errors import UserError
 from .memmap import MemMap
-from .tiles import Tile
+from .tiles import TILE_BITS, Tile
 from .word import DEFAULT_VALUE_BITS, greedy_actions, pack_word, quantise
 
 
@@ -33,11 +33,22 @@ class Image:
     def word_bits(self):
         return action_set(self.n_actions).bits + self.value_bits
 
+    @property
+    def tile_bits(self):
+        """The environment word width: 2, or 3 for a map with walls (docs/spec.md section 11.1)."""
+        return self.meta.get("tile_bits", TILE_BITS)
+
+
+def unused_env_code(grid):
+    """The code of the environment words that belong to no cell: an obstacle, or with walls a wall."""
+    return int(Tile.W if grid.has_walls else Tile.O)
+
 
 def env_words(grid):
-    """The environment SRAM image of ``grid``: one tile code per address, unused words an obstacle."""
+    """The environment SRAM image of ``grid``: one tile code per address, unused words
+    :func:`unused_env_code`."""
     mm = MemMap(grid.rows, grid.cols)
-    env = [int(Tile.O)] * mm.depth
+    env = [unused_env_code(grid)] * mm.depth
     for a in range(grid.rows):
         for b in range(grid.cols):
             env[mm.address(a, b)] = int(grid.tiles[a, b])
@@ -68,8 +79,11 @@ def pack(grid, q, value_bits=DEFAULT_VALUE_BITS, frac_bits=None):
         "word_bits": acts.bits + value_bits,
         "saturated_rows": quant.saturated, "max_quant_error": quant.max_error,
         "address": "(a << col_bits) | b", "row_bits": mm.row_bits, "col_bits": mm.col_bits,
-        "depth": mm.depth, "unused_env_code": int(Tile.O), "unused_policy_word": 0,
-        "tile_codes": {t.name: int(t) for t in Tile},
+        "depth": mm.depth, "unused_env_code": unused_env_code(grid), "unused_policy_word": 0,
+        "tile_codes": {t.name: int(t) for t in Tile if t != Tile.W or grid.has_walls},
+        "tile_bits": grid.tile_bits,
+        # exploring starts (docs/spec.md section 11.2): the cell the host puts on start_a/start_b
+        "first_free": list(grid.first_free() or grid.start),
         "env_hex": "env.hex", "policy_hex": "policy.hex",
     }
     return Image(mm, n_actions, value_bits, env, policy, meta)
@@ -97,7 +111,7 @@ def write_image(image, outdir, design=None):
     try:
         out.mkdir(parents=True, exist_ok=True)
         paths = {name: out / name for name in ("env.hex", "policy.hex", "image.json")}
-        paths["env.hex"].write_text(_hex_lines(image.env, 2))
+        paths["env.hex"].write_text(_hex_lines(image.env, image.tile_bits))
         paths["policy.hex"].write_text(_hex_lines(image.policy, image.word_bits))
         paths["image.json"].write_text(json.dumps({**image.meta, **(design or {})}, indent=2) + "\n")
     except OSError as err:

@@ -46,3 +46,18 @@ def agent_seed(seed, agent):
     k = (agent * AGENT_SEED_XOR) & MASK32
     s = (seed ^ k) & MASK32
     return s or k
+
+
+#: Draws of an exploring start before the fallback cell (docs/spec.md section 11.2).
+START_DRAWS = 16
+
+
+def start_cell(r, rows, cols):
+    """The cell an exploring-start draw ``r`` names: (((r >> 16) * rows) >> 16, ((r & 0xFFFF) * cols) >> 16)."""
+    return ((r >> 16) * rows) >> 16, ((r & 0xFFFF) * cols) >> 16
+
+
+def tie_index(r, k):
+    """Which of ``k`` tied actions (in code order, from 0) a step with draw ``r`` takes under
+    ``--ties random`` (docs/spec.md section 11.3): (((r >> 16) & 7) * k) >> 3."""
+    return (((r >> 16) & 7) * k) >> 3

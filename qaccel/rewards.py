@@ -15,7 +15,8 @@ from .tiles import Tile
 
 @dataclass(frozen=True)
 class Rewards:
-    """Reward of a transition by the tile it lands on: ``goal`` on E, ``obstacle`` on O, else ``step``.
+    """Reward of a transition by the tile it lands on: ``goal`` on E, ``obstacle`` on O, else ``step``;
+    ``wall`` for a blocked move (docs/spec.md section 11.1; None: ``step``, the rule for a bump).
 
     Each value must be a finite number; otherwise :class:`~qaccel.errors.FieldError`
     names the field as ``rewards.step``, ``rewards.obstacle`` or ``rewards.goal``.
@@ -25,8 +26,11 @@ class Rewards:
     step: float = 0.0
     obstacle: float = 0.0
     goal: float = 1.0
+    wall: float = None
 
     def __post_init__(self):
+        if self.wall is None:
+            object.__setattr__(self, "wall", self.step)
         for f in fields(self):
             value = getattr(self, f.name)
             try:
@@ -37,6 +41,10 @@ class Rewards:
                 raise FieldError(f"rewards.{f.name}", value, "a finite number")
             if type(value) not in (int, float):  # a numpy scalar, say: a Python float, for JSON
                 object.__setattr__(self, f.name, float(value))
+
+    def of_move(self, tile, blocked):
+        """The reward of a move that lands on ``tile``, or was ``blocked`` (a wall or the grid's edge)."""
+        return self.wall if blocked else self.of_tile(tile)
 
     def of_tile(self, tile):
         """The reward for landing on ``tile`` (a :class:`~qaccel.tiles.Tile` code)."""
@@ -51,7 +59,8 @@ class Rewards:
 THESIS = Rewards(step=0, obstacle=0, goal=1)
 #: The warehouse pick-and-place robot article (8x8 grid): -1 per step, -20 for a rack, +100 at the packaging area.
 WAREHOUSE = Rewards(step=-1, obstacle=-20, goal=100)
-#: The autonomous indoor navigation report (Gazebo/ROS): -1 per step, -5 for an obstacle, +1000 at the goal.
-INDOOR = Rewards(step=-1, obstacle=-5, goal=1000)
+#: The autonomous indoor navigation report (Gazebo/ROS): -1 per step, -5 for hitting an obstacle (the robot
+#: stays: a wall, or an O cell), +1000 at the goal.
+INDOOR = Rewards(step=-1, obstacle=-5, goal=1000, wall=-5)
 #: The presets by their ``--rewards`` name.
 PRESETS = {"thesis": THESIS, "warehouse": WAREHOUSE, "indoor": INDOOR}

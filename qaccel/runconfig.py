@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 from .ecc import check_mode
 from .errors import FieldError
+from .maps.starts import STARTS
 from .prng import EPSILON_BITS
 
 #: The inference tops (docs/spec.md section 4.2): the thesis's one-cycle step, the pipelined one.
@@ -30,7 +31,8 @@ class RunConfig:
     (non-zero 32-bit), ``slippery``, the counter widths the gateware gets, its
     architecture ``arch`` (one of :data:`ARCHS`), its number of ``agents`` (1, or 2 with
     ``arch="pipelined"``, docs/spec.md section 4.3) and the code of its memories ``ecc``
-    (one of :data:`qaccel.ecc.MODES`, docs/spec.md section 10)."""
+    (one of :data:`qaccel.ecc.MODES`, docs/spec.md section 10) and ``starts``, "fixed" or "random"
+    (exploring starts, docs/spec.md section 11.2)."""
 
     episodes: int
     max_steps: int
@@ -42,10 +44,11 @@ class RunConfig:
     arch: str = "thesis"
     agents: int = 1
     ecc: str = "none"
+    starts: str = "fixed"
 
     @classmethod
     def make(cls, episodes, max_steps, epsilon=0, seed=1, slippery=False,
-             episode_bits=None, step_bits=None, arch="thesis", agents=1, ecc="none"):
+             episode_bits=None, step_bits=None, arch="thesis", agents=1, ecc="none", starts="fixed"):
         """Validate and build. Counter widths default to the thesis's 8 bits, widened
         to fit ``episodes`` and ``max_steps``; widths given explicitly must fit them.
         A bad field raises :class:`~qaccel.errors.FieldError` naming it (the CLI
@@ -65,6 +68,8 @@ class RunConfig:
         if agents == 2 and arch != "pipelined":
             raise FieldError("agents", agents, "1 with --arch thesis (two agents need --arch pipelined)")
         check_mode(ecc)
+        if starts not in STARTS:
+            raise FieldError("starts", starts, f"one of {', '.join(STARTS)}")
         if agents == 2 and ecc != "none":
             raise FieldError("ecc", ecc, "none with --agents 2 (the two-agent top has no memory code)")
         widths = {}
@@ -83,4 +88,4 @@ class RunConfig:
             else:
                 widths[field] = given
         return cls(episodes, max_steps, epsilon, seed, bool(slippery),
-                   widths["episode"], widths["step"], arch, agents, ecc)
+                   widths["episode"], widths["step"], arch, agents, ecc, starts)

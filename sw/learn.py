@@ -12,7 +12,8 @@ import numpy as np
 
 from qaccel.actions import action_set
 from qaccel.learnconfig import next_epsilon, policy_words, update_value
-from qaccel.prng import agent_seed, explores, random_action, xorshift32
+from qaccel.maps.starts import episode_start
+from qaccel.prng import agent_seed, explores, random_action, tie_index, xorshift32
 from qaccel.record import Record
 from qaccel.tiles import Tile
 
@@ -62,6 +63,16 @@ class LearnResult:
     ecc: dict = None
 
 
+def greedy_choice(row, r, random_ties=False):
+    """The greedy action of a Q row: the lowest code at the maximum (docs/spec.md section 9.2), or with
+    ``random_ties`` the j-th of the k maximal codes, j = :func:`qaccel.prng.tie_index` (r, k) (section 11.3)."""
+    best = max(row)
+    if not random_ties:
+        return row.index(best)
+    tied = [a for a, v in enumerate(row) if v == best]
+    return tied[tie_index(r, len(tied))]
+
+
 def initial_table(grid, cfg, q_init=None):
     """The starting table as lists of Python ints: all zero, or ``q_init`` (integers, already quantised)."""
     if q_init is None:
@@ -82,6 +93,7 @@ def learn(grid, cfg, q_init=None, trace=None):
     """
     acts = action_set(cfg.n_actions)
     q = initial_table(grid, cfg, q_init)
+    random_ties = cfg.ties == "random"
     sarsa = cfg.algo == "sarsa"
     reward = {Tile.E: cfg.r_goal, Tile.O: cfg.r_obstacle}
     x = cfg.seed
@@ -92,7 +104,7 @@ def learn(grid, cfg, q_init=None, trace=None):
     n_steps = 0
 
     for episode in range(cfg.episodes):
-        a, b = grid.start
+        x, (a, b) = episode_start(x, grid, cfg.starts)  # an exploring start advances the PRNG (section 11.2)
         s = grid.state(a, b)
         steps = 0
         pending = None  # SARSA: (state, action, rho) of the previous step's update
@@ -113,8 +125,7 @@ def learn(grid, cfg, q_init=None, trace=None):
             if explores(x, e):
                 c = random_action(x, acts.n)
             else:
-                row = q[s]
-                c = row.index(max(row))  # lowest code wins a tie
+                c = greedy_choice(q[s], x, random_ties)
             # 2. SARSA: the previous step's update, with m = Q[s][c] read before it is applied.
             if pending is not None:
                 ps, pc, prho = pending
@@ -122,12 +133,14 @@ def learn(grid, cfg, q_init=None, trace=None):
                 apply(ps, pc, prho, q[s][c])
             # 3. Execute c, or its slip neighbour; a target outside the grid is a bump.
             executed = executed_action(acts, c, x, cfg.slippery)
+            before = (a, b)
             a, b = move(grid, acts, a, b, executed)
+            blocked = (a, b) == before  # a wall or the grid's edge (section 11.1)
             steps += 1
             tile = Tile(int(grid.tiles[a, b]))
             s2 = grid.state(a, b)
-            # 4. Reward by the tile landed on.
-            rho = reward.get(tile, cfg.r_step)
+            # 4. Reward by the tile landed on; R_W for a blocked move.
+            rho = cfg.r_wall if blocked else reward.get(tile, cfg.r_step)
             # 5. Update (s, c), the chosen action.
             terminal = tile in (Tile.O, Tile.E)
             cut = steps == cfg.max_steps

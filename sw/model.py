@@ -7,6 +7,7 @@ against, record for record. Keep it simple rather than fast.
 from dataclasses import dataclass
 
 from qaccel.actions import action_set
+from qaccel.maps.starts import episode_start
 from qaccel.record import Record
 from qaccel.prng import explores, random_action, slip_draw, xorshift32
 from qaccel.tiles import Tile
@@ -38,19 +39,23 @@ def executed_action(acts, chosen, r, slippery):
 
 
 def move(grid, acts, a, b, action):
-    """The position after ``action`` from (a, b): the target, or (a, b) itself on a bump (docs/spec.md section 4)."""
+    """The position after ``action`` from (a, b): the target, or (a, b) itself when the move is
+    blocked, by the grid's edge (a bump, docs/spec.md section 4) or a wall (section 11.1). Every
+    action moves, so a move was blocked exactly when the position is unchanged."""
     da, db = acts.deltas[action]
-    if 0 <= a + da < grid.rows and 0 <= b + db < grid.cols:
-        return a + da, b + db
+    ta, tb = a + da, b + db
+    if 0 <= ta < grid.rows and 0 <= tb < grid.cols and grid.tiles[ta, tb] != Tile.W:
+        return ta, tb
     return a, b
 
 
-def run(grid, q, episodes, max_steps, epsilon=0, seed=1, slippery=False, trace=None):
+def run(grid, q, episodes, max_steps, epsilon=0, seed=1, slippery=False, trace=None, starts="fixed"):
     """Roll out ``episodes`` episodes of the greedy policy of ``q`` on ``grid``.
 
     ``q`` is a Q-table (rows*cols, 4 or 8) in docs/spec.md section 3 code order; ``epsilon`` a
     16-bit threshold; ``seed`` the non-zero xorshift32 seed; ``slippery`` the
-    docs/spec.md section 7 slip. Returns the list of :class:`qaccel.record.Record` (docs/spec.md section 5). If
+    docs/spec.md section 7 slip; ``starts`` "fixed" (``grid.start``) or "random" (exploring starts,
+    section 11.2). Returns the list of :class:`qaccel.record.Record` (docs/spec.md section 5). If
     ``trace`` is a list, one :class:`Step` per step is appended to it.
     """
     acts = action_set(len(q[0]))
@@ -58,7 +63,7 @@ def run(grid, q, episodes, max_steps, epsilon=0, seed=1, slippery=False, trace=N
     x = seed
     records = []
     for episode in range(episodes):
-        a, b = grid.start
+        x, (a, b) = episode_start(x, grid, starts)
         steps = 0
         while True:
             x = xorshift32(x)

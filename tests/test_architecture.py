@@ -16,7 +16,7 @@ SOURCES = ("qaccel", "gateware", "sw")
 
 #: The layers of docs/architecture.md, lowest first: package prefix -> layer (the longest prefix wins).
 #: ``qaccel`` itself stands for its top-level (contract) modules.
-LAYERS = {"qaccel": 1, "sw": 2, "gateware": 3, "qaccel.synth": 4, "qaccel.backends": 5, "qaccel.runs": 6,
+LAYERS = {"qaccel": 1, "qaccel.maps": 1, "sw": 2, "gateware": 3, "qaccel.synth": 4, "qaccel.backends": 5, "qaccel.runs": 6,
           "qaccel.layout": 7, "qaccel.board": 7, "qaccel.report": 7, "qaccel.pictures": 7, "qaccel.flow": 8,
           "qaccel.commands": 9, "qaccel.cli": 9}
 

@@ -133,7 +133,7 @@ def test_console_script_exit_status_without_traceback(tmp_path):
     ("TT\nTE\n", "no start"),
     ("SS\nTE\n", "2 starts"),
     ("ST\nTT\n", "no goal"),
-    ("S" + "T" * 32 + "E\n", "at most 32x32"),
+    ("S" + "T" * 256 + "E\n", "at most 256x256"),
 ])
 def test_bad_map_files_exit_2(tmp_path, qfile, capsys, content, needle):
     path = tmp_path / "m.txt"

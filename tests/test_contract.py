@@ -103,8 +103,8 @@ def test_map_parsing_accepts_comments_blanks_synonyms_and_trailing_spaces():
     ("ST\nTT", "no goal"),
     ("", "empty"),
     ("# only a comment\n\n", "empty"),
-    ("S" + "T" * 32 + "\n" + "E" * 33, "the map is 2x33; at most 32x32"),
-    ("S\n" + "T\n" * 31 + "E\n", "the map is 33x1; at most 32x32"),
+    ("S" + "T" * 256 + "\n" + "E" * 257, "the map is 2x257; at most 256x256"),
+    ("S\n" + "T\n" * 255 + "E\n", "the map is 257x1; at most 256x256"),
 ])
 def test_map_errors_name_the_line(text, needle):
     with pytest.raises(UserError, match="m.txt") as err:

@@ -20,7 +20,8 @@ def ecc_members(ecc):
 
 
 class EnvSRAM(wiring.Component):
-    """The environment: one 2-bit tile code (:class:`qaccel.tiles.Tile`) per grid cell.
+    """The environment: one tile code (:class:`qaccel.tiles.Tile`) per grid cell, 2 bits wide (3
+    for a map with walls, docs/spec.md section 11.1).
 
     The address of cell (a, b) is ``(a << col_bits) | b``
     (:class:`qaccel.memmap.MemMap`); words that belong to no cell hold an
@@ -39,6 +40,9 @@ class EnvSRAM(wiring.Component):
         block RAM's: ``rd.data`` is the word at the ``rd.addr`` of the previous
         clock edge at which ``rd.en`` was 1 (held otherwise), so Yosys can map
         the memory to iCE40/ECP5 block RAM.
+    tile_bits : int
+        The word width: 2 (the thesis codes, the default) or 3 (a map with walls; unused words then
+        hold ``W``).
     ecc : str
         The code of the stored words (docs/spec.md section 10.1, :func:`~gateware.blocks.sram.add_sram`):
         ``"none"`` (default, the plain memory), ``"parity"`` or ``"secded"``.
@@ -62,31 +66,32 @@ class EnvSRAM(wiring.Component):
     ``data`` holds the stored (encoded) words, which the fault campaign flips from the simulator.
     """
 
-    def __init__(self, rows, cols, init=None, sync_read=False, ecc="none"):
+    def __init__(self, rows, cols, init=None, sync_read=False, ecc="none", tile_bits=TILE_BITS):
+        self.tile_bits = tile_bits
         self.sync_read = bool(sync_read)
         self.ecc = ecc
         self.memory = None
         self.memmap = MemMap(rows, cols)
         depth = self.memmap.depth
-        words = [int(Tile.O)] * depth
+        words = [int(Tile.O if tile_bits == TILE_BITS else Tile.W)] * depth
         if init is not None:
             init = [int(w) for w in init]
             if len(init) > depth:
                 raise ValueError(f"EnvSRAM: {len(init)} init words for a depth of {depth}")
-            if any(not 0 <= w < 4 for w in init):
-                raise ValueError("EnvSRAM: init words must be 2-bit tile codes 0..3")
+            if any(not 0 <= w < (1 << tile_bits) for w in init):
+                raise ValueError(f"EnvSRAM: init words must be {tile_bits}-bit tile codes 0..{(1 << tile_bits) - 1}")
             words[:len(init)] = init
         self.init = words
         ab = self.memmap.addr_bits
         super().__init__({
-            "rd": Out(memory.ReadPort.Signature(addr_width=ab, shape=TILE_BITS)),
-            "wr": Out(memory.WritePort.Signature(addr_width=ab, shape=TILE_BITS)),
+            "rd": Out(memory.ReadPort.Signature(addr_width=ab, shape=tile_bits)),
+            "wr": Out(memory.WritePort.Signature(addr_width=ab, shape=tile_bits)),
             **ecc_members(ecc),
         })
 
     def elaborate(self, platform):
         m = Module()
         status = None if self.ecc == "none" else (self.ecc_corrected, self.ecc_uncorrectable)
-        self.memory = add_sram(m, TILE_BITS, self.memmap.depth, self.init, self.rd, self.wr, self.sync_read,
+        self.memory = add_sram(m, self.tile_bits, self.memmap.depth, self.init, self.rd, self.wr, self.sync_read,
                                self.ecc, status)
         return m

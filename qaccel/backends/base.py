@@ -27,6 +27,15 @@ backends that can run it, and a module in :mod:`qaccel.runs` (docs/architecture.
 
 from dataclasses import dataclass
 
+from qaccel.errors import UserError
+from qaccel.maps.grid import THESIS_MAX_SIDE
+
+#: What a run may ask beyond sections 4-10 (docs/spec.md section 11), by the name a backend lists in
+#: :attr:`Backend.features`: a map with walls, exploring starts, ties broken by the PRNG, a wall
+#: reward other than the step reward, and the ``paths`` of section 11.4 traced step by step.
+FEATURES = {"walls": "a map with walls (W)", "random_starts": "--starts random",
+            "random_ties": "--ties random", "wall_reward": "--reward-wall other than the step reward"}
+
 #: The kinds of run, in the order ``qaccel`` documents them.
 KINDS = ("inference", "learn", "eight", "faults")
 
@@ -57,6 +66,27 @@ class Backend:
 
     #: The ``--backend`` name.
     name = None
+    #: The largest side of a map this backend's designs hold (docs/spec.md section 11.6).
+    max_side = THESIS_MAX_SIDE
+    #: kind -> the :data:`FEATURES` this backend's runs of that kind support.
+    features = {}
+
+    def check(self, kind, grid, starts="fixed", ties="lowest", wall_reward=False):
+        """:class:`~qaccel.errors.UserError` (exit 2) when a ``kind`` run on ``grid`` asks for what
+        this backend cannot do (docs/spec.md sections 11.1 and 11.6): a map larger than
+        :attr:`max_side`, or a feature (walls, exploring starts, random ties, a wall reward) its runs of
+        ``kind`` lack. Called before anything runs."""
+        if grid.rows > self.max_side or grid.cols > self.max_side:
+            raise UserError(f"--map {grid.name}: the map is {grid.rows}x{grid.cols}; the {self.name} backend "
+                            f"holds at most {self.max_side}x{self.max_side} (docs/spec.md section 11.6)")
+        asked = [f for f, on in (("walls", grid.has_walls), ("random_starts", starts == "random"),
+                                 ("random_ties", ties == "random"), ("wall_reward", wall_reward)) if on]
+        have = self.features.get(kind, frozenset())
+        for feature in asked:
+            if feature not in have:
+                raise UserError(f"--backend {self.name}: its {kind} runs do not support {FEATURES[feature]} "
+                                f"yet (docs/spec.md section 11); use --backend model"
+                                + (" or one that does" if kind != "faults" else ""))
 
     def serves(self, kind):
         """Whether this backend can run ``kind`` (one of :data:`KINDS`)."""

@@ -14,7 +14,8 @@ from sw.model import run as model_run
 
 from gateware.learn.eight import AGENTS
 from qaccel.background import Background
-from qaccel.backends.base import Backend
+from qaccel.backends.base import FEATURES, KINDS, Backend
+from qaccel.maps.grid import MAX_SIDE
 from qaccel.prng import agent_seed
 
 def run_model(grid, q, run):
@@ -23,7 +24,7 @@ def run_model(grid, q, run):
     out = []
     for agent in range(run.agents):
         recs = model_run(grid, q, run.episodes, run.max_steps, run.epsilon, agent_seed(run.seed, agent),
-                         run.slippery)
+                         run.slippery, starts=run.starts)
         out += [replace(r, agent=agent) for r in recs]
     return out
 
@@ -62,6 +63,8 @@ class ModelBackend(Backend):
     """The reference models (module docstring)."""
 
     name = "model"
+    max_side = MAX_SIDE
+    features = {kind: frozenset(FEATURES) for kind in KINDS}
 
     def inference(self, grid, q, image, run, **options):
         """The model's records of ``run`` on ``grid`` with the greedy policy of ``q`` (it runs on the

@@ -45,7 +45,9 @@ def check_agents(agents, cfg, backend, runs=None, q_init=None):
 def learn_eight_on(backend, grid, cfg, q_init=None, **options):
     """An eight-learner job on ``backend`` (``runs=N`` among ``options``, default 8):
     ``(list of LearnResult, cycles)``."""
-    return get_backend(backend, "eight", context=f" with --agents {AGENTS}").eight(grid, cfg, q_init, **options)
+    b = get_backend(backend, "eight", context=f" with --agents {AGENTS}")
+    b.check("eight", grid, starts=cfg.starts, ties=cfg.ties, wall_reward=cfg.r_wall != cfg.r_step)
+    return b.eight(grid, cfg, q_init, **options)
 
 
 def eight_job(backend, grid, cfg, q_init=None, runs=None, check=True):

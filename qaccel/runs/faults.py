@@ -197,6 +197,7 @@ def campaign(grid, q, image, run, upsets, bits=1, rate=1.0, memory="all", at=Non
     epsilon, slip, arch, ecc; its seed is replaced by each run's) on ``image`` (``pack(grid, q)``).
     ``wants`` (the :func:`reference` records) may be given to reuse them across campaigns."""
     runner = get_backend(backend, "faults")
+    runner.check("faults", grid, starts=run.starts)
     wants = wants if wants is not None else reference(grid, q, run, upsets)
     ups = plan(image, run, wants[:upsets], upsets, bits, rate, memory, at, seed)
     t0 = time.perf_counter()

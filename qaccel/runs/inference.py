@@ -66,6 +66,7 @@ def simulate(backend, grid, q, run, image=None, **options):
     backend (the ``gate`` backend takes its netlist as ``netlist=``, else it synthesises one first).
     """
     b = get_backend(backend, "inference")
+    b.check("inference", grid, starts=run.starts)
     if backend != "model":
         image = image or pack(grid, q)
     status = None

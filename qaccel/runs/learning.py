@@ -21,7 +21,9 @@ from qaccel.runs.compare import first_learn_difference  # noqa: F401  (re-export
 def learn_on(backend, grid, cfg, q_init=None, **options):
     """Run a learning run on ``backend``: ``(LearnResult, cycles)``. The ``gate`` backend takes the
     learner's flat netlist as ``netlist=``; without one the learner is synthesised first (minutes)."""
-    return get_backend(backend, "learn").learn(grid, cfg, q_init=q_init, **options)
+    b = get_backend(backend, "learn")
+    b.check("learn", grid, starts=cfg.starts, ties=cfg.ties, wall_reward=cfg.r_wall != cfg.r_step)
+    return b.learn(grid, cfg, q_init=q_init, **options)
 
 
 @dataclass
