@@ -14,6 +14,11 @@ name with one signature for every simulator:
     A job of ``runs`` runs on the eight-learner top, one result per run in run order.
 ``faults(image, start, run, upsets, **options) -> list of (records, status)``
     The runs of a fault campaign, one per :class:`Upset`.
+``paths(grid, image, run, starts, **options) -> list of (record, cells)``
+    The greedy path from every cell of ``starts`` (docs/spec.md section 11.4) in one simulation (one
+    build): per start one run of one episode (``run.episodes`` 1, ``run.max_steps`` the step limit,
+    epsilon 0, no slip) through the start inputs; ``record`` its section 5 record and ``cells`` the
+    cells landed on, step by step (None where the backend cannot trace them).
 
 ``cycles`` counts clock cycles from start to done (None for the model). A backend serves a kind
 when its class defines that method; :meth:`Backend.serves` says so. The registry of every backend
@@ -37,7 +42,7 @@ FEATURES = {"walls": "a map with walls (W)", "random_starts": "--starts random",
             "random_ties": "--ties random", "wall_reward": "--reward-wall other than the step reward"}
 
 #: The kinds of run, in the order ``qaccel`` documents them.
-KINDS = ("inference", "learn", "eight", "faults")
+KINDS = ("inference", "learn", "eight", "faults", "paths")
 
 #: The memories of the inference tops a fault campaign can hit: name -> submodule (docs/spec.md 10.4).
 MEMORIES = {"env": "env_sram", "policy": "action_sram"}
