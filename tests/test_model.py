@@ -99,7 +99,7 @@ def test_episodes_share_one_prng_stream():
 
 # ---- an independent implementation: precomputed transition tables, numpy PRNG ----
 
-def spec_rollout(letters, start, q, episodes, max_steps, epsilon, seed, slippery):
+def spec_rollout(letters, start, q, episodes, max_steps, epsilon, seed, slippery, starts="fixed"):
     rows, cols = len(letters), len(letters[0])
     n = q.shape[1]
     if n == 4:
@@ -116,13 +116,23 @@ def spec_rollout(letters, start, q, episodes, max_steps, epsilon, seed, slippery
         for b in range(cols):
             for c, (da, db) in delta.items():
                 t = (a + da, b + db)
-                nxt[(a, b, c)] = t if 0 <= t[0] < rows and 0 <= t[1] < cols else (a, b)
+                inside = 0 <= t[0] < rows and 0 <= t[1] < cols
+                nxt[(a, b, c)] = t if inside and letters[t[0]][t[1]] != "W" else (a, b)
     best = [int(max(range(n), key=lambda c: (q[s, c], -c))) for s in range(rows * cols)]
     x = np.uint32(seed)
     out = []
     with np.errstate(over="ignore"):
         for ep in range(episodes):
             pos, k = start, 0
+            if starts == "random":  # section 11.2: at most 16 draws, then the first free cell
+                free = [(a, b) for a in range(rows) for b in range(cols) if letters[a][b] in "ST"]
+                pos = free[0]
+                for _ in range(16):
+                    x ^= x << np.uint32(13); x ^= x >> np.uint32(17); x ^= x << np.uint32(5)
+                    cell = ((int(x) // 65536) * rows // 65536, (int(x) % 65536) * cols // 65536)
+                    if letters[cell[0]][cell[1]] in "ST":
+                        pos = cell
+                        break
             while True:
                 x ^= x << np.uint32(13); x ^= x >> np.uint32(17); x ^= x << np.uint32(5)
                 r = int(x)
@@ -156,3 +166,24 @@ def test_model_equals_independent_implementation(rows, cols, n, seed, episodes, 
         q = np.round(q)  # many ties
     want = spec_rollout(grid.letters(), grid.start, q, episodes, max_steps, epsilon, prng_seed, slippery)
     assert run(grid, q, episodes, max_steps, epsilon, prng_seed, slippery) == want
+
+
+@settings(max_examples=100)
+@given(rows=st.integers(1, 12), cols=st.integers(1, 12), n=st.sampled_from([4, 8]),
+       seed=st.integers(0, 2**32 - 1), episodes=st.integers(1, 6), max_steps=st.integers(1, 100),
+       epsilon=st.one_of(st.just(0), st.integers(0, 65535)), slippery=st.booleans(),
+       prng_seed=st.integers(1, 2**32 - 1), density=st.floats(0, 0.6), starts=st.sampled_from(["fixed", "random"]))
+def test_model_with_walls_and_exploring_starts_equals_independent_implementation(
+        rows, cols, n, seed, episodes, max_steps, epsilon, slippery, prng_seed, density, starts):
+    """docs/spec.md sections 11.1 and 11.2: walls block, each episode's start drawn from the PRNG."""
+    if rows * cols < 2:
+        return
+    rng = np.random.default_rng(seed)
+    grid = random_map(rows, cols, rng, density, obstacle=Tile.W)
+    if rng.random() < 0.5:  # some obstacles too
+        tiles = grid.tiles.copy()
+        tiles[(rng.random(tiles.shape) < 0.1) & (tiles == Tile.T)] = Tile.O
+        grid = type(grid)(tiles, grid.start, grid.name)
+    q = np.round(rng.normal(size=(grid.n_states, n)))
+    want = spec_rollout(grid.letters(), grid.start, q, episodes, max_steps, epsilon, prng_seed, slippery, starts)
+    assert run(grid, q, episodes, max_steps, epsilon, prng_seed, slippery, starts=starts) == want
