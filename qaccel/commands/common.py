@@ -2,14 +2,20 @@
 of ``-o Q.npy`` (``train``, ``learn``)."""
 
 import argparse
+import math
 import os
+import re
 from pathlib import Path
 
+from ..actions import action_set
 from ..ecc import MODES as ECC_MODES
 from ..errors import UserError
-from ..maps import load_map, parse_start
+from ..maps import STARTS, MapOptions, cell_name, load_map, parse_start, shortest_lengths
 from ..qtable import ORDERS, load_qtable
+from ..rewards import PRESETS, Rewards
 from ..runconfig import ARCHS, RunConfig
+from ..tiles import Tile
+from ..word import greedy_actions
 
 
 def int_arg(text):
@@ -30,10 +36,46 @@ def float_arg(text):
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
 
 
-def add_map(p):
+#: What argparse reads as a value though it starts with ``-``: a negative number, or a pair X,Y whose X is one.
+NEGATIVE_VALUE = re.compile(r"^-\d+$|^-\d*\.\d+$|^-[\d.]+(e[-+]?\d+)?,\S*$")
+
+
+def xy_arg(text):
+    """A point ``X,Y`` in metres (``--goal-xy``, ``--start-xy``): two finite numbers."""
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected two numbers X,Y (metres), got {text!r}") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise argparse.ArgumentTypeError(f"expected two finite numbers X,Y (metres), got {text!r}")
+    return x, y
+
+
+def add_map(p, starts=False):
+    """``--map``, ``--start`` and the map options of docs/spec.md section 11.5 (``--goal``, ``--cell-size``,
+    ``--goal-xy``, ``--start-xy``, ``--scen``, ``--scen-index``); with ``starts`` also ``--starts``
+    (section 11.2). :func:`get_map` reads them all."""
+    # A point X,Y with a negative X (``--start-xy -1.5,2``) is a value, not an option: argparse's own
+    # test takes only a plain negative number so.
+    p._negative_number_matcher = NEGATIVE_VALUE
     p.add_argument("--map", required=True, metavar="NAME_OR_FILE",
-                   help="built-in map (thesis4x4, frozenlake8x8, warehouse8x8) or a map file")
+                   help="built-in map (thesis4x4, frozenlake8x8, warehouse8x8) or a map file: text, Moving AI "
+                        "(.map) or ROS map_server (.yaml)")
     p.add_argument("--start", metavar="A,B", help="start position (row, column); overrides the map's S")
+    p.add_argument("--goal", metavar="A,B", action="append", default=[],
+                   help="make the cell (row, column) a goal E; repeatable")
+    if starts:
+        p.add_argument("--starts", choices=STARTS, default="fixed",
+                       help="fixed: every episode from the start (default); random: each episode from a free "
+                            "cell drawn from the PRNG (docs/spec.md section 11.2)")
+    p.add_argument("--cell-size", metavar="M", type=float_arg,
+                   help="ROS map: metres a cell side, a whole multiple of the resolution (default: one pixel)")
+    p.add_argument("--goal-xy", metavar="X,Y", type=xy_arg, action="append", default=[],
+                   help="ROS map: the goal at (X, Y) metres in the map frame; repeatable")
+    p.add_argument("--start-xy", metavar="X,Y", type=xy_arg, help="ROS map: the start at (X, Y) metres")
+    p.add_argument("--scen", metavar="FILE", help="Moving AI map: a scenario file giving the start and the goal")
+    p.add_argument("--scen-index", metavar="I", type=int_arg,
+                   help="with --scen: the problem, counted from 0 after 'version 1' (default 0)")
 
 
 def add_qtable(p, required=True):
@@ -77,9 +119,23 @@ def add_quiet(p, help="print nothing on success, no progress lines"):
     p.add_argument("--quiet", action="store_true", help=help)
 
 
-def get_map(args):
-    start = parse_start(args.start) if args.start else None
-    return load_map(args.map, start)
+def get_map(args, random_starts=None):
+    """The checked :class:`~qaccel.maps.GridMap` of the :func:`add_map` options. ``random_starts`` None
+    follows ``--starts`` (fixed where the command has none); True lets a map have no start (its
+    first free cell stands in). ``--start`` or ``--start-xy`` with ``--starts random`` is exit 2."""
+    starts = getattr(args, "starts", "fixed")
+    if starts == "random":
+        for flag, given in (("--start", args.start), ("--start-xy", getattr(args, "start_xy", None))):
+            if given is not None:
+                raise UserError(f"{flag} and --starts random: exploring starts draw every episode's start; "
+                                f"give one of them (docs/spec.md section 11.2)")
+    opts = MapOptions(start=parse_start(args.start) if args.start else None,
+                      goals=tuple(parse_start(g, "--goal") for g in getattr(args, "goal", None) or ()),
+                      random_starts=starts == "random" if random_starts is None else random_starts,
+                      cell_size=getattr(args, "cell_size", None),
+                      goal_xy=tuple(getattr(args, "goal_xy", None) or ()), start_xy=getattr(args, "start_xy", None),
+                      scen=getattr(args, "scen", None), scen_index=getattr(args, "scen_index", None))
+    return load_map(args.map, opts=opts)
 
 
 def get_qtable(args, grid):
@@ -89,7 +145,74 @@ def get_qtable(args, grid):
 def get_run(args):
     return RunConfig.make(args.episodes, args.max_steps, args.epsilon, args.seed, args.slippery,
                           args.episode_bits, args.step_bits, getattr(args, "arch", "thesis"),
-                          getattr(args, "agents", 1), getattr(args, "ecc", "none"))
+                          getattr(args, "agents", 1), getattr(args, "ecc", "none"), getattr(args, "starts", "fixed"))
+
+
+#: The rewards a flag ``--reward-NAME`` sets (docs/spec.md sections 9.4 and 11.1).
+REWARD_NAMES = ("step", "obstacle", "goal", "wall")
+
+
+def rewards_from(args):
+    """The :class:`~qaccel.rewards.Rewards` of ``--rewards PRESET`` with the ``--reward-NAME`` overrides.
+    Without ``--reward-wall`` a blocked move earns the preset's wall reward where the preset names one
+    (indoor), else the step reward, ``--reward-step`` included (docs/spec.md section 11.1: R_W = R_T)."""
+    base = PRESETS[args.rewards]
+    given = {name: getattr(args, f"reward_{name}", None) for name in REWARD_NAMES}
+    values = {name: getattr(base, name) if v is None else v for name, v in given.items()}
+    if given["wall"] is None and base.wall == base.step:
+        values["wall"] = None  # follows the step reward
+    return Rewards(**values)
+
+
+def learning_warnings(grid, q, records=None, starts="fixed"):
+    """The warnings of a learning run (docs/spec.md section 11.7), as lines without a prefix: no episode
+    of ``records`` (None: not known) reached a goal; the greedy path of the table ``q`` fails from the
+    start or, with ``starts`` "random", from a free cell that can reach a goal."""
+    from sw.paths import default_max_steps, greedy_path
+
+    out = []
+    if records is not None and not any(r.last_tile == Tile.E for r in records):
+        out.append("no episode reached a goal")
+    limit = default_max_steps(grid)
+    if starts != "random":
+        path = greedy_path(grid, q, grid.start, limit)
+        if path.length is None:
+            out.append(f"the greedy path from {cell_name(*grid.start)} fails ({path.why()})")
+        return out
+    dist = shortest_lengths(grid, action_set(len(q[0])))
+    cells = [c for c in grid.free_cells() if dist[c] >= 0]
+    reaches = _reaches(grid, q)
+    failed = [c for c in cells if not reaches[c]]
+    if not cells:
+        out.append("no free cell can reach a goal")
+    elif failed:
+        why = greedy_path(grid, q, failed[0], limit).why()
+        out.append(f"the greedy path from {cell_name(*failed[0])} fails ({why}); it fails from {len(failed)} "
+                   f"of the {len(cells)} free cells that can reach a goal")
+    return out
+
+
+def _reaches(grid, q):
+    """cell -> whether the greedy path of ``q`` from it reaches ``E`` (docs/spec.md section 11.4, no step
+    limit: without a loop a path is shorter than rows * cols), for every free cell, in one pass: each
+    cell follows its one successor until a cell whose answer is known, an ``E``, an ``O`` or a loop."""
+    from sw.model import move
+
+    acts, policy = action_set(len(q[0])), greedy_actions(q)
+    known = {}
+    for cell in grid.free_cells():
+        chain, seen, cur = [], set(), cell
+        while cur not in known:
+            tile = int(grid.tiles[cur])
+            if tile in (Tile.E, Tile.O) or cur in seen:
+                known[cur] = tile == Tile.E
+                break
+            seen.add(cur)
+            chain.append(cur)
+            cur = move(grid, acts, *cur, int(policy[grid.state(*cur)]))
+        for c in chain:
+            known[c] = known[cur]
+    return known
 
 
 # ---------------------------------------------------------------- output files of -o Q.npy

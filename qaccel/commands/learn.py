@@ -18,10 +18,11 @@ from ..errors import FieldError, UserError
 from ..prng import agent_seed
 from qaccel.backends.registry import names
 from ..qtable import read_npy
-from ..rewards import PRESETS, Rewards
+from ..learnconfig import TIES
+from ..rewards import PRESETS
 from ..tools import quiet
-from .common import (add_ecc, add_map, add_quiet, check_writable, float_arg, get_map, int_arg, outputs,
-                     write_outputs)
+from .common import (add_ecc, add_map, add_quiet, check_writable, float_arg, get_map, int_arg, learning_warnings,
+                     outputs, rewards_from, write_outputs)
 
 HELP = "learn a Q-table on the accelerator (fixed-point Q-learning or SARSA; model or hardware backend)"
 
@@ -35,15 +36,16 @@ FLAGS = {
     "rewards": "--rewards", "rewards.step": "--reward-step", "r_step": "--reward-step",
     "rewards.obstacle": "--reward-obstacle", "r_obstacle": "--reward-obstacle",
     "rewards.goal": "--reward-goal", "r_goal": "--reward-goal",
+    "rewards.wall": "--reward-wall", "r_wall": "--reward-wall",
     "q_bits": "--q-bits", "q_frac": "--q-frac", "seed": "--seed", "slippery": "--slippery",
     "episode_bits": "--episode-bits", "step_bits": "--step-bits", "ecc": "--ecc",
 }
 
-REWARD_FLAGS = {"step": "reward_step", "obstacle": "reward_obstacle", "goal": "reward_goal"}
+REWARD_FLAGS = {"step": "reward_step", "obstacle": "reward_obstacle", "goal": "reward_goal", "wall": "reward_wall"}
 
 
 def add_arguments(p):
-    add_map(p)
+    add_map(p, starts=True)
     p.add_argument("--episodes", metavar="N", type=int_arg, required=True, help="episodes to learn")
     p.add_argument("--max-steps", metavar="L", type=int_arg, default=None,
                    help="step limit per episode (default 100 up to 16 states, 200 up to 64, else 4*rows*cols)")
@@ -60,6 +62,12 @@ def add_arguments(p):
     p.add_argument("--reward-step", metavar="X", type=float_arg, help="reward for landing on S/T (overrides the preset)")
     p.add_argument("--reward-obstacle", metavar="X", type=float_arg, help="reward for landing on O (overrides the preset)")
     p.add_argument("--reward-goal", metavar="X", type=float_arg, help="reward for landing on E (overrides the preset)")
+    p.add_argument("--reward-wall", metavar="X", type=float_arg,
+                   help="reward for a blocked move, into a wall or off the grid (default: the preset's, which is "
+                        "the step reward but for indoor; docs/spec.md section 11.1)")
+    p.add_argument("--ties", choices=TIES, default="lowest",
+                   help="a greedy tie: lowest (the lowest action code, default) or random (drawn from the PRNG, "
+                        "docs/spec.md section 11.3)")
     p.add_argument("--q-bits", metavar="W", type=int_arg, default=16, help="width of a Q value, 2..32 (default 16)")
     p.add_argument("--q-frac", metavar="F", type=int_arg, default=None,
                    help="fraction bits of a Q value, below W (default: the largest F with the rewards "
@@ -96,13 +104,6 @@ def add_arguments(p):
     add_quiet(p)
 
 
-def rewards_of(args):
-    """The preset with the single overrides applied."""
-    base = PRESETS[args.rewards]
-    given = {name: getattr(args, flag) for name, flag in REWARD_FLAGS.items()}
-    return Rewards(**{name: getattr(base, name) if v is None else v for name, v in given.items()})
-
-
 def load_init(path):
     """The raw array of ``--qtable-init`` (checked for shape and values later, when W and F are known)."""
     return read_npy(path, "--qtable-init", f"--qtable-init {path}")
@@ -117,15 +118,17 @@ def make_config(args, grid, init=None):
         n_actions = init.shape[1] if init is not None and init.ndim == 2 and init.shape[1] in (4, 8) else 4
     given = {"alpha": args.alpha, "gamma": args.gamma, "epsilon_start": args.epsilon_start,
              "epsilon_decay": args.epsilon_decay, "epsilon_min": args.epsilon_min}
-    rewards = rewards_of(args)
+    rewards = rewards_from(args)
     try:
         return LearnConfig.make(args.episodes, args.max_steps, algo=args.algo, rewards=rewards,
                                 q_bits=args.q_bits, q_frac=args.q_frac, seed=args.seed, slippery=args.slippery,
                                 n_actions=n_actions, episode_bits=args.episode_bits, step_bits=args.step_bits,
-                                grid=grid, ecc=args.ecc, **{k: v for k, v in given.items() if v is not None})
+                                grid=grid, ecc=args.ecc, starts=getattr(args, "starts", "fixed"),
+                                ties=getattr(args, "ties", "lowest"),
+                                **{k: v for k, v in given.items() if v is not None})
     except FieldError as err:
         name = err.field.partition(".")[2]
-        if err.field.startswith("rewards.") and getattr(args, REWARD_FLAGS[name]) is None:
+        if err.field.startswith("rewards.") and getattr(args, REWARD_FLAGS[name], None) is None:
             # The value came from the preset, not from --reward-NAME: name the flag the user typed.
             raise UserError(f"--rewards {args.rewards}: its {name} reward {err.value} does not fit: "
                             f"expected {err.expected}") from None
@@ -192,6 +195,8 @@ def print_one(args, grid, cfg, job, out):
         print(f"qaccel learn: warning: updates clamped at the {cfg.q_bits}-bit range "
               f"({cfg.q_bits} bits, {cfg.q_frac} fraction bits); the table is distorted: "
               f"give more --q-bits or a smaller --q-frac", file=sys.stderr)
+    for line in learning_warnings(grid, result.q, result.records, cfg.starts):
+        print(f"qaccel learn: warning: {line}", file=sys.stderr)
     if args.quiet:
         return
     if args.json:
@@ -233,6 +238,7 @@ def print_agents(args, grid, cfg, job, out):
         print(f"qaccel learn: warning: updates of run(s) {', '.join(map(str, clamped))} clamped at the "
               f"{cfg.q_bits}-bit range ({cfg.q_frac} fraction bits); those tables are distorted: give more "
               f"--q-bits or a smaller --q-frac", file=sys.stderr)
+    warn_runs(grid, cfg, results)
     if args.quiet:
         return
     if args.json:
@@ -249,3 +255,16 @@ def print_agents(args, grid, cfg, job, out):
         print(f"records and Q-tables of all {len(results)} runs equal the reference model")
     if out:
         print(f"wrote {out['npy']} (run 0), {agents_npy} (all), {out['curve']}, {out['policy']}")
+
+
+def warn_runs(grid, cfg, results):
+    """``--agents 8``: the docs/spec.md section 11.7 warnings of the job's runs on stderr, one line per
+    kind (no goal reached, a greedy path that fails): the first run's words and the other runs' numbers."""
+    kinds = {}
+    for k, r in enumerate(results):
+        for line in learning_warnings(grid, r.q, r.records, cfg.starts):
+            kinds.setdefault(line.startswith("no episode"), []).append((k, line))
+    for items in kinds.values():
+        (first, line), others = items[0], [str(k) for k, _ in items[1:]]
+        also = f"; also in run(s) {', '.join(others)}" if others else ""
+        print(f"qaccel learn: warning: run {first}: {line}{also}", file=sys.stderr)

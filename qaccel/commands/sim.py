@@ -16,7 +16,7 @@ HELP = "simulate a trained policy (model, amaranth, iverilog, gate or verilator 
 
 
 def add_arguments(p):
-    add_map(p)
+    add_map(p, starts=True)
     add_qtable(p)
     add_run(p)
     add_arch(p)

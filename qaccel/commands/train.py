@@ -4,16 +4,17 @@ Q.policy.png (the table's policy map, :mod:`qaccel.pictures.policy_map`)."""
 import sys
 
 from ..errors import UserError
-from ..rewards import PRESETS, Rewards
+from ..rewards import PRESETS
 from qaccel.thesis import ALPHA, EPSILON0, EPSILON_DECAY, EPSILON_MIN, GAMMA
-from .common import add_map, add_quiet, check_writable, float_arg, get_map, int_arg, outputs
+from .common import (add_map, add_quiet, check_writable, float_arg, get_map, int_arg, learning_warnings, outputs,
+                     rewards_from)
 
 HELP = "train a Q-table on a map (Q-learning, SARSA or Double Q-learning)"
 
 #: The flag that sets each sw.train.TrainConfig field whose flag is not ``--field-name``
 #: (qaccel.cli re-words a FieldError with it).
 FLAGS = {"epsilon": "--epsilon-start", "n_actions": "--actions", "rewards.step": "--reward-step",
-         "rewards.obstacle": "--reward-obstacle", "rewards.goal": "--reward-goal"}
+         "rewards.obstacle": "--reward-obstacle", "rewards.goal": "--reward-goal", "rewards.wall": "--reward-wall"}
 
 
 def _trainer():
@@ -24,7 +25,7 @@ def _trainer():
 
 
 def add_arguments(p):
-    add_map(p)
+    add_map(p, starts=True)
     p.add_argument("-o", "--out", required=True, metavar="Q.npy",
                    help="output Q-table (.npy); the log and plots are written next to it")
     p.add_argument("--episodes", metavar="N", type=int_arg, default=10000, help="training episodes (default 10000)")
@@ -47,6 +48,9 @@ def add_arguments(p):
     p.add_argument("--reward-step", metavar="X", type=float_arg, help="reward per step on S/T (overrides the preset)")
     p.add_argument("--reward-obstacle", metavar="X", type=float_arg, help="reward for landing on O (overrides the preset)")
     p.add_argument("--reward-goal", metavar="X", type=float_arg, help="reward for landing on E (overrides the preset)")
+    p.add_argument("--reward-wall", metavar="X", type=float_arg,
+                   help="reward for a blocked move, into a wall or off the grid (default: the preset's, which is "
+                        "the step reward but for indoor; docs/spec.md section 11.1)")
     p.add_argument("--no-plots", action="store_true",
                    help="do not write the .curve.png, .path.png and .policy.png pictures")
     add_quiet(p, "print nothing on success, no progress bar")
@@ -55,15 +59,13 @@ def add_arguments(p):
 def make_config(args):
     """The :class:`sw.train.TrainConfig` of the parsed options. The config checks its fields (a
     :class:`~qaccel.errors.FieldError`, which qaccel.cli words for the flag with :data:`FLAGS`)."""
-    base = PRESETS[args.rewards]
-    rewards = Rewards(step=base.step if args.reward_step is None else args.reward_step,
-                      obstacle=base.obstacle if args.reward_obstacle is None else args.reward_obstacle,
-                      goal=base.goal if args.reward_goal is None else args.reward_goal)
+    rewards = rewards_from(args)
     given = {"alpha": args.alpha, "gamma": args.gamma, "epsilon": args.epsilon_start,
              "epsilon_decay": args.epsilon_decay, "epsilon_min": args.epsilon_min}
     return _trainer().TrainConfig(algo=args.algo, episodes=args.episodes, max_steps=args.max_steps,
                                   slippery=args.slippery, n_actions=args.actions, rewards=rewards,
-                                  seed=args.seed, **{k: v for k, v in given.items() if v is not None})
+                                  seed=args.seed, starts=args.starts,
+                                  **{k: v for k, v in given.items() if v is not None})
 
 
 def run(args):
@@ -88,6 +90,8 @@ def run(args):
         except OSError as err:
             raise UserError(f"-o: cannot write {out['policy']}: {err.strerror or err}") from None
     record = log["greedy_rollout"]
+    for line in learning_warnings(grid, result.q, starts=cfg.starts):
+        print(f"qaccel train: warning: {line}", file=sys.stderr)
 
     if not args.quiet:
         print("***** Average reward per thousand episodes *****")

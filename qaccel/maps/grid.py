@@ -132,7 +132,8 @@ def finish(tiles, name, start=None, goals=(), random_starts=False):
 def check_size(rows, cols, name):
     """:class:`UserError` unless 1 <= rows, cols <= :data:`MAX_SIDE`."""
     if not (1 <= rows <= MAX_SIDE and 1 <= cols <= MAX_SIDE):
-        raise UserError(f"{name}: the map is {rows}x{cols}; at most {MAX_SIDE}x{MAX_SIDE} is supported")
+        raise UserError(f"{name}: the map is {rows}x{cols}; at most {MAX_SIDE}x{MAX_SIDE} is supported "
+                        f"(1 to {MAX_SIDE} rows and columns)")
 
 
 def parse_text(text, name="map"):
