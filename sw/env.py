@@ -11,12 +11,17 @@ of the same table for the compiled trainer (:mod:`sw.train`). Importing
 
 Dynamics: the executed action is the chosen one, or when ``slippery`` its
 counter-clockwise or clockwise neighbour (each 1/3, docs/spec.md section 7). A target
-outside the grid is a bump: the agent stays (a diagonal bump is a bump as a
-whole). Landing on ``O`` or ``E`` ends the episode (terminated); reaching
-``max_steps`` steps truncates it (the environment's own limit: it is
-registered without Gymnasium's TimeLimit wrapper, so there is one truncation
-rule). The reward of a transition depends on the tile it lands on
-(:class:`~qaccel.rewards.Rewards`).
+outside the grid, or on a wall ``W``, is blocked: the agent stays (a diagonal
+bump is a bump as a whole; for 8 actions only the target cell counts,
+docs/spec.md section 11.1), the step counts and the episode goes on. Landing
+on ``O`` or ``E`` ends the episode (terminated); reaching ``max_steps`` steps
+truncates it (the environment's own limit: it is registered without
+Gymnasium's TimeLimit wrapper, so there is one truncation rule). The reward of
+a transition depends on the tile it lands on, ``Rewards.wall`` for a blocked
+move (:class:`~qaccel.rewards.Rewards`; by default ``wall`` is ``step``, the
+old bump). ``reset(options={"start": (a, b)})`` starts the episode there,
+``options={"starts": "random"}`` at a free cell drawn from ``np_random``
+(docs/spec.md section 11.7).
 
 Action codes are docs/spec.md section 3's, NOT FrozenLake's: with 4 actions
 0 left, 1 right, 2 up, 3 down (FrozenLake: 0 left, 1 down, 2 right, 3 up;
@@ -24,21 +29,23 @@ Action codes are docs/spec.md section 3's, NOT FrozenLake's: with 4 actions
 left (0 left, 1 up-left, 2 up, ... 7 down-left).
 """
 
+from functools import cached_property
+
 import gymnasium
 import numpy as np
 from gymnasium import spaces
 
 from qaccel.actions import action_set
-from qaccel.errors import FieldError
-from qaccel.maps import GridMap, load_map
+from qaccel.errors import FieldError, UserError
+from qaccel.maps import STARTS, GridMap, check_cell, load_map
 from qaccel.rewards import INDOOR, PRESETS, THESIS, WAREHOUSE, Rewards
-from qaccel.tiles import Tile
+from qaccel.tiles import FREE, TERMINAL, Tile
 
 __all__ = ["GridWorld", "Rewards", "PRESETS", "THESIS", "WAREHOUSE", "INDOOR", "default_max_steps"]
 
 #: Tile colours of the ``rgb_array`` rendering (as :mod:`sw.plots`' map pictures), and the agent's.
-TILE_RGB = np.array([(0x9e, 0xca, 0xe1), (0xf7, 0xfb, 0xff), (0x63, 0x63, 0x63), (0x74, 0xc4, 0x76)],
-                    dtype=np.uint8)  # indexed by Tile code: S, T, O, E
+TILE_RGB = np.array([(0x9e, 0xca, 0xe1), (0xf7, 0xfb, 0xff), (0x63, 0x63, 0x63), (0x74, 0xc4, 0x76),
+                     (0x25, 0x25, 0x25)], dtype=np.uint8)  # indexed by Tile code: S, T, O, E, W
 AGENT_RGB = np.array((0xd6, 0x27, 0x28), dtype=np.uint8)
 GRID_RGB = np.array((0x99, 0x99, 0x99), dtype=np.uint8)
 
@@ -63,7 +70,7 @@ class GridWorld(gymnasium.Env):
     ``rewards`` a :class:`~qaccel.rewards.Rewards` or a preset name
     (``"thesis"``, ``"warehouse"``, ``"indoor"``); ``max_steps`` the step limit
     (None: :func:`default_max_steps`); ``seed`` seeds ``self.np_random``, the
-    Generator :meth:`step` draws slips from (``reset(seed=...)`` reseeds it,
+    Generator slips and random starts are drawn from (``reset(seed=...)`` reseeds it,
     as any Gymnasium environment); ``render_mode`` None, ``"ansi"`` or ``"rgb_array"``.
 
     Spaces: observations are states ``s = a * cols + b`` (``Discrete(rows*cols)``),
@@ -75,7 +82,8 @@ class GridWorld(gymnasium.Env):
     the arrays ``next_state[s, e]`` and ``reward[s, e]`` for the *executed*
     action ``e`` (a terminal ``s`` stays with reward 0), ``terminal[s]``, and
     ``slip[a, k]`` the executed action for slip draw k (0 chosen, 1 ccw, 2 cw;
-    all three equal ``a`` when not slippery); ``start_state``; ``s`` the
+    all three equal ``a`` when not slippery); ``start_state``; ``free_states`` the
+    states of the free cells (``S``, ``T``) in order, where exploring starts draw; ``s`` the
     current state and ``elapsed`` the steps taken in this episode.
     """
 
@@ -106,35 +114,38 @@ class GridWorld(gymnasium.Env):
         self.action_space = spaces.Discrete(self.n_actions)
         self.start_state = grid.state(*grid.start)
         self._build_arrays()
-        self.P = self._build_P()
         self.last_action = None
         self.reset(seed=seed)
 
     def _build_arrays(self):
+        """``terminal``, ``next_state``, ``reward`` and ``slip`` (see the class docstring), by numpy over
+        all states at once: a 256 x 256 map takes milliseconds."""
         g, acts = self.grid, self.actions
-        tiles = g.tiles.reshape(-1)
-        self.terminal = np.isin(tiles, (Tile.O, Tile.E))
-        self.next_state = np.zeros((self.n_states, self.n_actions), dtype=np.int64)
-        self.reward = np.zeros((self.n_states, self.n_actions), dtype=np.float64)
-        for a in range(g.rows):
-            for b in range(g.cols):
-                s = g.state(a, b)
-                for e, (da, db) in enumerate(acts.deltas):
-                    if self.terminal[s]:
-                        self.next_state[s, e] = s
-                        continue
-                    na, nb = a + da, b + db
-                    if not (0 <= na < g.rows and 0 <= nb < g.cols):
-                        na, nb = a, b  # a bump, as a whole
-                    s2 = g.state(na, nb)
-                    self.next_state[s, e] = s2
-                    self.reward[s, e] = self.rewards.of_tile(tiles[s2])
+        tiles = g.tiles.reshape(-1).astype(np.int64)
+        states = np.arange(self.n_states, dtype=np.int64)
+        self.terminal = np.isin(tiles, TERMINAL)
+        self.free_states = states[np.isin(tiles, FREE)]  # the cells an exploring start may draw
+        landed = np.array([self.rewards.of_tile(t) for t in range(len(Tile))], dtype=np.float64)
+        aa, bb = np.divmod(states, g.cols)
+        self.next_state = np.empty((self.n_states, self.n_actions), dtype=np.int64)
+        self.reward = np.empty((self.n_states, self.n_actions), dtype=np.float64)
+        for e, (da, db) in enumerate(acts.deltas):
+            ta, tb = aa + da, bb + db
+            inside = (ta >= 0) & (ta < g.rows) & (tb >= 0) & (tb < g.cols)
+            target = np.where(inside, ta * g.cols + tb, states)
+            moves = inside & (tiles[target] != Tile.W)  # else blocked: an edge (a bump, as a whole) or a wall
+            s2 = np.where(moves, target, states)
+            self.next_state[:, e] = np.where(self.terminal, states, s2)
+            self.reward[:, e] = np.where(self.terminal, 0.0, np.where(moves, landed[tiles[s2]], self.rewards.wall))
         if self.slippery:
             self.slip = np.array([[c, acts.ccw(c), acts.cw(c)] for c in range(self.n_actions)], dtype=np.int64)
         else:
             self.slip = np.repeat(np.arange(self.n_actions, dtype=np.int64)[:, None], 3, axis=1)
 
-    def _build_P(self):
+    @cached_property
+    def P(self):
+        """Gymnasium's transition table ``P[s][a]``, built on first use (a large map's dict is big and
+        the trainer does not need it)."""
         P = {}
         for s in range(self.n_states):
             P[s] = {}
@@ -149,13 +160,45 @@ class GridWorld(gymnasium.Env):
         return P
 
     def reset(self, seed=None, options=None):
-        """Start an episode at the start state; ``seed`` reseeds ``self.np_random`` (Gymnasium's
-        seeding). ``options`` is accepted and unused. Returns ``(obs, info)``."""
+        """Start an episode; ``seed`` reseeds ``self.np_random`` (Gymnasium's seeding). Returns
+        ``(obs, info)``.
+
+        ``options`` None or a dict: ``{"start": (a, b)}`` starts at that cell (checked like
+        ``--start``: inside the grid, on ``S`` or ``T``); ``{"starts": "random"}`` at a free cell
+        drawn uniformly from ``self.np_random`` (``"fixed"``: the start state, the default). A bad
+        cell, another value or another key raises ``ValueError``."""
         super().reset(seed=seed)
-        self.s = self.start_state
+        self.s = self._start_of(options)
         self.elapsed = 0
         self.last_action = None
         return int(self.s), {"prob": 1.0}
+
+    def _start_of(self, options):
+        """The start state that ``reset(options=...)`` asks for (see :meth:`reset`)."""
+        options = {} if options is None else options
+        if not isinstance(options, dict):
+            raise ValueError(f"reset options {options!r}: expected a dict or None")
+        unknown = sorted(set(options) - {"start", "starts"}, key=str)
+        if unknown:
+            raise ValueError(f"reset options: unknown key {unknown[0]!r}; expected 'start' or 'starts'")
+        starts = options.get("starts", "fixed")
+        if starts not in STARTS:
+            raise ValueError(f"reset options: starts {starts!r}; expected one of {', '.join(STARTS)}")
+        if "start" in options:
+            if starts == "random":
+                raise ValueError("reset options: 'start' and 'starts': 'random' together; give one of them")
+            cell = options["start"]
+            if (not isinstance(cell, (tuple, list)) or len(cell) != 2
+                    or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in cell)):
+                raise ValueError(f"reset options: start {cell!r}; expected (a, b), two integers (row, column)")
+            try:
+                a, b = check_cell(self.grid.tiles, tuple(cell), "reset options", "start")
+            except UserError as err:
+                raise ValueError(str(err)) from None
+            return self.grid.state(a, b)
+        if starts == "random":
+            return int(self.free_states[self.np_random.integers(len(self.free_states))])
+        return self.start_state
 
     def step(self, action):
         """Take ``action`` (a docs/spec.md section 3 action code). Returns
@@ -172,7 +215,8 @@ class GridWorld(gymnasium.Env):
         self.elapsed += 1
         self.last_action = executed
         truncated = not terminated and self.elapsed >= self.max_steps
-        return s2, reward, terminated, truncated, {"action": executed, "prob": 1.0 / len(self.P[s][int(action)])}
+        prob = 1.0 if self.terminal[s] or not self.slippery else 1.0 / 3.0  # len(self.P[s][action])
+        return s2, reward, terminated, truncated, {"action": executed, "prob": prob}
 
     def render(self):
         """The current state as text (``"ansi"``: the tile letters, the agent's tile in brackets, the last

@@ -10,7 +10,8 @@ from qaccel.tiles import Tile
 from .env import default_max_steps
 from .model import run
 
-TILE_COLOURS = {Tile.S: "#9ecae1", Tile.T: "#f7fbff", Tile.O: "#636363", Tile.E: "#74c476"}
+#: One colour a tile code, in code order (W, the wall of docs/spec.md section 11.1, the darkest).
+TILE_COLOURS = {Tile.S: "#9ecae1", Tile.T: "#f7fbff", Tile.O: "#636363", Tile.E: "#74c476", Tile.W: "#4d3b2a"}
 
 
 def _figure(width, height):
@@ -62,8 +63,8 @@ def map_path(grid, q, path, max_steps=None):
     ax = fig.subplots()
     from matplotlib.colors import ListedColormap
 
-    cmap = ListedColormap([TILE_COLOURS[Tile(i)] for i in range(4)])
-    ax.imshow(grid.tiles, cmap=cmap, vmin=-0.5, vmax=3.5)
+    cmap = ListedColormap([TILE_COLOURS[t] for t in Tile])
+    ax.imshow(grid.tiles, cmap=cmap, vmin=-0.5, vmax=len(Tile) - 0.5)
     if max(grid.rows, grid.cols) <= 16:
         for a in range(grid.rows):
             for b in range(grid.cols):

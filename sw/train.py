@@ -19,6 +19,13 @@ Choices, stated once:
   (lowest code wins a tie, docs/spec.md section 6).
 - epsilon is multiplied by ``epsilon_decay`` after each episode, floored at
   ``epsilon_min``.
+- A blocked move (the grid's edge or a wall ``W``, docs/spec.md section 11.1)
+  leaves the agent in place with reward ``rewards.wall``; the episode goes on.
+- ``starts="random"`` (exploring starts): each episode begins at a free cell
+  (``S`` or ``T``) drawn uniformly by numba's generator, one draw at the start
+  of the episode (docs/spec.md section 11.2: the float trainer is not held to
+  the PRNG rule of the fixed-point model). ``"fixed"`` draws nothing, so its
+  runs are those of before.
 - A transition into a terminal tile (O, E) does not bootstrap; a transition
   cut by the step limit (truncation) does bootstrap from the next state, since
   the limit is not part of the state the table sees.
@@ -39,6 +46,7 @@ from numba import njit
 from tqdm import tqdm
 
 from qaccel.errors import FieldError, UserError
+from qaccel.maps import STARTS
 from qaccel.thesis import ALPHA, EPSILON0, EPSILON_DECAY, EPSILON_MIN, GAMMA
 
 from .env import THESIS, GridWorld, Rewards, default_max_steps
@@ -71,6 +79,7 @@ _FIELD_CHECKS = (
     # a Rewards checks its own values are finite (qaccel.rewards)
     ("rewards", lambda v: isinstance(v, Rewards), "a qaccel.rewards.Rewards"),
     ("seed", lambda v: _is_int(v) and 0 <= v < 2**32, "an integer 0 <= seed < 2**32"),
+    ("starts", lambda v: v in STARTS, "one of " + ", ".join(STARTS)),
 )
 
 
@@ -84,8 +93,10 @@ class TrainConfig:
     (0 < decay <= 1) after each episode down to ``epsilon_min`` (both in
     [0, 1]); ``max_steps`` step limit (None: 100 up to 16 states, 200 up to
     64, else 4 * rows * cols); ``slippery``; ``n_actions`` 4 or 8;
-    ``rewards`` a :class:`qaccel.rewards.Rewards`; ``seed`` the seed of the
-    training run (0 <= seed < 2**32, numba's ``np.random.seed``).
+    ``rewards`` a :class:`qaccel.rewards.Rewards` (``rewards.wall`` the
+    reward of a blocked move); ``seed`` the seed of the training run
+    (0 <= seed < 2**32, numba's ``np.random.seed``); ``starts`` "fixed" (the
+    map's start) or "random" (each episode at a uniformly drawn free cell).
 
     A field out of range raises :class:`qaccel.errors.FieldError` naming it
     (``qaccel train`` re-words it for its flag).
@@ -103,6 +114,7 @@ class TrainConfig:
     n_actions: int = 4
     rewards: Rewards = THESIS
     seed: int = 0
+    starts: str = "fixed"
 
     def __post_init__(self):
         for name, ok, expected in _FIELD_CHECKS:
@@ -258,16 +270,17 @@ def _double_q_step(q, s, a, r, s2, done, alpha, gamma, eps):
 # --- the driver: episodes, epsilon decay, returns ----------------------------------------------------
 
 @njit(cache=True)
-def _run_episodes(algo, next_state, reward, terminal, slip, slippery, start, max_steps,
+def _run_episodes(algo, next_state, reward, terminal, slip, slippery, start, starts, max_steps,
                   alpha, gamma, eps, decay, eps_min, episodes, seed, reseed, q, returns):
     """Run ``episodes`` episodes of ``algo`` (:data:`Q_LEARNING`, :data:`SARSA` or :data:`DOUBLE_Q`) on the
-    tables ``q`` in place; the return of each episode goes to ``returns``. Seeds numba's generator with
-    ``seed`` when ``reseed``. Returns (steps, epsilon)."""
+    tables ``q`` in place; the return of each episode goes to ``returns``. Each episode begins in
+    ``start``, or when ``starts`` (the free states) is not empty in one of them drawn uniformly. Seeds
+    numba's generator with ``seed`` when ``reseed``. Returns (steps, epsilon)."""
     _seed(seed, reseed)
     behaviour = QSUM if algo == DOUBLE_Q else Q1  # the table the epsilon-greedy choice reads
     steps = 0
     for ep in range(episodes):
-        s = start
+        s = starts[np.random.randint(starts.shape[0])] if starts.shape[0] > 0 else start
         a = _choose(q, Q1, s, eps) if algo == SARSA else NO_ACTION  # SARSA picks its first action up front
         total = 0.0
         for _ in range(max_steps):
@@ -316,10 +329,11 @@ def train(grid, cfg=TrainConfig(), progress=False):
     q = np.zeros((3, env.n_states, env.n_actions))  # Q (or Q1), Q2, Q1 + Q2: see the compiled helpers
     returns = np.zeros(cfg.episodes)
     algo = ALGOS.index(cfg.algo)
+    starts = env.free_states if cfg.starts == "random" else env.free_states[:0]  # empty: the fixed start
 
     def run_chunk(eps, lo, hi):
         return _run_episodes(algo, env.next_state, env.reward, env.terminal, env.slip, env.slippery,
-                             env.start_state, max_steps, cfg.alpha, cfg.gamma, eps, cfg.epsilon_decay,
+                             env.start_state, starts, max_steps, cfg.alpha, cfg.gamma, eps, cfg.epsilon_decay,
                              cfg.epsilon_min, hi - lo, cfg.seed, lo == 0, q, returns[lo:hi])
 
     t0 = time.perf_counter()

@@ -66,8 +66,8 @@ def draw_tiles(ax, grid, colours=True, letters=True, letter_colour="#222222"):
     from matplotlib.colors import ListedColormap
 
     if colours:
-        cmap = ListedColormap([TILE_COLOURS[Tile(i)] for i in range(4)])
-        ax.imshow(grid.tiles, cmap=cmap, vmin=-0.5, vmax=3.5, interpolation="nearest")
+        cmap = ListedColormap([TILE_COLOURS[t] for t in Tile])
+        ax.imshow(grid.tiles, cmap=cmap, vmin=-0.5, vmax=len(Tile) - 0.5, interpolation="nearest")
     size = letter_size(grid)
     if letters and size:
         for a in range(grid.rows):
@@ -95,5 +95,6 @@ def cell_lines(ax, grid):
 
 
 def terminal(grid, a, b):
-    """True on an O or E cell: the episode ends there, no action is taken from it."""
-    return Tile(int(grid.tiles[a, b])) in (Tile.O, Tile.E)
+    """True on an O, E or W cell: the episode ends there (or, on a wall, no agent ever stands there),
+    so no action is taken from it."""
+    return Tile(int(grid.tiles[a, b])) in (Tile.O, Tile.E, Tile.W)

@@ -92,7 +92,7 @@ def policy_map(grid, q, path, title=None):
     fig, ax, cax = grid_figure(grid, title or f"policy map: {grid.name}, {acts.n} actions", legend_rows=2)
     # terminal cells in their tile colours, the others shaded by their row maximum
     ax.imshow(np.where(live, np.nan, grid.tiles.astype(float)),
-              cmap=ListedColormap([TILE_COLOURS[Tile(i)] for i in range(4)]), vmin=-0.5, vmax=3.5,
+              cmap=ListedColormap([TILE_COLOURS[t] for t in Tile]), vmin=-0.5, vmax=len(Tile) - 0.5,
               interpolation="nearest")
     lo, hi = (values[live].min(), values[live].max()) if live.any() else (0.0, 1.0)
     if hi == lo:
@@ -126,7 +126,8 @@ def policy_map(grid, q, path, title=None):
     handles = [Line2D([], [], color=ARROW, marker=">", markersize=7, label="greedy action (lowest code on a tie)"),
                Patch(facecolor="none", edgecolor=TIE, linestyle="--", label="tie: the other maximal actions")]
     handles += [Patch(facecolor=TILE_COLOURS[t], edgecolor="#888888", label=f"{t.name}: {what}")
-                for t, what in ((Tile.O, "obstacle"), (Tile.E, "goal"))]
+                for t, what in ((Tile.O, "obstacle"), (Tile.E, "goal"), (Tile.W, "wall"))
+                if t != Tile.W or grid.has_walls]
     fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.0), ncol=2, fontsize=SMALL, frameon=False)
     fig.savefig(Path(path))
     return data

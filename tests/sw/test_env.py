@@ -1,6 +1,7 @@
 """sw/env.py against Gymnasium's FrozenLake-v1 and hand-worked cases; the docs/spec.md section 7 slip of the
 reference model (sw/model.py) against Gymnasium's slippery statistics."""
 
+import dataclasses
 import math
 from collections import defaultdict
 
@@ -67,7 +68,8 @@ def test_P_format_is_gymnasiums():
 @pytest.mark.parametrize("preset", ["warehouse", "indoor", "thesis"])
 @pytest.mark.parametrize("slippery", [False, True])
 def test_reward_presets_equal_gymnasium_reward_schedule(preset, slippery):
-    rewards = PRESETS[preset]
+    # Gymnasium has no reward for a bump (it pays the frozen tile's): compare with wall = step
+    rewards = dataclasses.replace(PRESETS[preset], wall=PRESETS[preset].step)
     grid = load_map("frozenlake8x8")
     ours = GridWorld(grid, slippery=slippery, rewards=rewards)
     # Gymnasium's reward_schedule is (goal, hole, frozen).
@@ -88,6 +90,14 @@ def test_reward_presets_values():
     assert env.P[5][U] == [(1.0, 2, 9.0, True)]
     assert env.reward[5, U] == 9.0 and env.next_state[5, U] == 2 and env.terminal.tolist() == [
         False, True, True, False, False, False]
+
+
+def test_a_bump_pays_the_wall_reward():
+    # docs/spec.md 11.1: a bump at the edge is a blocked move, reward R_W (indoor: -5; default: the step's)
+    env = GridWorld(parse_map("STE"), rewards=INDOOR)
+    assert env.P[0][L] == [(1.0, 0, -5.0, False)] and env.P[0][R] == [(1.0, 1, -1.0, False)]
+    assert GridWorld(parse_map("STE"), rewards=WAREHOUSE).P[0][U] == [(1.0, 0, -1.0, False)]
+    assert GridWorld(parse_map("STE"), rewards=Rewards(step=-2, wall=-7)).P[1][D] == [(1.0, 1, -7.0, False)]
 
 
 def test_eight_actions_diagonal_bump_at_corners():
@@ -191,3 +201,30 @@ def test_model_slip_matches_gymnasium_success_rate():
     se_diff = math.sqrt(p_exact * (1 - p_exact) * (1 / n_gym + 1 / n_model))
     assert abs(p_model - p_exact) < 4 * se_model, (p_model, p_exact)
     assert abs(p_model - p_gym) < 4 * se_diff, (p_model, p_gym)
+
+
+# --- walls (docs/spec.md section 11.1) ----------------------------------------------------------------
+
+def test_a_wall_blocks_a_move_by_hand():
+    # states: 0 S, 1 T, 2 W / 3 T, 4 W, 5 E / 6 T, 7 T, 8 T
+    env = GridWorld(parse_map("STW\nTWE\nTTT"), rewards=Rewards(step=-1, goal=10, wall=-3), max_steps=5)
+    assert env.P[1][R] == [(1.0, 1, -3.0, False)]  # into the wall at (0, 2): stays, the wall's reward
+    assert env.P[1][D] == [(1.0, 1, -3.0, False)]  # into the wall at (1, 1)
+    assert env.P[0][D] == [(1.0, 3, -1.0, False)] and env.P[8][U] == [(1.0, 5, 10.0, True)]
+    env.reset()
+    # right to (0, 1), then three blocked moves: the steps count, the episode goes on, truncated at 5
+    assert [env.step(a)[:4] for a in (R, R, D, U, L)] == [
+        (1, -1.0, False, False), (1, -3.0, False, False), (1, -3.0, False, False),
+        (1, -3.0, False, False), (0, -1.0, False, True)]
+
+
+def test_a_slip_into_a_wall_is_blocked():
+    env = GridWorld(parse_map("SWT\nTTE"), slippery=True, rewards=Rewards(step=-1, wall=-4))
+    # down from (0, 0): down -> (1, 0); its neighbours left (the edge) and right (the wall) are blocked
+    assert distribution(env.P[0][D]) == {(3, -1.0, False): pytest.approx(1 / 3), (0, -4.0, False): pytest.approx(2 / 3)}
+
+
+def test_wall_map_renders_walls():
+    env = GridWorld(parse_map("SW\nTE"), render_mode="ansi")
+    env.reset()
+    assert env.render().splitlines() == ["[S] W ", " T  E "]

@@ -184,3 +184,59 @@ def test_render_without_mode_warns():
     env = GridWorld(load_map("thesis4x4"))
     with pytest.warns(UserWarning, match="render_mode"):
         assert env.render() is None
+
+
+# --- walls and reset options (docs/spec.md sections 11.1, 11.7) ------------------------------------------
+
+WALL_MAP = "STWT\nTWTT\nTTOE"  # free: (0,0) (0,1) (0,3) (1,0) (1,2) (1,3) (2,0) (2,1)
+
+
+def test_check_env_on_a_wall_map():
+    warnings.filterwarnings("ignore", message=".*not having a spec")
+    check_env(GridWorld(parse_map(WALL_MAP), n_actions=8, slippery=True, render_mode="rgb_array"))
+
+
+def test_render_rgb_array_colours_walls():
+    env = GridWorld(parse_map(WALL_MAP), render_mode="rgb_array")
+    env.reset()
+    img = env.render()
+    assert img[0 * 64 + 32, 2 * 64 + 32].tolist() == [0x25, 0x25, 0x25]  # the wall at (0, 2)
+
+
+def test_reset_start_option_puts_the_agent_there():
+    env = GridWorld(parse_map(WALL_MAP))
+    assert env.reset(options={"start": (1, 2)})[0] == 6
+    assert env.step(1)[:3] == (7, 0.0, False)  # right from (1, 2) to (1, 3)
+    assert env.reset(options={"start": [2, np.int64(1)]})[0] == 9  # a list, numpy integers
+    assert env.reset()[0] == 0  # without options: the map's start again
+    assert env.reset(options={"starts": "fixed"})[0] == 0 and env.reset(options={})[0] == 0
+
+
+@pytest.mark.parametrize("options, needle", [
+    ({"start": (0, 2)}, "on a wall"), ({"start": (2, 2)}, "on an obstacle"), ({"start": (2, 3)}, "on the goal"),
+    ({"start": (3, 0)}, "outside the 3x4 grid"), ({"start": (0, -1)}, "outside"), ({"start": "A1"}, "two integers"),
+    ({"start": (0, 1, 2)}, "two integers"), ({"start": (0.0, 1)}, "two integers"), ({"starts": "sometimes"}, "starts"),
+    ({"start": (0, 1), "starts": "random"}, "together"), ({"goal": (0, 1)}, "unknown key 'goal'"),
+    ("random", "a dict"),
+])
+def test_reset_refuses_bad_options(options, needle):
+    env = GridWorld(parse_map(WALL_MAP))
+    with pytest.raises(ValueError, match=needle):
+        env.reset(options=options)
+
+
+def test_random_starts_are_free_cells_each_one_as_often():
+    grid = parse_map(WALL_MAP)
+    env = GridWorld(grid, seed=3)
+    n = 8000
+    counts = Counter(env.reset(options={"starts": "random"})[0] for _ in range(n))
+    free = [grid.state(a, b) for a, b in grid.free_cells()]
+    assert sorted(counts) == free == [0, 1, 3, 4, 6, 7, 8, 9]
+    se = math.sqrt(n * (1 / 8) * (7 / 8))
+    assert all(abs(c - n / 8) < 5 * se for c in counts.values()), counts
+    # drawn from the environment's generator: the same seed, the same starts
+    env.reset(seed=21)
+    first = [env.reset(options={"starts": "random"})[0] for _ in range(30)]
+    env.reset(seed=21)
+    assert [env.reset(options={"starts": "random"})[0] for _ in range(30)] == first
+    assert len(set(first)) > 1

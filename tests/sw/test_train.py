@@ -203,7 +203,7 @@ def test_cli_train_options(tmp_path, capsys):
     assert capsys.readouterr().out == ""
     assert np.load(out).shape == (64, 8)
     cfg = json.loads((tmp_path / "sub.log.json").read_text())["config"]
-    assert cfg["rewards"] == {"step": -1, "obstacle": -20, "goal": 50.0}
+    assert cfg["rewards"] == {"step": -1, "obstacle": -20, "goal": 50.0, "wall": -1}  # wall: the step's
     assert (cfg["algo"], cfg["alpha"], cfg["gamma"], cfg["epsilon"], cfg["epsilon_decay"],
             cfg["epsilon_min"], cfg["max_steps"], cfg["slippery"], cfg["n_actions"]) == (
         "sarsa", 0.2, 0.9, 0.5, 0.99, 0.05, 30, True, 8)
@@ -271,3 +271,21 @@ def test_train_command_module_does_not_import_the_trainer():
     code = ("import sys, qaccel.commands.train; "
             "assert 'sw.train' not in sys.modules and 'numba' not in sys.modules, sorted(sys.modules)")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_cli_train_walls_and_random_starts(tmp_path):
+    # the flags reach TrainConfig.starts and Rewards.wall; every free cell of a wall map then has a path
+    grid_file = tmp_path / "walls.txt"
+    grid_file.write_text("TTTW\nTWTT\nTWWT\nTTTE\n")  # no S: --starts random needs none
+    out = tmp_path / "Q.npy"
+    assert main(["train", "--map", str(grid_file), "-o", str(out), "--episodes", "2000", "--starts", "random",
+                 "--rewards", "warehouse", "--reward-wall", "-3", "--alpha", "1", "--no-plots", "--quiet"]) == 0
+    cfg = json.loads((tmp_path / "Q.log.json").read_text())["config"]
+    assert cfg["starts"] == "random" and cfg["rewards"]["wall"] == -3
+    q = np.load(out)
+    grid = parse_map(grid_file.read_text(), random_starts=True)
+    res = train(grid, TrainConfig(episodes=2000, alpha=1.0, starts="random", seed=0,
+                                  rewards=Rewards(step=-1, obstacle=-20, goal=100, wall=-3)))
+    assert np.array_equal(q, res.q)  # the table the CLI writes is the trainer's
+    for a, b in grid.free_cells():  # the greedy rollout from every free cell reaches the goal
+        assert run(grid.with_start((a, b)), q, 1, 16)[0].last_tile == Tile.E, (a, b)
