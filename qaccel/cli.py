@@ -14,7 +14,7 @@ import sys
 
 from .errors import FieldError, UserError
 
-COMMANDS = ("train", "learn", "pack", "sim", "verilog", "synth", "flow", "layout", "board", "faults")
+COMMANDS = ("train", "learn", "pack", "sim", "verilog", "synth", "flow", "layout", "board", "faults", "paths")
 
 
 class _Parser(argparse.ArgumentParser):

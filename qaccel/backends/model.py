@@ -2,21 +2,25 @@
 
 Inference is :func:`sw.model.run` (docs/spec.md section 4), learning :func:`sw.learn.learn`
 (section 9), an eight-learner job one :func:`sw.learn.learn` run per queued run (section 9.7),
-shared among the machine's cores for long jobs (:class:`ModelRuns`). The model has no clock:
-``cycles`` is None.
+shared among the machine's cores for long jobs (:class:`ModelRuns`), the greedy paths of section
+11.4 one :func:`sw.paths.episode` per start. The model has no clock: ``cycles`` is None.
 """
 
 import os
 from dataclasses import replace
 
+import numpy as np
+
 from sw.learn import learn, learn_eight, learn_runs
 from sw.model import run as model_run
+from sw.paths import episode
 
 from gateware.learn.eight import AGENTS
 from qaccel.background import Background
 from qaccel.backends.base import FEATURES, KINDS, Backend
 from qaccel.maps.grid import MAX_SIDE
 from qaccel.prng import agent_seed
+from qaccel.word import unpack_word
 
 def run_model(grid, q, run):
     """The reference model's records for ``run`` (a RunConfig); with two agents, agent 0's then
@@ -27,6 +31,18 @@ def run_model(grid, q, run):
                          run.slippery, starts=run.starts)
         out += [replace(r, agent=agent) for r in recs]
     return out
+
+
+def image_table(grid, image):
+    """A table whose greedy action in every cell is the action of the policy word ``image`` (a
+    :class:`qaccel.pack.Image`) holds for it: 1 there, 0 elsewhere."""
+    q = np.zeros((grid.n_states, image.n_actions))
+    for a in range(grid.rows):
+        for b in range(grid.cols):
+            action, _ = unpack_word(image.policy[image.memmap.address(a, b)], image.value_bits)
+            q[grid.state(a, b), action] = 1
+    return q
+
 
 #: A job of at least this many episodes in all has its model runs shared among the machine's cores.
 PARALLEL_EPISODES = 100_000
@@ -78,3 +94,10 @@ class ModelBackend(Backend):
     def eight(self, grid, cfg, q_init=None, runs=AGENTS, jobs=None, **options):
         """``runs`` :func:`sw.learn.learn` runs, ``(results, None)`` (:class:`ModelRuns`)."""
         return ModelRuns(grid, cfg, q_init, runs, jobs).result(), None
+
+    def paths(self, grid, image, run, starts, q=None, **options):
+        """``[(record, cells)]``: per cell of ``starts`` one greedy episode of at most ``run.max_steps``
+        steps (:func:`sw.paths.episode`; like the hardware, it does not stop at a loop), on the table
+        ``q`` when given (as :meth:`inference` runs on the table), else on the packed ``image``'s actions."""
+        table = image_table(grid, image) if q is None else q
+        return [episode(grid, table, start, run.max_steps) for start in starts]

@@ -20,6 +20,7 @@ from pathlib import Path
 from qaccel.flow import learn as learn_flow
 from qaccel.background import Background
 from qaccel.flow.eight import synthesize_eight
+from qaccel.flow.paths import JSON as PATHS_JSON, PICTURE as PATHS_PICTURE, step_paths
 from qaccel.flow.steps import (FLOW_SEED, Step, coded, flow_runs, learns, run_steps, step_amaranth, step_dynamic,
                                step_ecc_costs, step_eight, step_faults, step_gate, step_image, step_iverilog, step_learner_pictures, step_learning,
                                step_model, step_pictures, step_pipelined, step_qtable, step_report, step_speed,
@@ -35,6 +36,7 @@ from qaccel.report.eight import eight_metrics
 from qaccel.report.flow import flow_metrics, thesis_metrics
 from qaccel.report.learn import dynamic_metrics, learning_metrics
 from qaccel.report.metrics import metrics_from_synth, write_metrics
+from qaccel.report.paths import paths_metrics
 from qaccel.runconfig import RunConfig
 from qaccel.runs.inference import BackendMismatch
 from qaccel.tools import say
@@ -179,6 +181,7 @@ STEPS = (
          step_learner_syntheses, when=lambda s: thesis_case(s) and bool(s["config"].learn_episodes),
          cancel=LearnerSyntheses.cancel),
     Step("model", ("config", "grid", "qtable"), (), step_model),
+    Step("paths", ("grid", "qtable", "outdir"), (PATHS_JSON, PATHS_PICTURE), step_paths, paths_metrics),
     Step("amaranth", ("grid", "qtable", "image", "model"), (), step_amaranth,
          lambda r: {"qaccel__greedy__success": r.runs["greedy"].success,
                     "qaccel__slippery__success": r.runs["slippery"].success}),
@@ -208,7 +211,7 @@ STEPS = (
     Step("speed", ("config", "grid", "qtable", "amaranth", "synthesis"), (), step_speed),
     Step("report", ("config", "grid", "t_start", "qtable", "image", "amaranth", "iverilog", "gate", "verilog",
                     "synthesis", "static", "pipelined", "two_agent", "ecc_costs", "faults", "thesis", "learning",
-                    "eight", "dynamic", "pictures", "learner_pictures", "speed", "outdir"),
+                    "eight", "dynamic", "pictures", "learner_pictures", "speed", "paths", "outdir"),
          ("report.json", "report.md", "summary.txt"), step_report, flow_metrics),
     Step("layout", ("config", "grid", "qtable", "image", "synthesis", "outdir"), ("layout/",), step_layout,
          lambda r: r.metrics, when=lambda s: s["config"].layout),

@@ -444,6 +444,6 @@ def step_report(i):
         seconds=time.perf_counter() - i.t_start, learning=learning, dynamic=i.dynamic,
         pictures=i.learner_pictures or i.pictures, ecc=i.config.ecc, faults=i.faults,
         architectures=Architectures(static=i.static, pipelined=i.pipelined, two_agent=i.two_agent),
-        ecc_costs=i.ecc_costs)
+        ecc_costs=i.ecc_costs, paths=i.paths)
     write_report(report, i.outdir)
     return report

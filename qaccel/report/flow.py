@@ -20,6 +20,7 @@ from qaccel.report.ecc import EccCosts, campaign_lines, cost_lines
 from qaccel.report.learn import (DynamicEnvironment, OnChipLearning, dynamic_markdown, learning_markdown, summary_lines)
 from qaccel.report.learn import differences as learning_differences
 from qaccel.report.learn import learning_equal_to_model, learning_runs
+from qaccel.report.paths import PathPlanning, paths_markdown
 from qaccel.pictures.report_md import differences as picture_differences
 from qaccel.pictures.report_md import learner_markdown, picture_runs, table_markdown, thesis_markdown
 from qaccel.record import Record
@@ -181,6 +182,7 @@ class FlowReport:
     faults: list | None = None               # qaccel flow --ecc: qaccel.runs.faults.Campaign of each code and flip count
     architectures: Architectures | None = None   # the static, pipelined and two-agent variants
     ecc_costs: EccCosts | None = None        # qaccel flow --ecc: the inference top under every memory code
+    paths: PathPlanning | None = None        # the greedy path from every free cell (docs/spec.md section 11.4)
 
     def differences(self):
         """``(where, difference)`` for every comparison with the model that failed."""
@@ -419,6 +421,7 @@ def markdown(rep):
     if rep.thesis is not None:
         out += _thesis_section(rep.thesis)
         out += thesis_markdown(rep.pictures)
+    out += paths_markdown(rep.paths)
     out += synthesis_sections(rep.synthesis, rep.architectures, rep.ecc_costs)
     if rep.faults:
         out += campaign_lines(rep.faults) + [

@@ -107,6 +107,11 @@ METRICS = {
     "qaccel__two_agent__equal_to_model": ("bool", "the two-agent top equals the model (both agents) on Icarus, "
                                                      "Verilator and the gate-level netlist (slippery run)"),
     "qaccel__train__seconds": ("s", "wall time of training the Q-table (absent when a table was given)"),
+    "qaccel__paths__optimal_fraction": ("fraction", "share of the free cells that can reach E whose greedy path "
+                                                    "is a shortest one (docs/spec.md 11.4; null: none can)"),
+    "qaccel__paths__starts": ("count", "free cells, each the start of a greedy path"),
+    "qaccel__paths__reachable": ("count", "of which can reach E (breadth-first)"),
+    "qaccel__paths__failed": ("count", "of which have a greedy path that fails (an obstacle, a loop, the step limit)"),
     "qaccel__flow__seconds": ("s", "wall time of the whole flow"),
     # on-chip learning (qaccel synth --learn: the first; qaccel flow on thesis4x4: all)
     "qaccel__learn__fmax__mhz": ("MHz", "Fmax of the learning accelerator (OpenSTA)"),
