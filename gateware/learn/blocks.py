@@ -15,6 +15,8 @@ from gateware.learn.q_update import QUpdate
 from gateware.learn.qtable_memory import QTableMemory
 from gateware.learn.row_argmax import RowArgmax
 from gateware.blocks.slip import Slip
+from gateware.blocks.start_draw import StartDraw
+from gateware.learn.tie_break import TieBreak
 
 
 @dataclass(frozen=True)
@@ -32,7 +34,9 @@ class LearnerBlocks:
     ``policy(n_actions)``, ``slip(n_actions)``, ``coord_unit(rows, cols,
     n_actions)``, ``step_counter(step_bits)``, ``episode_counter(episode_bits)``,
     ``cmp_obstacle(2)``, ``cmp_goal(2)``, ``cmp_step_limit(step_bits)``,
-    ``cmp_last_episode(episode_bits)``.
+    ``cmp_last_episode(episode_bits)``; only in a learner with ``random_ties``: ``tie_break(n_actions,
+    q_bits)``; only with ``random_starts``: ``start_draw(rows, cols)``. With ``walls`` the environment
+    SRAM gets ``tile_bits=3`` as a keyword.
     """
 
     env_sram: Callable = EnvSRAM
@@ -52,6 +56,8 @@ class LearnerBlocks:
     cmp_goal: Callable = EqualityComparator
     cmp_step_limit: Callable = EqualityComparator
     cmp_last_episode: Callable = EqualityComparator
+    tie_break: Callable = TieBreak
+    start_draw: Callable = StartDraw
 
 
 #: The registers :class:`QLearner` exposes after elaboration (``learner.registers[name]``).

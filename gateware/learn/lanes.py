@@ -20,7 +20,8 @@ class UpdateLanes:
         """The late lane: L, with m from this cycle's row; Q[s][c] after its write."""
         w, upd_a, cfg = e.w, e.upd_a, e.cfg
         a_fire = Signal()
-        m.d.comb += a_fire.eq(e.learn & e.l_valid & (e.step | e.bub))
+        fires = e.step | e.bub | e.draw if e.draw is not None else e.step | e.bub   # a draw: L of the last episode
+        m.d.comb += a_fire.eq(e.learn & e.l_valid & fires)
         m_a = Signal(signed(w))
         with m.Switch(e.l_kind):
             with m.Case(MKind.CHOSEN):
@@ -41,7 +42,7 @@ class UpdateLanes:
     def _now_lane(self, m, e):
         """This step's update: now (the now lane), or in L (its kind, the row of its m, whether
         a bubble must follow)."""
-        s, s2, terminal, cut, bump, start_addr = e.s, e.s2, e.terminal, e.cut, e.cu.bump, e.start_addr
+        s, s2, terminal, cut, bump, start_addr = e.s, e.s2, e.terminal, e.cut, e.blocked, e.start_addr
         b_now = Signal()                 # the now lane applies this step's update
         defer = Signal()                 # this step's update goes into L
         kind = Signal(MKind)
@@ -72,6 +73,8 @@ class UpdateLanes:
         b_fire = Signal()
         m.d.comb += b_fire.eq(e.learn & e.step & b_now)
         go_bubble = Signal()             # the next cycle is a bubble (at the run's end: no next episode to ride on)
+        if e.draw is not None:           # exploring starts: the next episode's first draw applies L
+            need_bubble = need_bubble & ~e.cfg["random_starts"]
         m.d.comb += go_bubble.eq(e.learn & defer & (need_bubble | (e.ends & e.cmp_last.eq)))
         upd_b = e.upd_b
         m.d.comb += [upd_b.q_old.eq(e.row_c), upd_b.m.eq(Mux(terminal, 0, e.rmax.max)), upd_b.rho.eq(e.rho),

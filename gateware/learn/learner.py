@@ -13,12 +13,13 @@ from qaccel.learnconfig import FRACTION_BITS
 from qaccel.memmap import MemMap
 from qaccel.prng import EPSILON_BITS
 from qaccel.runconfig import DEFAULT_COUNTER_BITS
-from qaccel.tiles import TILE_BITS, Tile
+from qaccel.tiles import TILE_BITS, WALL_TILE_BITS, Tile
 
 from gateware.ecc.status import drive_ecc_status, drive_episode_mark, ecc_status_members
 from gateware.blocks.record_register import drive_record_register
 from gateware.learn.blocks import REGISTERS, LearnerBlocks  # noqa: F401  (REGISTERS: re-exported)
 from gateware.learn.lanes import MKind, UpdateLanes
+from gateware.learn.starts import WallsAndStarts
 
 
 def learn_trace_signature(rows, cols, n_actions, q_bits, episode_bits, step_bits):
@@ -35,7 +36,7 @@ def learn_trace_signature(rows, cols, n_actions, q_bits, episode_bits, step_bits
     })
 
 
-class QLearner(UpdateLanes, wiring.Component):
+class QLearner(UpdateLanes, WallsAndStarts, wiring.Component):
     """Learns a Q-table on the grid in the environment SRAM (``mode`` 0), or runs the
     policy it learned (``mode`` 1, docs/spec.md sections 4 and 7), one step per clock cycle.
 
@@ -59,7 +60,7 @@ class QLearner(UpdateLanes, wiring.Component):
     Parameters
     ----------
     rows, cols : int
-        Grid size, 1..32 each; addresses ``(a << col_bits) | b``.
+        Grid size, 1..256 each; addresses ``(a << col_bits) | b``.
     n_actions : int
         4 or 8.
     q_bits : int
@@ -89,6 +90,20 @@ class QLearner(UpdateLanes, wiring.Component):
         ``ecc_*`` outputs and the ``ecc_error`` record field of :class:`~gateware.tops.thesis.QAccelerator`.
         Uses counted: the environment word of every step, the Q row of every learning step,
         bubble and write-back cycle, the policy word of every step in mode 1.
+    walls : bool
+        A map with walls (docs/spec.md section 11.1): the environment SRAM is 3 bits wide, a move
+        whose target holds ``W`` is blocked like an edge bump (the agent stays, s' = s, the tile is
+        the one under the agent, kept in a register). Default False: the design unchanged.
+    wall_reward : bool
+        An input ``r_wall``: the reward of every blocked move (a wall or the grid's edge), R_W of
+        section 11.1. Default False: a blocked move earns R_T, the design unchanged.
+    random_starts : bool
+        Exploring starts (section 11.2) with the input ``random_starts``: see Timing. (The
+        attribute is ``exploring_starts``; ``random_starts`` is the port.)
+    random_ties : bool
+        A step that does not explore takes the j-th maximal action
+        (:class:`~gateware.learn.tie_break.TieBreak`, section 11.3) in learning (mode 0); mode 1 and
+        the policy write-back keep the lowest code.
 
     Members
     -------
@@ -104,6 +119,11 @@ class QLearner(UpdateLanes, wiring.Component):
     r_step, r_obstacle, r_goal : ``In(W)``
         R_T, R_O, R_E in two's complement (unsigned ports: OpenSTA's
         Verilog reader refuses signed ones).
+    r_wall : ``In(W)``, only with ``wall_reward``
+        R_W, in two's complement.
+    random_starts : ``In(1)``, only with ``random_starts``
+        1: every episode begins at a drawn free cell; ``start_a``/``start_b`` are then the fallback
+        cell (the first free cell in state order).
     start : ``In(1)``
         Pulse: starts a run; every configuration input is latched at that
         edge. Ignored while ``busy``.
@@ -112,7 +132,7 @@ class QLearner(UpdateLanes, wiring.Component):
         to the environment or Q memory arrived while busy and was dropped).
     saturated : ``Out(1)``
         Sticky: an update of the last run clamped. Cleared by ``start``.
-    env_wr : ``Out(memory.WritePort.Signature(addr_width, shape=2))``
+    env_wr : ``Out(memory.WritePort.Signature(addr_width, shape=2))`` (``shape=3`` with ``walls``)
         Host write port of the environment SRAM (dropped while busy).
     q_wr : ``Out(memory.WritePort.Signature(addr_width, shape=ArrayLayout(signed(W), n)))``
         Host write port of the Q memory, whole rows (dropped while busy):
@@ -137,13 +157,21 @@ class QLearner(UpdateLanes, wiring.Component):
     The Q and policy memories keep their contents across runs and resets, so a
     new run continues from the current table (the host rewrites it through
     ``q_wr`` to start afresh).
+
+    With ``random_starts`` = 1 every episode begins with its draws (docs/spec.md section 11.2), one
+    cycle each, 1 to 16 per episode: the PRNG advances, :class:`~gateware.blocks.start_draw.StartDraw`
+    names a cell, the environment is read there, and a free cell (or, at the 16th draw, the
+    fallback) becomes the position. An update the episode's last step left in L is applied in its
+    first draw (the Q row it needs is read there), so only the run's last episode can end in a
+    bubble, and ``cycles`` = steps + draws + bubbles + depth + 1 (steps + draws + 2 in mode 1).
+    With ``walls`` the tile of the start cell is read while idle and latched at ``start``.
     """
 
     def __init__(self, rows, cols, n_actions, q_bits, *, episode_bits=DEFAULT_COUNTER_BITS,
                  step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None, trace=True, hyper=None,
-                 blocks=None, ecc="none"):
-        if not (1 <= rows <= 32 and 1 <= cols <= 32):
-            raise ValueError(f"QLearner: grid {rows}x{cols}; expected 1..32 rows and columns")
+                 blocks=None, ecc="none", walls=False, wall_reward=False, random_starts=False, random_ties=False):
+        if not (1 <= rows <= 256 and 1 <= cols <= 256):
+            raise ValueError(f"QLearner: grid {rows}x{cols}; expected 1..256 rows and columns")
         for name, w in (("episode_bits", episode_bits), ("step_bits", step_bits)):
             if not isinstance(w, int) or not 1 <= w <= 32:
                 raise ValueError(f"QLearner {name}: expected 1..32, got {w!r}")
@@ -159,6 +187,9 @@ class QLearner(UpdateLanes, wiring.Component):
         self.has_trace = bool(trace)
         self.hyper = None if hyper is None else tuple(int(v) for v in hyper)
         self.ecc = code.check_mode(ecc)
+        self.walls, self.wall_reward = bool(walls), bool(wall_reward)
+        self.exploring_starts, self.random_ties = bool(random_starts), bool(random_ties)  # (random_starts: the port)
+        self.tile_bits = WALL_TILE_BITS if self.walls else TILE_BITS
         if blocks is not None and not isinstance(blocks, LearnerBlocks):
             raise TypeError(f"QLearner blocks: expected a LearnerBlocks, got {type(blocks).__name__}")
         self.blocks = blocks or LearnerBlocks()
@@ -178,13 +209,17 @@ class QLearner(UpdateLanes, wiring.Component):
             "r_step": In(q_bits), "r_obstacle": In(q_bits), "r_goal": In(q_bits),
             "seed": In(32), "slippery": In(1), "start": In(1),
             "busy": Out(1), "done": Out(1), "wr_ignored": Out(1), "saturated": Out(1),
-            "env_wr": Out(memory.WritePort.Signature(addr_width=ab, shape=TILE_BITS)),
+            "env_wr": Out(memory.WritePort.Signature(addr_width=ab, shape=self.tile_bits)),
             "q_wr": Out(memory.WritePort.Signature(addr_width=ab, shape=self.row_layout)),
             "q_rd": Out(memory.ReadPort.Signature(addr_width=ab, shape=self.row_layout)),
             "policy_rd": Out(memory.ReadPort.Signature(addr_width=ab, shape=self.word_bits)),
             "results": Out(stream.Signature(self.record_layout)),
             **ecc_status_members(self.ecc),
         }
+        if self.wall_reward:
+            members["r_wall"] = In(q_bits)
+        if self.exploring_starts:
+            members["random_starts"] = In(1)
         if self.has_trace:
             members["trace"] = Out(learn_trace_signature(rows, cols, n_actions, q_bits, episode_bits, step_bits))
         super().__init__(members)
@@ -211,8 +246,9 @@ class QLearner(UpdateLanes, wiring.Component):
         mm, w, n = self.memmap, self.q_bits, self.n_actions
         k = self.blocks
         code_kw = {} if self.ecc == "none" else {"ecc": self.ecc}
+        wall_kw = {"tile_bits": WALL_TILE_BITS} if self.walls else {}
         inst = {
-            "env_sram": k.env_sram(self.rows, self.cols, self.env_init, **code_kw),
+            "env_sram": k.env_sram(self.rows, self.cols, self.env_init, **code_kw, **wall_kw),
             "q_memory": k.q_memory(self.rows, self.cols, n, w, self.q_init, **code_kw),
             "policy_sram": k.policy_sram(self.rows, self.cols, n, w, **code_kw),
             "row_argmax": k.row_argmax(n, w),
@@ -230,6 +266,10 @@ class QLearner(UpdateLanes, wiring.Component):
             "cmp_step_limit": k.cmp_step_limit(self.step_bits),
             "cmp_last_episode": k.cmp_last_episode(self.episode_bits),
         }
+        if self.random_ties:
+            inst["tie_break"] = k.tie_break(n, w)
+        if self.exploring_starts:
+            inst["start_draw"] = k.start_draw(self.rows, self.cols)
         for name, block in inst.items():
             m.submodules[name] = block
         self.instances = inst
@@ -241,6 +281,7 @@ class QLearner(UpdateLanes, wiring.Component):
         e.sc, e.ec = inst["step_counter"], inst["episode_counter"]
         e.cmp_o, e.cmp_e, e.cmp_lim, e.cmp_last = (inst["cmp_obstacle"], inst["cmp_goal"], inst["cmp_step_limit"],
                                                    inst["cmp_last_episode"])
+        e.tie, e.sd = inst.get("tie_break"), inst.get("start_draw")
         return e
 
     def _registers(self, m, e):
@@ -273,6 +314,7 @@ class QLearner(UpdateLanes, wiring.Component):
                           "l_valid": l_valid, "l_addr": l_addr, "l_entry": l_entry, "l_q": l_q, "l_rho": l_rho,
                           "l_kind": l_kind, "l_mrow": l_mrow,
                           **{f"cfg_{name}": sig for name, sig in cfg.items()}}
+        self._map_registers(cfg)
         vars(e).update({name: sig for name, sig in self.registers.items() if not name.startswith("cfg_")})
         e.wr_ignored, e.cfg = wr_ignored, cfg
 
@@ -290,7 +332,7 @@ class QLearner(UpdateLanes, wiring.Component):
         m.d.comb += s.eq(Cat(e.b, e.a))
         with m.If(e.sweeping):
             m.d.comb += qmem.rd.addr.eq(e.sweep_addr)
-        with m.Elif(running & e.bubble):
+        with m.Elif(running & (e.bubble | e.drawing if self.exploring_starts else e.bubble)):
             m.d.comb += qmem.rd.addr.eq(e.l_mrow)
         with m.Elif(running):
             m.d.comb += qmem.rd.addr.eq(s)
@@ -301,9 +343,13 @@ class QLearner(UpdateLanes, wiring.Component):
         m.d.comb += [pol.rd.addr.eq(Mux(running, s, self.policy_rd.addr)), self.policy_rd.data.eq(pol.rd.data)]
 
         egreedy, slip = e.egreedy, e.slip
+        greedy = rmax.argmax
+        if self.random_ties:             # docs/spec.md section 11.3, learning only
+            m.d.comb += [e.tie.row.eq(row), e.tie.r.eq(e.prng.next)]
+            greedy = e.tie.choice
         m.d.comb += [
             egreedy.r.eq(e.prng.next), egreedy.epsilon.eq(e.eps.e),
-            egreedy.policy_action.eq(Mux(e.learn, rmax.argmax, pol.action)),
+            egreedy.policy_action.eq(Mux(e.learn, greedy, pol.action)),
             slip.r.eq(e.prng.next), slip.enable.eq(e.cfg["slippery"]), slip.action_in.eq(egreedy.action),
         ]
         e.s, e.row = s, row
@@ -316,12 +362,13 @@ class QLearner(UpdateLanes, wiring.Component):
         mm, w, cu, cfg, a, b = e.mm, e.w, e.cu, e.cfg, e.a, e.b
         cmp_o, cmp_e, cmp_lim, cmp_last = e.cmp_o, e.cmp_e, e.cmp_lim, e.cmp_last
         m.d.comb += [cu.a.eq(a), cu.b.eq(b), cu.action.eq(e.x)]
+        blocked = self._blocked(m, e)    # cu.bump, or also a wall with ``walls``
         na = Signal(mm.row_bits)
         nb = Signal(mm.col_bits)
-        m.d.comb += [na.eq(Mux(cu.bump, a, cu.ta)), nb.eq(Mux(cu.bump, b, cu.tb))]
+        m.d.comb += [na.eq(Mux(blocked, a, cu.ta)), nb.eq(Mux(blocked, b, cu.tb))]
         s2 = Signal(mm.addr_bits)        # the state landed on
-        m.d.comb += [s2.eq(Cat(nb, na)), e.env.rd.addr.eq(s2)]
-        tile = e.env.rd.data
+        m.d.comb += s2.eq(Cat(nb, na))
+        tile = self._env_read(m, e, s2, blocked)  # the tile under the agent after the move
         m.d.comb += [
             cmp_o.a.eq(tile), cmp_o.b.eq(int(Tile.O)),
             cmp_e.a.eq(tile), cmp_e.b.eq(int(Tile.E)),
@@ -333,7 +380,8 @@ class QLearner(UpdateLanes, wiring.Component):
         cut = Signal()
         m.d.comb += [terminal.eq(cmp_o.eq | cmp_e.eq), ends.eq(terminal | cmp_lim.eq), cut.eq(cmp_lim.eq & ~terminal)]
         rho = Signal(signed(w))
-        m.d.comb += rho.eq(Mux(cmp_e.eq, cfg["r_goal"], Mux(cmp_o.eq, cfg["r_obstacle"], cfg["r_step"])).as_signed())
+        by_tile = Mux(cmp_e.eq, cfg["r_goal"], Mux(cmp_o.eq, cfg["r_obstacle"], cfg["r_step"]))
+        m.d.comb += rho.eq((Mux(blocked, cfg["r_wall"], by_tile) if self.wall_reward else by_tile).as_signed())
         start_addr = Signal(mm.addr_bits)
         m.d.comb += start_addr.eq(Cat(cfg["start_b"], cfg["start_a"]))
         row_c = Signal(signed(w))        # Q[s][c] as read
@@ -342,20 +390,25 @@ class QLearner(UpdateLanes, wiring.Component):
         slot = Signal()                  # a cycle that would take a step
         step = Signal()                  # a step is taken
         bub = Signal()                   # a bubble is taken
+        stepping = e.running & ~e.bubble
+        if self.exploring_starts:
+            stepping = stepping & ~e.drawing
         m.d.comb += [
-            slot.eq(e.running & ~e.bubble),
+            slot.eq(stepping),
             step.eq(slot & (~ends | ~self.results.valid | self.results.ready)),
             bub.eq(e.running & e.bubble),
         ]
         e.na, e.nb, e.s2, e.tile, e.terminal, e.ends, e.cut, e.rho = na, nb, s2, tile, terminal, ends, cut, rho
+        e.blocked = blocked
         e.start_addr, e.row_c, e.step, e.bub = start_addr, row_c, step, bub
 
     def _control(self, m, e):
-        """The counters, the PRNG and the schedule; the start, a step, a bubble."""
+        """The counters, the PRNG and the schedule; the start, a step, a bubble, a draw."""
         accept, step, ends, learn, cfg = e.accept, e.step, e.ends, e.learn, e.cfg
         eps, sc, ec = e.eps, e.sc, e.ec
         m.d.comb += [
-            e.prng.seed.eq(self.seed), e.prng.load.eq(accept), e.prng.advance.eq(step),
+            e.prng.seed.eq(self.seed), e.prng.load.eq(accept),
+            e.prng.advance.eq(step | e.draw if self.exploring_starts else step),
             sc.clr.eq(accept | (step & ends)), sc.inc.eq(step),
             ec.clr.eq(accept), ec.inc.eq(step & ends),
             eps.e0.eq(self.eps0), eps.load.eq(accept), eps.decay.eq(learn & step & ends),
@@ -368,21 +421,28 @@ class QLearner(UpdateLanes, wiring.Component):
                          e.bubble.eq(0), e.last_done.eq(0), e.l_valid.eq(0),
                          a.eq(self.start_a), b.eq(self.start_b)]
             m.d.sync += [sig.eq(getattr(self, name)) for name, sig in cfg.items()]
+            self._map_start(m, e)
         with m.Elif(step):
             m.d.sync += [e.l_valid.eq(learn & e.defer), e.l_addr.eq(e.s), e.l_entry.eq(e.c), e.l_q.eq(e.q_c),
                          e.l_rho.eq(e.rho), e.l_kind.eq(e.kind), e.l_mrow.eq(e.mrow), e.bubble.eq(e.go_bubble)]
             with m.If(ends):
                 m.d.sync += [a.eq(cfg["start_a"]), b.eq(cfg["start_b"])]
+                self._map_episode_end(m, e)
                 with m.If(e.cmp_last.eq):
                     m.d.sync += e.last_done.eq(1)
                     with m.If(~e.go_bubble):
                         m.d.sync += [running.eq(0), sweeping.eq(learn), sweep_addr.eq(0)]
             with m.Else():
                 m.d.sync += [a.eq(e.na), b.eq(e.nb)]
+                if self.walls:
+                    m.d.sync += e.cur_tile.eq(e.tile)
         with m.Elif(e.bub):
             m.d.sync += [e.bubble.eq(0), e.l_valid.eq(0)]
             with m.If(e.last_done):
                 m.d.sync += [running.eq(0), sweeping.eq(1), sweep_addr.eq(0)]
+        if self.exploring_starts:
+            with m.Elif(e.draw):
+                self._draw(m, e)
 
     def _policy_write_back(self, m, e):
         """The policy write-back: after a learning run, (argmax, max) of every row in address order."""
@@ -400,6 +460,8 @@ class QLearner(UpdateLanes, wiring.Component):
         step, bub, learn, env, qmem, pol = e.step, e.bub, e.learn, e.env, e.qmem, e.pol
         if self.ecc != "none":          # docs/spec.md section 10.2
             uses = [step, (learn & (step | bub)) | e.sweeping, ~learn & step]
+            if self.exploring_starts:   # a draw reads the environment, and the Q row when it applies L
+                uses[:2] = [step | e.draw, uses[1] | (e.draw & e.a_fire)]
             flags = [(env.ecc_corrected, env.ecc_uncorrectable), (qmem.ecc_corrected, qmem.ecc_uncorrectable),
                      (pol.ecc_corrected, pol.ecc_uncorrectable)]
             bad = [u & f[1] for u, f in zip(uses, flags)]

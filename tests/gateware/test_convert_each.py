@@ -28,6 +28,8 @@ from gateware.link import crossing as link_crossing
 from gateware.learn import q_update
 from gateware.learn import qtable_memory
 from gateware.learn import row_argmax
+from gateware.learn import tie_break
+from gateware.blocks import start_draw
 from gateware.link import serial_io
 from gateware.link import uart
 from gateware.blocks import wide_counter
@@ -50,6 +52,8 @@ FACTORIES = {
     "_Counter": lambda: counters._Counter(3),
     "SerialIO": lambda: serial_io.SerialIO(gateware.EqualityComparator(3)),
     "RowArgmax": lambda: row_argmax.RowArgmax(8, 5),
+    "TieBreak": lambda: tie_break.TieBreak(8, 5),
+    "StartDraw": lambda: start_draw.StartDraw(5, 7),
     "QUpdate": lambda: q_update.QUpdate(16),
     "EpsilonSchedule": lambda: epsilon_schedule.EpsilonSchedule(),
     "QTableMemory": lambda: qtable_memory.QTableMemory(3, 5, 4, 9),

@@ -26,6 +26,7 @@ from sw.learn import LearnResult
 
 from qaccel.memmap import MemMap
 from qaccel.pack import env_words
+from qaccel.prng import START_DRAWS
 from qaccel.record import decode
 from qaccel.backends.amaranth.inference import CLOCK_PERIOD, drive_ready, ready_function
 from qaccel.tiles import Tile
@@ -57,14 +58,38 @@ def rows_in_address_order(grid, q):
     return rows
 
 
+#: The docs/spec.md section 11 features every learner backend runs (the ``learn`` entry of ``Backend.features``).
+LEARN_FEATURES = frozenset({"walls", "random_starts", "random_ties", "wall_reward"})
+
+
+def section11_options(grid, cfg):
+    """The :class:`QLearner` parameters of docs/spec.md section 11 a run on ``grid`` under ``cfg`` (a
+    LearnConfig) needs: ``walls``, ``wall_reward`` (R_W other than R_T), ``random_starts``,
+    ``random_ties``; all False for a run of sections 4-10, so its design is unchanged."""
+    return {"walls": grid.has_walls, "wall_reward": cfg.r_wall != cfg.r_step,
+            "random_starts": cfg.starts == "random", "random_ties": cfg.ties == "random"}
+
+
+def start_cell(grid, cfg):
+    """What ``start_a``/``start_b`` carry: the map's start, or with exploring starts the fallback
+    cell, the first free cell in state order (docs/spec.md section 11.2)."""
+    return grid.first_free() if getattr(cfg, "starts", "fixed") == "random" else grid.start
+
+
+def episode_draws(cfg):
+    """The most cycles an episode's exploring-start draws take: 16 with ``--starts random``, else 0."""
+    return START_DRAWS if getattr(cfg, "starts", "fixed") == "random" else 0
+
+
 def build(grid, cfg, q_init=None, trace=False, constant_hyper=False):
     """The learner sized for ``grid`` and ``cfg``, its memories initialised from the map and ``q_init``;
-    with ``constant_hyper`` alpha_q and gamma_q are elaboration-time constants (``QLearner(hyper=...)``)."""
+    with ``constant_hyper`` alpha_q and gamma_q are elaboration-time constants (``QLearner(hyper=...)``);
+    the section 11 parameters from :func:`section11_options`."""
     return QLearner(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
                     step_bits=cfg.step_bits, env_init=env_words(grid),
                     q_init=None if q_init is None else rows_in_address_order(grid, np.asarray(q_init)),
                     trace=trace, hyper=(cfg.alpha_q, cfg.gamma_q) if constant_hyper else None,
-                    ecc=cfg.ecc)
+                    ecc=cfg.ecc, **section11_options(grid, cfg))
 
 
 def configure(ctx, dut, grid, cfg, mode=0):
@@ -80,9 +105,14 @@ def configure(ctx, dut, grid, cfg, mode=0):
                   "eps0": cfg.eps0, "eps_min": cfg.eps_min, "decay": cfg.decay_q, "r_step": cfg.r_step,
                   "r_obstacle": cfg.r_obstacle, "r_goal": cfg.r_goal, "seed": cfg.seed,
                   "slippery": int(cfg.slippery)}
-    values.update(start_a=grid.start[0], start_b=grid.start[1])
+    a, b = start_cell(grid, cfg)
+    values.update(start_a=a, start_b=b)
+    if dut.exploring_starts:
+        values["random_starts"] = int(cfg.starts == "random")
+    if dut.wall_reward and not mode:
+        values["r_wall"] = cfg.r_wall
     mask = (1 << dut.q_bits) - 1
-    for name in ("r_step", "r_obstacle", "r_goal"):     # two's complement on unsigned ports
+    for name in ("r_step", "r_obstacle", "r_goal", "r_wall"):     # two's complement on unsigned ports
         if name in values:
             values[name] &= mask
     for name, value in values.items():
@@ -104,8 +134,8 @@ async def run_learner(ctx, dut, grid, cfg, ready=None, trace=None, mode=0):
                     t.a_valid, t.a_addr, t.a_entry, t.a_value, t.b_valid, t.b_addr, t.b_entry, t.b_value]
     tick = ctx.tick().sample(*sampled)
     records, steps, edge, stalls = [], 0, 0, 0
-    # every step and bubble takes a cycle; bubbles are at most one per episode
-    limit = cfg.episodes * (cfg.max_steps + 1) + MemMap(grid.rows, grid.cols).depth + 8
+    # every step, bubble and draw takes a cycle; bubbles are at most one per episode, draws 16
+    limit = cfg.episodes * (cfg.max_steps + 1 + episode_draws(cfg)) + MemMap(grid.rows, grid.cols).depth + 8
     while True:
         edge += 1
         stalls += drive_ready(ctx, dut.results.ready, ready_fn, edge)

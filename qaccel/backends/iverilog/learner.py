@@ -6,7 +6,9 @@ backend; memories initialised inline), ``env.hex`` and ``q.hex`` (the
 environment and the starting Q rows in address order, for ``$readmemh``) and
 the testbench ``tb_qlearner.v``. The testbench takes the run as plusargs
 (``+episodes +max_steps +start_a +start_b +sarsa +alpha +gamma +eps0 +eps_min
-+decay +r_step +r_obstacle +r_goal +seed +slippery +timeout``; the rewards as
++decay +r_step +r_obstacle +r_goal +seed +slippery +timeout``, and ``+r_wall`` and
+``+random_starts`` when the learner has those inputs (docs/spec.md section 11; the start inputs are
+then the fallback cell); the rewards as
 signed decimals), with ``+load`` first writes both images through the host
 write ports (a netlist has no initial values), and prints one ``RECORD
 episode last_tile steps reward`` per record taken, ``CYCLES n`` (as in
@@ -30,7 +32,7 @@ from sw.learn import LearnResult
 
 from qaccel.errors import UserError
 from qaccel.memmap import MemMap
-from qaccel.backends.amaranth.learner import rows_in_address_order
+from qaccel.backends.amaranth.learner import episode_draws, rows_in_address_order, section11_options, start_cell
 from qaccel.pack import env_words
 from qaccel.record import field_slices
 from qaccel.backends.iverilog.inference import record_line
@@ -56,7 +58,23 @@ def build_learner(grid, cfg, trace=False, q_init=None):
     return QLearner(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
                     step_bits=cfg.step_bits, env_init=env_words(grid),
                     q_init=None if q_init is None else rows_in_address_order(grid, np.asarray(q_init)),
-                    trace=trace, ecc=cfg.ecc)
+                    trace=trace, ecc=cfg.ecc, **section11_options(grid, cfg))
+
+
+def _section11_parts(grid, cfg):
+    """The testbench's lines for the section 11 inputs the learner of this run has (``r_wall``,
+    ``random_starts``): (declarations, port connections, plusarg reads); empty without them."""
+    opts = section11_options(grid, cfg)
+    decl, ports, reads = "", "", ""
+    if opts["wall_reward"]:
+        decl += f"\n  reg signed [{cfg.q_bits - 1}:0] r_wall = 0;"
+        ports += ", .r_wall(r_wall)"
+        reads += '\n    if ($value$plusargs("r_wall=%d", v)) r_wall = v;'
+    if opts["random_starts"]:
+        decl += "\n  reg random_starts = 0;"
+        ports += ", .random_starts(random_starts)"
+        reads += '\n    if ($value$plusargs("random_starts=%d", v)) random_starts = v;'
+    return decl, ports, reads
 
 
 def testbench(grid, cfg):
@@ -72,6 +90,8 @@ def testbench(grid, cfg):
         return f"results__payload[{off + width - 1}:{off}]"
 
     ecc_wires, ecc_ports, ecc_line, record_fmt, record_args = ecc_testbench_parts(cfg.ecc != "none", sl)
+    extra_decl, extra_ports, extra_reads = _section11_parts(grid, cfg)
+    tb = grid.tile_bits              # 3 with walls (docs/spec.md section 11.1)
 
     ints = ["episodes", "max_steps", "start_a", "start_b", "sarsa", "alpha", "gamma", "eps0", "eps_min",
             "decay", "seed", "slippery"]
@@ -88,11 +108,11 @@ module {TB};
   reg [{mm.row_bits - 1}:0] start_a = 0;
   reg [{mm.col_bits - 1}:0] start_b = 0;
   reg [15:0] alpha = 0, gamma = 0, eps0 = 0, eps_min = 0, decay = 0;
-  reg signed [{w - 1}:0] r_step = 0, r_obstacle = 0, r_goal = 0;
+  reg signed [{w - 1}:0] r_step = 0, r_obstacle = 0, r_goal = 0;{extra_decl}
   reg [31:0] seed = 1;
   reg env_wr__en = 0, q_wr__en = 0;
   reg [{mm.addr_bits - 1}:0] env_wr__addr = 0, q_wr__addr = 0, q_rd__addr = 0, policy_rd__addr = 0;
-  reg [1:0] env_wr__data = 0;
+  reg [{tb - 1}:0] env_wr__data = 0;
   reg [{n * w - 1}:0] q_wr__data = 0;
   wire busy, done, wr_ignored, saturated, results__valid;
   wire [{n * w - 1}:0] q_rd__data;
@@ -103,7 +123,7 @@ module {TB};
     .clk(clk), .rst(rst), .mode(mode), .sarsa(sarsa), .episodes(episodes), .max_steps(max_steps),
     .start_a(start_a), .start_b(start_b), .alpha(alpha), .gamma(gamma), .eps0(eps0), .eps_min(eps_min),
     .decay(decay), .r_step(r_step), .r_obstacle(r_obstacle), .r_goal(r_goal), .seed(seed),
-    .slippery(slippery), .start(start), .busy(busy), .done(done), .wr_ignored(wr_ignored),
+    .slippery(slippery){extra_ports}, .start(start), .busy(busy), .done(done), .wr_ignored(wr_ignored),
     .saturated(saturated),
     .env_wr__en(env_wr__en), .env_wr__addr(env_wr__addr), .env_wr__data(env_wr__data),
     .q_wr__en(q_wr__en), .q_wr__addr(q_wr__addr), .q_wr__data(q_wr__data),
@@ -112,7 +132,7 @@ module {TB};
     .results__valid(results__valid), .results__ready(results__ready), .results__payload(results__payload){ecc_ports}
   );
 
-  reg [1:0] env_img [0:DEPTH-1];
+  reg [{tb - 1}:0] env_img [0:DEPTH-1];
   reg [{n * w - 1}:0] q_img [0:DEPTH-1];
   integer v, i;
   reg [63:0] cycle, timeout, v64;
@@ -121,7 +141,7 @@ module {TB};
 {chr(10).join(f'    if ($value$plusargs("{p}=%d", v)) {p} = v;' for p in ints)}
     if ($value$plusargs("r_step=%d", v)) r_step = v;
     if ($value$plusargs("r_obstacle=%d", v)) r_obstacle = v;
-    if ($value$plusargs("r_goal=%d", v)) r_goal = v;
+    if ($value$plusargs("r_goal=%d", v)) r_goal = v;{extra_reads}
     timeout = 1000000;
     if ($value$plusargs("timeout=%d", v64)) timeout = v64;
     // Inputs change on falling edges, so every rising edge sees settled values.
@@ -164,7 +184,7 @@ def write_learner_verilog(grid, cfg, outdir, q_init=None, design=True):
     paths = {"env": out / "env.hex", "q": out / "q.hex", "tb": out / f"{TB}.v"}
     try:
         out.mkdir(parents=True, exist_ok=True)
-        paths["env"].write_text(_hex(env_words(grid), 2))
+        paths["env"].write_text(_hex(env_words(grid), grid.tile_bits))
         paths["q"].write_text(_hex(packed, n * w))
         paths["tb"].write_text(testbench(grid, cfg))
         if design:
@@ -178,12 +198,15 @@ def write_learner_verilog(grid, cfg, outdir, q_init=None, design=True):
 
 def plusargs(grid, cfg, load=False):
     """The testbench's plusargs for the learning run ``cfg`` from ``grid``'s start."""
-    args = [f"+episodes={cfg.episodes}", f"+max_steps={cfg.max_steps}", f"+start_a={grid.start[0]}",
-            f"+start_b={grid.start[1]}", f"+sarsa={int(cfg.algo == 'sarsa')}", f"+alpha={cfg.alpha_q}",
+    (a, b), opts, draws = start_cell(grid, cfg), section11_options(grid, cfg), episode_draws(cfg)
+    args = [f"+episodes={cfg.episodes}", f"+max_steps={cfg.max_steps}", f"+start_a={a}",
+            f"+start_b={b}", f"+sarsa={int(cfg.algo == 'sarsa')}", f"+alpha={cfg.alpha_q}",
             f"+gamma={cfg.gamma_q}", f"+eps0={cfg.eps0}", f"+eps_min={cfg.eps_min}", f"+decay={cfg.decay_q}",
             f"+r_step={cfg.r_step}", f"+r_obstacle={cfg.r_obstacle}", f"+r_goal={cfg.r_goal}",
             f"+seed={cfg.seed}", f"+slippery={int(cfg.slippery)}",
-            f"+timeout={cfg.episodes * (cfg.max_steps + 1) + MemMap(grid.rows, grid.cols).depth + 16}"]
+            f"+timeout={cfg.episodes * (cfg.max_steps + 1 + draws) + MemMap(grid.rows, grid.cols).depth + 16}"]
+    args += [f"+r_wall={cfg.r_wall}"] if opts["wall_reward"] else []
+    args += ["+random_starts=1"] if opts["random_starts"] else []
     return args + (["+load"] if load else [])
 
 
@@ -240,16 +263,26 @@ def learn_iverilog(grid, cfg, q_init=None, workdir=None, load=False):
 
 
 def check_netlist_ports(netlist, grid, cfg):
-    """Refuse a netlist whose ports do not fit ``grid``'s geometry and ``cfg``'s widths."""
+    """Refuse a netlist whose ports do not fit ``grid``'s geometry, ``cfg``'s widths and the section 11
+    inputs the run drives (``r_wall``, ``random_starts``: present exactly when the run has them)."""
     text = Path(netlist).read_text()
     mm = MemMap(grid.rows, grid.cols)
-    for port, bits in (("episodes", cfg.episode_bits), ("max_steps", cfg.step_bits), ("r_step", cfg.q_bits),
-                       ("q_wr__addr", mm.addr_bits), ("q_wr__data", cfg.q_bits * cfg.n_actions)):
+    opts = section11_options(grid, cfg)
+    for port, flag, wanted in (("random_starts", "--starts random", opts["random_starts"]),
+                               ("r_wall", "--reward-wall other than the step reward", opts["wall_reward"])):
+        if bool(re.search(rf"input\s+(?:\[\d+:0\]\s+)?{port}\s*;", text)) != wanted:
+            raise UserError(f"{netlist}: " + (f"no port {port}; this run ({flag}) needs it" if wanted else
+                                              f"port {port}, which this run (without {flag}) does not drive")
+                            + " (synthesise the learner for this run's section 11 options)")
+    ports = [("episodes", cfg.episode_bits), ("max_steps", cfg.step_bits), ("r_step", cfg.q_bits),
+             ("q_wr__addr", mm.addr_bits), ("q_wr__data", cfg.q_bits * cfg.n_actions),
+             ("env_wr__data", grid.tile_bits)] + ([("r_wall", cfg.q_bits)] if opts["wall_reward"] else [])
+    for port, bits in ports:
         m = re.search(rf"input\s+(?:signed\s+)?\[(\d+):0\]\s+{port}\s*;", text)
         if not m or int(m.group(1)) + 1 != bits:
             found = "no such port" if not m else f"{int(m.group(1)) + 1} bits"
             raise UserError(f"{netlist}: port {port} is {found}; this run needs {bits} bits "
-                            f"(synthesise the learner for this map size, W and counter widths)")
+                            f"(synthesise the learner for this map size, W, counter widths and walls)")
 
 
 def learner_netlist(grid, cfg, workdir, liberty=None):

@@ -26,6 +26,7 @@ from amaranth.back import verilog as amaranth_verilog
 
 from gateware.learn.learner import QLearner
 
+from qaccel.backends.amaranth.learner import section11_options
 from qaccel.backends.iverilog.learner import TOP, parse_output, plusargs, write_learner_verilog
 from qaccel.memmap import MemMap
 from qaccel.backends.verilator.inference import record_print
@@ -89,6 +90,9 @@ def harness(grid, cfg):
               ("start_b", 0, mm.col_bits), ("sarsa", 0, 1), ("alpha", 0, 16), ("gamma", 0, 16), ("eps0", 0, 16),
               ("eps_min", 0, 16), ("decay", 0, 16), ("seed", 1, 32), ("slippery", 0, 1),
               ("r_step", 0, cfg.q_bits), ("r_obstacle", 0, cfg.q_bits), ("r_goal", 0, cfg.q_bits)]
+    opts = section11_options(grid, cfg)      # the section 11 inputs the learner of this run has
+    inputs += [("r_wall", 0, cfg.q_bits)] if opts["wall_reward"] else []
+    inputs += [("random_starts", 0, 1)] if opts["random_starts"] else []
     config = "\n".join(f'  top->{name} = qh::arg("{name}", {dflt}) & {mask(bits)};' for name, dflt, bits in inputs)
     body = _MAIN.substitute(top=TOP, includes=model_includes(TOP), depth=mm.depth, config=config,
                             fields=fields, record_fmt=record_fmt, ecc_print=ecc_print,
@@ -97,10 +101,14 @@ def harness(grid, cfg):
 
 
 @functools.lru_cache(maxsize=16)
-def blank_design(rows, cols, n_actions, q_bits, episode_bits, step_bits, ecc="none"):
-    """Verilog of the learner of this geometry, these widths and code with empty memories."""
+def blank_design(rows, cols, n_actions, q_bits, episode_bits, step_bits, ecc="none", walls=False, wall_reward=False,
+                 random_starts=False, random_ties=False):
+    """Verilog of the learner of this geometry, these widths, code and section 11 parameters
+    (:func:`qaccel.backends.amaranth.learner.section11_options`) with empty memories."""
     return amaranth_verilog.convert(QLearner(rows, cols, n_actions, q_bits, episode_bits=episode_bits,
-                                             step_bits=step_bits, trace=False, ecc=ecc), name=TOP, emit_src=False)
+                                             step_bits=step_bits, trace=False, ecc=ecc, walls=walls,
+                                             wall_reward=wall_reward, random_starts=random_starts,
+                                             random_ties=random_ties), name=TOP, emit_src=False)
 
 
 def learn_verilator(grid, cfg, q_init=None, workdir=None, load=False, cache=None):
@@ -115,7 +123,7 @@ def learn_verilator(grid, cfg, q_init=None, workdir=None, load=False, cache=None
         work = Path(workdir or tmp)
         paths = write_learner_verilog(grid, cfg, work, q_init, design=not load)
         verilog = (blank_design(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, cfg.episode_bits, cfg.step_bits,
-                                cfg.ecc) if load else paths["top"].read_text())
+                                cfg.ecc, **section11_options(grid, cfg)) if load else paths["top"].read_text())
         exe = build(verilog, harness(grid, cfg), TOP, cache)
         out = run_binary(exe.binary, plusargs(grid, cfg, load), work, "verilator")
         return parse_output(out, grid, cfg, "verilator learner")
