@@ -13,7 +13,7 @@ from qaccel.learnconfig import FRACTION_BITS, RUN_BITS
 from qaccel.memmap import MemMap
 
 from qaccel.runconfig import DEFAULT_COUNTER_BITS
-from qaccel.tiles import TILE_BITS, Tile
+from qaccel.tiles import TILE_BITS, WALL_TILE_BITS, Tile
 
 from gateware.blocks.coord_unit import CoordUnit
 from gateware.blocks.env_sram import EnvSRAM
@@ -21,6 +21,7 @@ from gateware.blocks.prng import xorshift32_expr
 from gateware.blocks.record_register import drive_record_register
 from gateware.learn.eight_queue import RunQueue, table_row_layout
 from gateware.learn.row_argmax import RowArgmax
+from gateware.learn.tie_break import TieBreak
 from gateware.blocks.slip import drive_slipped_action
 
 #: Learners in the ring: one per pipeline stage (docs/spec.md section 9.7).
@@ -31,6 +32,8 @@ PENDING, ZERO, MAX = 0, 1, 2
 #: The inputs latched at ``start`` (``cfg_<name>`` registers).
 CONFIG = ("sarsa", "episodes", "max_steps", "start_a", "start_b", "seed", "slippery", "alpha", "gamma",
           "eps0", "eps_min", "decay", "r_step", "r_obstacle", "r_goal", "runs")
+#: The inputs each option adds (docs/spec.md section 11), latched at ``start`` with the rest.
+OPTION_INPUTS = {"wall_reward": "r_wall", "random_starts": "random_starts", "random_ties": "random_ties"}
 
 
 class EightLearners(RunQueue, wiring.Component):
@@ -64,6 +67,9 @@ class EightLearners(RunQueue, wiring.Component):
         Initial environment SRAM (tile codes in address order).
     q_init : list of list of int, optional
         Initial Q rows in address order, the same for every bank (default all zero).
+    walls, wall_reward, random_starts, random_ties : bool
+        The options of docs/spec.md section 11, off by default (the design without them): a 3-bit
+        environment with walls (a move onto ``W`` is blocked); the inputs named below.
 
     Members
     -------
@@ -76,6 +82,13 @@ class EightLearners(RunQueue, wiring.Component):
         alpha_q, gamma_q, e0, e_min, decay_q.
     r_step, r_obstacle, r_goal : ``In(W)``
         R_T, R_O, R_E in two's complement.
+    r_wall : ``In(W)``, only with ``wall_reward``
+        R_W, the reward of a blocked move (off the grid or onto a wall).
+    random_starts : ``In(1)``, only with ``random_starts``
+        1: each episode starts at a cell drawn from the run's PRNG (section 11.2), a draw per pass;
+        ``start_a``/``start_b`` are then the fallback cell (the first free cell).
+    random_ties : ``In(1)``, only with ``random_ties``
+        1: a greedy choice among tied maxima is drawn (section 11.3, :class:`TieBreak`).
     start : ``In(1)``
         Pulse: starts a job (of ``runs`` runs); every configuration input is latched at that edge.
         Ignored while busy.
@@ -85,7 +98,7 @@ class EightLearners(RunQueue, wiring.Component):
         Bit k sticky: an update of learner k's current (at the end: last) run clamped. Cleared by
         ``start`` and when learner k takes a new run.
     env_wr : ``Out(memory.WritePort.Signature(addr_width, shape=2))``
-        Host write port of the environment SRAM (dropped while busy).
+        Host write port of the environment SRAM (dropped while busy); 3 bits wide with ``walls``.
     q_wr : ``Out(memory.WritePort.Signature(3 + addr_width, shape=ArrayLayout(signed(W), n)))``
         Host write of a whole Q row of bank ``addr >> addr_width`` (dropped while busy).
     q_rd : ``Out(memory.ReadPort.Signature(3 + addr_width, ...))``
@@ -113,14 +126,20 @@ class EightLearners(RunQueue, wiring.Component):
     and a consumer that is always ready, ``cycles = max_k (8 N_k + k) + 4`` to the first cycle
     with ``done`` for Q-learning, ``max_k (8 (N_k + B_k) + k) + 3`` for SARSA with B_k bubbles;
     with more runs, each run is followed by a drain of rows * cols passes and ``cycles =
-    max_k (8 L_k + k) + 11``, L_k the index of learner k's last drain pass (docs/spec.md section
-    9.7). While an output holds a record or a table row that is not taken, every register of the
-    ring and both Q reads hold.
+    max_k (8 L_k + k) + 11``, L_k the index of learner k's last drain pass. With exploring starts
+    every draw is a pass of its own (N_k then counts the draws too). While an output holds a record
+    or a table row that is not taken, every register of the ring and both Q reads hold.
     """
 
     def __init__(self, rows, cols, n_actions, q_bits, *, episode_bits=DEFAULT_COUNTER_BITS,
-                 step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None):
+                 step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None, walls=False, wall_reward=False,
+                 random_starts=False, random_ties=False):
         self.registers = {}
+        self.with_walls, self.with_wall_reward = bool(walls), bool(wall_reward)
+        self.with_random_starts, self.with_random_ties = bool(random_starts), bool(random_ties)
+        self.tile_bits = WALL_TILE_BITS if self.with_walls else TILE_BITS
+        options = [name for name in OPTION_INPUTS if getattr(self, f"with_{name}")]
+        self.config_names = CONFIG + tuple(OPTION_INPUTS[name] for name in options)
         self.memmap = mm = MemMap(rows, cols)
         self.rows, self.cols = rows, cols
         self.actions = action_set(n_actions)
@@ -149,12 +168,13 @@ class EightLearners(RunQueue, wiring.Component):
             "r_step": In(q_bits), "r_obstacle": In(q_bits), "r_goal": In(q_bits),
             "start": In(1), "busy": Out(1), "done": Out(1), "wr_ignored": Out(1),
             "saturated": Out(AGENTS),
-            "env_wr": Out(memory.WritePort.Signature(addr_width=ab, shape=TILE_BITS)),
+            "env_wr": Out(memory.WritePort.Signature(addr_width=ab, shape=self.tile_bits)),
             "q_wr": Out(memory.WritePort.Signature(addr_width=qab, shape=self.row_layout)),
             "q_rd": Out(memory.ReadPort.Signature(addr_width=qab, shape=self.row_layout)),
             "runs": In(RUN_BITS),
             "results": Out(stream.Signature(record.layout(episode_bits, step_bits, RUN_BITS))),
             "tables": Out(stream.Signature(table_row_layout(ab, self.row_layout))),
+            **{OPTION_INPUTS[name]: In(q_bits if name == "wall_reward" else 1) for name in options},
         })
 
     def elaborate(self, platform):
@@ -211,10 +231,10 @@ class EightLearners(RunQueue, wiring.Component):
         """The elaboration's signals (a namespace ``e``): busy, the latched configuration, ``run``."""
         e = SimpleNamespace(mm=self.memmap, acts=self.actions, w=self.q_bits, fb=FRACTION_BITS)
         busy, started, wr_ignored = Signal(), Signal(), Signal()
-        cfg = {name: Signal.like(getattr(self, name), name=f"cfg_{name}") for name in CONFIG}
+        cfg = {name: Signal.like(getattr(self, name), name=f"cfg_{name}") for name in self.config_names}
         accept = self.start & ~busy
         with m.If(accept):
-            m.d.sync += [cfg[name].eq(getattr(self, name)) for name in CONFIG]
+            m.d.sync += [cfg[name].eq(getattr(self, name)) for name in self.config_names]
         last_episode = Signal(self.episode_bits)        # episodes - 1, latched with the rest
         with m.If(accept):
             m.d.sync += last_episode.eq(self.episodes - 1)
@@ -227,9 +247,16 @@ class EightLearners(RunQueue, wiring.Component):
         return e
 
     def _memories(self, m, e):
-        """The environment (shared) and the eight Q banks, both read synchronously; the host ports."""
+        """The environment (shared) and the eight Q banks, both read synchronously; the host ports. With
+        walls a copy of the environment (``env_here``, written alike) reads the tile under the agent."""
         busy, run = e.busy, e.run
-        m.submodules.env = env = EnvSRAM(self.rows, self.cols, init=self.env_init, sync_read=True)
+        m.submodules.env = env = EnvSRAM(self.rows, self.cols, self.env_init, True, tile_bits=self.tile_bits)
+        e.env_here = None
+        if self.with_walls:
+            m.submodules.env_here = e.env_here = here = EnvSRAM(self.rows, self.cols, self.env_init, True,
+                                                                tile_bits=self.tile_bits)
+            m.d.comb += [here.wr.addr.eq(self.env_wr.addr), here.wr.data.eq(self.env_wr.data),
+                         here.wr.en.eq(self.env_wr.en & ~busy), here.rd.en.eq(run)]
         m.submodules.qmem = qmem = memory.Memory(shape=self.row_layout, depth=len(self.q_init),
                                                  init=self.q_init, attrs={"no_rw_check": 1})
         rd_a = qmem.read_port()
@@ -255,6 +282,8 @@ class EightLearners(RunQueue, wiring.Component):
                            b=mm.col_bits, steps=self.step_bits, ep=self.episode_bits, x=32, e=e.fb,
                            u_valid=1, u_kind=2, u_s=mm.addr_bits, u_c=e.acts.bits, u_rho=w, u_q=signed(w),
                            u_s2=mm.addr_bits, owing=1)
+        if self.with_random_starts:    # a draw pass, and the draws of this episode's start before it
+            e.ctx_shape.update(drawing=1, draws=4)
         e.p = [None] * 8
         e.p[0] = self._regs(0, **e.ctx_shape)
         e.ctx_fields = tuple(e.ctx_shape)
@@ -289,7 +318,8 @@ class EightLearners(RunQueue, wiring.Component):
         e.tnames = tnames = {f"t{k}": ab for k in range(e.acts.n)}
         # A bubble: an end-of-episode update owed on the start row, or after the last episode.
         bub = Signal(name="s0_bubble")
-        m.d.comb += bub.eq(c0["u_valid"] & (c0["u_kind"] != PENDING) & ((c0["u_s"] == pos0) | c0["owing"]))
+        owed = c0["u_valid"] & (c0["u_kind"] != PENDING) & ((c0["u_s"] == pos0) | c0["owing"])
+        m.d.comb += bub.eq(owed & ~c0["drawing"] if self.with_random_starts else owed)   # a draw pass applies it
         m.d.comb += e.rd_a.addr.eq(Mux(e.busy, Cat(pos0, c0["agent"]), self.q_rd.addr))
         m.d.comb += self.q_rd.data.eq(e.rd_a.data)
         e.p[1] = self._carry(m, e, 1, bub=1, cut=1, last=1, e_lo=24, e_hi=24, **tnames)
@@ -304,11 +334,20 @@ class EightLearners(RunQueue, wiring.Component):
         m.submodules.argmax_a = am_a = RowArgmax(e.acts.n, e.w)
         m.d.comb += am_a.row.eq(e.rd_a.data)
         explore = c1["x"][:16] < c1["e"]
+        greedy = am_a.argmax
+        if self.with_random_ties:
+            m.submodules.tie_break = tb = TieBreak(e.acts.n, e.w)
+            m.d.comb += [tb.row.eq(e.rd_a.data), tb.r.eq(c1["x"])]
+            greedy = Mux(e.cfg["random_ties"], tb.choice, am_a.argmax)
+        walls = dict(own_max=signed(e.w)) if self.with_walls else {}     # m of a move onto a wall (Q-learning)
         e.p[2] = self._carry(m, e, 2, bub=1, cut=1, last=1, row=self.row_layout, chosen=abits, k=2, e_prod=fb,
-                             **e.tnames)
+                             **e.tnames, **walls)
         self._load(m, e, e.p[2], bub=c1["bub"], cut=c1["cut"], last=c1["last"], row=e.rd_a.data,
-                   chosen=Mux(explore, c1["x"][16:16 + abits], am_a.argmax), k=(c1["x"][19:32] * 3) >> 13,
-                   e_prod=(c1["e_lo"] + (c1["e_hi"] << 8)) >> fb, **{k: c1[k] for k in e.tnames})
+                   chosen=Mux(explore, c1["x"][16:16 + abits], greedy), k=(c1["x"][19:32] * 3) >> 13,
+                   e_prod=(c1["e_lo"] + (c1["e_hi"] << 8)) >> fb, **{k: c1[k] for k in e.tnames},
+                   **({"own_max": am_a.max} if self.with_walls else {}))
+        if self.with_random_starts:
+            self._draw_cell(m, e, c1)
 
     def _stage_2(self, m, e):
         """Stage 2: slip, the target, the entries; the environment and Q row reads; a drained row."""
@@ -321,36 +360,57 @@ class EightLearners(RunQueue, wiring.Component):
             target = Mux(executed == code, c2[f"t{code}"], target)
         target_s = Signal(ab, name="s2_target")
         pos2 = Cat(c2["b"], c2["a"])
-        m.d.comb += [target_s.eq(target), e.env.rd.addr.eq(target_s),
+        # A draw pass reads the tile of its drawn cell (the position, from stage 1).
+        env_addr = Mux(c2["drawing"], pos2, target_s) if self.with_random_starts else target_s
+        m.d.comb += [target_s.eq(target), e.env.rd.addr.eq(env_addr),
                      e.rd_b.addr.eq(Cat(Mux(sarsa & (c2["u_kind"] == MAX), c2["u_s2"], target_s), c2["agent"]))]
+        if self.with_walls:
+            m.d.comb += e.env_here.rd.addr.eq(pos2)
         q_step = c2["row"][c2["chosen"]]
         e.sat_bits = Signal(AGENTS, name="saturated_bits")
         self._tables_output(m, e, c2, pos2)
         e.keep = keep = dict(bub=1, cut=1, last=1, chosen=abits, target=ab, q_step=signed(w), q_old=signed(w),
                              e_dec=e.fb, same=1, pend=1, w_addr=ab, w_c=abits, w_en=1)
-        e.p[3] = self._carry(m, e, 3, **keep)
-        self._load(m, e, e.p[3], bub=c2["bub"], cut=c2["cut"], last=c2["last"], chosen=c2["chosen"],
+        walls = dict(own_max=signed(w)) if self.with_walls else {}
+        e.p[3] = self._carry(m, e, 3, **keep, **walls)
+        no_step = c2["bub"] | c2["drawing"] if self.with_random_starts else c2["bub"]    # Q-learning writes on a step
+        self._load(m, e, e.p[3], **{k: c2[k] for k in walls}, bub=c2["bub"], cut=c2["cut"], last=c2["last"],
+                   chosen=c2["chosen"],
                    target=target_s, q_step=q_step, q_old=Mux(c2["drain"], 0, Mux(sarsa, c2["u_q"], q_step)),
                    e_dec=self._epsilon_floor(c2["e_prod"], cfg["eps_min"]),
                    same=c2["u_valid"] & (c2["u_s"] == pos2) & (c2["u_c"] == c2["chosen"]),
                    pend=sarsa & (c2["u_kind"] == PENDING),
                    w_addr=Mux(sarsa & ~c2["drain"], c2["u_s"], pos2), w_c=Mux(sarsa, c2["u_c"], c2["chosen"]),
-                   w_en=Mux(c2["drain"], c2["refill"], Mux(sarsa, c2["u_valid"], ~c2["bub"])))
+                   w_en=Mux(c2["drain"], c2["refill"], Mux(sarsa, c2["u_valid"], ~no_step)))
 
     def _stage_3(self, m, e):
-        """Stage 3: the tile, the reward, the bootstrap value before its last choice."""
+        """Stage 3: the tile, the reward, the bootstrap value before its last choice. With walls a
+        move onto ``W`` lands where it stands (its tile from ``env_here``, m its own row's maximum);
+        a blocked move's reward is R_W with ``wall_reward``; a draw pass tests its cell."""
         c3, cfg, sarsa, keep, w = e.p[3], e.cfg, e.sarsa, e.keep, e.w
-        tile = e.env.rd.data
+        tile = raw = e.env.rd.data
         m.submodules.argmax_b = am_b = RowArgmax(e.acts.n, w)
         m.d.comb += am_b.row.eq(e.rd_b.data)
+        pos3 = Cat(c3["b"], c3["a"])
+        landing, m_max, blocked = c3["target"], am_b.max, c3["target"] == pos3     # off the grid: stays
+        if self.with_walls:
+            onto_wall = raw == Tile.W
+            tile, landing = Mux(onto_wall, e.env_here.rd.data, raw), Mux(onto_wall, pos3, c3["target"])
+            m_max, blocked = Mux(onto_wall & ~sarsa, c3["own_max"], am_b.max), blocked | onto_wall
         rho = Mux(tile == Tile.E, cfg["r_goal"], Mux(tile == Tile.O, cfg["r_obstacle"], cfg["r_step"]))
+        if self.with_wall_reward:
+            rho = Mux(blocked, cfg["r_wall"], rho)
         terminal = (tile == Tile.O) | (tile == Tile.E)
-        keep.update(tile=TILE_BITS, terminal=1, rho=w)
+        keep.update(tile=TILE_BITS, terminal=1, rho=w, **({"free": 1} if self.with_random_starts else {}))
         e.p[4] = self._carry(m, e, 4, **keep, rho_lane=w, zero=1, m_sel=signed(w))
         self._load(m, e, e.p[4], **{k: c3[k] for k in keep if k in c3}, tile=tile, terminal=terminal, rho=rho,
                    rho_lane=Mux(c3["drain"], 0, Mux(sarsa, c3["u_rho"], rho)),
                    zero=Mux(sarsa, c3["u_kind"] == ZERO, terminal) | c3["drain"],
-                   m_sel=Mux(c3["pend"], c3["q_step"], am_b.max))
+                   m_sel=Mux(c3["pend"], c3["q_step"], m_max))
+        if self.with_walls:
+            self._load(m, e, e.p[4], target=landing)
+        if self.with_random_starts:
+            self._load(m, e, e.p[4], free=raw[1:] == 0)     # S or T
 
     def _stage_4(self, m, e):
         """Stage 4: m, gamma_q * m as two partial products, rho - q_old."""
@@ -388,7 +448,8 @@ class EightLearners(RunQueue, wiring.Component):
         m.d.comb += [clamped.eq((raw > hi) | (raw < lo)),
                      new.eq(Mux(raw > hi, hi, Mux(raw < lo, lo, raw)))]
         live, end, step = Signal(name="s7_live"), Signal(name="s7_end"), Signal(name="s7_step")
-        m.d.comb += [live.eq(c7["live"] & busy), step.eq(live & ~c7["bub"] & ~c7["drain"]),
+        steps = live & ~c7["bub"] & ~c7["drain"]
+        m.d.comb += [live.eq(c7["live"] & busy), step.eq(steps & ~c7["drawing"] if self.with_random_starts else steps),
                      end.eq(step & (c7["terminal"] | c7["cut"]))]
         writes = live & c7["w_en"]
         wr = e.wr
@@ -410,7 +471,7 @@ class EightLearners(RunQueue, wiring.Component):
     def _next_step(self, e, last_end):
         """Statements that put a learner's context after its step in stage 7 into P0."""
         c_in, c7, cfg, cb, sarsa, end = e.p[0], e.p[7], e.cfg, e.mm.col_bits, e.sarsa, e.end
-        return [
+        return self._episode_draws(e, end & ~c7["last"]) + [
             c_in["a"].eq(Mux(end, cfg["start_a"], c7["target"][cb:])),
             c_in["b"].eq(Mux(end, cfg["start_b"], c7["target"][:cb])),
             c_in["steps"].eq(Mux(end, 0, c7["steps"] + 1)),
@@ -422,44 +483,6 @@ class EightLearners(RunQueue, wiring.Component):
             c_in["u_q"].eq(Mux(c7["same"] & e.writes, e.new, c7["q_step"])), c_in["u_s2"].eq(c7["target"]),
             c_in["owing"].eq(sarsa & last_end),
         ]
-
-    def _ring_back(self, m, e):
-        """The ring back into stage 0 (the learner's next pass, its drain, its next run), or a
-        fresh learner while the ring fills; the sticky saturation bits."""
-        c_in, c7, live, fill, finished = e.p[0], e.p[7], e.live, e.fill, e.finished
-        last_end = e.end & c7["last"]
-        done_now = Mux(e.sarsa, live & c7["bub"] & c7["owing"], last_end)   # the learner's run is over
-        last_cell = (c7["a"] == self.rows - 1) & (c7["b"] == self.cols - 1)
-        with m.If(e.run & e.busy):
-            with m.If(fill != AGENTS):
-                m.d.sync += [fill.eq(fill + 1), c_in["agent"].eq(self._slot_agent(fill))]
-                m.d.sync += self._begin_run(e)
-            with m.Else():
-                m.d.sync += [c_in[k].eq(c7[k]) for k in e.ctx_fields]     # a bubble changes only the owed update
-                m.d.sync += c_in["u_valid"].eq(0)
-                with m.If(e.step):
-                    m.d.sync += self._next_step(e, last_end)
-                with m.If(done_now & e.queue):
-                    # The run is over: drain the bank from cell (0, 0), clearing it if a run waits.
-                    m.d.sync += [c_in["drain"].eq(1), c_in["a"].eq(0), c_in["b"].eq(0), c_in["u_valid"].eq(0),
-                                 c_in["refill"].eq(e.claimed < e.runs)]
-                    with m.If(e.claimed < e.runs):
-                        m.d.sync += e.claimed.eq(e.claimed + 1)
-                with m.Elif(done_now):
-                    m.d.sync += [c_in["live"].eq(0), finished.eq(finished + 1)]
-                with m.Elif(live & c7["drain"]):
-                    with m.If(~last_cell):
-                        m.d.sync += [c_in["a"].eq(Mux(c7["b"] == self.cols - 1, c7["a"] + 1, c7["a"])),
-                                     c_in["b"].eq(Mux(c7["b"] == self.cols - 1, 0, c7["b"] + 1))]
-                    with m.Elif(c7["refill"]):
-                        m.d.sync += self._begin_run(e)
-                        m.d.sync += e.sat_bits.bit_select(c7["agent"], 1).eq(0)
-                    with m.Else():
-                        m.d.sync += [c_in["live"].eq(0), finished.eq(finished + 1)]
-                with m.Elif(~live):
-                    m.d.sync += c_in["live"].eq(0)
-            with m.If(e.writes & e.clamped):
-                m.d.sync += e.sat_bits.bit_select(c7["agent"], 1).eq(1)
 
     def _finish(self, m, e):
         """The end of a job, the start of one, the status outputs and the ``registers`` hook."""

@@ -1,12 +1,15 @@
 """The queue of runs of the eight-learner top (docs/spec.md section 9.7): more runs than learners, each
 learner draining its bank through the ``tables`` stream when its run is over and taking the next
-waiting run on a cleared bank (docs/gateware.md, "A queue of runs")."""
+waiting run on a cleared bank (docs/gateware.md, "A queue of runs"); and where each episode of a run
+starts, with exploring starts its draw passes (docs/spec.md sections 9.7 and 11.2)."""
 
 from amaranth.hdl import Mux, Signal
 from amaranth.lib import data
 
 from qaccel.learnconfig import RUN_BITS
-from qaccel.prng import AGENT_SEED_XOR
+from qaccel.prng import AGENT_SEED_XOR, START_DRAWS
+
+from gateware.blocks.start_draw import StartDraw
 
 
 def table_row_layout(addr_bits, row_layout):
@@ -43,11 +46,81 @@ class RunQueue:
         e.queue = Signal(name="queue")      # more runs than learners: every run's bank is drained
         m.d.comb += [e.runs.eq(Mux(cfg["runs"] < self.agents, self.agents, cfg["runs"])), e.queue.eq(cfg["runs"] > self.agents)]
 
+    def _ring_back(self, m, e):
+        """The ring back into stage 0 (the learner's next pass, its drain, its next run), or a
+        fresh learner while the ring fills; the sticky saturation bits."""
+        c_in, c7, live, fill, finished = e.p[0], e.p[7], e.live, e.fill, e.finished
+        last_end = e.end & c7["last"]
+        done_now = Mux(e.sarsa, live & c7["bub"] & c7["owing"], last_end)   # the learner's run is over
+        last_cell = (c7["a"] == self.rows - 1) & (c7["b"] == self.cols - 1)
+        with m.If(e.run & e.busy):
+            with m.If(fill != self.agents):
+                m.d.sync += [fill.eq(fill + 1), c_in["agent"].eq(self._slot_agent(fill))]
+                m.d.sync += self._begin_run(e)
+            with m.Else():
+                m.d.sync += [c_in[k].eq(c7[k]) for k in e.ctx_fields]     # a bubble changes only the owed update
+                m.d.sync += c_in["u_valid"].eq(0)
+                with m.If(e.step):
+                    m.d.sync += self._next_step(e, last_end)
+                if self.with_random_starts:
+                    self._draw_back(m, e)
+                with m.If(done_now & e.queue):
+                    # The run is over: drain the bank from cell (0, 0), clearing it if a run waits.
+                    m.d.sync += [c_in["drain"].eq(1), c_in["a"].eq(0), c_in["b"].eq(0), c_in["u_valid"].eq(0),
+                                 c_in["refill"].eq(e.claimed < e.runs)]
+                    with m.If(e.claimed < e.runs):
+                        m.d.sync += e.claimed.eq(e.claimed + 1)
+                with m.Elif(done_now):
+                    m.d.sync += [c_in["live"].eq(0), finished.eq(finished + 1)]
+                with m.Elif(live & c7["drain"]):
+                    with m.If(~last_cell):
+                        m.d.sync += [c_in["a"].eq(Mux(c7["b"] == self.cols - 1, c7["a"] + 1, c7["a"])),
+                                     c_in["b"].eq(Mux(c7["b"] == self.cols - 1, 0, c7["b"] + 1))]
+                    with m.Elif(c7["refill"]):
+                        m.d.sync += self._begin_run(e)
+                        m.d.sync += e.sat_bits.bit_select(c7["agent"], 1).eq(0)
+                    with m.Else():
+                        m.d.sync += [c_in["live"].eq(0), finished.eq(finished + 1)]
+                with m.Elif(~live):
+                    m.d.sync += c_in["live"].eq(0)
+            with m.If(e.writes & e.clamped):
+                m.d.sync += e.sat_bits.bit_select(c7["agent"], 1).eq(1)
+
     def _begin_run(self, e):
-        """Statements that put the next run into P0 (its seed, the start, e0)."""
+        """Statements that put the next run into P0 (its seed, the start, e0; with exploring starts on,
+        its first pass is a draw)."""
         c_in, cfg = e.p[0], e.cfg
         return [c_in["live"].eq(1), c_in["job"].eq(e.next_run), c_in["drain"].eq(0), c_in["refill"].eq(0),
                 c_in["a"].eq(cfg["start_a"]), c_in["b"].eq(cfg["start_b"]),
                 c_in["steps"].eq(0), c_in["ep"].eq(0), c_in["u_valid"].eq(0), c_in["owing"].eq(0),
                 c_in["x"].eq(Mux(e.seed_x == 0, e.mult, e.seed_x)), c_in["e"].eq(cfg["eps0"]),
-                e.next_run.eq(self._run_after(e.next_run)), e.mult.eq(e.mult + AGENT_SEED_XOR)]
+                e.next_run.eq(self._run_after(e.next_run)), e.mult.eq(e.mult + AGENT_SEED_XOR),
+                *self._episode_draws(e, 1)]
+
+    def _episode_draws(self, e, begins):
+        """Statements that make the learner's next pass the first draw of an episode's start when
+        ``begins`` and exploring starts are on (none without ``random_starts``)."""
+        if not self.with_random_starts:
+            return []
+        return [e.p[0]["drawing"].eq(begins & e.cfg["random_starts"]), e.p[0]["draws"].eq(0)]
+
+    def _draw_cell(self, m, e, c1):
+        """Stage 1 of a draw pass: the cell (a, b) named by the PRNG state just advanced in stage 0
+        (:class:`StartDraw`) becomes the position, whose tile stage 2 reads and stage 3 tests."""
+        m.submodules.start_draw = draw = StartDraw(self.rows, self.cols)
+        m.d.comb += draw.r.eq(c1["x"])
+        with m.If(e.run & c1["drawing"]):
+            m.d.sync += [e.p[2]["a"].eq(draw.a), e.p[2]["b"].eq(draw.b)]
+
+    def _draw_back(self, m, e):
+        """The ring back after a draw pass: a free cell starts the episode there (the position holds
+        it); otherwise the next pass draws again, after the 16th draw the episode starts at the
+        fallback cell ``start_a``/``start_b`` (docs/spec.md section 11.2)."""
+        c_in, c7, cfg = e.p[0], e.p[7], e.cfg
+        with m.If(e.live & c7["drawing"]):
+            with m.If(c7["free"]):
+                m.d.sync += c_in["drawing"].eq(0)
+            with m.Elif(c7["draws"] == START_DRAWS - 1):
+                m.d.sync += [c_in["drawing"].eq(0), c_in["a"].eq(cfg["start_a"]), c_in["b"].eq(cfg["start_b"])]
+            with m.Else():
+                m.d.sync += c_in["draws"].eq(c7["draws"] + 1)

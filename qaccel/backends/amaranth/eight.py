@@ -19,26 +19,47 @@ from qaccel.backends.amaranth.learner import rows_in_address_order
 from qaccel.learnconfig import MAX_RUNS, policy_words
 from qaccel.memmap import MemMap
 from qaccel.pack import env_words
+from qaccel.prng import START_DRAWS
 from qaccel.record import decode
 from qaccel.backends.amaranth.inference import CLOCK_PERIOD, drive_ready, ready_function
+
+
+#: What the eight-learner top does of docs/spec.md section 11 (:data:`qaccel.backends.base.FEATURES`), on
+#: every backend that runs it.
+EIGHT_FEATURES = frozenset({"walls", "wall_reward", "random_starts", "random_ties"})
+
+
+def options(grid, cfg):
+    """The docs/spec.md section 11 options of the top a run on ``grid`` under ``cfg`` needs (each False
+    when not asked for, so the design is then the one without them)."""
+    return {"walls": grid.has_walls, "wall_reward": cfg.r_wall != cfg.r_step,
+            "random_starts": cfg.starts == "random", "random_ties": cfg.ties == "random"}
 
 
 def build(grid, cfg, q_init=None):
     """The eight-learner top sized for ``grid`` and ``cfg``, memories from the map and ``q_init``."""
     return EightLearners(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
                               step_bits=cfg.step_bits, env_init=env_words(grid),
-                              q_init=None if q_init is None else rows_in_address_order(grid, np.asarray(q_init)))
+                              q_init=None if q_init is None else rows_in_address_order(grid, np.asarray(q_init)),
+                              **options(grid, cfg))
 
 
 def config_values(grid, cfg, q_bits, runs=AGENTS):
     """Every configuration input of the learner for ``cfg`` and a job of ``runs`` runs (rewards in
-    two's complement)."""
+    two's complement); with exploring starts the start inputs are the fallback cell, the first free
+    cell (docs/spec.md section 11.2), and the option inputs follow."""
     mask = (1 << q_bits) - 1
-    return {"sarsa": int(cfg.algo == "sarsa"), "episodes": cfg.episodes, "max_steps": cfg.max_steps, "start_a": grid.start[0],
-            "start_b": grid.start[1], "seed": cfg.seed, "slippery": int(cfg.slippery),
-            "alpha": cfg.alpha_q, "gamma": cfg.gamma_q, "eps0": cfg.eps0, "eps_min": cfg.eps_min,
-            "decay": cfg.decay_q, "r_step": cfg.r_step & mask, "r_obstacle": cfg.r_obstacle & mask,
-            "r_goal": cfg.r_goal & mask, "runs": runs}
+    opts = options(grid, cfg)
+    start = grid.first_free() if opts["random_starts"] else grid.start
+    values = {"sarsa": int(cfg.algo == "sarsa"), "episodes": cfg.episodes, "max_steps": cfg.max_steps,
+              "start_a": start[0], "start_b": start[1], "seed": cfg.seed, "slippery": int(cfg.slippery),
+              "alpha": cfg.alpha_q, "gamma": cfg.gamma_q, "eps0": cfg.eps0, "eps_min": cfg.eps_min,
+              "decay": cfg.decay_q, "r_step": cfg.r_step & mask, "r_obstacle": cfg.r_obstacle & mask,
+              "r_goal": cfg.r_goal & mask, "runs": runs}
+    extra = {"wall_reward": ("r_wall", cfg.r_wall & mask), "random_starts": ("random_starts", 1),
+             "random_ties": ("random_ties", 1)}
+    values.update(extra[name] for name, on in opts.items() if on and name in extra)
+    return values
 
 
 async def start_run(ctx, dut, grid, cfg, ready=1, runs=AGENTS):
@@ -103,9 +124,10 @@ def check_runs(runs):
 
 
 def cycle_limit(grid, cfg, runs):
-    """Cycles after which a job of ``runs`` runs is overdue: a bubble per episode at most, every run
-    on one learner's passes, its drain included."""
-    return AGENTS * runs * (cfg.episodes * (cfg.max_steps + 1) + 1 + grid.n_states) + 4 * AGENTS + 16
+    """Cycles after which a job of ``runs`` runs is overdue: a bubble per episode at most (with
+    exploring starts 16 draws too), every run on one learner's passes, its drain included."""
+    per_episode = cfg.max_steps + 1 + (START_DRAWS if cfg.starts == "random" else 0)
+    return AGENTS * runs * (cfg.episodes * per_episode + 1 + grid.n_states) + 4 * AGENTS + 16
 
 
 def learn_eight_amaranth(grid, cfg, q_init=None, ready=None, runs=AGENTS, tables_ready=None):

@@ -65,7 +65,8 @@ def harness(grid, cfg):
     mm = MemMap(grid.rows, grid.cols)
     widths = {"sarsa": 1, "episodes": cfg.episode_bits, "max_steps": cfg.step_bits, "start_a": mm.row_bits,
               "start_b": mm.col_bits, "seed": 32, "slippery": 1, "r_step": cfg.q_bits,
-              "r_obstacle": cfg.q_bits, "r_goal": cfg.q_bits, "runs": RUN_BITS}
+              "r_obstacle": cfg.q_bits, "r_goal": cfg.q_bits, "runs": RUN_BITS, "r_wall": cfg.q_bits,
+              "random_starts": 1, "random_ties": 1}
     config = "\n".join(f'  top->{name} = qh::arg("{name}", 0) & {mask(widths.get(name, 16))};'
                        for name in config_values(grid, cfg, cfg.q_bits))
     f = field_slices(cfg.episode_bits, cfg.step_bits, RUN_BITS)
