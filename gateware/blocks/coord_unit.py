@@ -23,7 +23,7 @@ class CoordUnit(wiring.Component):
     Parameters
     ----------
     rows, cols : int
-        Grid size, 1..32 each; the coordinate widths are
+        Grid size, 1..256 each; the coordinate widths are
         ``MemMap(rows, cols).row_bits`` / ``col_bits``.
     n_actions : int
         4 or 8 (:func:`qaccel.actions.action_set`).
@@ -44,8 +44,8 @@ class CoordUnit(wiring.Component):
 
     def __init__(self, rows, cols, n_actions):
         self.memmap = MemMap(rows, cols)
-        if not (1 <= rows <= 32 and 1 <= cols <= 32):
-            raise ValueError(f"CoordUnit: grid {rows}x{cols}; expected 1..32 rows and columns")
+        if not (1 <= rows <= 256 and 1 <= cols <= 256):
+            raise ValueError(f"CoordUnit: grid {rows}x{cols}; expected 1..256 rows and columns")
         self.rows, self.cols = rows, cols
         self.actions = action_set(n_actions)
         rb, cb = self.memmap.row_bits, self.memmap.col_bits

@@ -1,7 +1,5 @@
 """QAccelerator: the thesis Q-learning inference accelerator (section 3.5.1, Fig 3.13) as one Component."""
 
-from collections.abc import Callable
-from dataclasses import dataclass
 from types import SimpleNamespace
 
 from amaranth.hdl import Cat, Module, Mux, Signal
@@ -12,113 +10,31 @@ from qaccel import ecc as code
 from qaccel import record
 from qaccel.actions import action_set
 from qaccel.memmap import MemMap
-from qaccel.tiles import Tile
+from qaccel.tiles import WALL_TILE_BITS, Tile
 
 from gateware.ecc.status import drive_ecc_status, drive_episode_mark, ecc_status_members
 from gateware.blocks.record_register import drive_record_register
-from gateware.blocks.action_sram import ActionSRAM
-from gateware.blocks.comparator import EqualityComparator
-from gateware.blocks.coord_unit import CoordUnit
-from gateware.blocks.counters import DEFAULT_COUNTER_BITS, EpisodeCounter, StepCounter
-from gateware.blocks.env_sram import TILE_BITS, EnvSRAM
-from gateware.blocks.epsilon_greedy import EPSILON_BITS, EpsilonGreedy
-from gateware.blocks.prng import PRNG
-from gateware.blocks.slip import Slip
+from gateware.blocks.counters import DEFAULT_COUNTER_BITS
+from gateware.blocks.env_sram import TILE_BITS
+from gateware.blocks.epsilon_greedy import EPSILON_BITS
+from gateware.tops import explore
+from gateware.tops.shared import Blocks, drive_write_ports_and_status, record_layout, trace_signature
+
+__all__ = ["REGISTERS", "Blocks", "QAccelerator", "drive_write_ports_and_status", "record_layout",
+           "top_features", "trace_signature"]
 
 
-def record_layout(episode_bits=DEFAULT_COUNTER_BITS, step_bits=DEFAULT_COUNTER_BITS, ecc=False):
-    """The docs/spec.md section 5 record as a struct layout: :func:`qaccel.record.layout`."""
-    return record.layout(episode_bits, step_bits, ecc=ecc)
-
-
-def trace_signature(rows, cols, n_actions, episode_bits=DEFAULT_COUNTER_BITS,
-                    step_bits=DEFAULT_COUNTER_BITS):
-    """The per-step debug outputs (all ``Out``), see :class:`QAccelerator`."""
-    mm = MemMap(rows, cols)
-    return wiring.Signature({
-        "valid": Out(1),
-        "episode": Out(episode_bits),
-        "step": Out(step_bits),
-        "a": Out(mm.row_bits),
-        "b": Out(mm.col_bits),
-        "action": Out(action_set(n_actions).bits),
-        "tile": Out(TILE_BITS),
-        "chosen": Out(action_set(n_actions).bits),
-    })
-
-
-@dataclass(frozen=True)
-class Blocks:
-    """The classes (or any factories) :class:`QAccelerator` builds its thesis blocks with.
-
-    A verification hook: the default is the real blocks, and a test or a formal
-    harness builds the top with one block replaced by passing, say,
-    ``Blocks(coord_unit=MyCoordUnit)`` (``dataclasses.replace`` works too).
-    There is one field per block instance of the top, named as its submodule;
-    each is called with the arguments of the real class and must return a
-    component with the real class's signature:
-
-    ====================  =================================================
-    field                 called as
-    ====================  =================================================
-    ``env_sram``          ``EnvSRAM(rows, cols, env_init)``
-    ``action_sram``       ``ActionSRAM(rows, cols, n_actions, value_bits, policy_init)``
-    ``prng``              ``PRNG()`` (only with ``dynamic=True``, as the next two)
-    ``policy``            ``EpsilonGreedy(n_actions)``
-    ``slip``              ``Slip(n_actions)``
-    ``coord_unit``        ``CoordUnit(rows, cols, n_actions)``
-    ``step_counter``      ``StepCounter(step_bits)``
-    ``episode_counter``   ``EpisodeCounter(episode_bits)``
-    ``cmp_obstacle``      ``EqualityComparator(TILE_BITS)``: tile == O
-    ``cmp_goal``          ``EqualityComparator(TILE_BITS)``: tile == E
-    ``cmp_step_limit``    ``EqualityComparator(step_bits)``: next step == max_steps
-    ``cmp_last_episode``  ``EqualityComparator(episode_bits)``: next episode == episodes
-    ====================  =================================================
-    """
-
-    env_sram: Callable = EnvSRAM
-    action_sram: Callable = ActionSRAM
-    prng: Callable = PRNG
-    policy: Callable = EpsilonGreedy
-    slip: Callable = Slip
-    coord_unit: Callable = CoordUnit
-    step_counter: Callable = StepCounter
-    episode_counter: Callable = EpisodeCounter
-    cmp_obstacle: Callable = EqualityComparator
-    cmp_goal: Callable = EqualityComparator
-    cmp_step_limit: Callable = EqualityComparator
-    cmp_last_episode: Callable = EqualityComparator
-
-
-#: The names of :attr:`QAccelerator.registers`, the top's own registers.
+#: The names of :attr:`QAccelerator.registers`, the top's own registers (walls and exploring starts
+#: add :data:`gateware.tops.explore.WALL_REGISTERS` and ``START_REGISTERS``).
 REGISTERS = ("a", "b", "running", "started", "wr_ignored", "cfg_episodes", "cfg_max_steps",
              "cfg_start_a", "cfg_start_b", "cfg_epsilon", "cfg_slippery")
 
 
-def drive_write_ports_and_status(m, top, env, act, busy, started, wr_ignored, accept=None):
-    """Add to ``m`` the SRAM write ports of ``top`` gated by ``busy`` (docs/spec.md section 6.1: a
-    write while busy is dropped and sets the sticky ``wr_ignored``) and the ``busy``, ``done``,
-    ``wr_ignored`` outputs. Shared by the inference tops. With ``accept`` (the start taken) given,
-    ``wr_ignored`` is cleared by it here, else the caller clears it."""
-    for port, sram in ((top.env_wr, env), (top.policy_wr, act)):
-        m.d.comb += [
-            sram.wr.addr.eq(port.addr),
-            sram.wr.data.eq(port.data),
-            sram.wr.en.eq(port.en & ~busy),
-        ]
-    ignored = busy & (top.env_wr.en | top.policy_wr.en)
-    if accept is None:
-        with m.If(ignored):
-            m.d.sync += wr_ignored.eq(1)
-    else:
-        # one expression, no enable: a LUT level or two on the D input, where an If chain would
-        # make busy a flip-flop's clock enable (on an iCE40 through a global buffer)
-        m.d.sync += wr_ignored.eq(~accept & (wr_ignored | ignored))
-    m.d.comb += [
-        top.busy.eq(busy),
-        top.done.eq(started & ~busy),
-        top.wr_ignored.eq(wr_ignored),
-    ]
+def top_features(cls):
+    """What the inference top class ``cls`` runs beyond docs/spec.md sections 4-10: the subset of
+    ``{"walls", "random_starts"}`` it names in a ``FEATURES`` attribute **of its own class body**
+    (not inherited: a subclass that draws its own datapath states its own)."""
+    return frozenset(vars(cls).get("FEATURES", ()))
 
 
 class QAccelerator(wiring.Component):
@@ -129,7 +45,7 @@ class QAccelerator(wiring.Component):
     Parameters
     ----------
     rows, cols : int
-        Grid size, 1..32 each. Coordinates are ``row_bits`` / ``col_bits``
+        Grid size, 1..256 each. Coordinates are ``row_bits`` / ``col_bits``
         wide and both SRAMs ``MemMap(rows, cols).depth`` words deep
         (address ``(a << col_bits) | b``, :mod:`qaccel.memmap`).
     n_actions : int
@@ -161,6 +77,14 @@ class QAccelerator(wiring.Component):
         exactly the thesis's), ``"parity"`` or ``"secded"``. With a code the SRAMs are built with
         ``ecc=`` (``blocks`` factories get it as a keyword) and the top has the status outputs
         below and the ``ecc_error`` record field.
+    walls : bool
+        A map with walls (docs/spec.md section 11.1, :mod:`gateware.tops.explore`): the environment
+        SRAM and ``env_wr.data`` are 3 bits wide and a move onto ``W`` is blocked. Default False
+        (the design of sections 4-10). :meth:`from_image` sets it from ``image.tile_bits``.
+    random_starts : bool
+        Exploring starts (docs/spec.md section 11.2, :mod:`gateware.tops.explore`): the input
+        ``random_starts`` and a :class:`~gateware.blocks.start_draw.StartDraw`; the PRNG is built
+        even with ``dynamic=False``. Default False.
     src_loc_at : int
         As for any Amaranth component: how many frames up the source location is.
 
@@ -178,6 +102,9 @@ class QAccelerator(wiring.Component):
         xorshift32 seed, non-zero.
     slippery : ``In(1)``
         Slippery dynamics on (docs/spec.md section 7).
+    random_starts : ``In(1)``, only with ``random_starts=True``
+        Exploring starts in this run: every episode begins at a drawn free cell, and
+        ``start_a``/``start_b`` name the fallback cell (the first free cell in state order).
     start : ``In(1)``
         Pulse: starts a run. All configuration inputs are sampled (latched)
         at the clock edge where ``start`` is seen and may change afterwards.
@@ -191,7 +118,7 @@ class QAccelerator(wiring.Component):
     wr_ignored : ``Out(1)``
         Sticky status: a write to either SRAM was attempted while ``busy`` (and
         dropped). Cleared by the next accepted ``start``.
-    env_wr : ``Out(memory.WritePort.Signature(addr_width, shape=2))``
+    env_wr : ``Out(memory.WritePort.Signature(addr_width, shape=2))`` (shape 3 with ``walls``)
         Write port of the environment SRAM: ``addr``, ``data`` and ``en`` are
         inputs (``WritePort.Signature`` is written from the memory's side, so
         ``Out`` keeps its members' directions).
@@ -235,10 +162,12 @@ class QAccelerator(wiring.Component):
         ``b``; ``running`` (steps are being taken); ``started`` (a run was
         accepted since reset); ``wr_ignored``; the configuration latched at
         the accepted start, ``cfg_episodes``, ``cfg_max_steps``,
-        ``cfg_start_a``, ``cfg_start_b``, ``cfg_epsilon``, ``cfg_slippery``.
+        ``cfg_start_a``, ``cfg_start_b``, ``cfg_epsilon``, ``cfg_slippery``; with walls or
+        exploring starts also those of :mod:`gateware.tops.explore`.
     instances : dict of str -> component
         The block instances by submodule name (the fields of :class:`Blocks`;
-        without ``prng``, ``policy``, ``slip`` when ``dynamic=False``).
+        ``prng``, ``policy``, ``slip`` only with ``dynamic=True``, ``prng`` and ``start_draw`` with
+        ``random_starts=True``).
 
     Timing
     ------
@@ -258,6 +187,10 @@ class QAccelerator(wiring.Component):
       has ``done`` = 1 after edge N + 1 (``busy`` 1 after edges 0..N):
       counting the cycle in which ``start`` is 1 as cycle 0, ``done`` is first
       1 in cycle N + 2 (the ``cycles`` of :mod:`qaccel.backends.amaranth.inference`);
+    * with exploring starts in the run, each episode's draws (1 to 16, one a cycle) come before
+      its first step, the first episode's from cycle 1: with N steps and D draws in all,
+      ``done`` is first 1 in cycle N + D + 2. With walls the step is still one cycle (the
+      environment read at the target decides the move);
     * each cycle in which the output is full, ``ready`` is 0 and the next step
       would end an episode adds one cycle. ``results.ready`` reaches the step
       enable combinationally (it gates the registers' enables only).
@@ -275,13 +208,20 @@ class QAccelerator(wiring.Component):
     AGENT_BITS = 0
     #: The dataclass of block factories ``blocks`` takes (:class:`Blocks`; the two-agent top has its own).
     BLOCKS = Blocks
+    #: docs/spec.md section 11 features this top runs (:func:`top_features`; a subclass states its own).
+    FEATURES = frozenset({"walls", "random_starts"})
 
     def __init__(self, rows, cols, n_actions, value_bits, *,
                  episode_bits=DEFAULT_COUNTER_BITS, step_bits=DEFAULT_COUNTER_BITS,
                  env_init=None, policy_init=None, trace=True, dynamic=True, blocks=None,
-                 ecc="none", src_loc_at=0):
-        if not (1 <= rows <= 32 and 1 <= cols <= 32):
-            raise ValueError(f"QAccelerator: grid {rows}x{cols}; expected 1..32 rows and columns")
+                 ecc="none", walls=False, random_starts=False, src_loc_at=0):
+        if not (1 <= rows <= 256 and 1 <= cols <= 256):
+            raise ValueError(f"QAccelerator: grid {rows}x{cols}; expected 1..256 rows and columns")
+        self.walls, self.has_random_starts = bool(walls), bool(random_starts)
+        self.tile_bits = WALL_TILE_BITS if self.walls else TILE_BITS
+        missing = {f for f, on in (("walls", walls), ("random_starts", random_starts)) if on} - top_features(type(self))
+        if missing:
+            raise ValueError(f"{type(self).__name__}: no {' or '.join(sorted(missing))} (docs/spec.md section 11)")
         for name, w in (("episode_bits", episode_bits), ("step_bits", step_bits), ("value_bits", value_bits)):
             if not isinstance(w, int) or not 1 <= w <= 32:
                 raise ValueError(f"QAccelerator {name}: expected 1..32, got {w!r}")
@@ -315,11 +255,12 @@ class QAccelerator(wiring.Component):
             "epsilon": In(EPSILON_BITS),
             "seed": In(32),
             "slippery": In(1),
+            **({"random_starts": In(1)} if self.has_random_starts else {}),
             "start": In(1),
             "busy": Out(1),
             "done": Out(1),
             "wr_ignored": Out(1),
-            "env_wr": Out(memory.WritePort.Signature(addr_width=mm.addr_bits, shape=TILE_BITS)),
+            "env_wr": Out(memory.WritePort.Signature(addr_width=mm.addr_bits, shape=self.tile_bits)),
             "policy_wr": Out(memory.WritePort.Signature(addr_width=mm.addr_bits, shape=self.word_bits)),
             "results": Out(stream.Signature(self.record_layout)),
             **ecc_status_members(self.ecc),
@@ -330,14 +271,14 @@ class QAccelerator(wiring.Component):
 
     @classmethod
     def from_image(cls, image, *, episode_bits=DEFAULT_COUNTER_BITS,
-                   step_bits=DEFAULT_COUNTER_BITS, trace=True, dynamic=True, ecc="none"):
+                   step_bits=DEFAULT_COUNTER_BITS, trace=True, dynamic=True, ecc="none", random_starts=False):
         """An accelerator sized for the :class:`qaccel.pack.Image` ``image`` with its SRAMs
-        initialised from ``image.env`` and ``image.policy``."""
+        initialised from ``image.env`` and ``image.policy``; ``walls`` when ``image.tile_bits`` is 3."""
         mm = image.memmap
         return cls(mm.rows, mm.cols, image.n_actions, image.value_bits,
                    episode_bits=episode_bits, step_bits=step_bits,
                    env_init=image.env, policy_init=image.policy, trace=trace, dynamic=dynamic,
-                   ecc=ecc, src_loc_at=1)
+                   ecc=ecc, walls=image.tile_bits == WALL_TILE_BITS, random_starts=random_starts, src_loc_at=1)
 
     def sram_options(self, **options):
         """Keyword arguments of the SRAM factories: ``options``, and ``ecc`` when there is a code."""
@@ -355,7 +296,8 @@ class QAccelerator(wiring.Component):
         drive_write_ports_and_status(m, self, blk.env_sram, blk.action_sram, s.busy, s.started, s.wr_ignored)
         if self.has_trace:
             self._drive_trace(m, blk, s)
-        self.registers = {name: getattr(s, name) for name in REGISTERS}
+        self.registers = {name: getattr(s, name) for name in REGISTERS + tuple(
+            explore.extra_registers(self.walls, self.has_random_starts))}
         self.instances = dict(vars(blk))
         return m
 
@@ -372,10 +314,15 @@ class QAccelerator(wiring.Component):
         """The two SRAMs and (``dynamic``) the PRNG, epsilon-greedy and slip blocks, by submodule name."""
         blk, n = self.blocks, self.n_actions
         options = self.sram_options(sync_read=True) if sync_read else self.sram_options()
-        made = {"env_sram": blk.env_sram(self.rows, self.cols, self.env_init, **options),
+        env_options = {**options, "tile_bits": self.tile_bits} if self.walls else options
+        made = {"env_sram": blk.env_sram(self.rows, self.cols, self.env_init, **env_options),
                 "action_sram": blk.action_sram(self.rows, self.cols, n, self.value_bits, self.policy_init, **options)}
         if self.dynamic:
             made.update(prng=blk.prng(), policy=blk.policy(n), slip=blk.slip(n))
+        elif self.has_random_starts:
+            made.update(prng=blk.prng())
+        if self.has_random_starts:
+            made.update(start_draw=blk.start_draw(self.rows, self.cols))
         return made
 
     def _counter_blocks(self):
@@ -394,8 +341,8 @@ class QAccelerator(wiring.Component):
                   "started": 1,                         # a run was started since reset
                   "wr_ignored": 1, "cfg_episodes": self.episode_bits, "cfg_max_steps": self.step_bits,
                   "cfg_start_a": mm.row_bits, "cfg_start_b": mm.col_bits, "cfg_epsilon": EPSILON_BITS,
-                  "cfg_slippery": 1}
-        return SimpleNamespace(**{name: Signal(widths[name], name=name) for name in REGISTERS})
+                  "cfg_slippery": 1, **explore.extra_registers(self.walls, self.has_random_starts)}
+        return SimpleNamespace(**{name: Signal(width, name=name) for name, width in widths.items()})
 
     def _drive_busy(self, m, running):
         """``busy`` (``running``, or a record waiting) and ``accept`` (a ``start`` taken); returned."""
@@ -426,12 +373,16 @@ class QAccelerator(wiring.Component):
         m.d.comb += [cu.a.eq(s.a), cu.b.eq(s.b), cu.action.eq(s.executed)]
         s.na = Signal(self.memmap.row_bits, name="na")  # position after the move (next-state mux)
         s.nb = Signal(self.memmap.col_bits, name="nb")
-        m.d.comb += [
-            s.na.eq(Mux(cu.bump, s.a, cu.ta)),
-            s.nb.eq(Mux(cu.bump, s.b, cu.tb)),
-            env.rd.addr.eq(Cat(s.nb, s.na)),
-        ]
-        s.tile = tile = env.rd.data
+        if self.walls or self.has_random_starts:
+            explore.drive_move_and_read(m, self, blk, s)
+        else:
+            m.d.comb += [
+                s.na.eq(Mux(cu.bump, s.a, cu.ta)),
+                s.nb.eq(Mux(cu.bump, s.b, cu.tb)),
+                env.rd.addr.eq(Cat(s.nb, s.na)),
+            ]
+            s.tile = env.rd.data
+        tile = s.tile
         m.d.comb += [
             blk.cmp_obstacle.a.eq(tile), blk.cmp_obstacle.b.eq(int(Tile.O)),
             blk.cmp_goal.a.eq(tile), blk.cmp_goal.b.eq(int(Tile.E)),
@@ -441,16 +392,20 @@ class QAccelerator(wiring.Component):
         s.ends = Signal(name="ends")    # the thesis OR gates: the episode reset
         m.d.comb += s.ends.eq(blk.cmp_obstacle.eq | blk.cmp_goal.eq | blk.cmp_step_limit.eq)
         s.step = Signal(name="step")    # a step is taken this cycle
-        m.d.comb += s.step.eq(s.running & (~s.ends | ~self.results.valid | self.results.ready))
+        stepping = s.running & ~s.drawing if self.has_random_starts else s.running
+        m.d.comb += s.step.eq(stepping & (~s.ends | ~self.results.valid | self.results.ready))
+        if self.has_random_starts:
+            s.draw = Signal(name="draw")    # a start is drawn this cycle
+            m.d.comb += s.draw.eq(s.running & s.drawing)
 
     def _drive_control(self, m, blk, s):
         """PRNG and counter controls; the configuration latch at ``accept``; the move or reset at a step."""
         accept, step, ends = s.accept, s.step, s.ends
-        if self.dynamic:
+        if self.dynamic or self.has_random_starts:
             m.d.comb += [
                 blk.prng.seed.eq(self.seed),
                 blk.prng.load.eq(accept),
-                blk.prng.advance.eq(step),
+                blk.prng.advance.eq(step | s.draw if self.has_random_starts else step),
             ]
         m.d.comb += [
             blk.step_counter.clr.eq(accept | (step & ends)),
@@ -466,22 +421,32 @@ class QAccelerator(wiring.Component):
                 s.cfg_start_a.eq(self.start_a), s.cfg_start_b.eq(self.start_b),
                 s.cfg_epsilon.eq(self.epsilon), s.cfg_slippery.eq(self.slippery),
             ]
+            explore.drive_accept(m, self, blk, s)
         with m.Elif(step):
             with m.If(ends):             # reset mux: back to the start
                 m.d.sync += [s.a.eq(s.cfg_start_a), s.b.eq(s.cfg_start_b)]
                 with m.If(blk.cmp_last_episode.eq):
                     m.d.sync += s.running.eq(0)
+                explore.drive_step_end(m, self, s, blk.cmp_last_episode.eq)
             with m.Else():
                 m.d.sync += [s.a.eq(s.na), s.b.eq(s.nb)]
+                explore.drive_step_move(m, self, s)
+        if self.has_random_starts:
+            with m.Elif(s.draw):
+                explore.drive_draw(m, self, blk, s)
 
     def _drive_record(self, m, blk, s):
         """The record register, loaded by the step that ends an episode, and the ECC status if any."""
         act, env, step = blk.action_sram, blk.env_sram, s.step
         mark = None
         if self.ecc != "none":          # docs/spec.md section 10.2: both words are used by every step
-            bad = step & (act.ecc_uncorrectable | env.ecc_uncorrectable)
-            drive_ecc_status(m, self, s.accept, [step & act.ecc_corrected, step & env.ecc_corrected],
-                             [step & act.ecc_uncorrectable, step & env.ecc_uncorrectable], registered=True)
+            if self.walls or self.has_random_starts:
+                used = explore.env_use(self, blk, s, step)
+                bad = (step & act.ecc_uncorrectable) | (used & env.ecc_uncorrectable)
+            else:
+                used, bad = step, step & (act.ecc_uncorrectable | env.ecc_uncorrectable)
+            drive_ecc_status(m, self, s.accept, [step & act.ecc_corrected, used & env.ecc_corrected],
+                             [step & act.ecc_uncorrectable, used & env.ecc_uncorrectable], registered=True)
             mark = drive_episode_mark(m, s.accept, bad, step & s.ends)
         drive_record_register(m, self.results, step & s.ends, blk.episode_counter.count, s.tile,
                               blk.step_counter.next, blk.cmp_goal.eq, mark)

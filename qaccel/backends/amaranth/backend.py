@@ -4,17 +4,24 @@ from gateware.learn.eight import AGENTS
 from qaccel.backends.amaranth.eight import learn_eight_amaranth
 from qaccel.backends.amaranth.faults import runs_amaranth
 from qaccel.backends.amaranth.inference import simulate_amaranth
-from qaccel.backends.amaranth.learner import learn_amaranth
+from qaccel.backends.amaranth.learner import LEARN_FEATURES, learn_amaranth
+from qaccel.backends.amaranth.paths import paths_amaranth
+from qaccel.backends.tops import INFERENCE_FEATURES, run_start
 from qaccel.backends.base import Backend
+from qaccel.backends.amaranth.eight import EIGHT_FEATURES
 
 
 class AmaranthBackend(Backend):
     """The Amaranth designs simulated by ``amaranth.sim`` (:mod:`qaccel.backends.base` for the kinds)."""
 
     name = "amaranth"
+    features = {**INFERENCE_FEATURES, "learn": LEARN_FEATURES, "eight": EIGHT_FEATURES}  # docs/spec.md section 11
 
     def inference(self, grid, q, image, run, **options):
-        return simulate_amaranth(image, grid.start, run, **options)
+        return simulate_amaranth(image, run_start(grid, image, run), run, **options)
+
+    def paths(self, grid, image, run, starts, **options):
+        return paths_amaranth(image, run, starts, **options)
 
     def learn(self, grid, cfg, q_init=None, **options):
         return learn_amaranth(grid, cfg, q_init=q_init, **options)

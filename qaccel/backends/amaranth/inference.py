@@ -10,7 +10,8 @@ Entry points
     Several runs on *one* elaborated design: ``jobs`` is a list of
     ``(image, start, run)``; the design is built from the first image, and
     before every later job both SRAMs are rewritten through the accelerator's
-    write ports (:func:`load_image`). All images must have the same geometry,
+    write ports (:func:`load_image`; not with ``reload=False``, when every job runs the first
+    image). All images must have the same geometry,
     number of actions and value width. Returns a list of ``(records, cycles)``.
 :func:`load_image`, :func:`run_job`
     The two async testbench steps the functions above are made of, for
@@ -23,7 +24,12 @@ which ``start`` is 1 (sampled at the clock edge that ends it), ``cycles`` is
 the index of the first later cycle in which ``done`` is 1. With a consumer
 that is always ready, ``cycles = total steps + 2`` (1 cycle from the start
 edge to the first step, one step per cycle, 1 cycle for the last record to
-be taken). Loading an image (``depth`` cycles) is not counted.
+be taken), and with exploring starts (``run.starts`` random, docs/spec.md section 11.2) one more per
+draw. Loading an image (``depth`` cycles) is not counted.
+
+A run with exploring starts builds the top with ``random_starts=True`` and drives its input
+``random_starts``; ``start`` is then the fallback cell (:func:`qaccel.backends.tops.run_start`). An
+image of a map with walls (``tile_bits`` 3) builds the top with walls (docs/spec.md section 11.1).
 
 ``ready``
 ---------
@@ -54,9 +60,10 @@ from tqdm import tqdm
 
 from gateware import top_class
 
+from qaccel.backends.tops import check_top
 from qaccel.record import by_agent, decode
 from qaccel.runconfig import RunConfig
-from qaccel.tiles import Tile
+from qaccel.tiles import WALL_TILE_BITS, Tile
 
 #: Simulated clock period (100 MHz); only the VCD time axis depends on it.
 CLOCK_PERIOD = 10e-9
@@ -75,11 +82,17 @@ class TraceStep(NamedTuple):
     chosen: int
 
 
-def build(image, episode_bits=8, step_bits=8, trace=True, dynamic=True, arch="thesis", agents=1, ecc="none"):
+def build(image, episode_bits=8, step_bits=8, trace=True, dynamic=True, arch="thesis", agents=1, ecc="none",
+          random_starts=False):
     """The accelerator for ``image`` (a :class:`qaccel.pack.Image`), SRAMs initialised from it;
     ``dynamic=False`` leaves out the PRNG, epsilon-greedy and slip blocks; ``arch`` picks the top
-    (:data:`gateware.TOPS`), ``ecc`` the code of its memories (docs/spec.md section 10)."""
+    (:data:`gateware.TOPS`), ``ecc`` the code of its memories (docs/spec.md section 10),
+    ``random_starts`` adds exploring starts (section 11.2); walls come from ``image.tile_bits``.
+    :class:`~qaccel.errors.UserError` when the top of ``arch`` lacks walls or exploring starts."""
+    check_top(arch, agents, image.tile_bits == WALL_TILE_BITS, random_starts)
     options = {} if ecc == "none" else {"ecc": ecc}
+    if random_starts:
+        options["random_starts"] = True
     return top_class(arch, agents).from_image(image, episode_bits=episode_bits, step_bits=step_bits, trace=trace,
                                    dynamic=dynamic, **options)
 
@@ -130,6 +143,8 @@ async def load_image(ctx, dut, image):
         raise ValueError(f"image {image.memmap.rows}x{image.memmap.cols}, {image.n_actions} actions, "
                          f"V={image.value_bits} does not fit the accelerator {dut.rows}x{dut.cols}, "
                          f"{dut.n_actions} actions, V={dut.value_bits}")
+    if image.tile_bits == WALL_TILE_BITS and not getattr(dut, "walls", False):
+        raise ValueError("an image with walls (3-bit tiles) does not fit an accelerator built without walls")
     ctx.set(dut.env_wr.en, 1)
     ctx.set(dut.policy_wr.en, 1)
     for addr, (e, p) in enumerate(zip(image.env, image.policy)):
@@ -162,6 +177,8 @@ async def run_job(ctx, dut, start, run, ready=None, trace=None, progress=None, s
     ctx.set(dut.epsilon, run.epsilon)
     ctx.set(dut.seed, run.seed)
     ctx.set(dut.slippery, int(run.slippery))
+    if getattr(dut, "has_random_starts", False):
+        ctx.set(dut.random_starts, int(run.starts == "random"))
     ctx.set(dut.results.ready, 1 if ready_fn is None else int(bool(ready_fn(0))))
     ctx.set(dut.start, 1)
     if before_cycle is not None:
@@ -178,7 +195,7 @@ async def run_job(ctx, dut, start, run, ready=None, trace=None, progress=None, s
 
     records = []
     stalls = 0
-    limit = 2 * run.episodes * run.max_steps + 32    # cycles a run may take without stalls
+    limit = 2 * run.episodes * (run.max_steps + 16) + 32    # cycles a run may take without stalls (and draws)
     edge = 0
     while True:
         edge += 1
@@ -208,14 +225,16 @@ async def run_job(ctx, dut, start, run, ready=None, trace=None, progress=None, s
 
 
 def simulate_amaranth_jobs(jobs, vcd=None, progress=False, ready=None, traces=None, load_first=False,
-                           dynamic=True, statuses=None):
+                           dynamic=True, statuses=None, reload=True):
     """Run several ``(image, start, run)`` jobs, in order, on one elaborated accelerator.
 
     The design is built from the first job's image with counters wide enough
     for every job's ``run``; each later job's image (and the first one's too
     with ``load_first``) is written through the write ports before its run.
     ``traces``, if given, is a list of lists (or None), one per job; ``statuses`` likewise a list of
-    dicts (or None) for the ECC status of each job.
+    dicts (or None) for the ECC status of each job; ``reload=False`` runs every job on the first
+    job's image as loaded (no rewrite between jobs). A job with exploring starts (``run.starts``
+    random) builds the design with them.
     Returns a list of ``(records, cycles)``, one per job.
     """
     jobs = list(jobs)
@@ -230,7 +249,7 @@ def simulate_amaranth_jobs(jobs, vcd=None, progress=False, ready=None, traces=No
         raise ValueError(f"jobs for several architectures or codes {sorted(archs)}: one design runs them all")
     arch, agents, ecc = archs.pop()
     dut = build(jobs[0][0], episode_bits, step_bits, trace=agents == 1, dynamic=dynamic, arch=arch, agents=agents,
-                ecc=ecc)
+                ecc=ecc, random_starts=any(r.starts == "random" for _, _, r in jobs))
     out = []
     bar = None
     if progress:
@@ -239,7 +258,7 @@ def simulate_amaranth_jobs(jobs, vcd=None, progress=False, ready=None, traces=No
 
     async def testbench(ctx):
         for i, (image, start, run) in enumerate(jobs):
-            if i > 0 or load_first:
+            if (i > 0 and reload) or load_first:
                 await load_image(ctx, dut, image)
             out.append(await run_job(ctx, dut, start, run, ready,
                                      None if traces is None else traces[i], bar,

@@ -7,18 +7,26 @@ from pathlib import Path
 
 from gateware.learn.eight import AGENTS
 from qaccel.backends.base import Backend
+from qaccel.backends.amaranth.eight import EIGHT_FEATURES
 from qaccel.backends.iverilog.eight import learn_eight_iverilog
 from qaccel.backends.iverilog.inference import gate_netlist, simulate_gate, simulate_iverilog
 from qaccel.backends.iverilog.learner import learn_gate, learn_iverilog, learner_netlist
+from qaccel.backends.amaranth.learner import LEARN_FEATURES
+from qaccel.backends.iverilog.paths import paths_gate, paths_iverilog
+from qaccel.backends.tops import INFERENCE_FEATURES, run_start
 
 
 class IverilogBackend(Backend):
     """The generated Verilog under Icarus (:mod:`qaccel.backends.base` for the kinds)."""
 
     name = "iverilog"
+    features = {**INFERENCE_FEATURES, "learn": LEARN_FEATURES, "eight": EIGHT_FEATURES}  # docs/spec.md section 11
 
     def inference(self, grid, q, image, run, **options):
-        return simulate_iverilog(image, grid.start, run, **options)
+        return simulate_iverilog(image, run_start(grid, image, run), run, **options)
+
+    def paths(self, grid, image, run, starts, **options):
+        return paths_iverilog(image, run, starts, **options)
 
     def learn(self, grid, cfg, q_init=None, **options):
         return learn_iverilog(grid, cfg, q_init=q_init, **options)
@@ -40,13 +48,20 @@ class GateBackend(Backend):
     ``workdir/synth`` or a temporary folder."""
 
     name = "gate"
+    features = {**INFERENCE_FEATURES, "learn": LEARN_FEATURES}
 
     def inference(self, grid, q, image, run, netlist=None, liberty=None, **options):
+        start = run_start(grid, image, run)
         if netlist is not None:
-            return simulate_gate(image, grid.start, run, netlist=netlist, **options)
+            return simulate_gate(image, start, run, netlist=netlist, **options)
         with _synth_dir(options.get("workdir"), "qaccel-gate-synth-") as where:
-            return simulate_gate(image, grid.start, run, netlist=gate_netlist(image, run, where, liberty=liberty),
+            return simulate_gate(image, start, run, netlist=gate_netlist(image, run, where, liberty=liberty),
                                  **options)
+
+    def paths(self, grid, image, run, starts, netlist=None, liberty=None, **options):
+        """The ``paths`` kind on the netlist (``netlist=``, else synthesised first); ``cells`` None
+        (the netlist has no trace port)."""
+        return paths_gate(image, run, starts, netlist=netlist, liberty=liberty, **options)
 
     def learn(self, grid, cfg, q_init=None, netlist=None, liberty=None, **options):
         if netlist is not None:

@@ -18,12 +18,15 @@ from qaccel.backends.verilog import TOP, build_top, timeout_cycles, write_verilo
 
 
 def plusargs(start, run, ready_pct=100, ready_seed=1, load=False):
-    """The testbench's plusargs for one run."""
+    """The testbench's plusargs for one run (``+random_starts=1`` with exploring starts: ``start`` is
+    then the fallback cell)."""
     args = [f"+episodes={run.episodes}", f"+max_steps={run.max_steps}",
             f"+start_a={start[0]}", f"+start_b={start[1]}", f"+epsilon={run.epsilon}",
             f"+seed={run.seed}", f"+slippery={int(run.slippery)}",
             f"+ready_pct={ready_pct}", f"+ready_seed={ready_seed}",
             f"+timeout={timeout_cycles(run, ready_pct)}"]
+    if run.starts == "random":
+        args.append("+random_starts=1")
     return args + (["+load"] if load else [])
 
 
@@ -59,11 +62,17 @@ def parse_output(text, run, where, status=None):
     return by_agent(records), cycles
 
 
-def check_port_widths(netlist, run):
-    """Refuse a netlist whose counter ports are not as wide as ``run``'s counters
-    (the testbench would drive them with the wrong width and the run would go wrong)."""
+def check_port_widths(netlist, run, image=None):
+    """Refuse a netlist whose counter ports are not as wide as ``run``'s counters, or (``image``
+    given) whose environment words are not ``image.tile_bits`` wide, or that lacks the
+    ``random_starts`` input a run with exploring starts drives (the testbench would drive the
+    wrong ports and the run would go wrong)."""
     text = Path(netlist).read_text()
-    for port, bits in (("episodes", run.episode_bits), ("max_steps", run.step_bits)):
+    if run.starts == "random" and not re.search(r"input\s+random_starts\s*;", text):
+        raise UserError(f"{netlist}: no port random_starts; this run has exploring starts "
+                        f"(synthesise with --starts random)")
+    ports = [("episodes", run.episode_bits), ("max_steps", run.step_bits)]
+    for port, bits in ports + ([("env_wr__data", image.tile_bits)] if image is not None else []):
         m = re.search(rf"input\s+\[(\d+):0\]\s+{port}\s*;", text)
         if not m or int(m.group(1)) + 1 != bits:
             found = "no such port" if not m else f"{int(m.group(1)) + 1} bits"
@@ -113,7 +122,7 @@ def simulate_gate(image, start, run, netlist, workdir=None, ready_pct=100, ready
     Returns ``(records, cycles)``.
     """
     cells = require("osu018-verilog")
-    check_port_widths(netlist, run)
+    check_port_widths(netlist, run, image)
     with tempfile.TemporaryDirectory(prefix="qaccel-gate-") as tmp:
         work = Path(workdir or tmp)
         paths = write_verilog(image, run, work, design=False)  # the testbench and the .hex images

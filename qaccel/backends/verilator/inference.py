@@ -15,7 +15,8 @@ like the ``iverilog`` backend), so each table is a design; ``load=True``
 compiles the accelerator of the image's geometry with no memory contents and
 writes ``env.hex`` and ``policy.hex`` through the write ports, so one
 executable serves every map and table of the same size, action set, value
-width and counter widths.
+width and counter widths (and walls). A run with exploring starts (docs/spec.md section 11.2) builds
+the design with its ``random_starts`` input, which the harness drives from ``+random_starts``.
 """
 
 import functools
@@ -25,25 +26,18 @@ from string import Template
 
 from gateware import top_class
 
+from qaccel.backends.tops import check_top
 from qaccel.record import field_slices
 from qaccel.backends.iverilog.inference import parse_output, plusargs
 from qaccel.backends.verilator.build import (HARNESS_LIB, HARNESS_MAIN_END, HARNESS_MAIN_OPENING, HARNESS_RECORD_OR_TIMEOUT, HARNESS_START_LOOP, build, cpp_name, mask, model_includes)
 from qaccel.backends.verilator.build import run as run_binary
 from qaccel.backends.verilog import TOP, convert, write_verilog
+from qaccel.tiles import WALL_TILE_BITS
 
-_MAIN = Template(HARNESS_MAIN_OPENING + r"""  top->episodes = qh::arg("episodes", 1) & ${m_episodes};
-  top->max_steps = qh::arg("max_steps", 1) & ${m_steps};
-  top->start_a = qh::arg("start_a", 0) & ${m_row};
-  top->start_b = qh::arg("start_b", 0) & ${m_col};
-  top->epsilon = qh::arg("epsilon", 0) & 0xffff;
-  top->seed = qh::arg("seed", 1) & 0xffffffffULL;
-  top->slippery = qh::arg("slippery", 0) & 1;
-  top->start = 0;
-  top->${ready} = 1;
-  const int32_t ready_pct = static_cast<int32_t>(qh::arg("ready_pct", 100));
-  uint32_t rnd = static_cast<uint32_t>(qh::arg("ready_seed", 1));
-  const uint64_t timeout = qh::arg("timeout", 1000000);
-  top->eval();
+#: The harness's reset and ``+load`` (a ``string.Template`` fragment: ``${depth}`` and the write ports'
+#: C++ names ``${env_en}`` .. ``${pol_data}``): three cycles of reset, then both images through the
+#: write ports, one address a cycle, as the Icarus testbench does.
+HARNESS_RESET_AND_LOAD = r"""  top->eval();
   for (int i = 0; i < 3; ++i) tick();
   top->rst = 0;
   if (qh::flag("load")) {
@@ -61,7 +55,21 @@ _MAIN = Template(HARNESS_MAIN_OPENING + r"""  top->episodes = qh::arg("episodes"
     top->${env_en} = 0;
     top->${pol_en} = 0;
   }
-""" + HARNESS_START_LOOP + r"""${ecc_print}
+"""
+
+_MAIN = Template(HARNESS_MAIN_OPENING + r"""  top->episodes = qh::arg("episodes", 1) & ${m_episodes};
+  top->max_steps = qh::arg("max_steps", 1) & ${m_steps};
+  top->start_a = qh::arg("start_a", 0) & ${m_row};
+  top->start_b = qh::arg("start_b", 0) & ${m_col};
+  top->epsilon = qh::arg("epsilon", 0) & 0xffff;
+  top->seed = qh::arg("seed", 1) & 0xffffffffULL;
+  top->slippery = qh::arg("slippery", 0) & 1;
+${random_starts}  top->start = 0;
+  top->${ready} = 1;
+  const int32_t ready_pct = static_cast<int32_t>(qh::arg("ready_pct", 100));
+  uint32_t rnd = static_cast<uint32_t>(qh::arg("ready_seed", 1));
+  const uint64_t timeout = qh::arg("timeout", 1000000);
+""" + HARNESS_RESET_AND_LOAD + HARNESS_START_LOOP + r"""${ecc_print}
       std::printf("CYCLES %llu\nSECONDS %.6f\nEND\n", static_cast<unsigned long long>(cycle), s);
       break;
     }
@@ -72,6 +80,10 @@ _MAIN = Template(HARNESS_MAIN_OPENING + r"""  top->episodes = qh::arg("episodes"
     }
   }
 """ + HARNESS_MAIN_END)
+
+
+#: The harness line that drives a design's ``random_starts`` input (exploring starts, docs/spec.md 11.2).
+RANDOM_STARTS = '  top->random_starts = qh::arg("random_starts", 0) & 1;\n'
 
 
 def record_print(run):
@@ -90,27 +102,34 @@ def record_print(run):
     return " ".join(["RECORD"] + ["%llu"] * len(names)), fields, ecc_print
 
 
+#: The harness's names of the ports it drives: template field -> Verilog port.
+PORT_NAMES = (("ready", "results__ready"), ("valid", "results__valid"), ("env_en", "env_wr__en"),
+              ("env_addr", "env_wr__addr"), ("env_data", "env_wr__data"), ("pol_en", "policy_wr__en"),
+              ("pol_addr", "policy_wr__addr"), ("pol_data", "policy_wr__data"))
+
+
 def harness(image, run):
     """C++ text of the harness for the accelerator of ``image``'s geometry with ``run``'s counter widths."""
     mm = image.memmap
     record_fmt, fields, ecc_print = record_print(run)
-    names = {k: cpp_name(p) for k, p in (("ready", "results__ready"), ("valid", "results__valid"),
-                                           ("env_en", "env_wr__en"), ("env_addr", "env_wr__addr"),
-                                           ("env_data", "env_wr__data"), ("pol_en", "policy_wr__en"),
-                                           ("pol_addr", "policy_wr__addr"), ("pol_data", "policy_wr__data"))}
+    names = {k: cpp_name(p) for k, p in PORT_NAMES}
     body = _MAIN.substitute(top=TOP, includes=model_includes(TOP), depth=mm.depth, m_episodes=mask(run.episode_bits),
                             m_steps=mask(run.step_bits), m_row=mask(mm.row_bits), m_col=mask(mm.col_bits),
-                            fields=fields, record_fmt=record_fmt, ecc_print=ecc_print, **names)
+                            fields=fields, record_fmt=record_fmt, ecc_print=ecc_print,
+                            random_starts=RANDOM_STARTS if run.starts == "random" else "", **names)
     return f"// Verilator harness for {TOP}: generated by qaccel.backends.verilator.inference.\n{HARNESS_LIB}{body}"
 
 
 @functools.lru_cache(maxsize=16)
-def blank_design(rows, cols, n_actions, value_bits, episode_bits, step_bits, arch="thesis", agents=1, ecc="none"):
+def blank_design(rows, cols, n_actions, value_bits, episode_bits, step_bits, arch="thesis", agents=1, ecc="none",
+                 walls=False, random_starts=False, trace=False):
     """Verilog of the accelerator of this geometry, these widths, ``arch``, ``agents`` and ``ecc`` with no
-    memory contents."""
+    memory contents; ``walls``, ``random_starts`` and ``trace`` as for the top (docs/spec.md section 11)."""
+    check_top(arch, agents, walls, random_starts)
     options = {} if ecc == "none" else {"ecc": ecc}
+    options.update({k: True for k, on in (("walls", walls), ("random_starts", random_starts)) if on})
     return convert(top_class(arch, agents)(rows, cols, n_actions, value_bits, episode_bits=episode_bits,
-                                           step_bits=step_bits, trace=False, **options))
+                                           step_bits=step_bits, trace=trace, **options))
 
 
 def simulate_verilator(image, start, run, workdir=None, ready_pct=100, ready_seed=1, load=False, cache=None,
@@ -129,7 +148,8 @@ def simulate_verilator(image, start, run, workdir=None, ready_pct=100, ready_see
         paths = write_verilog(image, run, work, design=not load)
         mm = image.memmap
         verilog = (blank_design(mm.rows, mm.cols, image.n_actions, image.value_bits, run.episode_bits,
-                                run.step_bits, run.arch, run.agents, run.ecc) if load else paths["top"].read_text())
+                                run.step_bits, run.arch, run.agents, run.ecc, image.tile_bits == WALL_TILE_BITS,
+                                run.starts == "random") if load else paths["top"].read_text())
         exe = build(verilog, harness(image, run), TOP, cache)
         out = run_binary(exe.binary, plusargs(start, run, ready_pct, ready_seed, load), work, "verilator")
         return parse_output(out, run, "verilator", status)
