@@ -10,7 +10,7 @@ from pathlib import Path
 from ..actions import action_set
 from ..ecc import MODES as ECC_MODES
 from ..errors import UserError
-from ..maps import STARTS, MapOptions, cell_name, load_map, parse_start, shortest_lengths
+from ..maps import BUILTIN, STARTS, MapOptions, cell_name, load_map, parse_start, shortest_lengths
 from ..qtable import ORDERS, load_qtable
 from ..rewards import PRESETS, Rewards
 from ..runconfig import ARCHS, RunConfig
@@ -59,7 +59,7 @@ def add_map(p, starts=False):
     # test takes only a plain negative number so.
     p._negative_number_matcher = NEGATIVE_VALUE
     p.add_argument("--map", required=True, metavar="NAME_OR_FILE",
-                   help="built-in map (thesis4x4, frozenlake8x8, warehouse8x8) or a map file: text, Moving AI "
+                   help=f"built-in map ({', '.join(BUILTIN)}) or a map file: text, Moving AI "
                         "(.map) or ROS map_server (.yaml)")
     p.add_argument("--start", metavar="A,B", help="start position (row, column); overrides the map's S")
     p.add_argument("--goal", metavar="A,B", action="append", default=[],

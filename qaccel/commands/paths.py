@@ -3,6 +3,7 @@ section 11.4); on a hardware backend every start runs on the accelerator and is 
 
 import json
 import sys
+from pathlib import Path
 
 from qaccel.backends.registry import names
 from qaccel.runs.paths import paths_job
@@ -10,7 +11,7 @@ from qaccel.runs.paths import paths_job
 from ..errors import UserError
 from ..maps import cell_name
 from ..tools import quiet
-from .common import add_map, add_qtable, add_quiet, get_map, get_qtable, int_arg
+from .common import add_map, add_qtable, add_quiet, check_writable, get_map, get_qtable, int_arg
 
 HELP = "the greedy path of a Q-table from every free cell, beside the shortest (docs/spec.md section 11.4)"
 
@@ -28,6 +29,9 @@ def add_arguments(p):
     p.add_argument("--backend", choices=names("paths"), default="model",
                    help="default: model; a hardware backend runs every start in one simulation, checked "
                         "against the model")
+    p.add_argument("--picture", metavar="PNG",
+                   help="also draw the map with the policy's arrows, the cells whose path is not optimal and "
+                        "a heat map of path-length excess (docs/spec.md 11.4) into PNG")
     p.add_argument("--json", action="store_true",
                    help='print {"starts": [...], "optimal_fraction": ..., "backend": ...}')
     add_quiet(p)
@@ -56,8 +60,16 @@ def run(args):
     q = get_qtable(args, grid)
     if args.actions is not None and args.actions != q.shape[1]:
         raise UserError(f"--actions {args.actions}: the Q-table {args.qtable} has {q.shape[1]} actions")
+    if args.picture:
+        try:
+            check_writable([Path(args.picture)])
+        except UserError as err:
+            raise UserError(str(err).replace("-o:", "--picture:", 1)) from None
     with quiet(args.quiet):
         result = paths_job(args.backend, grid, q, args.max_steps)
+    if args.picture:
+        from qaccel.pictures.paths import paths_picture  # matplotlib, only when a picture is asked for
+        paths_picture(grid, q, result.plan, args.picture)
     if result.difference:
         print(f"qaccel paths: MISMATCH with the reference model: {result.difference}", file=sys.stderr)
     if not args.quiet:
