@@ -3,6 +3,7 @@
 (``qlearner_top``, docs/spec.md section 9) into build/NAME/synth_learn/."""
 
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +14,7 @@ from qaccel.flow.eight import EIGHT_TOP, synthesize_eight
 from qaccel.runs.eight import AGENTS
 from qaccel.flow.learn import synthesize_learner
 from qaccel.backends.iverilog.learner import TOP as LEARNER_TOP
-from ..learnconfig import DEFAULT_Q_BITS, MAX_Q_BITS, MIN_Q_BITS, LearnConfig
+from ..learnconfig import DEFAULT_Q_BITS, MAX_Q_BITS, MIN_Q_BITS, TIES, LearnConfig
 from ..maps import build_name
 from qaccel.report.metrics import metrics_from_synth, write_metrics
 from ..pack import pack, saturation_warning
@@ -31,7 +32,7 @@ HELP = ("synthesise the accelerator for a map: cells, transistors, 180 nm area, 
 
 
 def add_arguments(p):
-    add_map(p)
+    add_map(p, starts=True)
     add_qtable(p, required=False)
     p.add_argument("--actions", type=int_arg, choices=(4, 8), default=None,
                    help="action count when no --qtable is given, default 4 (the area does not depend on "
@@ -51,6 +52,10 @@ def add_arguments(p):
                    help="synthesise the on-chip learner (qlearner_top) instead, sized by --actions, --q-bits, "
                         "--episode-bits and --step-bits (default output build/NAME/synth_learn); with --agents 8 "
                         "the eight-learner top (eight_top, docs/spec.md section 9.7; build/NAME/synth_eight)")
+    p.add_argument("--ties", choices=TIES, default="lowest",
+                   help="--learn: with random, the learner breaks argmax ties with the PRNG (docs/spec.md 11.3)")
+    p.add_argument("--wall-reward", action="store_true",
+                   help="--learn: the learner with an r_wall input, the reward of a blocked move (docs/spec.md 11.1)")
     p.add_argument("--q-bits", metavar="W", type=int_arg, default=None,
                    help=f"--learn: width of a Q value, {MIN_Q_BITS}..{MAX_Q_BITS} (default {DEFAULT_Q_BITS})")
     p.add_argument("-o", "--out", metavar="DIR", help="output directory (default build/NAME, with --learn "
@@ -113,8 +118,11 @@ def run_learn(args, grid):
                         "hold W-bit values: give --q-bits)")
     q_bits = DEFAULT_Q_BITS if args.q_bits is None else args.q_bits
     # The design depends on the sizes only; episodes, steps, F and the rewards are inputs of the run.
+    # Walls come from the map; --starts, --ties and --wall-reward add the section 11 inputs.
     cfg = LearnConfig.make(1, 1, q_bits=q_bits, n_actions=args.actions or 4, episode_bits=args.episode_bits,
-                           step_bits=args.step_bits, ecc=args.ecc)
+                           step_bits=args.step_bits, ecc=args.ecc, starts=args.starts, ties=args.ties)
+    if args.wall_reward:
+        cfg = replace(cfg, r_wall=cfg.r_step - 1)  # any R_W other than R_T: the design has the r_wall input
     _check_common(args)
     if args.agents not in (1, AGENTS):
         raise UserError(f"--agents {args.agents} with --learn: expected 1 or {AGENTS} (docs/spec.md section 9.7)")
@@ -157,8 +165,10 @@ def run(args):
             raise UserError(f"--actions {args.actions}: the Q-table {args.qtable} has {q.shape[1]} actions")
     else:
         q = np.zeros((grid.n_states, args.actions or 4))
+    if args.ties != "lowest" or args.wall_reward:
+        raise UserError("--ties and --wall-reward: only with --learn (the inference tops' policy is a table's)")
     widths = RunConfig.make(1, 1, episode_bits=args.episode_bits, step_bits=args.step_bits, arch=args.arch,
-                            agents=args.agents, ecc=args.ecc)
+                            agents=args.agents, ecc=args.ecc, starts=args.starts)
     image = pack(grid, q, DEFAULT_VALUE_BITS if args.value_bits is None else args.value_bits)
     if saturation_warning(image):  # on stdout, as the summary; with --quiet on stderr, as the warnings
         print(saturation_warning(image), file=sys.stderr if args.quiet else sys.stdout)
