@@ -219,7 +219,11 @@ class LearnConfig:
                        wall=self.r_wall / s)
 
     def as_dict(self):
-        return {f.name: getattr(self, f.name) for f in fields(self)}
+        """The fields by name; ``r_wall`` is left out while it equals ``r_step`` (it then follows R_T, so
+        ``LearnConfig(**{**cfg.as_dict(), "r_step": x})`` keeps R_W = R_T, and a run without a wall
+        reward records what it recorded before walls existed)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)
+                if f.name != "r_wall" or self.r_wall != self.r_step}
 
     @classmethod
     def make(cls, episodes, max_steps=None, algo="q", alpha=ALPHA, gamma=GAMMA,
