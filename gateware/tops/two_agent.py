@@ -5,7 +5,7 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 
 from amaranth.hdl import Cat, Module, Mux, Signal
-from qaccel.prng import AGENT_SEED_XOR
+from qaccel.prng import AGENT_SEED_XOR, START_DRAWS
 from qaccel.tiles import Tile
 
 from gateware.blocks.coord_unit import CoordUnit
@@ -16,11 +16,14 @@ from gateware.blocks.prng import xorshift32_expr
 from gateware.blocks.record_register import drive_record_register
 from gateware.blocks.select import onehot, select, select_onehot
 from gateware.blocks.slip import Slip, drive_slipped_action
+from gateware.blocks.start_draw import StartDraw
+from gateware.tops.pipelined import TopOptions, top_from_image
 from gateware.tops.thesis import QAccelerator, drive_write_ports_and_status
 
 #: The phases of an agent: WAIT0 (agent 1's first pass, stage B only), WAIT (its first draw decoded),
-#: PRIME (the first step's draw decoded into its move), FRESH (the first step), RUN, DONE.
-WAIT0, WAIT, PRIME, FRESH, RUN, DONE = range(6)
+#: PRIME (the first step's draw decoded into its move), FRESH (the first step), RUN, DONE; with
+#: exploring starts BEGIN (in FRESH's place: the first draw is read) and DRAW (a drawn cell is tested).
+WAIT0, WAIT, PRIME, FRESH, RUN, DONE, BEGIN, DRAW = range(8)
 
 
 @dataclass(frozen=True)
@@ -33,7 +36,8 @@ class TwoAgentBlocks:
     arguments: ``env_sram(rows, cols, env_init, sync_read=True)``, ``action_sram(rows, cols,
     n_actions, value_bits, policy_init, sync_read=True)``, ``policy(n_actions)``,
     ``slip(n_actions)`` and ``coord_unit(rows, cols, n_actions)`` (for each of ``coord_0`` ..
-    ``coord_{n-1}`` and ``coord_start_0`` .., each given a constant action).
+    ``coord_{n-1}`` and ``coord_start_0`` .., each given a constant action); with walls ``env_sram``
+    gets ``tile_bits=3``; with exploring starts ``start_draw(rows, cols)``.
     """
 
     env_sram: Callable = EnvSRAM
@@ -41,12 +45,14 @@ class TwoAgentBlocks:
     policy: Callable = EpsilonGreedy
     slip: Callable = Slip
     coord_unit: Callable = CoordUnit
+    start_draw: Callable = StartDraw
 
 
 class _Agent:
-    """The registers of one agent's state, as one copy of the two-deep ring (see the class below)."""
+    """The registers of one agent's state, as one copy of the two-deep ring (see the class below);
+    ``n`` targets kept with ``walls``, the drawn cells and the draw count with ``random_starts``."""
 
-    def __init__(self, name, mm, abits, episode_bits, step_bits):
+    def __init__(self, name, mm, abits, episode_bits, step_bits, n=0, walls=False, random_starts=False):
         def sig(width, field):
             return Signal(width, name=f"{name}_{field}")
         self.phase = sig(3, "phase")
@@ -60,15 +66,29 @@ class _Agent:
         self.d_explore, self.d_k, self.d_rand = sig(1, "d_explore"), sig(2, "d_k"), sig(abits, "d_rand")
         self.explore, self.k_eff = sig(1, "explore"), sig(2, "k_eff")    # the move's draw, decoded
         self.slipped_rand, self.start_next = sig(abits, "slipped_rand"), sig(mm.addr_bits, "start_next")
+        self.random_starts = random_starts
+        if walls:           # where the agent's last move was made from (a blocked move stays there)
+            self.from_pos, self.from_action = sig(mm.addr_bits, "from_pos"), sig(abits, "from_action")
+            self.from_tile = sig(1, "from_tile")
+            self.from_targets = [sig(mm.addr_bits, f"from_target_{c}") for c in range(n)]
+        if random_starts:   # the cells of the draw in prng (d_cell) and of the move's (cell); draws - 1
+            self.d_cell, self.cell = sig(mm.addr_bits, "d_cell"), sig(mm.addr_bits, "cell")
+            self.draws = sig((START_DRAWS - 1).bit_length(), "draws")
 
     def fields(self):
-        """The registers, in the order the ring copies them."""
+        """The registers the ring copies from stage A to stage B as they are, in that order."""
         return [self.phase, self.agent, self.a, self.b, self.at_limit, self.last_episode, self.steps,
                 self.episode, self.prng, self.d_explore, self.d_k, self.d_rand, self.explore, self.k_eff,
-                self.slipped_rand, self.start_next]
+                self.slipped_rand, self.start_next] + ([self.d_cell, self.cell, self.draws] if self.random_starts
+                                                       else [])
+
+    def kept(self):
+        """With walls: the registers of where the move was made from (position, policy action, tile,
+        targets), in the order of :meth:`TwoAgentAccelerator._drive_stage_a`'s ``s.pos``."""
+        return [self.from_pos, self.from_action, self.from_tile, *self.from_targets]
 
 
-class TwoAgentAccelerator(QAccelerator):
+class TwoAgentAccelerator(QAccelerator, TopOptions):
     """Two agents (docs/spec.md section 4.3) on the datapath of
     :class:`~gateware.tops.pipelined.PipelinedAccelerator`, with a register rank cutting the step
     in two, so that each stage is half of one agent's step and the agents alternate.
@@ -91,16 +111,44 @@ class TwoAgentAccelerator(QAccelerator):
 
     Timing: see docs/spec.md section 4.3 (cycles = max(2 N0 + 9, 2 N1 + 10) with an always-ready
     consumer). A record that cannot be stored holds both agents.
+
+    **Walls** (``walls=True``, docs/spec.md section 11.1): when stage A reads ``W`` at the agent's
+    position (``blocked``), the move it came from is blocked, and stage A takes instead the
+    position, policy action, tile and targets of the cell the move was made from, kept in the
+    agent's ring registers ``from_*`` (the start's after a move from the start). No pass is added.
+
+    **Exploring starts** (``random_starts=True``, section 11.2; the input ``random_starts`` 1 at the
+    start): each agent draws its own starts from its own PRNG, a draw per pass (two cycles of the
+    agent). The pass that would take a move from the start (the episode's end, and the pass after
+    PRIME: phase BEGIN) reads the drawn cell instead; the next pass (phase DRAW) tests its tile:
+    free, it takes the episode's first step from there (as FRESH); not free, it reads the next
+    draw; after a 16th draw that is not free it takes the move from ``start_a``/``start_b`` (the
+    fallback cell the host puts there). The cells are decoded from the agent's PRNG beside its
+    other draws (a :class:`~gateware.blocks.start_draw.StartDraw` in stage B). With D0 and D1 the
+    agents' draws, **cycles = max(2 (N0 + D0) + 9, 2 (N1 + D1) + 10)**.
     """
 
     AGENT_BITS = 1
     agents = 2
     BLOCKS = TwoAgentBlocks
+    #: docs/spec.md section 11 features this top runs (:func:`gateware.tops.thesis.top_features`).
+    FEATURES = frozenset({"walls", "random_starts"})
 
-    def __init__(self, rows, cols, n_actions, value_bits, *, trace=False, **kwargs):
+    def __init__(self, rows, cols, n_actions, value_bits, *, trace=False, walls=False, random_starts=False,
+                 **kwargs):
         if trace:
             raise ValueError("TwoAgentAccelerator: no trace port")
+        self._set_options(walls, random_starts)
         super().__init__(rows, cols, n_actions, value_bits, trace=False, **kwargs)
+        self._keep_options()
+
+    @classmethod
+    def from_image(cls, image, *, episode_bits=8, step_bits=8, trace=True, dynamic=True, ecc="none",
+                   random_starts=False):
+        """A top sized for the :class:`qaccel.pack.Image` ``image``
+        (:func:`~gateware.tops.pipelined.top_from_image`; ``trace`` must be False)."""
+        return top_from_image(cls, image, episode_bits=episode_bits, step_bits=step_bits, trace=trace,
+                              dynamic=dynamic, ecc=ecc, random_starts=random_starts)
 
     def elaborate(self, platform):
         """The two-agent top (class docstring): blocks, registers, stage A, stage B, the ring, record, ports."""
@@ -124,7 +172,8 @@ class TwoAgentAccelerator(QAccelerator):
     def _add_blocks(self, m):
         """The blocks as submodules of ``m``, by name; ``coords``/``start_coords``: CoordUnits by action."""
         blk, n = self.blocks, self.n_actions
-        made = {"env_sram": blk.env_sram(self.rows, self.cols, self.env_init, sync_read=True),
+        env_options = {"sync_read": True, "tile_bits": self.tile_bits} if self.walls else {"sync_read": True}
+        made = {"env_sram": blk.env_sram(self.rows, self.cols, self.env_init, **env_options),
                 "action_sram": blk.action_sram(self.rows, self.cols, n, self.value_bits, self.policy_init,
                                                sync_read=True),
                 "policy": blk.policy(n),        # for its explore output on a draw
@@ -132,6 +181,8 @@ class TwoAgentAccelerator(QAccelerator):
         for code in range(n):
             made[f"coord_{code}"] = blk.coord_unit(self.rows, self.cols, n)
             made[f"coord_start_{code}"] = blk.coord_unit(self.rows, self.cols, n)
+        if self.has_random_starts:
+            made["start_draw"] = blk.start_draw(self.rows, self.cols)
         for name, inst in made.items():
             m.submodules[name] = inst
         return SimpleNamespace(**made, coords=[made[f"coord_{code}"] for code in range(n)],
@@ -152,8 +203,9 @@ class TwoAgentAccelerator(QAccelerator):
                       "start_b": cfg_start_b, "epsilon": cfg_epsilon, "slippery": cfg_slippery}
         start_action = Signal(abits)
         start_targets = [Signal(mm.addr_bits, name=f"start_target_{c}") for c in range(n)]
-        sa = _Agent("sa", mm, abits, self.episode_bits, self.step_bits)   # the agent in stage A
-        sb = _Agent("sb", mm, abits, self.episode_bits, self.step_bits)   # the agent in stage B
+        options = (n, self.walls, self.has_random_starts)
+        sa = _Agent("sa", mm, abits, self.episode_bits, self.step_bits, *options)   # the agent in stage A
+        sb = _Agent("sb", mm, abits, self.episode_bits, self.step_bits, *options)   # the agent in stage B
         # stage A -> stage B pipeline registers (the agent in stage B's)
         p_ends, p_goal = Signal(), Signal()
         p_tile = Signal(TILE_BITS)
@@ -171,7 +223,12 @@ class TwoAgentAccelerator(QAccelerator):
         # set up in stage B is in WAIT0, whose pass keeps its PRNG)
         sb_advanced = Signal(32)
         p_d_explore, p_d_k, p_d_rand = Signal(), Signal(2), Signal(abits)   # the stored draw, decoded
+        if self.has_random_starts:
+            cfg_inputs["random_starts"] = Signal(name="cfg_random")
         return SimpleNamespace(
+            start_tile=Signal(name="start_tile"),            # walls: bit 0 of the start cell's tile
+            p_draw=Signal(name="p_draw"),                    # exploring starts: stage B reads a drawn cell
+
             running=running, started=started, wr_ignored=wr_ignored, load=load, seed1_zero=seed1_zero,
             cfg_seed=cfg_seed, cfg_episodes=cfg_episodes, cfg_max_steps=cfg_max_steps, cfg_start_a=cfg_start_a,
             cfg_start_b=cfg_start_b, cfg_epsilon=cfg_epsilon, cfg_slippery=cfg_slippery, cfg_inputs=cfg_inputs,
@@ -186,8 +243,15 @@ class TwoAgentAccelerator(QAccelerator):
         sa, abits = s.sa, self.actions.bits
         s.tile = tile = blk.env_sram.rd.data
         s.ends_a = (sa.phase == RUN) & ((tile == int(Tile.O)) | (tile == int(Tile.E)) | sa.at_limit)
+        # where the agent is, the policy action and the tile there, and every action's target from there
+        s.pos = [Cat(sa.b, sa.a), blk.action_sram.action, tile]
+        s.pos += [Cat(Mux(cu.bump, sa.b, cu.tb), Mux(cu.bump, sa.a, cu.ta)) for cu in blk.coords]
+        if self.walls:                    # W there: the move was blocked, the agent is where it came from
+            blocked = Signal(name="blocked")
+            m.d.comb += blocked.eq((sa.phase == RUN) & tile[2])
+            s.pos = [Mux(blocked, kept, here) for kept, here in zip(sa.kept(), s.pos)]
         slipped_pol = Signal(abits)
-        drive_slipped_action(m, self.actions, blk.action_sram.action, sa.k_eff, 1, slipped_pol)
+        drive_slipped_action(m, self.actions, s.pos[1], sa.k_eff, 1, slipped_pol)
         exec_a = Signal(abits)                            # the executed action of a move from the position
         m.d.comb += exec_a.eq(Mux(sa.explore, sa.slipped_rand, slipped_pol))
         s.exec_a = exec_a
@@ -199,6 +263,11 @@ class TwoAgentAccelerator(QAccelerator):
         s.rand_next, s.start_slipped = rand_next, start_slipped
         s.keep_a = (sa.phase == WAIT) | (sa.phase == WAIT0)
         s.restart_a = s.ends_a | (sa.phase == PRIME) | s.keep_a
+        if self.has_random_starts:        # BEGIN, an episode's end or a cell not free: read a drawn cell
+            drawing, not_free = sa.phase == DRAW, tile[1:] != 0
+            fallback = drawing & not_free & (sa.draws == START_DRAWS - 1)   # then the move from the start
+            s.draw_a = s.cfg_inputs["random_starts"] & ((sa.phase == BEGIN) | s.ends_a | (drawing & not_free & ~fallback))
+            s.restart_a = s.restart_a | fallback
         drive_slipped_action(m, self.actions, sa.d_rand, k_next, 1, rand_next)
         drive_slipped_action(m, self.actions, s.start_action, k_next, 1, start_slipped)
 
@@ -210,7 +279,8 @@ class TwoAgentAccelerator(QAccelerator):
         s.stall = stall
         from_pos = select(s.p_exec, s.p_targets)
         nxt = Signal(self.memmap.addr_bits)
-        m.d.comb += nxt.eq(Mux(s.p_restart, sb.start_next, from_pos))
+        reset_mux = Mux(s.p_restart, sb.start_next, from_pos)
+        m.d.comb += nxt.eq(Mux(s.p_draw, sb.cell, reset_mux) if self.has_random_starts else reset_mux)
         s.nxt = nxt
         for sram in (blk.env_sram, blk.action_sram):
             m.d.comb += [sram.rd.addr.eq(nxt), sram.rd.en.eq(s.running & ~stall)]
@@ -255,13 +325,15 @@ class TwoAgentAccelerator(QAccelerator):
                                                               s.cfg_seed ^ AGENT_SEED_XOR)))
         with m.Elif(s.running & ~s.stall):
             self._drive_a_to_b(m, blk, s)
-            self._drive_b_to_a(m, s)
+            self._drive_b_to_a(m, blk, s)
         # The start cell's word, read in the WAIT passes, is at the SRAM output in both PRIME passes
         # (cycles 4 and 5 of a run, cycle 0 the start edge's: no record can be waiting then, so no
         # stall); latched there,
         # its enable from the phase register alone.
         with m.If(s.running & (s.sa.phase == PRIME)):
             m.d.sync += s.start_action.eq(blk.action_sram.action)
+            if self.walls:
+                m.d.sync += s.start_tile.eq(s.tile[0])
 
     def _agent_init(self, agent, ident, shadow, seed):
         """Assignments setting ``agent`` up as agent ``ident`` (0: WAIT, 1: WAIT0) from ``shadow``, ``seed``."""
@@ -276,7 +348,7 @@ class TwoAgentAccelerator(QAccelerator):
         sa, sb, n, abits = s.sa, s.sb, self.n_actions, self.actions.bits
         m.d.sync += [dst.eq(src) for dst, src in zip(sb.fields(), sa.fields())]
         m.d.sync += s.sb_advanced.eq(xorshift32_expr(sa.prng))     # the PRNG's next state, ahead
-        m.d.sync += [s.p_ends.eq(s.ends_a), s.p_goal.eq(s.tile == int(Tile.E)), s.p_tile.eq(s.tile),
+        m.d.sync += [s.p_ends.eq(s.ends_a), s.p_goal.eq(s.tile == int(Tile.E)), s.p_tile.eq(s.pos[2]),
                      s.p_exec.eq(s.exec_a),
                      s.p_explore.eq(sa.d_explore), s.p_k.eq(s.k_next), s.p_rand.eq(s.rand_next),
                      s.p_keep.eq(s.keep_a), s.p_restart.eq(s.restart_a),
@@ -285,10 +357,13 @@ class TwoAgentAccelerator(QAccelerator):
                      s.p_d_rand.eq(s.upcoming[16:16 + abits]),
                      s.p_limit.eq((sa.steps + 2)[:self.step_bits] == s.cfg_max_steps),
                      s.p_last.eq((sa.episode + 2)[:self.episode_bits] == s.cfg_episodes)]
-        for target, cu in zip(s.p_targets, blk.coords):
-            m.d.sync += target.eq(Cat(Mux(cu.bump, sa.b, cu.tb), Mux(cu.bump, sa.a, cu.ta)))
+        m.d.sync += [target.eq(here) for target, here in zip(s.p_targets, s.pos[3:])]
+        if self.walls:                    # where the move is made from, unless from the start (see B -> A)
+            m.d.sync += [kept.eq(here) for kept, here in zip(sb.kept(), s.pos[:2] + [s.pos[2][0]] + s.pos[3:])]
+        if self.has_random_starts:
+            m.d.sync += s.p_draw.eq(s.draw_a)
 
-    def _drive_b_to_a(self, m, s):
+    def _drive_b_to_a(self, m, blk, s):
         """The turn, stage B -> stage A: the agent after its step into ``sa``, its phase advanced."""
         # The position, step count, limit flag and decoded draw are written whatever the phase (in
         # WAIT, PRIME and DONE they are not used, and a FRESH step restarts them), so that only the
@@ -296,6 +371,8 @@ class TwoAgentAccelerator(QAccelerator):
         # start_next depend on it.
         sa, sb, p_ends, col_bits = s.sa, s.sb, s.p_ends, self.memmap.col_bits
         restart_step = p_ends | (sb.phase == FRESH)
+        if self.has_random_starts:        # a DRAW pass that takes a step takes the episode's first
+            restart_step = restart_step | (sb.phase == DRAW)
         m.d.sync += [sa.agent.eq(sb.agent), sa.a.eq(s.nxt[col_bits:]), sa.b.eq(s.nxt[:col_bits]),
                      sa.steps.eq(Mux(restart_step, 0, sb.steps + 1)),
                      sa.at_limit.eq(Mux(restart_step, s.cfg_max_steps == 1, s.p_limit)),
@@ -305,17 +382,36 @@ class TwoAgentAccelerator(QAccelerator):
                      sa.d_explore.eq(s.p_d_explore), sa.d_k.eq(s.p_d_k), sa.d_rand.eq(s.p_d_rand),
                      sa.episode.eq(Mux(p_ends, sb.episode + 1, sb.episode)),
                      sa.last_episode.eq(Mux(p_ends, s.p_last, sb.last_episode))]
+        if self.walls:                    # a move from the start was made from the start cell
+            start = [Cat(s.cfg_start_b, s.cfg_start_a), s.start_action, s.start_tile, *s.start_targets]
+            m.d.sync += [k.eq(Mux(s.p_restart, st, kb)) for k, st, kb in zip(sa.kept(), start, sb.kept())]
+        if self.has_random_starts:        # the drawn cells, advanced with the PRNG (d_cell from sb.prng,
+            sd = blk.start_draw           # the draw after the agent's last: its d_* in stage A)
+            m.d.comb += sd.r.eq(sb.prng)
+            m.d.sync += [sa.cell.eq(sb.d_cell), sa.d_cell.eq(Cat(sd.b, sd.a)),
+                         sa.draws.eq(Mux(sb.phase == DRAW, sb.draws + 1, 0))]
+        self._drive_phases(m, s)
+
+    def _drive_phases(self, m, s):
+        """The turn, stage B -> stage A: the agent's phase advanced (BEGIN and DRAW with exploring
+        starts); the run's end."""
+        sa, sb, p_ends, rs = s.sa, s.sb, s.p_ends, self.has_random_starts
         with m.Switch(sb.phase):
             with m.Case(WAIT0):
                 m.d.sync += sa.phase.eq(WAIT)
             with m.Case(WAIT):
                 m.d.sync += sa.phase.eq(PRIME)
             with m.Case(PRIME):
-                m.d.sync += sa.phase.eq(FRESH)
+                m.d.sync += sa.phase.eq(Mux(s.cfg_inputs["random_starts"], BEGIN, FRESH) if rs else FRESH)
             with m.Case(FRESH):
                 m.d.sync += sa.phase.eq(RUN)
             with m.Case(RUN):
-                m.d.sync += sa.phase.eq(Mux(p_ends & sb.last_episode, DONE, RUN))
+                m.d.sync += sa.phase.eq(Mux(p_ends & sb.last_episode, DONE, Mux(s.p_draw, DRAW, RUN) if rs else RUN))
+            if rs:
+                with m.Case(BEGIN):
+                    m.d.sync += sa.phase.eq(DRAW)
+                with m.Case(DRAW):
+                    m.d.sync += sa.phase.eq(Mux(s.p_draw, DRAW, RUN))
             with m.Default():
                 m.d.sync += sa.phase.eq(DONE)
         with m.If(p_ends & sb.last_episode & (sa.phase == DONE)):   # the other agent finished before

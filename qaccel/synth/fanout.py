@@ -110,7 +110,8 @@ read_json asic_flat_buffered.json
 tee -q -o stat_asic_flat.json stat -liberty {lib} -json
 # drop internal named wires (the netlist keeps the flip-flops' names)
 opt_clean -purge
-write_verilog -noattr -noexpr asic_flat.v
+# -simple-lhs: no assign to a concatenation, which OpenSTA's reader rejects (a net with two names)
+write_verilog -noattr -noexpr -simple-lhs asic_flat.v
 """
 
 
