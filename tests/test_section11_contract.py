@@ -179,3 +179,18 @@ def test_random_starts_in_the_model_begin_each_episode_at_a_drawn_free_cell():
         x = np_xorshift32(x)  # the step's own advance
         a, b = cell
         assert (step.a, step.b) == (a, max(b - 1, 0) if grid.tiles[a, max(b - 1, 0)] != Tile.W else b)
+
+
+def test_a_one_cell_map_has_no_room_for_a_start_and_a_goal():
+    # 1x1: "E" has no free cell to start from, "S" or "T" no goal; each is refused, never run.
+    with pytest.raises(UserError, match="no free cell"):
+        parse_map("E", "m.txt", random_starts=True)
+    with pytest.raises(UserError, match="no start"):
+        parse_map("E", "m.txt")
+    for letter in "ST":
+        with pytest.raises(UserError, match="no goal"):
+            parse_map(letter, "m.txt", random_starts=True)
+    # the smallest maps that run: 1x2, the goal one step away or behind a wall
+    assert shortest_lengths(parse_map("SE"), action_set(4)).tolist() == [[1, 0]]
+    grid = parse_map("SWE")
+    assert shortest_lengths(grid, action_set(4)).tolist() == [[-1, -1, 0]]
