@@ -14,7 +14,8 @@ import sys
 
 from .errors import FieldError, UserError
 
-COMMANDS = ("train", "learn", "pack", "sim", "verilog", "synth", "flow", "layout", "board", "faults", "paths")
+COMMANDS = ("train", "learn", "pack", "sim", "verilog", "synth", "flow", "layout", "board", "faults", "paths",
+            "study")
 
 
 class _Parser(argparse.ArgumentParser):
