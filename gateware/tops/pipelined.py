@@ -169,17 +169,9 @@ class PipelinedAccelerator(QAccelerator, TopOptions):
 
     def _memories(self):
         """The two SRAMs (read synchronously; the environment's ``tile_bits`` wide) and the PRNG,
-        epsilon-greedy and slip blocks (the PRNG also with exploring starts), by submodule name."""
-        blk, n = self.blocks, self.n_actions
-        options = self.sram_options(sync_read=True)
-        env_options = {**options, "tile_bits": self.tile_bits} if self.walls else options
-        made = {"env_sram": blk.env_sram(self.rows, self.cols, self.env_init, **env_options),
-                "action_sram": blk.action_sram(self.rows, self.cols, n, self.value_bits, self.policy_init, **options)}
-        if self.dynamic:
-            made.update(prng=blk.prng(), policy=blk.policy(n), slip=blk.slip(n))
-        elif self.has_random_starts:
-            made.update(prng=blk.prng())
-        return made
+        epsilon-greedy and slip blocks (the PRNG also with exploring starts), by submodule name
+        (:meth:`_add_blocks` adds the StartDraw after the counters)."""
+        return self._memory_and_policy_blocks(sync_read=True, start_draw=False)
 
     def _add_blocks(self, m):
         """The blocks as submodules of ``m``, by name; ``coords``/``start_coords``: CoordUnits by action."""

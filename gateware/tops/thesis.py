@@ -310,8 +310,10 @@ class QAccelerator(wiring.Component):
             m.submodules[name] = inst
         return SimpleNamespace(**made)
 
-    def _memory_and_policy_blocks(self, sync_read=False):
-        """The two SRAMs and (``dynamic``) the PRNG, epsilon-greedy and slip blocks, by submodule name."""
+    def _memory_and_policy_blocks(self, sync_read=False, start_draw=True):
+        """The two SRAMs (read synchronously with ``sync_read``; the environment ``tile_bits`` wide) and
+        (``dynamic``) the PRNG, epsilon-greedy and slip blocks, by submodule name; with exploring starts
+        the PRNG in any case, and (``start_draw``) the StartDraw."""
         blk, n = self.blocks, self.n_actions
         options = self.sram_options(sync_read=True) if sync_read else self.sram_options()
         env_options = {**options, "tile_bits": self.tile_bits} if self.walls else options
@@ -321,7 +323,7 @@ class QAccelerator(wiring.Component):
             made.update(prng=blk.prng(), policy=blk.policy(n), slip=blk.slip(n))
         elif self.has_random_starts:
             made.update(prng=blk.prng())
-        if self.has_random_starts:
+        if self.has_random_starts and start_draw:
             made.update(start_draw=blk.start_draw(self.rows, self.cols))
         return made
 
