@@ -16,6 +16,16 @@ class EpsilonSchedule(wiring.Component):
     decayed ``e``), so the multiplier sits between two registers and off the
     step's path; an episode of one step still sees its own threshold.
 
+    Parameters
+    ----------
+    two_cycle : bool
+        False (default): as above. True: the product ``(e * decay_q) >> 16`` is a register,
+        recomputed every cycle from ``e``, and ``e_next`` = max(e_min, product) is combinational; it
+        is the decayed ``e`` once ``e`` has been steady for a cycle (``ready``), so two ``decay`` pulses
+        must be at least two cycles apart (and the first comes at least two cycles after ``load``).
+        The multiplier then sits between registers alone (``e_min`` and ``decay_q`` must be steady
+        from the cycle after ``load``).
+
     Members
     -------
     e0, e_min, decay_q : ``In(16)``
@@ -30,13 +40,19 @@ class EpsilonSchedule(wiring.Component):
     e_next : ``Out(16)``
         The precomputed threshold of the next episode (the second register),
         exposed for verification.
+    ready : ``Out(1)``, only with ``two_cycle``
+        ``e_next`` is the decayed ``e``: no ``load`` or ``decay`` in the previous cycle.
     """
 
-    def __init__(self):
-        super().__init__({
+    def __init__(self, two_cycle=False):
+        self.two_cycle = bool(two_cycle)
+        members = {
             "e0": In(FRACTION_BITS), "e_min": In(FRACTION_BITS), "decay_q": In(FRACTION_BITS),
             "load": In(1), "decay": In(1), "e": Out(FRACTION_BITS), "e_next": Out(FRACTION_BITS),
-        })
+        }
+        if self.two_cycle:
+            members["ready"] = Out(1)
+        super().__init__(members)
 
     def elaborate(self, platform):
         m = Module()
@@ -50,6 +66,16 @@ class EpsilonSchedule(wiring.Component):
                          out.eq(Mux(prod < self.e_min, self.e_min, prod))]
             return out
 
+        if self.two_cycle:
+            prod = Signal(FRACTION_BITS, name="prod")
+            changed = Signal()           # e changed at the last edge: prod is not yet its product
+            m.d.sync += [prod.eq((self.e * self.decay_q) >> FRACTION_BITS), changed.eq(self.load | self.decay)]
+            m.d.comb += [e_next.eq(Mux(prod < self.e_min, self.e_min, prod)), self.ready.eq(~changed)]
+            with m.If(self.load):
+                m.d.sync += self.e.eq(self.e0)
+            with m.Elif(self.decay):
+                m.d.sync += self.e.eq(e_next)
+            return m
         # one multiplier: the value being loaded, or the threshold the next episode will take
         nxt = decayed(Mux(self.load, self.e0, e_next), "decayed")
         with m.If(self.load):

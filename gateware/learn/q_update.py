@@ -61,23 +61,53 @@ class QUpdate(wiring.Component):
             gamma.eq(self.gamma if self.gamma_const is None else Const(self.gamma_const, FRACTION_BITS)),
             alpha.eq(self.alpha if self.alpha_const is None else Const(self.alpha_const, FRACTION_BITS)),
         ]
-        bootstrap = Signal(signed(w))                               # (gamma * m) >> 16: |.| < 2^(W-1)
-        t = Signal(signed(w + 1))
-        diff = Signal(signed(w + 2))
-        step = Signal(signed(w + 2))                                # (alpha * diff) >> 16
-        raw = Signal(signed(w + 3))
-        m.d.comb += [
-            bootstrap.eq((gamma * self.m) >> FRACTION_BITS),
-            t.eq(self.rho + bootstrap),
-            diff.eq(t - self.q_old),
-            step.eq((alpha * diff) >> FRACTION_BITS),
-            raw.eq(self.q_old + step),
-        ]
-        lo, hi = -(1 << (w - 1)), (1 << (w - 1)) - 1
-        with m.If(raw > hi):
-            m.d.comb += [self.new.eq(hi), self.clamped.eq(1)]
-        with m.Elif(raw < lo):
-            m.d.comb += [self.new.eq(lo), self.clamped.eq(1)]
-        with m.Else():
-            m.d.comb += self.new.eq(raw)
+        diff = drive_difference(m, gamma, self.m, self.rho, self.q_old, w)
+        drive_new_value(m, alpha, diff, self.q_old, w, self.new, self.clamped)
         return m
+
+
+def drive_difference(m, gamma, mval, rho, q_old, w):
+    """Add to ``m`` the first half of an update: ``t - q_old`` with t = rho + ((gamma * m) >> 16),
+    exact (W + 2 bits; ``gamma`` a non-negative 17-bit signed value). Returns that signal."""
+    return drive_diff(m, rho, drive_bootstrap(m, gamma, mval, w), q_old, w)
+
+
+def drive_bootstrap(m, gamma, mval, w):
+    """``(gamma * m) >> 16`` (W bits: |.| < 2^(W-1)); returns the signal."""
+    bootstrap = Signal(signed(w), name="bootstrap")
+    m.d.comb += bootstrap.eq((gamma * mval) >> FRACTION_BITS)
+    return bootstrap
+
+
+def drive_diff(m, rho, bootstrap, q_old, w):
+    """``t - q_old`` with t = rho + bootstrap (W + 1 bits), exact in W + 2 bits; returns the signal."""
+    t = Signal(signed(w + 1), name="t")
+    diff = Signal(signed(w + 2), name="diff")
+    m.d.comb += [t.eq(rho + bootstrap), diff.eq(t - q_old)]
+    return diff
+
+
+def drive_new_value(m, alpha, diff, q_old, w, new, clamped):
+    """Add to ``m`` the second half: ``new`` = sat_W(q_old + ((alpha * diff) >> 16)) and
+    ``clamped`` = the clamp changed it (``alpha`` a non-negative 17-bit signed value)."""
+    drive_saturate(m, q_old, drive_step(m, alpha, diff, w), w, new, clamped)
+
+
+def drive_step(m, alpha, diff, w):
+    """``(alpha * diff) >> 16`` (W + 2 bits); returns the signal."""
+    step = Signal(signed(w + 2), name="step")
+    m.d.comb += step.eq((alpha * diff) >> FRACTION_BITS)
+    return step
+
+
+def drive_saturate(m, q_old, step, w, new, clamped):
+    """``new`` = sat_W(q_old + step), ``clamped`` = the clamp changed it."""
+    raw = Signal(signed(w + 3), name="raw")
+    m.d.comb += raw.eq(q_old + step)
+    lo, hi = -(1 << (w - 1)), (1 << (w - 1)) - 1
+    with m.If(raw > hi):
+        m.d.comb += [new.eq(hi), clamped.eq(1)]
+    with m.Elif(raw < lo):
+        m.d.comb += [new.eq(lo), clamped.eq(1)]
+    with m.Else():
+        m.d.comb += new.eq(raw)

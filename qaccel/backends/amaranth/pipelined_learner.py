@@ -1,0 +1,149 @@
+"""The ``amaranth`` backend of the pipelined learner: :class:`gateware.learn.pipelined.PipelinedLearner`
+in ``amaranth.sim`` (docs/spec.md section 9.9).
+
+:func:`learn_pipelined_amaranth` ``(grid, cfg, q_init=None, lag=0, ready=None, trace=None)`` builds the
+learner for ``grid``, runs ``cfg`` exact (``lag`` 0) or lagged (``lag`` 3 or 5, section 9.8), drains the
+records, reads the table back (a block-RAM read: the row a cycle after its address) and returns
+``(LearnResult, cycles)``; the policy words are computed from the table read back (the learner has no
+policy memory, section 9.3). With ``trace`` a list, one :class:`PipelinedCycle` per cycle with a step,
+a stall or a write is appended.
+"""
+
+from dataclasses import replace
+from typing import NamedTuple
+
+import numpy as np
+from amaranth.sim import Simulator
+
+from gateware.learn.pipelined import PIPELINE_LAG, STAGES, PipelinedLearner
+from sw.learn import LearnResult
+
+from qaccel.backends.amaranth.inference import CLOCK_PERIOD, drive_ready, ready_function
+from qaccel.backends.amaranth.learner import rows_in_address_order
+from qaccel.learnconfig import policy_words
+from qaccel.memmap import MemMap
+from qaccel.pack import env_words
+from qaccel.record import decode
+
+#: The lags the pipelined learner runs (docs/spec.md 9.8): 0 (exact, on the 3-stage design) and the
+#: depth S of each design (lagged).
+LAGS = (0, *STAGES)
+
+
+def stages_for(lag):
+    """The depth of the design a run with ``lag`` uses: the lag itself, or 3 for exact mode."""
+    return lag if lag in STAGES else PIPELINE_LAG
+
+
+class PipelinedCycle(NamedTuple):
+    """One cycle of the pipelined learner: the step taken (``step`` > 0: its number in the episode,
+    ``a``, ``b`` the cell landed on, the actions), ``stall``, and the write ``(addr, entry, value)`` or None."""
+
+    episode: int
+    step: int
+    a: int
+    b: int
+    chosen: int
+    executed: int
+    stall: bool
+    write: tuple
+
+
+def build_pipelined(grid, cfg, q_init=None, trace=False):
+    """The pipelined learner sized for ``grid`` and ``cfg`` (its depth :func:`stages_for` ``cfg.lag``), its
+    memories from the map and ``q_init``."""
+    return PipelinedLearner(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
+                            step_bits=cfg.step_bits, env_init=env_words(grid),
+                            q_init=None if q_init is None else rows_in_address_order(grid, np.asarray(q_init)),
+                            trace=trace, stages=stages_for(cfg.lag))
+
+
+def pipelined_inputs(grid, cfg, lag):
+    """The configuration inputs of a run (name -> unsigned value), the rewards in two's complement."""
+    mask = (1 << cfg.q_bits) - 1
+    a, b = grid.start
+    return {"episodes": cfg.episodes, "max_steps": cfg.max_steps, "start_a": a, "start_b": b,
+            "alpha": cfg.alpha_q, "gamma": cfg.gamma_q, "eps0": cfg.eps0, "eps_min": cfg.eps_min,
+            "decay": cfg.decay_q, "r_step": cfg.r_step & mask, "r_obstacle": cfg.r_obstacle & mask,
+            "r_goal": cfg.r_goal & mask, "seed": cfg.seed, "slippery": int(cfg.slippery),
+            "lagged": int(lag != 0)}
+
+
+def run_limit(grid, cfg):
+    """More cycles than any run can take: every step can stall S cycles (docs/spec.md 9.9)."""
+    return (max(STAGES) + 1) * cfg.episodes * cfg.max_steps + 16
+
+
+async def run_pipelined(ctx, dut, grid, cfg, lag=0, ready=None, trace=None):
+    """Configure, pulse ``start``, drain the records until ``done``: ``(records, cycles)``."""
+    ready_fn = ready_function(ready)
+    for name, value in pipelined_inputs(grid, cfg, lag).items():
+        ctx.set(getattr(dut, name), value)
+    ctx.set(dut.results.ready, 1 if ready_fn is None else int(bool(ready_fn(0))))
+    ctx.set(dut.start, 1)
+    await ctx.tick()
+    ctx.set(dut.start, 0)
+    sampled = [dut.done, dut.results.valid, dut.results.ready, dut.results.payload.as_value()]
+    if trace is not None:
+        t = dut.trace
+        sampled += [t.valid, t.episode, t.step, t.a, t.b, t.chosen, t.executed, t.stall,
+                    t.w_valid, t.w_addr, t.w_entry, t.w_value]
+    tick = ctx.tick().sample(*sampled)
+    records, edge, stalls, limit = [], 0, 0, run_limit(grid, cfg)
+    while True:
+        edge += 1
+        stalls += drive_ready(ctx, dut.results.ready, ready_fn, edge)
+        _, _, done, valid, rdy, payload, *tv = await tick
+        if done:
+            break
+        if valid and rdy:
+            records.append(decode(payload, dut.episode_bits, dut.step_bits))
+        if tv:
+            tvalid, ep, st, ta, tb, ch, ex, stall, wv, wa, we, wval = tv
+            if tvalid or stall or wv:
+                trace.append(PipelinedCycle(ep, st if tvalid else 0, ta, tb, ch, ex, bool(stall),
+                                            (wa, we, wval) if wv else None))
+        if edge > limit + stalls:
+            raise RuntimeError(f"amaranth pipelined learner: no done after {edge} cycles "
+                               f"({len(records)} of {cfg.episodes} records)")
+    if len(records) != cfg.episodes:
+        raise RuntimeError(f"amaranth pipelined learner: {len(records)} records for {cfg.episodes} episodes")
+    return records, edge
+
+
+async def read_back_sync(ctx, dut, grid):
+    """The Q-table (software state order, int64), one row a cycle through the synchronous ``q_rd``."""
+    mm = MemMap(grid.rows, grid.cols)
+    q = np.zeros((grid.n_states, dut.n_actions), dtype=np.int64)
+    for a in range(grid.rows):
+        for b in range(grid.cols):
+            ctx.set(dut.q_rd.addr, mm.address(a, b))
+            await ctx.tick()
+            q[grid.state(a, b)] = [int(v) for v in ctx.get(dut.q_rd.data)]
+    return q
+
+
+def learn_pipelined_amaranth(grid, cfg, q_init=None, lag=0, ready=None, trace=None, vcd=None):
+    """One learning run on a freshly elaborated pipelined learner: ``(LearnResult, cycles)``."""
+    if lag not in LAGS:
+        raise ValueError(f"the pipelined learner runs lag {' or '.join(map(str, LAGS))}, not {lag}")
+    dut = build_pipelined(grid, replace(cfg, lag=lag), q_init, trace=trace is not None)
+    out = {}
+
+    async def testbench(ctx):
+        records, cycles = await run_pipelined(ctx, dut, grid, cfg, lag, ready, trace)
+        q = await read_back_sync(ctx, dut, grid)
+        steps = sum(r.steps for r in records)
+        out["result"] = LearnResult(records, q, policy_words(q, cfg.q_bits), bool(ctx.get(dut.saturated)),
+                                    steps, steps)
+        out["cycles"] = cycles
+
+    sim = Simulator(dut)
+    sim.add_clock(CLOCK_PERIOD)
+    sim.add_testbench(testbench)
+    if vcd:
+        with sim.write_vcd(str(vcd)):
+            sim.run()
+    else:
+        sim.run()
+    return out["result"], out["cycles"]

@@ -1,0 +1,186 @@
+"""The pipelined learner (gateware/learn/pipelined.py) against the fixed-point models: exact mode
+against sw/learn.py (docs/spec.md section 9.2), lagged mode against sw/lagged.py (9.8, D = 3).
+
+Every run compares the records, the final table, the policy words, the saturation flag, the
+sequence of writes with the model's updates, the steps with the model's trace, and the cycle count
+with :func:`expected_cycles`, a cycle-by-cycle reading of the timing rules of section 9.9 written
+here from the model's trace. The hazard cases are named tests: a bump on every step, a return to
+the cell of two steps before, the step limit of 1, a start next to the goal, a stalling consumer.
+"""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from qaccel.backends.amaranth.pipelined_learner import learn_pipelined_amaranth, stages_for
+from qaccel.learnconfig import LearnConfig, q_range
+from qaccel.maps import load_map, parse_map, random_map
+from qaccel.memmap import MemMap
+from qaccel.runs.learning import first_learn_difference
+from qaccel.tiles import Tile
+from sw.lagged import learn_lagged
+
+
+def expected_cycles(grid, cfg, trace, lag):
+    """(cycles, stalls) of a run with an always-ready consumer, from the model's trace: the pipeline
+    of section 9.9 (P1 .. PS; the interlock in exact mode) stepped cycle by cycle, each episode's
+    end decided in the cycle after its last step, or later: at least two cycles after the last end."""
+    start = grid.state(*grid.start)
+    steps, pos = [], start
+    for t in trace:
+        land = grid.state(t.a, t.b)
+        ends = t.tile in (Tile.O, Tile.E) or t.step == cfg.max_steps
+        steps.append({"s": pos, "land": land, "bump": land == pos, "terminal": t.tile in (Tile.O, Tile.E),
+                      "first": pos == start and (not steps or steps[-1]["ends"]), "ends": ends})
+        pos = start if ends else land
+    pipe = [None] * stages_for(lag)            # P1 .. PS
+    i, cycle, stalls, flush_from = 0, 1, 0, None
+    undecided, last_taken, last_decision = False, None, -10
+    while True:
+        if flush_from is not None and cycle >= flush_from and all(p is None for p in pipe):
+            return cycle + 1, stalls
+        if undecided and cycle >= max(last_taken + 1, last_decision + 2):
+            undecided, last_decision = False, cycle
+            if i == len(steps):
+                flush_from = cycle + 1
+        flushing = flush_from is not None and cycle >= flush_from
+        due = i < len(steps) and not undecided
+        p1 = pipe[0]
+        if lag:
+            take = due
+            moves = take or flushing
+            go1 = moves and p1 is not None
+        else:
+            row = steps[i]["s"] if i < len(steps) else None
+            hazard = any(p is not None and p["s"] == row for p in pipe)
+            go1 = p1 is not None and (p1["terminal"] or p1["bump"]
+                                      or all(p is None or p["s"] != p1["land"] for p in pipe[1:]))
+            take = due and not hazard and (p1 is None or go1)
+            moves = True
+        stalls += i < len(steps) and not take
+        if moves:
+            pipe = [None if go1 else p1, p1 if go1 else None] + pipe[1:-1]
+        if take:
+            pipe[0] = steps[i]
+            undecided, last_taken = steps[i]["ends"], cycle
+            i += 1
+        cycle += 1
+
+
+def check(grid, cfg, lag, q_init=None, ready=None):
+    """Run the model and the gateware; assert they agree in every respect; return (hw, model, cycles, stalls)."""
+    want_trace, got_trace = [], []
+    want = learn_lagged(grid, cfg, q_init, lag=lag, trace=want_trace)
+    got, cycles = learn_pipelined_amaranth(grid, cfg, q_init, lag=lag, ready=ready, trace=got_trace)
+    diff = first_learn_difference(got, want)
+    assert diff is None, diff
+    mm = MemMap(grid.rows, grid.cols)
+    state = {mm.address(a, b): grid.state(a, b) for a in range(grid.rows) for b in range(grid.cols)}
+    writes = [(state[c.write[0]], c.write[1], c.write[2]) for c in got_trace if c.write]
+    updates = [u for t in want_trace for u in t.updates]
+    if lag == 0:
+        assert writes == updates
+    else:   # lagged: the same values, written in step order
+        assert writes == updates
+    hw_steps = [(c.episode, c.step, c.a, c.b, c.chosen, c.executed) for c in got_trace if c.step]
+    assert hw_steps == [(t.episode, t.step, t.a, t.b, t.chosen, t.executed) for t in want_trace]
+    stalls = sum(c.stall for c in got_trace)
+    if ready is None:
+        assert (cycles, stalls) == expected_cycles(grid, cfg, want_trace, lag)
+    return got, want, cycles, stalls
+
+
+def fixed(cfg, x):
+    return int(round(x * 2 ** cfg.q_frac))
+
+
+@pytest.mark.parametrize("lag", [0, 3, 5])
+def test_bump_on_every_step(lag):
+    """From (0,0) of "SO/OE" a table preferring left and up keeps the agent bumping: in exact mode
+    every choice waits for the update of the step before (three stalls a step; the start cell is the
+    bumping cell, so an episode's first step waits for the last one's update too)."""
+    grid = parse_map("SO\nOE")
+    cfg = LearnConfig.make(3, 40, epsilon_start=0, epsilon_min=0, seed=5, grid=grid)
+    cfg = LearnConfig(**{**cfg.as_dict(), "r_step": -fixed(cfg, 0.25)})
+    q0 = np.zeros((grid.n_states, 4), dtype=np.int64)
+    q0[0] = [fixed(cfg, 1.0), -fixed(cfg, 1.0), fixed(cfg, 1.0), -fixed(cfg, 1.0)]
+    _, want, cycles, stalls = check(grid, cfg, lag, q0)
+    if lag == 0:
+        assert stalls == 3 * (want.steps - 1)   # every step but the run's first waits 3 (all in one row)
+
+
+def test_lag_changes_the_bumping_run():
+    """The lag is not a no-op: on the bumping run above the lagged model learns another table."""
+    grid = parse_map("SO\nOE")
+    cfg = LearnConfig.make(3, 40, epsilon_start=0, epsilon_min=0, seed=5, grid=grid)
+    cfg = LearnConfig(**{**cfg.as_dict(), "r_step": -fixed(cfg, 0.25)})
+    q0 = np.zeros((grid.n_states, 4), dtype=np.int64)
+    q0[0] = [fixed(cfg, 1.0), -fixed(cfg, 1.0), fixed(cfg, 1.0), -fixed(cfg, 1.0)]
+    assert not np.array_equal(learn_lagged(grid, cfg, q0, lag=0).q, learn_lagged(grid, cfg, q0, lag=3).q)
+
+
+@pytest.mark.parametrize("lag", [0, 3, 5])
+def test_corridor_returns(lag):
+    """A corridor with exploration: the agent returns to the cell of two steps before often."""
+    grid = parse_map("STTTTE")
+    check(grid, LearnConfig.make(30, 20, epsilon_decay=0.9, seed=11, grid=grid), lag)
+
+
+@pytest.mark.parametrize("lag", [0, 3, 5])
+def test_start_next_to_goal_and_obstacle(lag):
+    for text in ("SE", "ES", "OSE", "S\nE", "SO\nTE"):
+        grid = parse_map(text)
+        check(grid, LearnConfig.make(25, 7, seed=3, slippery=True, grid=grid), lag)
+
+
+@pytest.mark.parametrize("lag", [0, 3, 5])
+def test_step_limit_of_one(lag):
+    """Every episode is one step, cut by the limit: its bootstrap row is the landing row, read
+    while the next episode's first step comes from the start row register."""
+    grid = load_map("thesis4x4")
+    _, want, _, _ = check(grid, LearnConfig.make(40, 1, seed=9, slippery=True), lag)
+    assert all(r.steps == 1 for r in want.records)
+
+
+@pytest.mark.parametrize("lag", [0, 3, 5])
+def test_stalling_consumer(lag):
+    """A consumer that is not always ready changes the cycles, never a result (D counts steps)."""
+    grid = load_map("thesis4x4")
+    cfg = LearnConfig.make(30, 30, seed=2, slippery=True)
+    _, _, fast, _ = check(grid, cfg, lag)
+    _, _, slow, _ = check(grid, cfg, lag, ready=lambda cycle: cycle % 40 == 0)
+    assert slow > fast
+
+
+@pytest.mark.parametrize("lag", [0, 3, 5])
+def test_thesis_run_and_initial_table(lag):
+    grid = load_map("thesis4x4")
+    cfg = LearnConfig.make(120, 100, seed=1, slippery=True)
+    lo, hi = q_range(cfg.q_bits)
+    q0 = np.random.default_rng(4).integers(lo // 4, hi // 4, size=(grid.n_states, 4))
+    got, want, cycles, _ = check(grid, cfg, lag, q0)
+    if lag:
+        assert cycles == want.steps + lag + 3
+
+
+def test_saturation_flag():
+    """Rewards near the top of a narrow W clamp: the flag is the model's in both modes."""
+    grid = parse_map("STE")
+    cfg = LearnConfig.make(20, 10, q_bits=6, q_frac=0, rewards=None, seed=3, grid=grid, alpha=1.0, gamma=1.0)
+    cfg = LearnConfig(**{**cfg.as_dict(), "r_goal": 15, "r_step": 15})
+    for lag in (0, 3, 5):
+        got, want, _, _ = check(grid, cfg, lag)
+        assert want.saturated
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(1, 2**32 - 1), side=st.integers(2, 6), lag=st.sampled_from([0, 3, 5]),
+       n_actions=st.sampled_from([4, 8]), slippery=st.booleans(), alpha=st.integers(1, 65535),
+       gamma=st.integers(0, 65535), max_steps=st.integers(1, 12), q_bits=st.integers(6, 16))
+def test_random_runs(seed, side, lag, n_actions, slippery, alpha, gamma, max_steps, q_bits):
+    grid = random_map(side, side, np.random.default_rng(seed % 1000), 0.2)
+    cfg = LearnConfig.make(12, max_steps, seed=seed, slippery=slippery, n_actions=n_actions, q_bits=q_bits,
+                           grid=grid, epsilon_decay=0.8)
+    cfg = LearnConfig(**{**cfg.as_dict(), "alpha_q": alpha, "gamma_q": gamma})
+    check(grid, cfg, lag)
