@@ -43,6 +43,8 @@ DEFAULT_Q_BITS = 16
 MIN_Q_BITS, MAX_Q_BITS = 2, 32
 #: Counters (episodes, steps) are at most 32 bits wide in hardware.
 MAX_COUNT = 2 ** 32 - 1
+#: The largest ``--lag`` (docs/spec.md 9.8): the model keeps the writes in flight, any D is defined.
+MAX_LAG = 1024
 #: The 16-bit fractions alpha_q, gamma_q, decay_q and the epsilon thresholds.
 FRACTION_BITS = EPSILON_BITS
 FRACTION_MAX = 2 ** FRACTION_BITS - 1
@@ -141,7 +143,7 @@ class LearnConfig:
     widths must fit them); ``ecc`` the code of the learner's memories (docs/spec.md
     section 10; the model ignores it); ``r_wall`` R_W, a blocked move's reward (docs/spec.md
     section 11.1; None: R_T); ``starts`` "fixed" or "random" (exploring starts, section 11.2);
-    ``ties`` "lowest" or "random" (section 11.3).
+    ``ties`` "lowest" or "random" (section 11.3); ``lag`` D of section 9.8 (0: exact; Q-learning only).
 
     The defaults are the thesis run (Table 3.4, thesis rewards, W = 16,
     F = 14): ``LearnConfig(episodes=N, max_steps=L) == LearnConfig.make(N, L)``.
@@ -170,6 +172,7 @@ class LearnConfig:
     r_wall: int = None
     starts: str = "fixed"
     ties: str = "lowest"
+    lag: int = 0
 
     def __post_init__(self):
         if self.r_wall is None:
@@ -194,6 +197,9 @@ class LearnConfig:
             need(name, lambda v: _is_int(v) and lo <= v <= hi, f"a signed {self.q_bits}-bit integer {lo}..{hi}")
         need("starts", lambda v: v in STARTS, f"one of {', '.join(STARTS)}")
         need("ties", lambda v: v in TIES, f"one of {', '.join(TIES)}")
+        need("lag", lambda v: _is_int(v) and 0 <= v <= MAX_LAG, f"an integer 0..{MAX_LAG} (docs/spec.md 9.8)")
+        need("lag", lambda v: v == 0 or self.algo == "q",
+             "0 with --algo sarsa (a pending SARSA update has no lagged form, docs/spec.md 9.8)")
         need("seed", lambda v: _is_int(v) and 1 <= v <= 0xFFFF_FFFF,
              "a non-zero 32-bit value 1..4294967295 (xorshift32 stays at 0 forever)")
         need("slippery", lambda v: isinstance(v, (bool, np.bool_)), "True or False")
@@ -221,15 +227,15 @@ class LearnConfig:
     def as_dict(self):
         """The fields by name; ``r_wall`` is left out while it equals ``r_step`` (it then follows R_T, so
         ``LearnConfig(**{**cfg.as_dict(), "r_step": x})`` keeps R_W = R_T, and a run without a wall
-        reward records what it recorded before walls existed)."""
+        reward records what it recorded before walls existed), and ``lag`` while it is 0."""
         return {f.name: getattr(self, f.name) for f in fields(self)
-                if f.name != "r_wall" or self.r_wall != self.r_step}
+                if (f.name != "r_wall" or self.r_wall != self.r_step) and (f.name != "lag" or self.lag)}
 
     @classmethod
     def make(cls, episodes, max_steps=None, algo="q", alpha=ALPHA, gamma=GAMMA,
              epsilon_start=EPSILON_START, epsilon_decay=EPSILON_DECAY, epsilon_min=EPSILON_MIN,
              rewards=None, q_bits=DEFAULT_Q_BITS, q_frac=None, seed=1, slippery=False, n_actions=4,
-             episode_bits=None, step_bits=None, grid=None, ecc="none", starts="fixed", ties="lowest"):
+             episode_bits=None, step_bits=None, grid=None, ecc="none", starts="fixed", ties="lowest", lag=0):
         """Check the reals of a run and quantise them (docs/spec.md sections 9.1 and 9.5).
 
         ``rewards`` a :class:`~qaccel.rewards.Rewards`, a preset name
@@ -293,7 +299,7 @@ class LearnConfig:
                    decay_q=fraction16(epsilon_decay),
                    r_step=ints["step"], r_obstacle=ints["obstacle"], r_goal=ints["goal"], r_wall=ints["wall"],
                    seed=seed, slippery=slippery, episode_bits=episode_bits, step_bits=step_bits, ecc=ecc,
-                   starts=starts, ties=ties)
+                   starts=starts, ties=ties, lag=lag)
 
 
 def quantise_table(q, q_bits, q_frac, where="Q-table", shape=None):

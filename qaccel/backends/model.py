@@ -11,6 +11,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from sw.lagged import learn_lagged
 from sw.learn import learn, learn_eight, learn_runs
 from sw.model import run as model_run
 from sw.paths import episode
@@ -87,8 +88,11 @@ class ModelBackend(Backend):
         table, not on the packed ``image``)."""
         return run_model(grid, q, run), None
 
-    def learn(self, grid, cfg, q_init=None, **options):
-        """``(sw.learn.learn(...), None)``."""
+    def learn(self, grid, cfg, q_init=None, learner=None, **options):
+        """``(sw.learn.learn(...), None)``, or with ``cfg.lag`` > 0 ``sw.lagged.learn_lagged`` (docs/spec.md
+        9.8); ``learner`` (which hardware learner) does not change what the model computes."""
+        if cfg.lag:
+            return learn_lagged(grid, cfg, q_init=q_init, lag=cfg.lag, **options), None
         return learn(grid, cfg, q_init=q_init, **options), None
 
     def eight(self, grid, cfg, q_init=None, runs=AGENTS, jobs=None, **options):

@@ -16,6 +16,7 @@ import sys
 
 from ..errors import FieldError, UserError
 from ..prng import agent_seed
+from qaccel.backends.learners import LEARNERS
 from qaccel.backends.registry import names
 from ..qtable import read_npy
 from ..learnconfig import TIES
@@ -38,7 +39,7 @@ FLAGS = {
     "rewards.goal": "--reward-goal", "r_goal": "--reward-goal",
     "rewards.wall": "--reward-wall", "r_wall": "--reward-wall",
     "q_bits": "--q-bits", "q_frac": "--q-frac", "seed": "--seed", "slippery": "--slippery",
-    "episode_bits": "--episode-bits", "step_bits": "--step-bits", "ecc": "--ecc",
+    "episode_bits": "--episode-bits", "step_bits": "--step-bits", "ecc": "--ecc", "lag": "--lag",
 }
 
 REWARD_FLAGS = {"step": "reward_step", "obstacle": "reward_obstacle", "goal": "reward_goal", "wall": "reward_wall"}
@@ -89,6 +90,12 @@ def add_arguments(p):
                    help="with --agents 8: a job of N runs, 8..255 (default 8); run j is seeded from --seed "
                         "and j, and a learner whose run is over takes the next waiting run (docs/spec.md "
                         "section 9.7)")
+    p.add_argument("--learner", choices=LEARNERS, default="classic",
+                   help="the single learner on a hardware backend: classic (default, docs/spec.md 9.6) or "
+                        "pipelined (its tables in block RAM, docs/spec.md 9.9)")
+    p.add_argument("--lag", metavar="D", type=int_arg, default=0,
+                   help="updates that lag D steps (docs/spec.md 9.8): 0 (exact, default); the model runs any D, "
+                        "--learner pipelined 0 or 3")
     add_ecc(p)
     p.add_argument("--netlist", metavar="FILE",
                    help="gate backend: the learner's flat OSU018 netlist (asic_flat.v of `qaccel synth --learn` "
@@ -124,7 +131,7 @@ def make_config(args, grid, init=None):
                                 q_bits=args.q_bits, q_frac=args.q_frac, seed=args.seed, slippery=args.slippery,
                                 n_actions=n_actions, episode_bits=args.episode_bits, step_bits=args.step_bits,
                                 grid=grid, ecc=args.ecc, starts=getattr(args, "starts", "fixed"),
-                                ties=getattr(args, "ties", "lowest"),
+                                ties=getattr(args, "ties", "lowest"), lag=getattr(args, "lag", 0),
                                 **{k: v for k, v in given.items() if v is not None})
     except FieldError as err:
         name = err.field.partition(".")[2]
@@ -173,7 +180,7 @@ def run(args):
     out = learn_outputs(args)
     with quiet(args.quiet):
         job = learn_job(args.backend, grid, cfg, q_init, agents=args.agents, netlist=args.netlist, runs=args.runs,
-                        check=not args.no_check)
+                        check=not args.no_check, learner=args.learner)
     if job.difference:
         print(f"qaccel learn: MISMATCH with the reference model: {job.difference}", file=sys.stderr)
     (print_one if job.agents == 1 else print_agents)(args, grid, cfg, job, out)
@@ -200,7 +207,10 @@ def print_one(args, grid, cfg, job, out):
     if args.quiet:
         return
     if args.json:
-        print(json.dumps(as_json(result, cycles, args.backend)))
+        obj = as_json(result, cycles, args.backend)
+        if args.learner != "classic" or cfg.lag:       # docs/spec.md 9.9
+            obj.update(learner=args.learner, lag=cfg.lag)
+        print(json.dumps(obj))
         return
     print(format_records(result.records, args.rows))
     n = len(result.records)
@@ -209,7 +219,8 @@ def print_one(args, grid, cfg, job, out):
           f"success rate {wins / n:.4f} ({wins}/{n}), saturated: {str(bool(result.saturated)).lower()}, "
           f"{result.updates} updates in {result.steps} steps")
     if cycles is not None:
-        print(f"{cycles} clock cycles ({args.backend} backend)")
+        print(f"{cycles} clock cycles ({args.backend} backend, {args.learner} learner, lag {cfg.lag}): "
+              f"{result.steps / cycles:.4f} updates per cycle")
     if result.ecc is not None:
         e = result.ecc
         print(f"ECC ({e['mode']}): {e['corrected']} corrected, {e['detected']} uncorrectable uses; "

@@ -12,7 +12,10 @@ from qaccel.flow.ecc import inference_costs
 from ..errors import UserError
 from qaccel.flow.eight import EIGHT_TOP, synthesize_eight
 from qaccel.runs.eight import AGENTS
-from qaccel.flow.learn import synthesize_learner
+from qaccel.flow.learn import PIPELINED_TOP, synthesize_learner
+from qaccel.backends.learners import LEARNERS, check_learner
+from qaccel.backends.amaranth.pipelined_learner import stages_for
+from gateware.learn.pipelined import PIPELINE_LAG
 from qaccel.backends.iverilog.learner import TOP as LEARNER_TOP
 from ..learnconfig import DEFAULT_Q_BITS, MAX_Q_BITS, MIN_Q_BITS, TIES, LearnConfig
 from ..maps import build_name
@@ -48,6 +51,12 @@ def add_arguments(p):
                    help=f"episode counter width (default {DEFAULT_COUNTER_BITS})")
     p.add_argument("--step-bits", type=int_arg, default=DEFAULT_COUNTER_BITS,
                    help=f"step counter width (default {DEFAULT_COUNTER_BITS})")
+    p.add_argument("--learner", choices=LEARNERS, default="classic",
+                   help="--learn: the classic learner (default) or the pipelined one (docs/spec.md 9.9; module "
+                        "plearner_top, build/NAME/synth_learn_pipelined)")
+    p.add_argument("--lag", metavar="D", type=int_arg, default=0,
+                   help="--learn --learner pipelined: 0 or 3 (the 3-stage design, default) or 5 (the 5-stage one; "
+                        "docs/spec.md 9.9)")
     p.add_argument("--learn", action="store_true",
                    help="synthesise the on-chip learner (qlearner_top) instead, sized by --actions, --q-bits, "
                         "--episode-bits and --step-bits (default output build/NAME/synth_learn); with --agents 8 "
@@ -120,7 +129,7 @@ def run_learn(args, grid):
     # The design depends on the sizes only; episodes, steps, F and the rewards are inputs of the run.
     # Walls come from the map; --starts, --ties and --wall-reward add the section 11 inputs.
     cfg = LearnConfig.make(1, 1, q_bits=q_bits, n_actions=args.actions or 4, episode_bits=args.episode_bits,
-                           step_bits=args.step_bits, ecc=args.ecc, starts=args.starts, ties=args.ties)
+                           step_bits=args.step_bits, ecc=args.ecc, starts=args.starts, ties=args.ties, lag=args.lag)
     if args.wall_reward:
         cfg = replace(cfg, r_wall=cfg.r_step - 1)  # any R_W other than R_T: the design has the r_wall input
     _check_common(args)
@@ -132,22 +141,32 @@ def run_learn(args, grid):
     if args.arch != "thesis":
         raise UserError(f"--arch {args.arch}: not used with --learn (give --agents 8 for the eight learners)")
     eight = args.agents == AGENTS
-    out = _outdir(Path(args.out or Path("build") / build_name(args.map) / ("synth_eight" if eight else "synth_learn")))
-    synth_fn = synthesize_eight if eight else synthesize_learner
+    pipelined = args.learner == "pipelined"
+    if pipelined and eight:
+        raise UserError(f"--learner pipelined with --agents {args.agents}: the eight learners are one design")
+    check_learner(args.learner, grid, cfg, "synth")
+    stages = stages_for(cfg.lag)
+    folder = ("synth_eight" if eight else f"synth_learn_pipelined{'' if stages == PIPELINE_LAG else stages}"
+              if pipelined else "synth_learn")
+    out = _outdir(Path(args.out or Path("build") / build_name(args.map) / folder))
     with quiet(args.quiet):
-        rep = synth_fn(grid, cfg, out, liberty=args.liberty, fpga=args.fpga, clock_ns=args.clock_ns)
+        if eight:
+            rep = synthesize_eight(grid, cfg, out, liberty=args.liberty, fpga=args.fpga, clock_ns=args.clock_ns)
+        else:
+            rep = synthesize_learner(grid, cfg, out, liberty=args.liberty, fpga=args.fpga, clock_ns=args.clock_ns,
+                                     learner=args.learner)
     if args.quiet:
         return 0
-    top = EIGHT_TOP if eight else LEARNER_TOP
+    top = EIGHT_TOP if eight else PIPELINED_TOP if pipelined else LEARNER_TOP
     print(f"{grid.name}: {grid.rows}x{grid.cols}, {cfg.n_actions} actions, "
-          f"{'eight-learner top' if eight else 'learner'} {top} "
+          f"{'eight-learner top' if eight else 'learner'} {top}{f' ({stages} update stages)' if pipelined else ''} "
           f"(W = {cfg.q_bits}, {cfg.episode_bits}-bit episode and {cfg.step_bits}-bit step counters)")
     _print_areas(rep.asic)
     print(f"transistors (stat -tech cmos): {rep.transistors.total:,}")
     _print_timing_fpga(rep)
     _print_costs(rep)
     print("one Q update per step; updates per cycle (steps / cycles, bubbles included) are measured by "
-          "qaccel flow on a hardware learning run")
+          "qaccel flow on a hardware learning run" + (" (the pipelined learner: bench/learners.py)" if pipelined else ""))
     print(f"wrote {out / 'report.json'}, {out / 'report.md'} and {out / 'metrics.json'}")
     return 0
 
@@ -156,6 +175,8 @@ def run(args):
     grid = get_map(args)
     if args.learn:
         return run_learn(args, grid)
+    if args.learner != "classic" or args.lag:
+        raise UserError(f"--learner {args.learner} --lag {args.lag}: only with --learn")
     if args.q_bits is not None:
         raise UserError(f"--q-bits {args.q_bits}: only with --learn (the inference policy word's value width "
                         "is --value-bits)")

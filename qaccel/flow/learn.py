@@ -34,6 +34,7 @@ from qaccel.report.ecc import EccCost, learner_words
 from qaccel.report.learn import DynamicEnvironment, LearnRun, LearnThroughput, OnChipLearning, PolicySuccess
 from qaccel.backends.iverilog.learner import TOP as LEARNER_TOP
 from qaccel.backends.iverilog.learner import build_learner
+from qaccel.backends.amaranth.pipelined_learner import build_pipelined
 from qaccel.learnconfig import LearnConfig
 from qaccel.runs.learning import first_learn_difference, learn_on
 from qaccel.maps import parse_map, reachable
@@ -64,6 +65,10 @@ DYNAMIC_EPISODES = 5000
 TARGET_SUCCESS, WINDOW = 0.7, 1000
 
 
+#: The module name of the pipelined learner's netlists (docs/spec.md 9.9).
+PIPELINED_TOP = "plearner_top"
+
+
 def learn_config(grid, episodes, seed=LEARN_SEED, episode_bits=None):
     """The flow's learning run on ``grid``: thesis Table 3.4, W = 16, slippery, the default step limit."""
     return LearnConfig.make(episodes, None, slippery=True, seed=seed, grid=grid, episode_bits=episode_bits)
@@ -71,12 +76,15 @@ def learn_config(grid, episodes, seed=LEARN_SEED, episode_bits=None):
 
 # ---------------------------------------------------------------- synthesis
 
-def synthesize_learner(grid, cfg, outdir, liberty=None, fpga=None, clock_ns=None, title=None):
+def synthesize_learner(grid, cfg, outdir, liberty=None, fpga=None, clock_ns=None, title=None, learner="classic"):
     """Synthesise the learner sized for ``grid`` and ``cfg`` (``build_learner``, module
-    ``qlearner_top``) into ``outdir``; write ``report.json``, ``report.md`` and ``metrics.json``
+    ``qlearner_top``; with ``learner`` "pipelined" :func:`build_pipelined`, module
+    :data:`PIPELINED_TOP`) into ``outdir``; write ``report.json``, ``report.md`` and ``metrics.json``
     there; return the :class:`~qaccel.synth.SynthReport`."""
     outdir = Path(outdir)
-    rep = synthesize(build_learner(grid, cfg), LEARNER_TOP, outdir, liberty=liberty, fpga=fpga, clock_ns=clock_ns,
+    top = PIPELINED_TOP if learner == "pipelined" else LEARNER_TOP
+    design = build_pipelined(grid, cfg, trace=False) if learner == "pipelined" else build_learner(grid, cfg)
+    rep = synthesize(design, top, outdir, liberty=liberty, fpga=fpga, clock_ns=clock_ns,
                      generic_abc_script=FAST_GENERIC_ABC_SCRIPT)
     if cfg.ecc != "none":            # docs/spec.md section 10: next to the learner without a code
         base = synthesize(build_learner(grid, replace(cfg, ecc="none")), LEARNER_TOP, outdir / "synth_ecc_none",
@@ -84,7 +92,7 @@ def synthesize_learner(grid, cfg, outdir, liberty=None, fpga=None, clock_ns=None
         rep.ecc_costs = [EccCost.of(mode, r, learner_words(cfg)) for mode, r in (("none", base), (cfg.ecc, rep))]
     write_json(outdir / "report.json", rep)
     title = title or (f"qaccel synth --learn: {grid.name} ({grid.rows}x{grid.cols}, {cfg.n_actions} actions, "
-                      f"W = {cfg.q_bits}), learner {LEARNER_TOP}")
+                      f"W = {cfg.q_bits}), learner {top}")
     (outdir / "report.md").write_text(learner_synth_markdown(rep, title) + "\n")
     write_metrics(outdir / "metrics.json", metrics_from_learner_synth(rep))
     return rep

@@ -36,6 +36,9 @@ def check_agents(agents, cfg, backend, runs=None, q_init=None):
     if runs is not None and runs > AGENTS and q_init is not None:
         raise UserError(f"--qtable-init with --runs {runs}: the queue starts runs 8 and later on a cleared (all-zero) "
                         f"bank; give --runs {AGENTS} or no --qtable-init")
+    if cfg.lag:
+        raise UserError(f"--lag {cfg.lag} with --agents {agents}: each of the eight learners is exact "
+                        f"(docs/spec.md 9.7); use --agents 1")
     if cfg.ecc != "none":
         raise UserError(f"--ecc {cfg.ecc} with --agents {agents}: the eight-learner top has no memory code; "
                         f"use --agents 1")

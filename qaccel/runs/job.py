@@ -4,24 +4,31 @@ backend, compared with the model, as one :class:`~qaccel.runs.learning.LearnJob`
 from pathlib import Path
 
 from qaccel.errors import UserError
+from qaccel.backends.learners import LEARNERS
 from qaccel.runs.eight import check_agents, eight_job
 from qaccel.runs.learning import LearnJob, first_learn_difference, learn_on
 
 
-def learn_job(backend, grid, cfg, q_init=None, agents=1, netlist=None, runs=None, check=True):
+def learn_job(backend, grid, cfg, q_init=None, agents=1, netlist=None, runs=None, check=True, learner="classic"):
     """``qaccel learn``: the checked LearnConfig ``cfg`` on ``grid`` from ``q_init`` (integers, or None)
     on ``backend`` with ``agents`` learners (1, or 8: a job of ``runs`` runs, default 8), the gate
-    backend on the flat netlist ``netlist`` (None: synthesised first); unless ``check`` is False a
-    hardware backend is compared with the model. A :class:`LearnJob`; a combination the run does not
-    do is a :class:`~qaccel.errors.UserError` naming the flag (exit 2)."""
+    backend on the flat netlist ``netlist`` (None: synthesised first), the single learner ``learner``
+    (:data:`qaccel.backends.learners.LEARNERS`); unless ``check`` is False a hardware backend is compared
+    with the model. A :class:`LearnJob`; a combination the run does not do is a
+    :class:`~qaccel.errors.UserError` naming the flag (exit 2)."""
     check_agents(agents, cfg, backend, runs, q_init)
+    if learner not in LEARNERS:
+        raise UserError(f"--learner {learner}: expected one of {', '.join(LEARNERS)}")
     if agents != 1:
+        if learner != "classic":
+            raise UserError(f"--learner {learner} with --agents {agents}: the eight learners are one design "
+                            f"(docs/spec.md 9.7); use --agents 1")
         if netlist is not None:
             raise UserError(f"--netlist {netlist}: only with --backend gate and --agents 1")
         return eight_job(backend, grid, cfg, q_init, runs=runs, check=check)
     if cfg.ecc != "none" and backend == "model":
         raise UserError(f"--ecc {cfg.ecc}: the model has no memories to protect; give a hardware --backend")
-    options = {}
+    options = {} if backend == "model" else {"learner": learner}
     if netlist is not None:
         if backend != "gate":
             raise UserError(f"--netlist {netlist}: only with --backend gate")

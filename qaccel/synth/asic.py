@@ -80,10 +80,11 @@ setattr -set keep 1 c:$memory*
 """
 
 
-def asic_script(name, liberty, abc_script, generic_abc_script=None, keep_memory_bits=False):
+def asic_script(name, liberty, abc_script, generic_abc_script=None, keep_memory_bits=False, booth=False):
     """The Yosys script for ``design.il``: statistics of the three views, the netlists.
     ``generic_abc_script`` replaces Yosys's default script of the generic ``abc`` step;
-    ``keep_memory_bits`` maps the memories first and keeps their flip-flops (:data:`KEEP_MEMORY_BITS`)."""
+    ``keep_memory_bits`` maps the memories first and keeps their flip-flops (:data:`KEEP_MEMORY_BITS`);
+    ``booth`` maps the multipliers as Booth multipliers with an adder tree (``synth -booth``)."""
     lib = os.path.basename(liberty)
     generic_abc = "abc" if generic_abc_script is None else f"abc -script {generic_abc_script}"
     keep = KEEP_MEMORY_BITS if keep_memory_bits else ""
@@ -95,7 +96,7 @@ tee -q -o stat_rtl.json stat -json
 {keep}# synth without its ABC step: Yosys 0.70's abc runs once per (clock, enable)
 # domain, i.e. once per memory word after memory_map (minutes in WebAssembly).
 # Lowering the flip-flops to plain D flip-flops first leaves one domain.
-synth -top {name} -noabc
+synth -top {name} -noabc{" -booth" if booth else ""}
 dfflegalize {_DFF_LEGAL}
 {generic_abc}
 opt -fast

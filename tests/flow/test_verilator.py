@@ -51,7 +51,8 @@ def test_registered(monkeypatch):
     monkeypatch.setattr(verilator_backend, "learn_verilator", lambda *a, **k: ("learn", a, k))
     grid = load_map("thesis4x4")
     assert vb.inference(grid, "q", "image", "run", cache="c") == ("inference", ("image", grid.start, "run"), {"cache": "c"})
-    assert vb.learn(grid, "cfg") == ("learn", (grid, "cfg"), {"q_init": None})
+    cfg = LearnConfig.make(1, 1)
+    assert vb.learn(grid, cfg) == ("learn", (grid, cfg), {"q_init": None})
 
 
 # 8-bit counters throughout, so every example of a geometry runs the same executable.

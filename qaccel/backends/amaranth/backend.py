@@ -6,6 +6,8 @@ from qaccel.backends.amaranth.faults import runs_amaranth
 from qaccel.backends.amaranth.inference import simulate_amaranth
 from qaccel.backends.amaranth.learner import LEARN_FEATURES, learn_amaranth
 from qaccel.backends.amaranth.paths import paths_amaranth
+from qaccel.backends.amaranth.pipelined_learner import learn_pipelined_amaranth
+from qaccel.backends.learners import check_learner
 from qaccel.backends.tops import INFERENCE_FEATURES, run_start
 from qaccel.backends.base import Backend
 from qaccel.backends.amaranth.eight import EIGHT_FEATURES
@@ -23,7 +25,9 @@ class AmaranthBackend(Backend):
     def paths(self, grid, image, run, starts, **options):
         return paths_amaranth(image, run, starts, **options)
 
-    def learn(self, grid, cfg, q_init=None, **options):
+    def learn(self, grid, cfg, q_init=None, learner="classic", **options):
+        if check_learner(learner, grid, cfg, self.name) == "pipelined":
+            return learn_pipelined_amaranth(grid, cfg, q_init=q_init, lag=cfg.lag, **options)
         return learn_amaranth(grid, cfg, q_init=q_init, **options)
 
     def eight(self, grid, cfg, q_init=None, runs=AGENTS, **options):

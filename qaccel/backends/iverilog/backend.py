@@ -14,6 +14,9 @@ from qaccel.backends.iverilog.learner import learn_gate, learn_iverilog, learner
 from qaccel.backends.amaranth.learner import LEARN_FEATURES
 from qaccel.backends.iverilog.paths import paths_gate, paths_iverilog
 from qaccel.backends.tops import INFERENCE_FEATURES, run_start
+from qaccel.backends.learners import check_learner
+from qaccel.backends.iverilog.pipelined_learner import learn_pipelined_iverilog
+from qaccel.errors import UserError
 
 
 class IverilogBackend(Backend):
@@ -28,7 +31,9 @@ class IverilogBackend(Backend):
     def paths(self, grid, image, run, starts, **options):
         return paths_iverilog(image, run, starts, **options)
 
-    def learn(self, grid, cfg, q_init=None, **options):
+    def learn(self, grid, cfg, q_init=None, learner="classic", **options):
+        if check_learner(learner, grid, cfg, self.name) == "pipelined":
+            return learn_pipelined_iverilog(grid, cfg, q_init=q_init, lag=cfg.lag, **options)
         return learn_iverilog(grid, cfg, q_init=q_init, **options)
 
     def eight(self, grid, cfg, q_init=None, runs=AGENTS, **options):
@@ -63,7 +68,10 @@ class GateBackend(Backend):
         (the netlist has no trace port)."""
         return paths_gate(image, run, starts, netlist=netlist, liberty=liberty, **options)
 
-    def learn(self, grid, cfg, q_init=None, netlist=None, liberty=None, **options):
+    def learn(self, grid, cfg, q_init=None, netlist=None, liberty=None, learner="classic", **options):
+        if check_learner(learner, grid, cfg, self.name) != "classic":
+            raise UserError("--learner pipelined: the gate backend simulates the classic learner's netlist only; "
+                            "use --backend iverilog or verilator")
         if netlist is not None:
             return learn_gate(grid, cfg, q_init=q_init, netlist=netlist, **options)
         with _synth_dir(options.get("workdir"), "qaccel-learn-gate-synth-") as where:

@@ -77,6 +77,22 @@ def _section11_parts(grid, cfg):
     return decl, ports, reads
 
 
+#: The testbench's ``+load``: ``env.hex`` and ``q.hex`` (into ``env_img``, ``q_img`` of ``DEPTH`` words)
+#: written through the host write ports, one address a cycle (Verilog text, in the ``initial`` block).
+LOAD_IMAGES = """    if ($test$plusargs("load")) begin
+      $readmemh("env.hex", env_img);
+      $readmemh("q.hex", q_img);
+      for (i = 0; i < DEPTH; i = i + 1) begin
+        @(negedge clk);
+        env_wr__en = 1'b1; env_wr__addr = i; env_wr__data = env_img[i];
+        q_wr__en = 1'b1; q_wr__addr = i; q_wr__data = q_img[i];
+      end
+      @(negedge clk);
+      env_wr__en = 1'b0; q_wr__en = 1'b0;
+    end
+"""
+
+
 def testbench(grid, cfg):
     """Verilog text of the learner's testbench for ``grid``'s geometry and ``cfg``'s widths."""
     mm = MemMap(grid.rows, grid.cols)
@@ -147,18 +163,7 @@ module {TB};
     // Inputs change on falling edges, so every rising edge sees settled values.
     repeat (3) @(negedge clk);
     rst = 1'b0;
-    if ($test$plusargs("load")) begin
-      $readmemh("env.hex", env_img);
-      $readmemh("q.hex", q_img);
-      for (i = 0; i < DEPTH; i = i + 1) begin
-        @(negedge clk);
-        env_wr__en = 1'b1; env_wr__addr = i; env_wr__data = env_img[i];
-        q_wr__en = 1'b1; q_wr__addr = i; q_wr__data = q_img[i];
-      end
-      @(negedge clk);
-      env_wr__en = 1'b0; q_wr__en = 1'b0;
-    end
-""" + testbench_run_loop(ecc_line + """
+{LOAD_IMAGES}""" + testbench_run_loop(ecc_line + """
         $display("CYCLES %0d", cycle);
         $display("SATURATED %0d", saturated);
         for (i = 0; i < DEPTH; i = i + 1) begin
@@ -173,19 +178,29 @@ def _hex(words, bits):
     return "".join(f"{w:0{digits}x}\n" for w in words)
 
 
-def write_learner_verilog(grid, cfg, outdir, q_init=None, design=True):
-    """Write ``qlearner_top.v`` (unless ``design`` is False), ``tb_qlearner.v``, ``env.hex`` and
-    ``q.hex`` into ``outdir``; return a dict of their paths."""
+def write_images(grid, cfg, outdir, q_init=None):
+    """Write ``env.hex`` (the map) and ``q.hex`` (the ``q_init`` rows, default zero; ``cfg``'s widths)
+    into ``outdir`` (made if missing), one word a line in address order; return their paths.
+    OSError as raised."""
     out = Path(outdir)
     w, n = cfg.q_bits, cfg.n_actions
     rows = rows_in_address_order(grid, np.zeros((grid.n_states, n), dtype=np.int64) if q_init is None
                                  else np.asarray(q_init))
     packed = [sum((v & ((1 << w) - 1)) << (w * k) for k, v in enumerate(row)) for row in rows]
-    paths = {"env": out / "env.hex", "q": out / "q.hex", "tb": out / f"{TB}.v"}
+    paths = {"env": out / "env.hex", "q": out / "q.hex"}
+    out.mkdir(parents=True, exist_ok=True)
+    paths["env"].write_text(_hex(env_words(grid), grid.tile_bits))
+    paths["q"].write_text(_hex(packed, n * w))
+    return paths
+
+
+def write_learner_verilog(grid, cfg, outdir, q_init=None, design=True):
+    """Write ``qlearner_top.v`` (unless ``design`` is False), ``tb_qlearner.v``, ``env.hex`` and
+    ``q.hex`` into ``outdir``; return a dict of their paths."""
+    out = Path(outdir)
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        paths["env"].write_text(_hex(env_words(grid), grid.tile_bits))
-        paths["q"].write_text(_hex(packed, n * w))
+        paths = write_images(grid, cfg, out, q_init)
+        paths["tb"] = out / f"{TB}.v"
         paths["tb"].write_text(testbench(grid, cfg))
         if design:
             paths["top"] = out / f"{TOP}.v"
@@ -210,10 +225,12 @@ def plusargs(grid, cfg, load=False):
     return args + (["+load"] if load else [])
 
 
-def parse_output(text, grid, cfg, where):
-    """``(LearnResult, cycles)`` from the testbench's output; RuntimeError if it is incomplete."""
+def parse_output(text, grid, cfg, where, policy_of=None):
+    """``(LearnResult, cycles)`` from the testbench's output; RuntimeError if it is incomplete.
+    ``policy_of`` (a design without a policy memory, no ``POLICY`` lines): the policy words are
+    ``policy_of(q)`` of the table read back."""
     mm = MemMap(grid.rows, grid.cols)
-    w, n = cfg.q_bits, cfg.n_actions
+    n = cfg.n_actions
     records, cycles, saturated, rows, words, ecc = [], None, None, {}, {}, None
     for line in text.splitlines():
         parts = line.split()
@@ -239,15 +256,17 @@ def parse_output(text, grid, cfg, where):
         for b in range(grid.cols):
             s, addr = grid.state(a, b), mm.address(a, b)
             q[s] = row_values(rows[addr], cfg)
-            policy[s] = words[addr]
+            policy[s] = None if policy_of else words[addr]
+    policy = policy_of(q) if policy_of else policy
     steps = sum(r.steps for r in records)
     return LearnResult(records, q, policy, saturated, steps, steps, ecc), cycles
 
 
-def _run(sources, workdir, args, name):
+def run_testbench(sources, workdir, args, name, tb=TB):
+    """Compile ``sources`` (top module ``tb``) with Icarus in ``workdir`` and run it with ``args``: its output."""
     require("iverilog")
     require("vvp")
-    run_tool(["iverilog", "-g2012", "-o", f"{name}.vvp", "-s", TB] + [str(s) for s in sources], workdir,
+    run_tool(["iverilog", "-g2012", "-o", f"{name}.vvp", "-s", tb] + [str(s) for s in sources], workdir,
              log_path=Path(workdir) / f"{name}.compile.log")
     return run_tool(["vvp", "-n", f"{name}.vvp"] + args, workdir, log_path=Path(workdir) / f"{name}.run.log").output
 
@@ -258,7 +277,7 @@ def learn_iverilog(grid, cfg, q_init=None, workdir=None, load=False):
     with tempfile.TemporaryDirectory(prefix="qaccel-learn-iverilog-") as tmp:
         work = Path(workdir or tmp)
         paths = write_learner_verilog(grid, cfg, work, q_init)
-        out = _run([paths["tb"].name, paths["top"].name], work, plusargs(grid, cfg, load), "rtl")
+        out = run_testbench([paths["tb"].name, paths["top"].name], work, plusargs(grid, cfg, load), "rtl")
         return parse_output(out, grid, cfg, "iverilog learner")
 
 
@@ -305,6 +324,6 @@ def learn_gate(grid, cfg, q_init=None, netlist=None, workdir=None):
     with tempfile.TemporaryDirectory(prefix="qaccel-learn-gate-") as tmp:
         work = Path(workdir or tmp)
         paths = write_learner_verilog(grid, cfg, work, q_init, design=False)
-        out = _run([paths["tb"].name, str(Path(netlist).resolve()), cells], work, plusargs(grid, cfg, load=True),
-                   "gate")
+        out = run_testbench([paths["tb"].name, str(Path(netlist).resolve()), cells], work,
+                            plusargs(grid, cfg, load=True), "gate")
         return parse_output(out, grid, cfg, "gate-level learner")

@@ -8,6 +8,8 @@ from qaccel.backends.verilator.eight import learn_eight_verilator
 from qaccel.backends.verilator.faults import runs_verilator
 from qaccel.backends.verilator.inference import simulate_verilator
 from qaccel.backends.verilator.learner import learn_verilator
+from qaccel.backends.learners import check_learner
+from qaccel.backends.verilator.pipelined_learner import learn_pipelined_verilator
 from qaccel.backends.amaranth.learner import LEARN_FEATURES
 from qaccel.backends.verilator.paths import paths_verilator
 from qaccel.errors import UserError
@@ -46,7 +48,13 @@ class VerilatorBackend(Backend):
     def paths(self, grid, image, run, starts, **options):
         return paths_verilator(image, run, starts, **options)
 
-    def learn(self, grid, cfg, q_init=None, **options):
+    def learn(self, grid, cfg, q_init=None, learner="classic", **options):
+        """The classic learner (:func:`learn_verilator`) or the pipelined one; the pipelined learner of a map
+        over 32 x 32 is loaded through the write ports (``load=True``) unless ``load`` is given."""
+        if check_learner(learner, grid, cfg, self.name) == "pipelined":
+            if max(grid.rows, grid.cols) > THESIS_MAX_SIDE:
+                options.setdefault("load", True)
+            return learn_pipelined_verilator(grid, cfg, q_init=q_init, lag=cfg.lag, **options)
         return learn_verilator(grid, cfg, q_init=q_init, **options)
 
     def eight(self, grid, cfg, q_init=None, runs=AGENTS, **options):

@@ -33,17 +33,10 @@ from qaccel.backends.verilator.inference import record_print
 from qaccel.backends.verilator.build import (HARNESS_LIB, HARNESS_MAIN_END, HARNESS_MAIN_OPENING, HARNESS_RECORD_OR_TIMEOUT, HARNESS_START_LOOP, build, cpp_name, mask, model_includes)
 from qaccel.backends.verilator.build import run as run_binary
 
-_MAIN = Template(HARNESS_MAIN_OPENING + r"""  top->mode = 0;
-  top->start = 0;
-  top->${ready} = 1;
-  top->${q_rd_en} = 1;
-  top->${pol_rd_en} = 1;
-${config}
-  const uint64_t timeout = qh::arg("timeout", 1000000);
-  top->eval();
-  for (int i = 0; i < 3; ++i) tick();
-  top->rst = 0;
-  if (qh::flag("load")) {
+#: The harness's ``+load`` (a ``string.Template`` fragment: ``${depth}`` and the write ports' members
+#: ``${env_en}`` ... ``${q_data}``): ``env.hex`` and ``q.hex`` written through the host write ports,
+#: one address a cycle, as the Icarus testbench's ``LOAD_IMAGES``.
+LOAD_IMAGES = r"""  if (qh::flag("load")) {
     std::vector<std::string> env = qh::readmemh("env.hex", ${depth}), q = qh::readmemh("q.hex", ${depth});
     for (int i = 0; i < ${depth}; ++i) {
       tick();
@@ -58,7 +51,19 @@ ${config}
     top->${env_en} = 0;
     top->${q_en} = 0;
   }
-""" + HARNESS_START_LOOP + r"""${ecc_print}
+"""
+
+_MAIN = Template(HARNESS_MAIN_OPENING + r"""  top->mode = 0;
+  top->start = 0;
+  top->${ready} = 1;
+  top->${q_rd_en} = 1;
+  top->${pol_rd_en} = 1;
+${config}
+  const uint64_t timeout = qh::arg("timeout", 1000000);
+  top->eval();
+  for (int i = 0; i < 3; ++i) tick();
+  top->rst = 0;
+""" + LOAD_IMAGES + HARNESS_START_LOOP + r"""${ecc_print}
       std::printf("CYCLES %llu\nSECONDS %.6f\nSATURATED %d\n", static_cast<unsigned long long>(cycle), s,
                   static_cast<int>(top->saturated));
       for (int i = 0; i < ${depth}; ++i) {

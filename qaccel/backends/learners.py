@@ -1,0 +1,38 @@
+"""Which single learner a hardware learning run uses (``--learner``, docs/spec.md sections 9.6 and 9.9),
+and what each one runs: :func:`check_learner` refuses, before anything is built, a run the chosen
+learner cannot do (exit 2, naming the option)."""
+
+from gateware.learn.pipelined import STAGES
+
+from qaccel.errors import UserError
+
+#: ``--learner``: the classic learner (:class:`gateware.learn.learner.QLearner`, 9.6, the default) and
+#: the pipelined one (:class:`gateware.learn.pipelined.PipelinedLearner`, 9.9).
+LEARNERS = ("classic", "pipelined")
+
+#: The lags each learner runs on hardware (docs/spec.md 9.8); the model computes every D.
+LEARNER_LAGS = {"classic": (0,), "pipelined": (0, *STAGES)}
+
+
+def check_learner(learner, grid, cfg, backend):
+    """``learner`` when the run ``cfg`` on ``grid`` is one it runs on ``backend`` (a name); else a
+    :class:`~qaccel.errors.UserError` naming the option it lacks."""
+    if learner not in LEARNERS:
+        raise UserError(f"--learner {learner}: expected one of {', '.join(LEARNERS)}")
+    lags = LEARNER_LAGS[learner]
+    if cfg.lag not in lags:
+        raise UserError(f"--lag {cfg.lag}: the {learner} learner on --backend {backend} runs --lag "
+                        f"{' or '.join(map(str, lags))} (docs/spec.md 9.8; the model runs every D)"
+                        + (f"; --learner pipelined runs --lag {' or '.join(map(str, STAGES))}"
+                           if learner == "classic" else ""))
+    if learner == "classic":
+        return learner
+    lacks = [(cfg.algo != "q", f"--algo {cfg.algo}"), (grid.has_walls, f"a map with walls (--map {grid.name})"),
+             (cfg.starts != "fixed", f"--starts {cfg.starts}"), (cfg.ties != "lowest", f"--ties {cfg.ties}"),
+             (cfg.r_wall != cfg.r_step, "--reward-wall other than the step reward"),
+             (cfg.ecc != "none", f"--ecc {cfg.ecc}")]
+    for missing, option in lacks:
+        if missing:
+            raise UserError(f"{option}: the pipelined learner runs Q-learning from the fixed start on maps "
+                            f"without walls, with no memory code (docs/spec.md 9.9); use --learner classic")
+    return learner
