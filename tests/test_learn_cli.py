@@ -214,13 +214,13 @@ def test_backend_registry(monkeypatch):
     assert names("faults") == ("amaranth", "verilator")
     # each backend's learn is its simulator's function, given the run's arguments as they came
     calls = []
-    monkeypatch.setattr(icarus_backend, "learn_gate", lambda *a, **k: calls.append((a, k)) or ("gate", 7))
-    monkeypatch.setattr(amaranth_backend, "learn_amaranth", lambda *a, **k: calls.append((a, k)) or ("amaranth", 8))
-    assert BACKENDS["gate"].learn("g", "c", netlist="n.v") == ("gate", 7)
-    assert BACKENDS["amaranth"].learn("g", "c", ready=0.5) == ("amaranth", 8)
-    assert calls == [(("g", "c"), {"q_init": None, "netlist": "n.v"}), (("g", "c"), {"q_init": None, "ready": 0.5})]
     grid = load_map("thesis4x4")
     cfg = LearnConfig.make(5, grid=grid)
+    monkeypatch.setattr(icarus_backend, "learn_gate", lambda *a, **k: calls.append((a, k)) or ("gate", 7))
+    monkeypatch.setattr(amaranth_backend, "learn_amaranth", lambda *a, **k: calls.append((a, k)) or ("amaranth", 8))
+    assert BACKENDS["gate"].learn(grid, cfg, netlist="n.v") == ("gate", 7)
+    assert BACKENDS["amaranth"].learn(grid, cfg, ready=0.5) == ("amaranth", 8)
+    assert calls == [((grid, cfg), {"q_init": None, "netlist": "n.v"}), ((grid, cfg), {"q_init": None, "ready": 0.5})]
     res, cycles = learning.learn_on("model", grid, cfg)
     assert cycles is None and res.records == learn(grid, cfg).records
 
