@@ -134,6 +134,19 @@ METRICS = {
     "qaccel__learn__best_success": ("fraction", "best success of any greedy table on the map within the step "
                                                 "limit (dynamic programming)"),
     "qaccel__learn__agents": ("count", "learners of the synthesised learning top (8: qaccel synth --learn --agents 8)"),
+    # the pipelined learner (docs/spec.md section 9.9; bench/learners.py on the thesis run)
+    "qaccel__plearn__fmax__mhz": ("MHz", "OpenSTA Fmax of the pipelined learner, 3 update stages (plearner_top)"),
+    "qaccel__plearn__instance__area": ("um^2", "its OSU018 cell area (its tables in flip-flops)"),
+    "qaccel__plearn__exact__updates_per_cycle": ("updates/cycle", "steps / cycles of its exact (--lag 0) thesis run"),
+    "qaccel__plearn__exact__updates_per_second": ("updates/s", "exact updates per second at its Fmax"),
+    "qaccel__plearn__lagged__fmax__mhz": ("MHz", "OpenSTA Fmax of the pipelined learner with 5 update stages"),
+    "qaccel__plearn__lagged__instance__area": ("um^2", "its OSU018 cell area"),
+    "qaccel__plearn__lagged__updates_per_cycle": ("updates/cycle", "steps / cycles of its --lag 5 thesis run"),
+    "qaccel__plearn__lagged__updates_per_second": ("updates/s", "lagged updates per second at its Fmax"),
+    "qaccel__plearn__exact__policy_success": ("fraction", "greedy success of the exact run's table, 10,000 "
+                                                          "slippery episodes (the model, seed 12345)"),
+    "qaccel__plearn__lagged__policy_success": ("fraction", "the same for the --lag 5 run's table"),
+    "qaccel__plearn__equal_to_model": ("bool", "every run of the bench equal to the model of its lag"),
     # the eight-learner top (docs/spec.md section 9.7; qaccel flow on thesis4x4)
     "qaccel__eight__runs": ("count", "runs of the flow's eight-learner job (each the thesis training run)"),
     "qaccel__eight__fmax__mhz": ("MHz", "OpenSTA Fmax of the eight-learner top"),
