@@ -10,7 +10,6 @@ which ``start`` is 1 to the first with ``done`` = 1.
 """
 
 import numpy as np
-from amaranth.sim import Simulator
 
 from gateware.learn.eight import AGENTS, RUN_BITS, EightLearners
 from sw.learn import LearnResult
@@ -21,7 +20,7 @@ from qaccel.memmap import MemMap
 from qaccel.pack import env_words
 from qaccel.prng import START_DRAWS
 from qaccel.record import decode
-from qaccel.backends.amaranth.inference import CLOCK_PERIOD, drive_ready, ready_function
+from qaccel.backends.amaranth.inference import drive_ready, ready_function, run_simulation
 
 
 #: What the eight-learner top does of docs/spec.md section 11 (:data:`qaccel.backends.base.FEATURES`), on
@@ -173,10 +172,7 @@ def learn_eight_amaranth(grid, cfg, q_init=None, ready=None, runs=AGENTS, tables
                 banks[addr] = [int(v) for v in ctx.get(dut.q_rd.data)]
             out["banks"] = banks
 
-    sim = Simulator(dut)
-    sim.add_clock(CLOCK_PERIOD)
-    sim.add_testbench(testbench)
-    sim.run()
+    run_simulation(dut, testbench)
     if len(out["records"]) != runs * cfg.episodes:
         raise RuntimeError(f"amaranth eight-learner simulation: {len(out['records'])} records for "
                            f"{runs * cfg.episodes} episodes")

@@ -10,9 +10,8 @@ upset, ``(records, status)``: the records taken from the result stream (marks in
 from dataclasses import replace
 
 from amaranth.lib import data
-from amaranth.sim import Simulator
 
-from qaccel.backends.amaranth.inference import CLOCK_PERIOD, build, run_job
+from qaccel.backends.amaranth.inference import build, run_job, run_simulation
 from qaccel.backends.base import MEMORIES, zero_status
 
 
@@ -48,8 +47,5 @@ def runs_amaranth(image, start, run, upsets):
                 flip_word(ctx, mem, u.address, u.flips)      # restore the word for the next run
             out.append((records, status or zero_status()))
 
-    sim = Simulator(dut)
-    sim.add_clock(CLOCK_PERIOD)
-    sim.add_testbench(bench)
-    sim.run()
+    run_simulation(dut, bench)
     return out

@@ -97,6 +97,19 @@ def build(image, episode_bits=8, step_bits=8, trace=True, dynamic=True, arch="th
                                    dynamic=dynamic, **options)
 
 
+def run_simulation(dut, testbench, vcd=None):
+    """Simulate ``dut`` with one clock of :data:`CLOCK_PERIOD` and the async ``testbench`` until it
+    returns; with ``vcd`` a path, the waveforms are written there."""
+    sim = Simulator(dut)
+    sim.add_clock(CLOCK_PERIOD)
+    sim.add_testbench(testbench)
+    if vcd:
+        with sim.write_vcd(str(vcd)):
+            sim.run()
+    else:
+        sim.run()
+
+
 def drive_ready(ctx, ready, ready_fn, edge):
     """Set the consumer's ``ready`` signal for cycle ``edge`` from ``ready_fn`` (None: always ready,
     left as it is); returns 1 if the consumer stalls in that cycle, else 0."""
@@ -264,15 +277,8 @@ def simulate_amaranth_jobs(jobs, vcd=None, progress=False, ready=None, traces=No
                                      None if traces is None else traces[i], bar,
                                      None if statuses is None else statuses[i]))
 
-    sim = Simulator(dut)
-    sim.add_clock(CLOCK_PERIOD)
-    sim.add_testbench(testbench)
     try:
-        if vcd:
-            with sim.write_vcd(str(vcd)):
-                sim.run()
-        else:
-            sim.run()
+        run_simulation(dut, testbench, vcd)
     finally:
         if bar is not None:
             bar.close()

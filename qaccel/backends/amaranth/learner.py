@@ -19,7 +19,6 @@ made of, for testbenches of one's own.
 import numpy as np
 from typing import NamedTuple
 
-from amaranth.sim import Simulator
 
 from gateware.learn.learner import QLearner
 from sw.learn import LearnResult
@@ -28,7 +27,7 @@ from qaccel.memmap import MemMap
 from qaccel.pack import env_words
 from qaccel.prng import START_DRAWS
 from qaccel.record import decode
-from qaccel.backends.amaranth.inference import CLOCK_PERIOD, drive_ready, ready_function
+from qaccel.backends.amaranth.inference import drive_ready, ready_function, run_simulation
 from qaccel.tiles import Tile
 
 
@@ -195,14 +194,7 @@ def learn_amaranth(grid, cfg, q_init=None, ready=None, trace=None, vcd=None, the
         if then_run is not None:
             out["run"], _, _ = await run_learner(ctx, dut, grid, then_run, ready, mode=1)
 
-    sim = Simulator(dut)
-    sim.add_clock(CLOCK_PERIOD)
-    sim.add_testbench(testbench)
-    if vcd:
-        with sim.write_vcd(str(vcd)):
-            sim.run()
-    else:
-        sim.run()
+    run_simulation(dut, testbench, vcd)
     res = out["result"]
     res.steps = sum(r.steps for r in res.records)
     res.updates = res.steps  # one update per step (docs/spec.md section 9.2 step 5)

@@ -13,12 +13,11 @@ from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
-from amaranth.sim import Simulator
 
 from gateware.learn.pipelined import PIPELINE_LAG, STAGES, PipelinedLearner
 from sw.learn import LearnResult
 
-from qaccel.backends.amaranth.inference import CLOCK_PERIOD, drive_ready, ready_function
+from qaccel.backends.amaranth.inference import drive_ready, ready_function, run_simulation
 from qaccel.backends.amaranth.learner import rows_in_address_order
 from qaccel.learnconfig import policy_words
 from qaccel.memmap import MemMap
@@ -138,12 +137,5 @@ def learn_pipelined_amaranth(grid, cfg, q_init=None, lag=0, ready=None, trace=No
                                     steps, steps)
         out["cycles"] = cycles
 
-    sim = Simulator(dut)
-    sim.add_clock(CLOCK_PERIOD)
-    sim.add_testbench(testbench)
-    if vcd:
-        with sim.write_vcd(str(vcd)):
-            sim.run()
-    else:
-        sim.run()
+    run_simulation(dut, testbench, vcd)
     return out["result"], out["cycles"]
