@@ -118,6 +118,33 @@ def configure(ctx, dut, grid, cfg, mode=0):
         ctx.set(getattr(dut, name), value)
 
 
+async def drain_records(ctx, dut, episodes, ready_fn, limit, where, watched=(), on_cycle=None):
+    """After ``start``: take the records of a learner until ``done`` (``ready_fn`` the consumer, see
+    :mod:`qaccel.backends.amaranth.inference`): ``(records, cycles)``. Each cycle the signals
+    ``watched`` are sampled and, if any, passed as a list to ``on_cycle``. RuntimeError naming
+    ``where`` when there is no ``done`` within ``limit`` cycles (plus the consumer's stalls) or the
+    records are not ``episodes``."""
+    ecc = getattr(dut, "ecc", "none") != "none"
+    tick = ctx.tick().sample(dut.done, dut.results.valid, dut.results.ready, dut.results.payload.as_value(),
+                             *watched)
+    records, edge, stalls = [], 0, 0
+    while True:
+        edge += 1
+        stalls += drive_ready(ctx, dut.results.ready, ready_fn, edge)
+        _, _, done, valid, rdy, payload, *tv = await tick
+        if done:
+            break
+        if valid and rdy:
+            records.append(decode(payload, dut.episode_bits, dut.step_bits, ecc=ecc))
+        if tv:
+            on_cycle(tv)
+        if edge > limit + stalls:
+            raise RuntimeError(f"{where}: no done after {edge} cycles ({len(records)} of {episodes} records)")
+    if len(records) != episodes:
+        raise RuntimeError(f"{where}: {len(records)} records for {episodes} episodes")
+    return records, edge
+
+
 async def run_learner(ctx, dut, grid, cfg, ready=None, trace=None, mode=0):
     """Configure, pulse ``start``, drain the records until ``done``: ``(records, cycles, steps)``."""
     ready_fn = ready_function(ready)
@@ -126,35 +153,24 @@ async def run_learner(ctx, dut, grid, cfg, ready=None, trace=None, mode=0):
     ctx.set(dut.start, 1)
     await ctx.tick()                                   # edge 0 samples start
     ctx.set(dut.start, 0)
-    sampled = [dut.done, dut.results.valid, dut.results.ready, dut.results.payload.as_value()]
+    watched, steps = [], [0]
     if trace is not None:
         t = dut.trace
-        sampled += [t.valid, t.episode, t.step, t.a, t.b, t.chosen, t.executed, t.tile, t.bubble,
-                    t.a_valid, t.a_addr, t.a_entry, t.a_value, t.b_valid, t.b_addr, t.b_entry, t.b_value]
-    tick = ctx.tick().sample(*sampled)
-    records, steps, edge, stalls = [], 0, 0, 0
+        watched = [t.valid, t.episode, t.step, t.a, t.b, t.chosen, t.executed, t.tile, t.bubble,
+                   t.a_valid, t.a_addr, t.a_entry, t.a_value, t.b_valid, t.b_addr, t.b_entry, t.b_value]
+
+    def on_cycle(tv):
+        (tvalid, ep, st, ta, tb, ch, ex, tile, bub, av, aa, ae, aval, bv, ba, be, bval) = tv
+        steps[0] += tvalid
+        ups = tuple(u for u, on in (((aa, ae, aval), av), ((ba, be, bval), bv)) if on)
+        if tvalid or bub or ups:
+            trace.append(LearnCycle(ep, st if tvalid else 0, ta, tb, ch, ex, Tile(tile), bool(bub), ups))
+
     # every step, bubble and draw takes a cycle; bubbles are at most one per episode, draws 16
     limit = cfg.episodes * (cfg.max_steps + 1 + episode_draws(cfg)) + MemMap(grid.rows, grid.cols).depth + 8
-    while True:
-        edge += 1
-        stalls += drive_ready(ctx, dut.results.ready, ready_fn, edge)
-        _, _, done, valid, rdy, payload, *tv = await tick
-        if done:
-            break
-        if valid and rdy:
-            records.append(decode(payload, dut.episode_bits, dut.step_bits, ecc=dut.ecc != "none"))
-        if tv:
-            (tvalid, ep, st, ta, tb, ch, ex, tile, bub, av, aa, ae, aval, bv, ba, be, bval) = tv
-            steps += tvalid
-            ups = tuple(u for u, on in (((aa, ae, aval), av), ((ba, be, bval), bv)) if on)
-            if tvalid or bub or ups:
-                trace.append(LearnCycle(ep, st if tvalid else 0, ta, tb, ch, ex, Tile(tile), bool(bub), ups))
-        if edge > limit + stalls:
-            raise RuntimeError(f"amaranth learner simulation: no done after {edge} cycles "
-                               f"({len(records)} of {cfg.episodes} records)")
-    if len(records) != cfg.episodes:
-        raise RuntimeError(f"amaranth learner simulation: {len(records)} records for {cfg.episodes} episodes")
-    return records, edge, steps
+    records, edge = await drain_records(ctx, dut, cfg.episodes, ready_fn, limit, "amaranth learner simulation",
+                                        watched, on_cycle)
+    return records, edge, steps[0]
 
 
 async def read_back(ctx, dut, grid):

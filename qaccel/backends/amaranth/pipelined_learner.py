@@ -17,12 +17,11 @@ import numpy as np
 from gateware.learn.pipelined import PIPELINE_LAG, STAGES, PipelinedLearner
 from sw.learn import LearnResult
 
-from qaccel.backends.amaranth.inference import drive_ready, ready_function, run_simulation
-from qaccel.backends.amaranth.learner import rows_in_address_order
+from qaccel.backends.amaranth.inference import ready_function, run_simulation
+from qaccel.backends.amaranth.learner import drain_records, rows_in_address_order
 from qaccel.learnconfig import policy_words
 from qaccel.memmap import MemMap
 from qaccel.pack import env_words
-from qaccel.record import decode
 
 #: The lags the pipelined learner runs (docs/spec.md 9.8): 0 (exact, on the 3-stage design) and the
 #: depth S of each design (lagged).
@@ -82,32 +81,20 @@ async def run_pipelined(ctx, dut, grid, cfg, lag=0, ready=None, trace=None):
     ctx.set(dut.start, 1)
     await ctx.tick()
     ctx.set(dut.start, 0)
-    sampled = [dut.done, dut.results.valid, dut.results.ready, dut.results.payload.as_value()]
+    watched = []
     if trace is not None:
         t = dut.trace
-        sampled += [t.valid, t.episode, t.step, t.a, t.b, t.chosen, t.executed, t.stall,
-                    t.w_valid, t.w_addr, t.w_entry, t.w_value]
-    tick = ctx.tick().sample(*sampled)
-    records, edge, stalls, limit = [], 0, 0, run_limit(grid, cfg)
-    while True:
-        edge += 1
-        stalls += drive_ready(ctx, dut.results.ready, ready_fn, edge)
-        _, _, done, valid, rdy, payload, *tv = await tick
-        if done:
-            break
-        if valid and rdy:
-            records.append(decode(payload, dut.episode_bits, dut.step_bits))
-        if tv:
-            tvalid, ep, st, ta, tb, ch, ex, stall, wv, wa, we, wval = tv
-            if tvalid or stall or wv:
-                trace.append(PipelinedCycle(ep, st if tvalid else 0, ta, tb, ch, ex, bool(stall),
-                                            (wa, we, wval) if wv else None))
-        if edge > limit + stalls:
-            raise RuntimeError(f"amaranth pipelined learner: no done after {edge} cycles "
-                               f"({len(records)} of {cfg.episodes} records)")
-    if len(records) != cfg.episodes:
-        raise RuntimeError(f"amaranth pipelined learner: {len(records)} records for {cfg.episodes} episodes")
-    return records, edge
+        watched = [t.valid, t.episode, t.step, t.a, t.b, t.chosen, t.executed, t.stall,
+                   t.w_valid, t.w_addr, t.w_entry, t.w_value]
+
+    def on_cycle(tv):
+        tvalid, ep, st, ta, tb, ch, ex, stall, wv, wa, we, wval = tv
+        if tvalid or stall or wv:
+            trace.append(PipelinedCycle(ep, st if tvalid else 0, ta, tb, ch, ex, bool(stall),
+                                        (wa, we, wval) if wv else None))
+
+    return await drain_records(ctx, dut, cfg.episodes, ready_fn, run_limit(grid, cfg), "amaranth pipelined learner",
+                               watched, on_cycle)
 
 
 async def read_back_sync(ctx, dut, grid):
