@@ -24,6 +24,8 @@ from gateware.link import frames
 from gateware.link import host_link
 from gateware.learn import eight as eight_learners
 from gateware.learn import learner
+from gateware.learn import pipelined
+from gateware.learn import table_ram
 from gateware.link import crossing as link_crossing
 from gateware.learn import q_update
 from gateware.learn import qtable_memory
@@ -59,6 +61,8 @@ FACTORIES = {
     "QTableMemory": lambda: qtable_memory.QTableMemory(3, 5, 4, 9),
     "QLearner": lambda: learner.QLearner(4, 4, 4, 16),
     "EightLearners": lambda: eight_learners.EightLearners(3, 5, 8, 12, episode_bits=9, step_bits=6),
+    "PipelinedLearner": lambda: pipelined.PipelinedLearner(3, 5, 8, 12, episode_bits=9, step_bits=6, stages=5),
+    "TableRAM": lambda: table_ram.TableRAM(3, 5, 4, 9),
     # The board design (issue 13): UART, frames, the host link, the whole board core.
     "UARTRx": lambda: uart.UARTRx(104),
     "UARTTx": lambda: uart.UARTTx(104),
