@@ -12,11 +12,13 @@ class TableRAM(wiring.Component):
     """``depth`` rows of ``n_actions`` signed W-bit entries, read a row at a time, written an entry
     (or, from the host, a whole row) at a time.
 
-    The memory itself is a plain ``lib.memory.Memory`` with a synchronous, read-first read port and
-    one write port, so Yosys maps it to block RAM; the last write is kept in a register (the
-    *forward* register) and patched into the row read at its address, so the port as the learner
-    sees it is write-first: a row read in cycle t + 1 holds every write up to the clock edge that
-    ends cycle t, the one at that edge included.
+    The memory itself is a plain ``lib.memory.Memory`` with one read port (asynchronous, and a
+    reset-less register Yosys merges into it: a synchronous read, don't-care on a collision with the
+    write, ``no_rw_check``) and one write port, so Yosys maps it to block RAM with no read-first
+    logic around it; the last write is kept in a register (the *forward* register) and patched into
+    the row read at its address, so the port as the learner sees it is write-first: a row read in
+    cycle t + 1 holds every write up to the clock edge that ends cycle t, the one at that edge
+    included.
 
     Parameters
     ----------
@@ -63,13 +65,20 @@ class TableRAM(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         n = self.n_actions
+        # no_rw_check: a read of the row written at the same edge may return anything in the entries
+        # written (the forward register below replaces each of them), so Yosys adds no read-first logic
         m.submodules.mem = mem = memory.Memory(shape=self.layout, depth=self.memmap.depth,
-                                               init=self.init or [])
+                                               init=self.init or [], attrs={"no_rw_check": 1})
         self.memory = mem
-        rp = mem.read_port(domain="sync")
+        # the read: an asynchronous port and a reset-less register, which Yosys's memory_dff merges into
+        # the block RAM's synchronous read port (collisions marked don't-care, as no_rw_check asks; on a
+        # lib.memory synchronous port the attribute is not seen and Yosys emulates read-first in fabric)
+        rp = mem.read_port(domain="comb")
         wp = mem.write_port(granularity=1)
-        m.d.comb += [rp.addr.eq(self.rd.addr), rp.en.eq(1),
+        raw = Signal(self.layout, reset_less=True, name="rd_reg")
+        m.d.comb += [rp.addr.eq(self.rd.addr),
                      wp.addr.eq(self.wr.addr), wp.data.eq(self.wr.data), wp.en.eq(self.wr.en)]
+        m.d.sync += raw.eq(rp.data)
         # the forward register: the last write, and per entry whether it hit the row being read
         # (compared as the addresses are presented, so each entry of the read goes through one 2:1 mux
         # selected by a register)
@@ -79,6 +88,6 @@ class TableRAM(wiring.Component):
         fw_value = Signal(signed(self.q_bits), name="fw_value")   # an entry write repeats its value
         m.d.sync += fw_value.eq(self.wr.data[0])
         for i in range(n):
-            m.d.comb += self.rd.data[i].eq(Mux(hit[i], fw_data[i], rp.data[i]))
-        m.d.comb += [self.raw.eq(rp.data), self.fw_value.eq(fw_value), self.fw_hit.eq(hit)]
+            m.d.comb += self.rd.data[i].eq(Mux(hit[i], fw_data[i], raw[i]))
+        m.d.comb += [self.raw.eq(raw), self.fw_value.eq(fw_value), self.fw_hit.eq(hit)]
         return m

@@ -192,6 +192,57 @@ def memory_mapping(log_path):
     return out
 
 
+@dataclass
+class MemoryCheck:
+    """What :func:`memory_libmap_only` found: ``memories`` (:class:`MemoryMapping` list), ``cells``
+    (cell type -> count, after the memory mapping) and ``emulation`` (memory -> the soft logic
+    ``memory_libmap`` adds around the cell it chose, e.g. ``["read-first behavior", "transparency
+    with write port 0"]``; ``[]``: none)."""
+
+    memories: list
+    cells: dict
+    emulation: dict
+
+
+def memory_emulation(log_path):
+    """memory -> what ``memory_libmap`` emulates in soft logic around its chosen cell (the cheapest
+    candidate of the mapped type), from a Yosys log written under ``debug`` (its candidate lists)."""
+    with open(log_path, errors="replace") as f:
+        text = f.read()
+    out = {}
+    pattern = (r"^Memory (\S+) mapping candidates \(after post-geometry prune\):\n((?:[ -].*\n)*)"
+               r"^mapping memory \1 via (\S+)")
+    for block in re.finditer(pattern, text, re.M):
+        memory, body, chosen = block.groups()
+        best = None
+        for cand in re.split(r"^- ", body, flags=re.M)[1:]:
+            cost = re.search(r"cost: ([\d.]+)", cand)
+            cost = float(cost.group(1)) if cost else None
+            if cand.split("\n", 1)[0].rstrip(":") == chosen and cost is not None and (best is None or cost < best[0]):
+                best = (cost, re.findall(r"^\s*- emulate (.+)$", cand, re.M))
+        out[memory] = best[1] if best else []
+    return out
+
+
+def memory_libmap_only(component, name, outdir, device, timeout=3600):
+    """Yosys's ``synth_ice40``/``synth_ecp5`` for ``device`` only up to its block RAM mapping (``-run
+    :map_ffram``, under ``debug``, with the flow's :data:`PRE_SYNTH`; ports direct, design flattened;
+    no gate mapping, no place and route): seconds where :func:`fpga_flow` takes minutes. Returns a
+    :class:`MemoryCheck` (block RAM cells ``SB_RAM40_4K``/``DP16KD``; a memory left to flip-flops is
+    still a ``$mem_v2``). Files ``DEV_mem.{il,ys,log}`` and ``DEV_mem_stat.json`` in ``outdir``."""
+    check_device(device)
+    info = FPGA_DEVICES[device]
+    stem = device.replace("-", "_") + "_mem"
+    with open(os.path.join(outdir, f"{stem}.il"), "w") as f:
+        f.write(convert(component, name))
+    script = (f"read_rtlil {stem}.il\nhierarchy -check -top {name}\n{PRE_SYNTH.get(info.family, '')}"
+              f"debug {info.synth} -top {name} -run :map_ffram\ntee -q -o {stem}_stat.json stat -json\n")
+    log, _ = run_yosys(f"{stem}.ys", script, outdir, timeout)
+    stat = modules(load_json(os.path.join(outdir, f"{stem}_stat.json"))).get(name, {})
+    cells = {t: n for t, n in stat.get("num_cells_by_type", {}).items() if t != "$scopeinfo"}
+    return MemoryCheck(memory_mapping(log), cells, memory_emulation(log))
+
+
 def _critical_paths(rep):
     paths = []
     for cp in rep.get("critical_paths", []):
