@@ -95,7 +95,7 @@ def add_arguments(p):
                         "pipelined (its tables in block RAM, docs/spec.md 9.9)")
     p.add_argument("--lag", metavar="D", type=int_arg, default=0,
                    help="updates that lag D steps (docs/spec.md 9.8): 0 (exact, default); the model runs any D, "
-                        "--learner pipelined 0 or 3")
+                        "--learner pipelined 0, 3 or 5 (the depth of its update pipeline)")
     add_ecc(p)
     p.add_argument("--netlist", metavar="FILE",
                    help="gate backend: the learner's flat OSU018 netlist (asic_flat.v of `qaccel synth --learn` "
