@@ -53,20 +53,27 @@ LOAD_IMAGES = r"""  if (qh::flag("load")) {
   }
 """
 
+#: The harness after the configuration's default members: the plusargs (``${config}``), reset, the
+#: ``+load`` and the start, up to the cycle loop's ``done`` branch (both learners' harnesses).
+RESET_LOAD_START = r"""${config}
+  const uint64_t timeout = qh::arg("timeout", 1000000);
+  top->eval();
+  for (int i = 0; i < 3; ++i) tick();
+  top->rst = 0;
+""" + LOAD_IMAGES + HARNESS_START_LOOP
+
+#: The ``CYCLES``, ``SECONDS`` and ``SATURATED`` lines printed at ``done``.
+CYCLES_LINE = r"""
+      std::printf("CYCLES %llu\nSECONDS %.6f\nSATURATED %d\n", static_cast<unsigned long long>(cycle), s,
+                  static_cast<int>(top->saturated));
+"""
+
 _MAIN = Template(HARNESS_MAIN_OPENING + r"""  top->mode = 0;
   top->start = 0;
   top->${ready} = 1;
   top->${q_rd_en} = 1;
   top->${pol_rd_en} = 1;
-${config}
-  const uint64_t timeout = qh::arg("timeout", 1000000);
-  top->eval();
-  for (int i = 0; i < 3; ++i) tick();
-  top->rst = 0;
-""" + LOAD_IMAGES + HARNESS_START_LOOP + r"""${ecc_print}
-      std::printf("CYCLES %llu\nSECONDS %.6f\nSATURATED %d\n", static_cast<unsigned long long>(cycle), s,
-                  static_cast<int>(top->saturated));
-      for (int i = 0; i < ${depth}; ++i) {
+""" + RESET_LOAD_START + r"""${ecc_print}""" + CYCLES_LINE + r"""      for (int i = 0; i < ${depth}; ++i) {
         top->${q_rd_addr} = i;
         top->${pol_rd_addr} = i;
         top->eval();

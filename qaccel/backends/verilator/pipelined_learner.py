@@ -33,25 +33,17 @@ from qaccel.backends.iverilog.pipelined_learner import (TOP, check_lag, input_de
                                                        parse_pipelined_output, pipelined_plusargs,
                                                        write_pipelined_verilog)
 from qaccel.backends.verilator.build import (HARNESS_LIB, HARNESS_MAIN_END, HARNESS_MAIN_OPENING,
-                                             HARNESS_RECORD_OR_TIMEOUT, HARNESS_START_LOOP, build, cpp_name, mask,
+                                             HARNESS_RECORD_OR_TIMEOUT, build, cpp_name, mask,
                                              model_includes)
 from qaccel.backends.verilator.build import run as run_binary
 from qaccel.backends.verilator.inference import record_print
-from qaccel.backends.verilator.learner import LOAD_IMAGES
+from qaccel.backends.verilator.learner import CYCLES_LINE, RESET_LOAD_START
 from qaccel.memmap import MemMap
 
 _MAIN = Template(HARNESS_MAIN_OPENING + r"""  top->start = 0;
   top->${ready} = 1;
   top->${q_rd_en} = 1;
-${config}
-  const uint64_t timeout = qh::arg("timeout", 1000000);
-  top->eval();
-  for (int i = 0; i < 3; ++i) tick();
-  top->rst = 0;
-""" + LOAD_IMAGES + HARNESS_START_LOOP + r"""
-      std::printf("CYCLES %llu\nSECONDS %.6f\nSATURATED %d\n", static_cast<unsigned long long>(cycle), s,
-                  static_cast<int>(top->saturated));
-      for (int i = 0; i < ${depth}; ++i) {
+""" + RESET_LOAD_START + CYCLES_LINE + r"""      for (int i = 0; i < ${depth}; ++i) {
         top->${q_rd_addr} = i;  // synchronous read: the row after the next rising edge
         tick();
         std::printf("Q %d %s\n", i, qh::hex(top->${q_rd_data}).c_str());
