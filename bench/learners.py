@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from qaccel.backends.amaranth.pipelined_learner import stages_for
+from gateware.learn.pipelined import stages_for
 from qaccel.flow.learn import synthesize_learner
 from qaccel.learnconfig import LearnConfig
 from qaccel.maps import load_map

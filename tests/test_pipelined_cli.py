@@ -10,7 +10,12 @@ from qaccel.learnconfig import LearnConfig
 from qaccel.maps import load_map
 from sw.lagged import learn_lagged
 
-THESIS = ["learn", "--map", "thesis4x4", "--episodes", "60", "--slippery", "--seed", "3"]
+THESIS = ["learn", "--map", "thesis4x4", "--episodes", "150", "--slippery", "--seed", "2"]
+
+
+def model(lag):
+    """The lagged model's run of THESIS (150 episodes: enough goals reached for the lags to differ)."""
+    return learn_lagged(load_map("thesis4x4"), LearnConfig.make(150, 100, slippery=True, seed=2), lag=lag)
 
 
 def run(argv, capsys):
@@ -28,19 +33,20 @@ def test_json_equals_the_lagged_model(lag, capsys):
                          capsys)
     assert code == 0, err
     got = json.loads(out)
-    want = learn_lagged(load_map("thesis4x4"), LearnConfig.make(60, 100, slippery=True, seed=3), lag=lag)
+    want = model(lag)
     assert got["q"] == want.q.tolist() and got["learner"] == "pipelined" and got["lag"] == lag
     assert [e["steps"] for e in got["episodes"]] == [r.steps for r in want.records]
     assert got["cycles"] >= want.steps + 6
     if lag:
         assert got["cycles"] == want.steps + 6
+        assert got["q"] != model(0).q.tolist()                              # the lag was not ignored
 
 
 def test_model_runs_any_lag(capsys):
     code, out, _ = run(THESIS + ["--lag", "2", "--json"], capsys)
     assert code == 0
-    want = learn_lagged(load_map("thesis4x4"), LearnConfig.make(60, 100, slippery=True, seed=3), lag=2)
-    assert json.loads(out)["q"] == want.q.tolist()
+    want = model(2)
+    assert json.loads(out)["q"] == want.q.tolist() != model(0).q.tolist()   # the lag was not ignored
 
 
 def test_table_output_names_learner_and_lag(capsys):

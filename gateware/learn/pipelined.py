@@ -1,5 +1,5 @@
 """PipelinedLearner: Q-learning with its table in block RAM, a step per cycle, the update in its own
-pipeline; exact (an interlock) or lagged by three steps (docs/spec.md sections 9.8 and 9.9)."""
+pipeline; exact (an interlock) or lagged by the pipeline's depth (docs/spec.md sections 9.8 and 9.9)."""
 
 from types import SimpleNamespace
 
@@ -31,7 +31,21 @@ from gateware.learn.table_ram import TableRAM
 #: 9.8) is S: a step's value is written when the S-th step after it is taken, so the next one sees it.
 #: ``lagged`` = 1 runs it; ``lagged`` = 0 is exact (D = 0).
 STAGES = (3, 5)
-PIPELINE_LAG = STAGES[0]
+DEFAULT_STAGES = STAGES[0]
+
+#: The lags (docs/spec.md 9.8) the designs run: 0 (exact; on the 3-stage design) and each depth S.
+LAGS = (0, *STAGES)
+
+
+def stages_for(lag):
+    """The depth of the design a run with ``lag`` uses: the lag itself, or 3 for exact mode."""
+    return lag if lag in STAGES else DEFAULT_STAGES
+
+
+def check_lag(lag):
+    """ValueError unless a pipelined learner runs ``lag`` (:data:`LAGS`)."""
+    if lag not in LAGS:
+        raise ValueError(f"the pipelined learner runs lag {' or '.join(map(str, LAGS))}, not {lag}")
 
 #: What P2 .. PS hold, by depth (P1 holds the step's state, action, Q[s][c], the row's max, the bump).
 STAGE_DATA = {3: [(), ("m", "rho"), ("diff",)], 5: [(), ("m", "rho"), ("boot", "rho"), ("diff",), ("step",)]}
@@ -59,7 +73,7 @@ class PipelinedLearner(wiring.Component):
     start cell is kept in a register (written through), so a new episode starts in the cycle after
     the last one's end without a read. Section 9.9 gives the timing; in short:
 
-    - ``lagged`` = 0 (exact, section 9.2 bit for bit): a step whose row has an update in P1..P3
+    - ``lagged`` = 0 (exact, section 9.2 bit for bit): a step whose row has an update in P1 .. PS
       waits (a *stall* cycle), and so does P1 when its landing row has an older update in flight;
       a bump (s' = s) takes m from the row in hand (read before its own update).
     - ``lagged`` = 1 (``--lag S``, section 9.8 with D = S, the depth below): nothing waits; the
@@ -96,7 +110,7 @@ class PipelinedLearner(wiring.Component):
     q_rd : ``Out(memory.ReadPort.Signature(...))``
         Host read-back while idle: ``q_rd.data`` one cycle after ``q_rd.addr`` (a block RAM read).
     trace : ``Out(pipelined_trace_signature(...))``
-        Per cycle: the step taken (``valid`` ... ``executed``), a ``stall``, the write of P3.
+        Per cycle: the step taken (``valid`` ... ``executed``), a ``stall``, the write of PS.
 
     ``SYNTH_BOOTH``: the ASIC flow maps its two update multipliers as Booth multipliers with an adder
     tree (Yosys ``synth -booth``; :func:`qaccel.synth.asic.asic_script`), the shallower form.
@@ -104,13 +118,14 @@ class PipelinedLearner(wiring.Component):
     Timing
     ------
     Cycle 0 has ``start`` = 1. With an always-ready consumer, step k of the run is taken in cycle
-    k + 1 + (stalls before it); lagged, ``done`` is first 1 in cycle steps + S + 3 (section 9.9).
+    k + 1 + (stalls before it); a lagged run without stalls is done in cycle steps + S + 3 (section
+    9.9 gives the count in general).
     """
 
     SYNTH_BOOTH = True
 
     def __init__(self, rows, cols, n_actions, q_bits, *, episode_bits=DEFAULT_COUNTER_BITS,
-                 step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None, trace=True, stages=PIPELINE_LAG):
+                 step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None, trace=True, stages=DEFAULT_STAGES):
         if stages not in STAGES:
             raise ValueError(f"PipelinedLearner stages: expected one of {STAGES}, got {stages!r}")
         self.stages = stages
@@ -376,7 +391,7 @@ class PipelinedLearner(wiring.Component):
 
     def _memories(self, m, e):
         """The RAMs' read address (the step's landing cell, held while nothing is taken; the host's
-        while idle) and their write ports (P3 while running, the host while idle)."""
+        while idle) and their write ports (PS while running, the host while idle)."""
         qram, env, n = e.qram, e.env, e.n
         addr = Signal(e.mm.addr_bits)
         with m.If(e.accept):
@@ -387,9 +402,9 @@ class PipelinedLearner(wiring.Component):
             m.d.comb += addr.eq(self.q_rd.addr)
         m.d.comb += [qram.rd.addr.eq(addr), env.rd.addr.eq(addr), env.rd.en.eq(1),
                      self.q_rd.data.eq(qram.rd.data)]
-        p3 = e.p[-1]
+        last = e.p[-1]
         with m.If(e.write):
-            m.d.comb += [qram.wr.addr.eq(p3.s), qram.wr.en.eq(1 << p3.c), qram.wr.data.eq(Cat(*([e.new] * n)))]
+            m.d.comb += [qram.wr.addr.eq(last.s), qram.wr.en.eq(1 << last.c), qram.wr.data.eq(Cat(*([e.new] * n)))]
         with m.Elif(~e.busy):
             m.d.comb += [qram.wr.addr.eq(self.q_wr.addr), qram.wr.data.eq(self.q_wr.data),
                          qram.wr.en.eq(Mux(self.q_wr.en, (1 << n) - 1, 0))]
@@ -402,10 +417,10 @@ class PipelinedLearner(wiring.Component):
         m.d.comb += [self.busy.eq(e.busy), self.done.eq(e.started & ~e.busy), self.wr_ignored.eq(e.wr_ignored),
                      self.saturated.eq(e.saturated)]
         if self.has_trace:
-            tr, cb, p3 = self.trace, e.mm.col_bits, e.p[-1]
+            tr, cb, last = self.trace, e.mm.col_bits, e.p[-1]
             m.d.comb += [
                 tr.valid.eq(e.take), tr.episode.eq(Mux(e.do_end, e.episode + 1, e.episode)),
                 tr.step.eq(e.new_steps), tr.a.eq(e.s2[cb:]), tr.b.eq(e.s2[:cb]),
                 tr.chosen.eq(e.c), tr.executed.eq(e.x), tr.stall.eq(e.stall),
-                tr.w_valid.eq(e.write), tr.w_addr.eq(p3.s), tr.w_entry.eq(p3.c), tr.w_value.eq(e.new),
+                tr.w_valid.eq(e.write), tr.w_addr.eq(last.s), tr.w_entry.eq(last.c), tr.w_value.eq(e.new),
             ]

@@ -2,7 +2,7 @@
 and what each one runs: :func:`check_learner` refuses, before anything is built, a run the chosen
 learner cannot do (exit 2, naming the option)."""
 
-from gateware.learn.pipelined import STAGES
+from gateware.learn.pipelined import LAGS, STAGES
 
 from qaccel.errors import UserError
 
@@ -11,7 +11,7 @@ from qaccel.errors import UserError
 LEARNERS = ("classic", "pipelined")
 
 #: The lags each learner runs on hardware (docs/spec.md 9.8); the model computes every D.
-LEARNER_LAGS = {"classic": (0,), "pipelined": (0, *STAGES)}
+LEARNER_LAGS = {"classic": (0,), "pipelined": LAGS}
 
 
 def check_learner(learner, grid, cfg, backend):

@@ -14,8 +14,7 @@ from qaccel.flow.eight import EIGHT_TOP, synthesize_eight
 from qaccel.runs.eight import AGENTS
 from qaccel.flow.learn import PIPELINED_TOP, synthesize_learner
 from qaccel.backends.learners import LEARNERS, check_learner
-from qaccel.backends.amaranth.pipelined_learner import stages_for
-from gateware.learn.pipelined import PIPELINE_LAG
+from gateware.learn.pipelined import DEFAULT_STAGES, stages_for
 from qaccel.backends.iverilog.learner import TOP as LEARNER_TOP
 from ..learnconfig import DEFAULT_Q_BITS, MAX_Q_BITS, MIN_Q_BITS, TIES, LearnConfig
 from ..maps import build_name
@@ -146,7 +145,7 @@ def run_learn(args, grid):
         raise UserError(f"--learner pipelined with --agents {args.agents}: the eight learners are one design")
     check_learner(args.learner, grid, cfg, "synth")
     stages = stages_for(cfg.lag)
-    folder = ("synth_eight" if eight else f"synth_learn_pipelined{'' if stages == PIPELINE_LAG else stages}"
+    folder = ("synth_eight" if eight else f"synth_learn_pipelined{'' if stages == DEFAULT_STAGES else stages}"
               if pipelined else "synth_learn")
     out = _outdir(Path(args.out or Path("build") / build_name(args.map) / folder))
     with quiet(args.quiet):

@@ -28,7 +28,7 @@ def learn_job(backend, grid, cfg, q_init=None, agents=1, netlist=None, runs=None
         return eight_job(backend, grid, cfg, q_init, runs=runs, check=check)
     if cfg.ecc != "none" and backend == "model":
         raise UserError(f"--ecc {cfg.ecc}: the model has no memories to protect; give a hardware --backend")
-    options = {} if backend == "model" else {"learner": learner}
+    options = {"learner": learner}
     if netlist is not None:
         if backend != "gate":
             raise UserError(f"--netlist {netlist}: only with --backend gate")

@@ -31,6 +31,11 @@ def mapped(device, n, tmp_path):
     cfg = LearnConfig.make(10, 100, grid=grid)
     assert (cfg.q_bits, cfg.n_actions) == (16, 4)
     check = memory_libmap_only(build_pipelined(grid, cfg), TOP, str(tmp_path), device)
+    # the Q table's own forward register is its write-first logic: Yosys must add no read-first or
+    # transparency emulation of its own beside the block RAM (the iCE40's "init value" of the output
+    # register is the EBR's, as for every block RAM read there)
+    extra = set(check.emulation.get(f"{TOP}.q_ram.mem", [])) - {"init value"}
+    assert not extra, extra
     return {m.memory: m.mapped_to for m in check.memories}, check.cells
 
 

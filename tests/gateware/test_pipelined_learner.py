@@ -13,7 +13,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from qaccel.backends.amaranth.pipelined_learner import learn_pipelined_amaranth, stages_for
+from gateware.learn.pipelined import stages_for
+from qaccel.backends.amaranth.pipelined_learner import learn_pipelined_amaranth
 from qaccel.learnconfig import LearnConfig, q_range
 from qaccel.maps import load_map, parse_map, random_map
 from qaccel.memmap import MemMap

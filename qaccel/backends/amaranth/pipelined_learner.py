@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from gateware.learn.pipelined import PIPELINE_LAG, STAGES, PipelinedLearner
+from gateware.learn.pipelined import STAGES, PipelinedLearner, check_lag, stages_for
 from sw.learn import LearnResult
 
 from qaccel.backends.amaranth.inference import ready_function, run_simulation
@@ -22,16 +22,6 @@ from qaccel.backends.amaranth.learner import drain_records, rows_in_address_orde
 from qaccel.learnconfig import policy_words
 from qaccel.memmap import MemMap
 from qaccel.pack import env_words
-
-#: The lags the pipelined learner runs (docs/spec.md 9.8): 0 (exact, on the 3-stage design) and the
-#: depth S of each design (lagged).
-LAGS = (0, *STAGES)
-
-
-def stages_for(lag):
-    """The depth of the design a run with ``lag`` uses: the lag itself, or 3 for exact mode."""
-    return lag if lag in STAGES else PIPELINE_LAG
-
 
 class PipelinedCycle(NamedTuple):
     """One cycle of the pipelined learner: the step taken (``step`` > 0: its number in the episode,
@@ -111,8 +101,7 @@ async def read_back_sync(ctx, dut, grid):
 
 def learn_pipelined_amaranth(grid, cfg, q_init=None, lag=0, ready=None, trace=None, vcd=None):
     """One learning run on a freshly elaborated pipelined learner: ``(LearnResult, cycles)``."""
-    if lag not in LAGS:
-        raise ValueError(f"the pipelined learner runs lag {' or '.join(map(str, LAGS))}, not {lag}")
+    check_lag(lag)
     dut = build_pipelined(grid, replace(cfg, lag=lag), q_init, trace=trace is not None)
     out = {}
 

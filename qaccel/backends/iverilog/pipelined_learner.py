@@ -21,7 +21,9 @@ from pathlib import Path
 
 from amaranth.back import verilog as amaranth_verilog
 
-from qaccel.backends.amaranth.pipelined_learner import LAGS, build_pipelined, pipelined_inputs, run_limit
+from gateware.learn.pipelined import check_lag
+
+from qaccel.backends.amaranth.pipelined_learner import build_pipelined, pipelined_inputs, run_limit
 from qaccel.backends.iverilog.learner import LOAD_IMAGES, parse_output, run_testbench, write_images
 from qaccel.backends.verilog import ecc_testbench_parts, testbench_run_loop
 from qaccel.errors import UserError
@@ -36,12 +38,6 @@ TB = "tb_plearner"
 
 #: The inputs a run sets that are not ``pipelined_inputs``' default 0.
 _DEFAULTS = {"episodes": 1, "max_steps": 1, "seed": 1}
-
-
-def check_lag(lag):
-    """ValueError unless the pipelined learner runs ``lag`` (:data:`LAGS`)."""
-    if lag not in LAGS:
-        raise ValueError(f"the pipelined learner runs lag {' or '.join(map(str, LAGS))}, not {lag}")
 
 
 def input_widths(grid, cfg):

@@ -14,8 +14,8 @@ One executable per design (:func:`qaccel.backends.verilator.build.build` caches 
 ``load=True`` its memories are empty and the images are written through the host ports, so one
 executable serves every map, starting table and run of the same geometry, action set, W and counter
 widths -- what makes maps up to 256 x 256 practical (Verilator takes minutes to compile 65,536
-inline words). As for the classic learner (:func:`qaccel.backends.verilator.learner.learn_verilator`),
-``load`` is not chosen from the map's size: the caller asks for it.
+inline words). ``load`` is the caller's choice; the backend
+(:meth:`qaccel.backends.verilator.backend.VerilatorBackend.learn`) asks for it above 32 x 32.
 """
 
 import functools
@@ -26,10 +26,9 @@ from string import Template
 
 from amaranth.back import verilog as amaranth_verilog
 
-from gateware.learn.pipelined import PipelinedLearner
-from qaccel.backends.amaranth.pipelined_learner import stages_for
+from gateware.learn.pipelined import PipelinedLearner, check_lag, stages_for
 
-from qaccel.backends.iverilog.pipelined_learner import (TOP, check_lag, input_default, input_widths,
+from qaccel.backends.iverilog.pipelined_learner import (TOP, input_default, input_widths,
                                                        parse_pipelined_output, pipelined_plusargs,
                                                        write_pipelined_verilog)
 from qaccel.backends.verilator.build import (HARNESS_LIB, HARNESS_MAIN_END, HARNESS_MAIN_OPENING,
