@@ -84,34 +84,16 @@ def check_backend(backend, grid, cfg):
                                         wall_reward=cfg.r_wall != cfg.r_step)
 
 
-class _CappedRng:
-    """A numpy Generator whose ``random`` may be called ``cap`` times (one draw of a map each)."""
-
-    def __init__(self, rng, cap):
-        self.rng, self.left = rng, cap
-
-    def random(self, *a, **k):
-        if self.left == 0:
-            raise OverflowError
-        self.left -= 1
-        return self.rng.random(*a, **k)
-
-    def permutation(self, *a, **k):
-        return self.rng.permutation(*a, **k)
-
-
 def wall_map(size, density, seed, attempts=MAP_ATTEMPTS):
     """:func:`qaccel.maps.random_map` (size x size, walls ``W`` at ``density``, rng
     ``np.random.default_rng(seed)``); :class:`UserError` naming ``--densities`` when ``attempts``
     draws give no path from S to E."""
     if not 0 <= density < 1:
         raise UserError(f"--densities {density}: expected 0 <= density < 1")
-    try:
-        grid = random_map(size, size, _CappedRng(np.random.default_rng(seed), attempts), density,
-                          obstacle=Tile.W)
-    except OverflowError:
+    grid = random_map(size, size, np.random.default_rng(seed), density, obstacle=Tile.W, attempts=attempts)
+    if grid is None:
         raise UserError(f"--densities {density}: no {size}x{size} map with a path from S to E in "
-                        f"{attempts} draws (seed {seed}); expected a lower density") from None
+                        f"{attempts} draws (seed {seed}); expected a lower density")
     return GridMap(grid.tiles, grid.start, f"walls{size}x{size}_d{density}_s{seed}")
 
 
