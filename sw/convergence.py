@@ -21,7 +21,8 @@ import numpy as np
 from qaccel.errors import UserError
 from qaccel.runconfig import bits_for
 
-from .learn import initial_table, learn
+from .lagged import learn_lagged
+from .learn import initial_table
 from .paths import plan
 
 
@@ -43,15 +44,16 @@ def checkpoint_config(cfg, k):
 def tables_at(grid, cfg, every, q_init=None, learner=None):
     """The tables at checkpoints 0 (the starting table), 1, ..., N/K of ``cfg`` on ``grid``: a list of
     int64 arrays. ``learner(grid, cfg, q_init)`` returns a LearnResult and is run once per checkpoint,
-    for k*K episodes (a hardware backend); None: the model, one run of N episodes whose trace's updates,
-    applied in order to the starting table, give every checkpoint's table (the same tables, faster)."""
+    for k*K episodes (a hardware backend); None: the model (of ``cfg.lag``, docs/spec.md 9.8), one run of
+    N episodes whose trace's writes, applied in order to the starting table, give every checkpoint's
+    table (the same tables, faster)."""
     start = np.array(initial_table(grid, cfg, q_init), dtype=np.int64).reshape(grid.n_states, cfg.n_actions)
     ks = checkpoints(cfg.episodes, every)
     if learner is not None:
         return [start] + [np.asarray(learner(grid, checkpoint_config(cfg, k), q_init).q, dtype=np.int64)
                           for k in ks]
     trace = []
-    final = learn(grid, cfg, q_init=q_init, trace=trace).q
+    final = learn_lagged(grid, cfg, q_init=q_init, lag=cfg.lag, trace=trace).q
     out, q, at = [start], start.copy(), 0
     for k in ks:
         while at < len(trace) and trace[at].episode < k:

@@ -14,10 +14,11 @@ import pytest
 import qaccel.runs.study as study_runs
 from qaccel.cli import main
 from qaccel.learnconfig import LearnConfig
-from qaccel.maps import parse_map, random_map
+from qaccel.maps import load_map, parse_map, random_map
 from qaccel.rewards import Rewards
 from qaccel.tiles import Tile
 from sw.convergence import convergence, tables_at
+from sw.lagged import learn_lagged
 from sw.learn import learn
 
 ROOM = "STTWTT\nTWTWTT\nTWTTTT\nTWWWTW\nTTTTTE\n"
@@ -256,3 +257,14 @@ def _draws(seed):
     rng = _Counting(np.random.default_rng(seed))
     random_map(8, 8, rng, 0.8, obstacle=Tile.W)
     return rng.draws
+
+
+def test_checkpoint_tables_of_a_lagged_run():
+    """With a lag (docs/spec.md 9.8) the checkpoints are the lagged model's runs cut to k*K episodes
+    (not the exact model's: the two differ on this run)."""
+    grid = load_map("thesis4x4")
+    cfg = replace(LearnConfig.make(200, 100, slippery=True, seed=2), lag=3)
+    want = [learn_lagged(grid, replace(cfg, episodes=k), lag=3).q for k in (50, 100, 150, 200)]
+    got = tables_at(grid, cfg, 50)[1:]
+    assert all(np.array_equal(a, b) for a, b in zip(got, want))
+    assert not np.array_equal(want[-1], learn(grid, replace(cfg, lag=0)).q)
