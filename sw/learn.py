@@ -176,6 +176,18 @@ def learn_runs(grid, cfg, q_init=None, first=0, last=1):
     return results
 
 
+def learn_settings(grid, settings, q_init=None):
+    """The model of an eight-learner job with per-run settings (docs/spec.md section 9.7): run j is
+    :func:`learn` of ``settings[j]`` (a LearnConfig, its seed as given) from ``q_init``, its records
+    carrying j as ``agent``. Returns the list of their :class:`LearnResult`, run order."""
+    results = []
+    for j, cfg in enumerate(settings):
+        res = learn(grid, cfg, q_init=q_init)
+        res.records = [replace(r, agent=j) for r in res.records]
+        results.append(res)
+    return results
+
+
 def learn_eight(grid, cfg, agents, q_init=None, runs=None):
     """The model of an ``agents``-learner job of ``runs`` runs (default ``agents``; docs/spec.md
     section 9.7): ``runs`` independent runs, :func:`learn_runs` 0 .. runs - 1."""

@@ -21,6 +21,7 @@ from gateware.blocks.prng import xorshift32_expr
 from gateware.blocks.record_register import drive_record_register
 from gateware.learn.eight_queue import RunQueue, table_row_layout
 from gateware.learn.row_argmax import RowArgmax
+from gateware.learn.run_settings import RunSettings, settings_layout, settings_words
 from gateware.learn.tie_break import TieBreak
 from gateware.blocks.slip import drive_slipped_action
 
@@ -36,7 +37,7 @@ CONFIG = ("sarsa", "episodes", "max_steps", "start_a", "start_b", "seed", "slipp
 OPTION_INPUTS = {"wall_reward": "r_wall", "random_starts": "random_starts", "random_ties": "random_ties"}
 
 
-class EightLearners(RunQueue, wiring.Component):
+class EightLearners(RunSettings, RunQueue, wiring.Component):
     """Eight independent Q-learners, each a docs/spec.md section 9 run with its own seed and
     Q bank, interleaved over one datapath cut into eight pipeline stages (a register ring):
     every cycle one learner enters stage 0 and one leaves stage 7, so each learner takes a
@@ -70,6 +71,10 @@ class EightLearners(RunQueue, wiring.Component):
     walls, wall_reward, random_starts, random_ties : bool
         The options of docs/spec.md section 11, off by default (the design without them): a 3-bit
         environment with walls (a move onto ``W`` is blocked); the inputs named below.
+    run_settings : list of dict, optional
+        Per-run settings (docs/spec.md section 9.7): the initial words of the run-settings memory, one
+        per run (at least 8), each a dict of :func:`gateware.learn.run_settings.settings_layout`'s
+        fields; None (default): the design without it, every run from the configuration inputs.
 
     Members
     -------
@@ -104,6 +109,8 @@ class EightLearners(RunQueue, wiring.Component):
     q_rd : ``Out(memory.ReadPort.Signature(3 + addr_width, ...))``
         Host read-back of a Q row while idle: ``data`` is the row at the ``addr`` of the
         previous cycle (a block-RAM read; ``en`` is ignored).
+    settings_wr : ``Out(memory.WritePort.Signature(RUN_BITS, shape=settings_layout(...)))``, only with
+        ``run_settings``: host write of run ``addr``'s settings word (dropped while busy).
     runs : ``In(RUN_BITS)``
         The runs of the job (values below 8 count as 8): run j is seeded agent_seed(seed, j);
         a learner whose run is over drains its bank and, while runs wait, takes the next one
@@ -133,7 +140,7 @@ class EightLearners(RunQueue, wiring.Component):
 
     def __init__(self, rows, cols, n_actions, q_bits, *, episode_bits=DEFAULT_COUNTER_BITS,
                  step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None, walls=False, wall_reward=False,
-                 random_starts=False, random_ties=False):
+                 random_starts=False, random_ties=False, run_settings=None):
         self.registers = {}
         self.with_walls, self.with_wall_reward = bool(walls), bool(wall_reward)
         self.with_random_starts, self.with_random_ties = bool(random_starts), bool(random_ties)
@@ -161,6 +168,14 @@ class EightLearners(RunQueue, wiring.Component):
         self.q_init = rows_init * AGENTS
         ab, fb = mm.addr_bits, FRACTION_BITS
         qab = AGENT_BITS + ab
+        self.run_settings, settings_port = None, {}
+        if run_settings is not None:
+            self.settings_layout = settings_layout(mm.row_bits, mm.col_bits, episode_bits, self.with_random_starts)
+            if not AGENTS <= len(run_settings) <= 1 << RUN_BITS:
+                raise ValueError(f"EightLearners: run_settings must have {AGENTS}..{1 << RUN_BITS} words")
+            self.run_settings = settings_words(run_settings, self.settings_layout)
+            settings_port = {"settings_wr": Out(memory.WritePort.Signature(addr_width=RUN_BITS,
+                                                                          shape=self.settings_layout))}
         super().__init__({
             "sarsa": In(1), "episodes": In(episode_bits), "max_steps": In(step_bits),
             "start_a": In(mm.row_bits), "start_b": In(mm.col_bits), "seed": In(32), "slippery": In(1),
@@ -175,6 +190,7 @@ class EightLearners(RunQueue, wiring.Component):
             "results": Out(stream.Signature(record.layout(episode_bits, step_bits, RUN_BITS))),
             "tables": Out(stream.Signature(table_row_layout(ab, self.row_layout))),
             **{OPTION_INPUTS[name]: In(q_bits if name == "wall_reward" else 1) for name in options},
+            **settings_port,
         })
 
     def elaborate(self, platform):
@@ -191,6 +207,7 @@ class EightLearners(RunQueue, wiring.Component):
         self._stage_6(m, e)
         self._stage_7(m, e)
         self._queue_of_runs(m, e)
+        self._settings_memory(m, e)
         self._ring_back(m, e)
         self._finish(m, e)
         return m
@@ -284,6 +301,7 @@ class EightLearners(RunQueue, wiring.Component):
                            u_s2=mm.addr_bits, owing=1)
         if self.with_random_starts:    # a draw pass, and the draws of this episode's start before it
             e.ctx_shape.update(drawing=1, draws=4)
+        e.ctx_shape.update(self._settings_context(e))    # the run's own settings, if per run
         e.p = [None] * 8
         e.p[0] = self._regs(0, **e.ctx_shape)
         e.ctx_fields = tuple(e.ctx_shape)
@@ -325,8 +343,8 @@ class EightLearners(RunQueue, wiring.Component):
         e.p[1] = self._carry(m, e, 1, bub=1, cut=1, last=1, e_lo=24, e_hi=24, **tnames)
         self._load(m, e, e.p[1], x=Mux(bub, c0["x"], xorshift32_expr(c0["x"])), bub=bub,
                    cut=self._limit_reached(c0["steps"], cfg["max_steps"]),
-                   last=c0["ep"] == e.last_episode, e_lo=c0["e"] * cfg["decay"][:8],
-                   e_hi=c0["e"] * cfg["decay"][8:], **{f"t{k}": targets[k] for k in range(e.acts.n)})
+                   last=c0["ep"] == self._setting(e, c0, "last"), e_lo=c0["e"] * self._setting(e, c0, "decay")[:8],
+                   e_hi=c0["e"] * self._setting(e, c0, "decay")[8:], **{f"t{k}": targets[k] for k in range(e.acts.n)})
 
     def _stage_1(self, m, e):
         """Stage 1: the argmax of the row, the draw decoded, the chosen action."""
@@ -377,7 +395,7 @@ class EightLearners(RunQueue, wiring.Component):
         self._load(m, e, e.p[3], **{k: c2[k] for k in walls}, bub=c2["bub"], cut=c2["cut"], last=c2["last"],
                    chosen=c2["chosen"],
                    target=target_s, q_step=q_step, q_old=Mux(c2["drain"], 0, Mux(sarsa, c2["u_q"], q_step)),
-                   e_dec=self._epsilon_floor(c2["e_prod"], cfg["eps_min"]),
+                   e_dec=self._epsilon_floor(c2["e_prod"], self._setting(e, c2, "eps_min")),
                    same=c2["u_valid"] & (c2["u_s"] == pos2) & (c2["u_c"] == c2["chosen"]),
                    pend=sarsa & (c2["u_kind"] == PENDING),
                    w_addr=Mux(sarsa & ~c2["drain"], c2["u_s"], pos2), w_c=Mux(sarsa, c2["u_c"], c2["chosen"]),
@@ -417,7 +435,8 @@ class EightLearners(RunQueue, wiring.Component):
         c4, w = e.p[4], e.w
         m_val = Mux(c4["zero"], 0, c4["m_sel"])
         g_lo, g_hi = Signal(signed(9), name="s4_g_lo"), Signal(signed(9), name="s4_g_hi")
-        m.d.comb += [g_lo.eq(e.cfg["gamma"][:8]), g_hi.eq(e.cfg["gamma"][8:])]
+        gamma = self._setting(e, c4, "gamma")
+        m.d.comb += [g_lo.eq(gamma[:8]), g_hi.eq(gamma[8:])]
         e.p[5] = self._carry(m, e, 5, **e.keep, rq=signed(w + 1), gm_lo=signed(w + 9), gm_hi=signed(w + 9))
         self._load(m, e, e.p[5], **{k: c4[k] for k in e.keep}, rq=c4["rho_lane"].as_signed() - c4["q_old"],
                    gm_lo=g_lo * m_val, gm_hi=g_hi * m_val)
@@ -433,7 +452,8 @@ class EightLearners(RunQueue, wiring.Component):
         """Stage 6: alpha_q * (t - q_old) as two partial products."""
         c6, w = e.p[6], e.w
         a_lo, a_hi = Signal(signed(9), name="s6_a_lo"), Signal(signed(9), name="s6_a_hi")
-        m.d.comb += [a_lo.eq(e.cfg["alpha"][:8]), a_hi.eq(e.cfg["alpha"][8:])]
+        alpha = self._setting(e, c6, "alpha")
+        m.d.comb += [a_lo.eq(alpha[:8]), a_hi.eq(alpha[8:])]
         e.p[7] = self._carry(m, e, 7, **e.keep, pl=signed(w + 11), ph=signed(w + 11))
         self._load(m, e, e.p[7], **{k: c6[k] for k in e.keep}, pl=a_lo * c6["diff"], ph=a_hi * c6["diff"])
 
@@ -471,9 +491,9 @@ class EightLearners(RunQueue, wiring.Component):
     def _next_step(self, e, last_end):
         """Statements that put a learner's context after its step in stage 7 into P0."""
         c_in, c7, cfg, cb, sarsa, end = e.p[0], e.p[7], e.cfg, e.mm.col_bits, e.sarsa, e.end
-        return self._episode_draws(e, end & ~c7["last"]) + [
-            c_in["a"].eq(Mux(end, cfg["start_a"], c7["target"][cb:])),
-            c_in["b"].eq(Mux(end, cfg["start_b"], c7["target"][:cb])),
+        return self._episode_draws(e, end & ~c7["last"], c7) + [
+            c_in["a"].eq(Mux(end, self._setting(e, c7, "start_a"), c7["target"][cb:])),
+            c_in["b"].eq(Mux(end, self._setting(e, c7, "start_b"), c7["target"][:cb])),
             c_in["steps"].eq(Mux(end, 0, c7["steps"] + 1)),
             c_in["ep"].eq(Mux(end, c7["ep"] + 1, c7["ep"])),
             c_in["e"].eq(Mux(end, c7["e_dec"], c7["e"])),

@@ -90,19 +90,26 @@ class RunQueue:
         """Statements that put the next run into P0 (its seed, the start, e0; with exploring starts on,
         its first pass is a draw)."""
         c_in, cfg = e.p[0], e.cfg
-        return [c_in["live"].eq(1), c_in["job"].eq(e.next_run), c_in["drain"].eq(0), c_in["refill"].eq(0),
-                c_in["a"].eq(cfg["start_a"]), c_in["b"].eq(cfg["start_b"]),
-                c_in["steps"].eq(0), c_in["ep"].eq(0), c_in["u_valid"].eq(0), c_in["owing"].eq(0),
+        common = [c_in["live"].eq(1), c_in["job"].eq(e.next_run), c_in["drain"].eq(0), c_in["refill"].eq(0),
+                  c_in["steps"].eq(0), c_in["ep"].eq(0), c_in["u_valid"].eq(0), c_in["owing"].eq(0)]
+        if self.run_settings is not None:     # the run's own word (docs/spec.md 9.7, per-run settings)
+            return common + self._settings_begin(e) + [e.next_run.eq(self._run_after(e.next_run)),
+                                                       *self._episode_draws(e, 1, word=e.word)]
+        return [*common[:4], c_in["a"].eq(cfg["start_a"]), c_in["b"].eq(cfg["start_b"]), *common[4:],
                 c_in["x"].eq(Mux(e.seed_x == 0, e.mult, e.seed_x)), c_in["e"].eq(cfg["eps0"]),
                 e.next_run.eq(self._run_after(e.next_run)), e.mult.eq(e.mult + AGENT_SEED_XOR),
                 *self._episode_draws(e, 1)]
 
-    def _episode_draws(self, e, begins):
+    def _episode_draws(self, e, begins, c=None, word=None):
         """Statements that make the learner's next pass the first draw of an episode's start when
-        ``begins`` and exploring starts are on (none without ``random_starts``)."""
+        ``begins`` and exploring starts are on (none without ``random_starts``): the job's input, or
+        with per-run settings the run's, from its context ``c`` or, as the run starts, its ``word``."""
         if not self.with_random_starts:
             return []
-        return [e.p[0]["drawing"].eq(begins & e.cfg["random_starts"]), e.p[0]["draws"].eq(0)]
+        on = e.cfg["random_starts"]
+        if self.run_settings is not None:
+            on = word["random_starts"] if word is not None else c["s_random_starts"]
+        return [e.p[0]["drawing"].eq(begins & on), e.p[0]["draws"].eq(0)]
 
     def _draw_cell(self, m, e, c1):
         """Stage 1 of a draw pass: the cell (a, b) named by the PRNG state just advanced in stage 0
@@ -121,6 +128,7 @@ class RunQueue:
             with m.If(c7["free"]):
                 m.d.sync += c_in["drawing"].eq(0)
             with m.Elif(c7["draws"] == START_DRAWS - 1):
-                m.d.sync += [c_in["drawing"].eq(0), c_in["a"].eq(cfg["start_a"]), c_in["b"].eq(cfg["start_b"])]
+                m.d.sync += [c_in["drawing"].eq(0), c_in["a"].eq(self._setting(e, c7, "start_a")),
+                             c_in["b"].eq(self._setting(e, c7, "start_b"))]
             with m.Else():
                 m.d.sync += c_in["draws"].eq(c7["draws"] + 1)

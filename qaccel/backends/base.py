@@ -10,8 +10,9 @@ name with one signature for every simulator:
     :class:`qaccel.runconfig.RunConfig`, picks the top, the counters and the code).
 ``learn(grid, cfg, q_init=None, **options) -> (LearnResult, cycles)``
     One on-chip learning run (``cfg``, a :class:`qaccel.learnconfig.LearnConfig`) on the learner.
-``eight(grid, cfg, q_init=None, runs=8, **options) -> (list of LearnResult, cycles)``
-    A job of ``runs`` runs on the eight-learner top, one result per run in run order.
+``eight(grid, cfg, q_init=None, runs=8, settings=None, **options) -> (list of LearnResult, cycles)``
+    A job of ``runs`` runs on the eight-learner top, one result per run in run order; ``settings``
+    a LearnConfig per run (per-run settings, docs/spec.md 9.7; ``cfg`` is then ignored).
 ``faults(image, start, run, upsets, **options) -> list of (records, status)``
     The runs of a fault campaign, one per :class:`Upset`.
 ``paths(grid, image, run, starts, **options) -> list of (record, cells)``

@@ -12,7 +12,7 @@ from dataclasses import replace
 import numpy as np
 
 from sw.lagged import learn_lagged
-from sw.learn import learn, learn_eight, learn_runs
+from sw.learn import learn, learn_eight, learn_runs, learn_settings
 from sw.model import run as model_run
 from sw.paths import episode
 
@@ -95,8 +95,13 @@ class ModelBackend(Backend):
             return learn_lagged(grid, cfg, q_init=q_init, lag=cfg.lag, **options), None
         return learn(grid, cfg, q_init=q_init, **options), None
 
-    def eight(self, grid, cfg, q_init=None, runs=AGENTS, jobs=None, **options):
-        """``runs`` :func:`sw.learn.learn` runs, ``(results, None)`` (:class:`ModelRuns`)."""
+    def eight(self, grid, cfg, q_init=None, runs=AGENTS, jobs=None, settings=None, **options):
+        """``runs`` :func:`sw.learn.learn` runs, ``(results, None)`` (:class:`ModelRuns`); with per-run
+        ``settings`` (a LearnConfig per run) :func:`sw.learn.learn_settings`."""
+        if settings is not None:
+            if len(settings) != runs:
+                raise ValueError(f"{len(settings)} run settings for a job of {runs} runs")
+            return learn_settings(grid, settings, q_init), None
         return ModelRuns(grid, cfg, q_init, runs, jobs).result(), None
 
     def paths(self, grid, image, run, starts, q=None, **options):

@@ -6,6 +6,8 @@ Every backend of :data:`qaccel.backends.registry.BACKENDS` that serves the kind 
 carrying the run as ``agent``), ``cycles`` from start to done (None for the model).
 """
 
+from dataclasses import replace
+
 from gateware.learn.eight import AGENTS
 from qaccel.backends.model import ModelRuns
 from qaccel.backends.registry import backend as get_backend
@@ -16,7 +18,7 @@ from qaccel.runs.learning import LearnJob
 from qaccel.runs.compare import first_agents_difference
 
 __all__ = ["AGENTS", "AGENT_CHOICES", "ModelRuns", "agents_json", "check_agents", "eight_job",
-           "first_agents_difference", "learn_eight_on", "updates_per_cycle"]
+           "first_agents_difference", "learn_eight_on", "learn_settings_on", "updates_per_cycle"]
 
 #: ``--agents``: the one learner (QLearner) or the eight-learner top.
 AGENT_CHOICES = (1, AGENTS)
@@ -51,6 +53,41 @@ def learn_eight_on(backend, grid, cfg, q_init=None, **options):
     b = get_backend(backend, "eight", context=f" with --agents {AGENTS}")
     b.check("eight", grid, starts=cfg.starts, ties=cfg.ties, wall_reward=cfg.r_wall != cfg.r_step)
     return b.eight(grid, cfg, q_init, **options)
+
+
+def settings_jobs(settings):
+    """The jobs of a list of per-run settings (docs/spec.md 9.7): ``[(first, chunk)]``, chunks of at most
+    MAX_RUNS runs, each padded to AGENTS with copies of its last run (only the first ``len``
+    results of a padded job are the list's)."""
+    out = []
+    for first in range(0, len(settings), MAX_RUNS):
+        chunk = list(settings[first:first + MAX_RUNS])
+        out.append((first, chunk + [chunk[-1]] * (AGENTS - len(chunk))))
+    return out
+
+
+def learn_settings_on(backend, grid, settings, q_init=None, cycles_out=None):
+    """Runs of per-run ``settings`` (a list of LearnConfig) on the eight-learner top of ``backend``, as few
+    jobs as MAX_RUNS allows (:func:`settings_jobs`): one LearnResult per setting, in order, run j's
+    records carrying j as ``agent``. ``cycles_out``, a list, gets each job's cycles (None: model).
+    ``q_init`` is refused (ValueError) for a job of more than AGENTS runs, as by ``--runs``."""
+    b = get_backend(backend, "eight", context=f" with --agents {AGENTS}")
+    for c in settings[:1]:
+        b.check("eight", grid, starts="random" if any(x.starts == "random" for x in settings) else "fixed",
+                ties=c.ties, wall_reward=c.r_wall != c.r_step)
+    out = []
+    for first, chunk in settings_jobs(settings):
+        if q_init is not None and len(chunk) > AGENTS:
+            raise ValueError(f"a starting table with a job of {len(chunk)} runs: runs {AGENTS} and later start "
+                             f"on a cleared bank (docs/spec.md 9.7)")
+        results, cycles = b.eight(grid, None, q_init, runs=len(chunk), settings=chunk)
+        if cycles_out is not None:
+            cycles_out.append(cycles)
+        n = min(len(settings) - first, len(chunk))
+        for j, res in enumerate(results[:n]):
+            res.records = [replace(r, agent=first + j) for r in res.records]
+            out.append(res)
+    return out
 
 
 def eight_job(backend, grid, cfg, q_init=None, runs=None, check=True):

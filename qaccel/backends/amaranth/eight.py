@@ -9,6 +9,8 @@ cycle per row) and splits both by run. ``cycles`` counts from the cycle in
 which ``start`` is 1 to the first with ``done`` = 1.
 """
 
+from dataclasses import replace
+
 import numpy as np
 
 from gateware.learn.eight import AGENTS, RUN_BITS, EightLearners
@@ -28,27 +30,67 @@ from qaccel.backends.amaranth.inference import drive_ready, ready_function, run_
 EIGHT_FEATURES = frozenset({"walls", "wall_reward", "random_starts", "random_ties"})
 
 
-def options(grid, cfg):
+def options(grid, cfg, settings=None):
     """The docs/spec.md section 11 options of the top a run on ``grid`` under ``cfg`` needs (each False
-    when not asked for, so the design is then the one without them)."""
+    when not asked for, so the design is then the one without them); with per-run ``settings`` exploring
+    starts are on when any run asks for them."""
+    starts = [c.starts for c in settings] if settings is not None else [cfg.starts]
     return {"walls": grid.has_walls, "wall_reward": cfg.r_wall != cfg.r_step,
-            "random_starts": cfg.starts == "random", "random_ties": cfg.ties == "random"}
+            "random_starts": "random" in starts, "random_ties": cfg.ties == "random"}
 
 
-def build(grid, cfg, q_init=None):
-    """The eight-learner top sized for ``grid`` and ``cfg``, memories from the map and ``q_init``."""
+#: The LearnConfig fields a run may have of its own with per-run settings (docs/spec.md 9.7).
+PER_RUN = ("alpha_q", "gamma_q", "eps0", "eps_min", "decay_q", "seed", "episodes", "starts")
+
+
+def job_config(settings):
+    """The job's LearnConfig of per-run ``settings`` (a list of LearnConfig): the first run's with the
+    most episodes of any run and, if any run has them, exploring starts (what bounds the job's
+    cycles). ValueError unless every run agrees with it but in :data:`PER_RUN`."""
+    cfg = replace(settings[0], episodes=max(c.episodes for c in settings),
+                  starts="random" if any(c.starts == "random" for c in settings) else "fixed")
+    for j, c in enumerate(settings):
+        if replace(c, **{k: getattr(cfg, k) for k in PER_RUN}) != cfg:
+            diff = [k for k in vars(cfg) if k not in PER_RUN and getattr(c, k) != getattr(cfg, k)]
+            raise ValueError(f"run settings {j}: {', '.join(diff)} differ from run 0's; only {', '.join(PER_RUN)} "
+                             f"may differ between the runs of a job")
+    return cfg
+
+
+def run_settings(grid, settings):
+    """The run-settings words (dicts, :func:`gateware.learn.run_settings.settings_layout`) of ``settings``:
+    with exploring starts the start cell is the fallback, the first free cell (docs/spec.md 11.2)."""
+    any_random = any(c.starts == "random" for c in settings)
+    words = []
+    for c in settings:
+        a, b = grid.first_free() if c.starts == "random" else grid.start
+        word = {"alpha": c.alpha_q, "gamma": c.gamma_q, "eps0": c.eps0, "eps_min": c.eps_min, "decay": c.decay_q,
+                "seed": c.seed, "episodes": c.episodes, "start_a": a, "start_b": b}
+        if any_random:
+            word["random_starts"] = int(c.starts == "random")
+        words.append(word)
+    return words
+
+
+def build(grid, cfg, q_init=None, settings=None):
+    """The eight-learner top sized for ``grid`` and ``cfg``, memories from the map and ``q_init``; with
+    ``settings`` (a LearnConfig per run, :func:`job_config` giving ``cfg``) the per-run settings design."""
+    opts = options(grid, cfg, settings)
+    if settings is not None:
+        opts["run_settings"] = run_settings(grid, settings)
     return EightLearners(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
                               step_bits=cfg.step_bits, env_init=env_words(grid),
                               q_init=None if q_init is None else rows_in_address_order(grid, np.asarray(q_init)),
-                              **options(grid, cfg))
+                              **opts)
 
 
-def config_values(grid, cfg, q_bits, runs=AGENTS):
+def config_values(grid, cfg, q_bits, runs=AGENTS, settings=None):
     """Every configuration input of the learner for ``cfg`` and a job of ``runs`` runs (rewards in
     two's complement); with exploring starts the start inputs are the fallback cell, the first free
-    cell (docs/spec.md section 11.2), and the option inputs follow."""
+    cell (docs/spec.md section 11.2), and the option inputs follow (``settings``: per-run settings,
+    which the design then takes from its memory instead)."""
     mask = (1 << q_bits) - 1
-    opts = options(grid, cfg)
+    opts = options(grid, cfg, settings)
     start = grid.first_free() if opts["random_starts"] else grid.start
     values = {"sarsa": int(cfg.algo == "sarsa"), "episodes": cfg.episodes, "max_steps": cfg.max_steps,
               "start_a": start[0], "start_b": start[1], "seed": cfg.seed, "slippery": int(cfg.slippery),
@@ -61,11 +103,11 @@ def config_values(grid, cfg, q_bits, runs=AGENTS):
     return values
 
 
-async def start_run(ctx, dut, grid, cfg, ready=1, runs=AGENTS):
+async def start_run(ctx, dut, grid, cfg, ready=1, runs=AGENTS, settings=None):
     """Drive every configuration input for ``cfg`` and ``runs``, the consumers' ``ready`` (records
     and table rows), pulse ``start`` (cycle 0) and return after that edge: the start of a
     testbench of the eight-learner top."""
-    for name, value in config_values(grid, cfg, dut.q_bits, runs).items():
+    for name, value in config_values(grid, cfg, dut.q_bits, runs, settings).items():
         ctx.set(getattr(dut, name), value)
     ctx.set(dut.results.ready, ready)
     ctx.set(dut.tables.ready, ready)
@@ -129,18 +171,30 @@ def cycle_limit(grid, cfg, runs):
     return AGENTS * runs * (cfg.episodes * per_episode + 1 + grid.n_states) + 4 * AGENTS + 16
 
 
-def learn_eight_amaranth(grid, cfg, q_init=None, ready=None, runs=AGENTS, tables_ready=None):
+def check_settings(cfg, runs, settings):
+    """``cfg`` or, with per-run ``settings`` (a LearnConfig per run, ``runs`` of them), the job's
+    :func:`job_config`; the number of records the job makes. ValueError when they do not fit."""
+    if settings is None:
+        return cfg, runs * cfg.episodes
+    if len(settings) != runs:
+        raise ValueError(f"{len(settings)} run settings for a job of {runs} runs")
+    return job_config(settings), sum(c.episodes for c in settings)
+
+
+def learn_eight_amaranth(grid, cfg, q_init=None, ready=None, runs=AGENTS, tables_ready=None, settings=None):
     """One eight-learner job of ``runs`` runs in ``amaranth.sim``: ``(list of LearnResult, cycles)``
     (module docstring). ``ready`` is the records consumer's (None: always ready), ``tables_ready``
-    the table rows' (None: as ``ready``), each a probability, a pattern or a function of the cycle."""
+    the table rows' (None: as ``ready``), each a probability, a pattern or a function of the cycle;
+    ``settings`` a LearnConfig per run (per-run settings, docs/spec.md 9.7; ``cfg`` is then ignored)."""
     check_runs(runs)
-    dut = build(grid, cfg, q_init)
+    cfg, n_records = check_settings(cfg, runs, settings)
+    dut = build(grid, cfg, q_init, settings)
     ready_fn = ready_function(ready)
     tables_fn = ready_fn if tables_ready is None else ready_function(tables_ready)
     out = {}
 
     async def testbench(ctx):
-        await start_run(ctx, dut, grid, cfg, 1 if ready_fn is None else int(bool(ready_fn(0))), runs)
+        await start_run(ctx, dut, grid, cfg, 1 if ready_fn is None else int(bool(ready_fn(0))), runs, settings)
         if tables_fn is not None:
             ctx.set(dut.tables.ready, int(bool(tables_fn(0))))
         records, rows, edge, stalls = [], [], 0, 0
@@ -161,7 +215,7 @@ def learn_eight_amaranth(grid, cfg, q_init=None, ready=None, runs=AGENTS, tables
                 rows.append((run, addr, sat, [int(v) for v in row]))
             if edge > limit + stalls:
                 raise RuntimeError(f"amaranth eight-learner simulation: no done after {edge} cycles "
-                                   f"({len(records)} of {runs * cfg.episodes} records)")
+                                   f"({len(records)} of {n_records} records)")
         out["cycles"], out["records"], out["rows"] = edge, records, rows
         if runs == AGENTS:
             out["saturated"], banks = ctx.get(dut.saturated), {}
@@ -173,9 +227,9 @@ def learn_eight_amaranth(grid, cfg, q_init=None, ready=None, runs=AGENTS, tables
             out["banks"] = banks
 
     run_simulation(dut, testbench)
-    if len(out["records"]) != runs * cfg.episodes:
+    if len(out["records"]) != n_records:
         raise RuntimeError(f"amaranth eight-learner simulation: {len(out['records'])} records for "
-                           f"{runs * cfg.episodes} episodes")
+                           f"{n_records} episodes")
     if runs == AGENTS:
         if out["rows"]:
             raise RuntimeError("amaranth eight-learner simulation: table rows drained in a job of 8 runs")
