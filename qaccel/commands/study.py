@@ -15,6 +15,7 @@ from qaccel.backends.registry import names
 from ..errors import UserError
 from ..learnconfig import TIES
 from ..maps import STARTS, parse_start
+from ..pictures.study_text import study_chart
 from ..rewards import PRESETS
 from ..tools import quiet
 from .common import add_map, add_quiet, float_arg, get_map, int_arg, rewards_from
@@ -64,6 +65,9 @@ def _common(p, swept=None):
                    help="random: exploring starts (default); fixed: every episode from the map's start")
     p.add_argument("--backend", choices=[n for n in names("learn") if n != "gate"], default="model",
                    help="default: model")
+    p.add_argument("--agents", type=int_arg, default=1, metavar="N",
+                   help="8: the sweep's runs (every value, seed and checkpoint) as one job of the "
+                        "eight-learner top (docs/spec.md 12.2; sweeps only); default 1")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="a running Dask scheduler (tcp://host:8786); default: a local cluster, a worker a core")
     p.add_argument("-o", "--out", metavar="DIR", default=None,
@@ -108,6 +112,7 @@ def compute(args):
                 q_tol=args.q_tol, scheduler=args.scheduler, progress=not args.quiet)
     if not 0 <= args.optimal <= 1:
         raise UserError(f"--optimal {args.optimal}: expected a fraction 0..1")
+    runs.check_agents(args.study, args.agents)
     if args.study == "obstacles":
         if not 2 <= args.size <= 256:
             raise UserError(f"--size {args.size}: expected 2..256")
@@ -119,7 +124,7 @@ def compute(args):
         else:
             target = runs.moved_goal(grid, parse_start(args.move_goal, "--move-goal"))
         return runs.transfer(grid, target, seeds=args.seeds, **opts)
-    return runs.sweep(args.study, args.values, grid, seeds=args.seeds, **opts)
+    return runs.sweep(args.study, args.values, grid, seeds=args.seeds, agents=args.agents, **opts)
 
 
 def _cell(s):
@@ -129,7 +134,8 @@ def _cell(s):
 
 
 def markdown(study):
-    """``report.md``: one table row a point, the mean (seeds converged), min and max of each measure."""
+    """``report.md`` of ``study`` (the JSON object): one table row a point, the mean (seeds converged),
+    min and max of each measure; then ``study.png`` and the same points as a text chart."""
     lines = [f"# Study {study['study']}", "",
              f"Backend {study['backend']}, {study['episodes']} episodes a run, a checkpoint every "
              f"{study['every']}, seeds {', '.join(map(str, study['seeds']))}; policy converged: at least "
@@ -140,16 +146,27 @@ def markdown(study):
     for p in study["points"]:
         x = p["x"] if isinstance(p["x"], int) else f"{p['x']:g}"
         lines.append(f"| {p['label']} | {x} | " + " | ".join(_cell(p["policy"]) + _cell(p["value"])) + " |")
+    lines += ["", f"![study {study['study']}: episodes to convergence against x, error bars from the least to "
+              "the most over the seeds](study.png)", "", "```", *study_chart(study), "```"]
     return "\n".join(lines) + "\n"
 
 
 def run(args):
+    """Run the study of ``args``; write study.json, metrics.json, report.md and study.png into ``-o``."""
+    from qaccel.report.metrics import STUDY_POINTS, study_metrics, write_metrics
+
     out = Path(args.out or f"build/study_{args.study}")
+    flag = "--densities" if args.study == "obstacles" else "--values"
+    given = getattr(args, flag[2:], None) or []
+    if len(given) > STUDY_POINTS:
+        raise UserError(f"{flag}: {len(given)} values; expected at most {STUDY_POINTS} (a study's metrics.json "
+                        f"names its points 0 .. {STUDY_POINTS - 1})")
     with quiet(args.quiet or args.json):
         study = compute(args)
     try:
         out.mkdir(parents=True, exist_ok=True)
         (out / "study.json").write_text(json.dumps(study, indent=1) + "\n")
+        write_metrics(out / "metrics.json", study_metrics(study))
         (out / "report.md").write_text(markdown(study))
     except OSError as err:
         raise UserError(f"-o {out}: cannot write there ({err.strerror})") from None
@@ -160,5 +177,5 @@ def run(args):
         print(json.dumps(study))
     elif not args.quiet:
         sys.stdout.write(markdown(study))
-        print(f"wrote {out / 'study.json'}, {out / 'report.md'}, {out / 'study.png'}")
+        print(f"wrote {out / 'study.json'}, {out / 'metrics.json'}, {out / 'report.md'}, {out / 'study.png'}")
     return 0

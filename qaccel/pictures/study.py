@@ -8,13 +8,11 @@ Returns ``{"policy": [(x, mean), ...], "value": [...]}``, what was drawn.
 """
 
 from .canvas import LABEL, SMALL, TICK, TITLE, figure
+from .study_text import XLABELS
 
 #: Measure -> (colour, marker, legend label, offset on x as a fraction of the x range).
 SERIES = {"policy": ("#1f77b4", "o", "policy (optimal starts)", -0.01),
           "value": ("#d62728", "s", "values (|Q change|)", 0.01)}
-XLABELS = {"alpha": "alpha (learning rate)", "gamma": "gamma (discount)",
-           "epsilon-decay": "epsilon decay per episode", "obstacles": "walls (mean over the seeds' maps)",
-           "transfer": "starting table"}
 
 
 def _title(study):

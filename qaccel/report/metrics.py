@@ -1,14 +1,16 @@
 """``metrics.json``: one flat JSON object of named figures, with their units.
 
 Every run of ``qaccel synth`` and ``qaccel flow`` writes ``metrics.json``
-beside ``report.json``. Names follow OpenROAD's METRICS2.1 convention
+beside ``report.json`` (``qaccel study`` beside ``study.json``). Names follow
+OpenROAD's METRICS2.1 convention
 (``category__subject__measure``, as OpenLane 2 writes them) where one exists;
 qaccel's own figures start with ``qaccel__``. The object also holds
 ``"units"``: a dict from each metric written to its unit.
 
 :data:`METRICS` is the one list of names: :func:`write_metrics` refuses any
 other, so a name, once written, stays stable for the tools that read it. To
-add a figure, add its row here (and to ``docs/metrics.md``).
+add a figure, add its row here (and to ``docs/metrics.md``); a family indexed by a number
+(a study's points) is registered name by name up to a stated maximum with :func:`indexed`.
 """
 
 import json
@@ -58,9 +60,52 @@ def _ecc_rows():
     return rows
 
 
+#: The most points a study's ``metrics.json`` names: ``<i>`` of the study rows is 0 .. STUDY_POINTS - 1
+#: (``qaccel study`` refuses more ``--values`` / ``--densities``; docs/metrics.md, "Studies").
+STUDY_POINTS = 100
+
+
+def indexed(pattern, unit, description, **placeholders):
+    """Rows of :data:`METRICS` for an indexed family: ``pattern`` (a name with ``<key>`` placeholders,
+    as docs/metrics.md writes the row) once for every combination of the values of ``placeholders``
+    (key -> values, e.g. ``i=range(STUDY_POINTS)``); ``description`` may name ``{key}``. Every name
+    is registered, so :func:`write_metrics` still refuses any other (an index past the last one)."""
+    rows = {pattern: description}
+    for key, values in placeholders.items():
+        rows = {name.replace(f"<{key}>", str(v)): what.replace(f"{{{key}}}", str(v))
+                for name, what in rows.items() for v in values}
+    return {name: (unit, what) for name, what in rows.items()}
+
+
+def _study_rows():
+    """``qaccel study`` (docs/spec.md section 12): the study's settings, then each point ``<i>`` (in the
+    order of study.json's ``points``) and its two measures."""
+    rows = {"qaccel__study__points": ("count", "points of the study (swept values, densities, 2 for transfer)"),
+            "qaccel__study__seeds": ("count", "runs a point, seeded 1 .. seeds"),
+            "qaccel__study__episodes": ("episodes", "episodes of every run"),
+            "qaccel__study__every": ("episodes", "episodes between two checkpoints"),
+            "qaccel__study__optimal": ("fraction", "policy convergence: the fraction of optimal starts asked"),
+            "qaccel__study__q_tol": ("reward", "value convergence: the largest |Q change| allowed")}
+    i = {"i": range(STUDY_POINTS)}
+    rows.update(indexed("qaccel__study__point__<i>__x", "1", "point {i}: its x (the swept value; obstacles: "
+                        "the mean number of walls; transfer: 0 from zero, 1 transferred)", **i))
+    rows.update(indexed("qaccel__study__point__<i>__density", "fraction", "point {i} of study obstacles: "
+                        "the wall density of its maps", **i))
+    for measure, what in (("policy", "policy"), ("value", "value")):
+        for stat in ("mean", "min", "max"):
+            rows.update(indexed(f"qaccel__study__point__<i>__{measure}__episodes__{stat}", "episodes",
+                                f"point {{i}}: {stat} episodes to {what} convergence over the seeds that "
+                                "converged (null: none did)", **i))
+        rows.update(indexed(f"qaccel__study__point__<i>__{measure}__reached", "count",
+                            f"point {{i}}: seeds whose run reached {what} convergence", **i))
+    return rows
+
+
 #: name -> (unit, description). Filled by: synth = :func:`metrics_from_synth` (and
 #: :func:`metrics_from_learner_synth`); flow = ``qaccel flow``; place and route =
-#: :func:`qaccel.layout.report.metrics` (``qaccel layout``).
+#: :func:`qaccel.layout.report.metrics` (``qaccel layout``); study = :func:`study_metrics`
+#: (``qaccel study``). A family of names (one a device, a code, a study point) is registered name by
+#: name: ``_fpga_rows``, ``_ecc_rows``, :func:`indexed`.
 METRICS = {
     # synthesis (qaccel synth, qaccel flow)
     "design__instance__count": ("count", "standard cells of the OSU018 netlist (hierarchical, no fanout buffers)"),
@@ -212,6 +257,8 @@ METRICS = {
     "qaccel__gate_run__equal_to_model": ("bool", "1 if the gate-level run of the laid-out netlist (the power "
                                                  "run) gave the model's records"),
     "qaccel__layout__seconds": ("s", "wall time of the layout run"),
+    # studies (qaccel study: study_metrics)
+    **_study_rows(),
 }
 
 
@@ -303,4 +350,27 @@ def metrics_from_learner_synth(report):
     m = {k: v for k, v in metrics_from_synth(report).items() if k not in _INFERENCE_ONLY}
     if report.timing is not None:
         m["qaccel__learn__fmax__mhz"] = report.timing.fmax_mhz
+    return m
+
+
+def study_metrics(study):
+    """The metrics of a study's JSON object (:mod:`qaccel.runs.study`, what ``qaccel study`` writes
+    to ``study.json``): its settings and, for point ``i`` of ``study["points"]``, its x (and density)
+    and the mean, min, max and converged seeds of each measure. Raises ValueError past
+    :data:`STUDY_POINTS` points."""
+    points = study["points"]
+    if len(points) > STUDY_POINTS:
+        raise ValueError(f"{len(points)} study points: metrics.json names at most {STUDY_POINTS}")
+    m = {"qaccel__study__points": len(points), "qaccel__study__seeds": len(study["seeds"]),
+         "qaccel__study__episodes": study["episodes"], "qaccel__study__every": study["every"],
+         "qaccel__study__optimal": study["optimal"], "qaccel__study__q_tol": study["q_tol"]}
+    for i, p in enumerate(points):
+        m[f"qaccel__study__point__{i}__x"] = p["x"]
+        if "density" in p:
+            m[f"qaccel__study__point__{i}__density"] = p["density"]
+        for measure in ("policy", "value"):
+            s = p[measure]
+            for stat in ("mean", "min", "max"):
+                m[f"qaccel__study__point__{i}__{measure}__episodes__{stat}"] = s[stat]
+            m[f"qaccel__study__point__{i}__{measure}__reached"] = s["reached"]
     return m

@@ -14,12 +14,13 @@ import numpy as np
 
 from qaccel.backends.registry import backend as get_backend
 from qaccel.errors import UserError
-from qaccel.learnconfig import LearnConfig
+from qaccel.learnconfig import MAX_RUNS, LearnConfig
 from qaccel.maps import GridMap, check_cell, random_map
 from qaccel.runs.executor import run_tasks
+from qaccel.runs.eight import AGENTS, learn_settings_on
 from qaccel.runs.learning import learn_on
 from qaccel.tiles import Tile
-from sw.convergence import checkpoints, convergence
+from sw.convergence import checkpoint_config, checkpoints, convergence
 
 #: The swept parameters: name -> (LearnConfig.make keyword, lowest, lowest allowed, highest).
 PARAMETERS = {"alpha": ("alpha", 0.0, False, 1.0), "gamma": ("gamma", 0.0, True, 1.0),
@@ -51,6 +52,47 @@ def run_task(task):
     """The :class:`sw.convergence.Convergence` of one :class:`StudyTask` (a worker's function)."""
     learner = None if task.backend == "model" else _hardware(task.backend)
     return convergence(task.grid, task.cfg, task.every, task.optimal, task.q_tol, task.q_init, learner)
+
+
+@dataclass(frozen=True)
+class EightTask:
+    """Runs of a study on the eight-learner top as one job (docs/spec.md 12.2, ``--agents 8``): for each
+    of ``cfgs`` every checkpoint k*K is a run of k*K episodes (per-run settings, section 9.7)."""
+
+    backend: str
+    grid: GridMap
+    cfgs: tuple
+    every: int
+    optimal: float
+    q_tol: float
+
+
+def run_eight_task(task):
+    """The :class:`sw.convergence.Convergence` of each run of an :class:`EightTask`, in order (a worker's
+    function): one eight-learner job (or a few) for all their checkpoints."""
+    runs = [checkpoint_config(c, k) for c in task.cfgs for k in checkpoints(c.episodes, task.every)]
+    tables = iter(learn_settings_on(task.backend, task.grid, runs))
+    return [convergence(task.grid, c, task.every, task.optimal, task.q_tol, None,
+                        lambda grid, cfg, q_init: next(tables)) for c in task.cfgs]
+
+
+def run_on_eight(backend, grid, cfgs, every, optimal, q_tol, scheduler, progress, label):
+    """:func:`run_eight_task` of ``cfgs`` in tasks of at most 255 runs (one hardware job each, fewer if a
+    run has more checkpoints than that): the Convergence of each, in order."""
+    per = max(1, MAX_RUNS // len(checkpoints(cfgs[0].episodes, every)))
+    tasks = [EightTask(backend, grid, tuple(cfgs[i:i + per]), every, optimal, q_tol) for i in range(0, len(cfgs), per)]
+    return [c for part in run_tasks(run_eight_task, tasks, scheduler=scheduler, progress=progress, label=label)
+            for c in part]
+
+
+def check_agents(study, agents):
+    """:class:`UserError` naming ``--agents`` unless it is 1, or 8 for a sweep (docs/spec.md 12.2)."""
+    if agents not in (1, AGENTS):
+        raise UserError(f"--agents {agents}: expected 1 or {AGENTS}")
+    if agents == AGENTS and study in ("obstacles", "transfer"):
+        raise UserError(f"--agents {AGENTS} with study {study}: its runs differ in "
+                        f"{'map' if study == 'obstacles' else 'starting table'}, which an eight-learner job "
+                        f"shares; expected --agents 1 (only the sweeps run as one job)")
 
 
 def check_values(name, values):
@@ -132,9 +174,11 @@ def header(study, backend, learn, every, optimal, q_tol, seeds, **more):
 
 
 def sweep(name, values, grid, learn, seeds, every, backend="model", optimal=1.0, q_tol=0.01,
-          scheduler=None, progress=True):
+          scheduler=None, progress=True, agents=1):
     """The study of parameter ``name`` (:data:`PARAMETERS`) over ``values`` on ``grid``: one run per
-    (value, seed), each ``make_config(learn, name=value, seed=seed)``. Returns the JSON object."""
+    (value, seed), each ``make_config(learn, name=value, seed=seed)``; ``agents`` 8 runs them all on the
+    eight-learner top as one job (:func:`run_on_eight`). Returns the JSON object."""
+    check_agents(name, agents)
     check_values(name, values)
     seeds = check_seeds(seeds)
     key = PARAMETERS[name][0]
@@ -142,12 +186,18 @@ def sweep(name, values, grid, learn, seeds, every, backend="model", optimal=1.0,
              for v in values for s in seeds]
     checkpoints(learn["episodes"], every)
     check_backend(backend, grid, tasks[0].cfg)
-    done = run_tasks(run_task, tasks, scheduler=scheduler, progress=progress, label=f"study {name}")
+    if agents == AGENTS:
+        get_backend(backend, "eight", context=f" with --agents {AGENTS}")
+        done = run_on_eight(backend, grid, [t.cfg for t in tasks], every, optimal, q_tol, scheduler, progress,
+                            f"study {name} (eight learners)")
+    else:
+        done = run_tasks(run_task, tasks, scheduler=scheduler, progress=progress, label=f"study {name}")
     points = []
     for i, v in enumerate(values):
         runs = [{"seed": s, **done[i * len(seeds) + j].as_json()} for j, s in enumerate(seeds)]
         points.append(point(runs, x=v, label=f"{name} {v}"))
-    return {**header(name, backend, learn, every, optimal, q_tol, seeds, parameter=name, map=grid.name),
+    more = {"agents": agents} if agents != 1 else {}
+    return {**header(name, backend, learn, every, optimal, q_tol, seeds, parameter=name, map=grid.name, **more),
             "points": points}
 
 

@@ -8,7 +8,7 @@ import pytest
 
 from qaccel import toolchain
 from qaccel.ecc import MODES as ECC_MODES
-from qaccel.report.metrics import METRICS, fpga_metric, write_metrics
+from qaccel.report.metrics import METRICS, STUDY_POINTS, fpga_metric, write_metrics
 from qaccel.synth import FPGA_DEVICES
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "metrics.md"
@@ -57,7 +57,7 @@ def test_docs_list_every_metric_with_its_unit():
     table = {name: unit for name, (unit, _) in METRICS.items()}
     documented = {}
     placeholders = {"<device>": [d.replace("-", "_") for d in FPGA_DEVICES], "<mode>": list(ECC_MODES),
-                    "<bits>": ["1", "2"]}
+                    "<bits>": ["1", "2"], "<i>": [str(i) for i in range(STUDY_POINTS)]}
     for name, unit in rows.items():
         names = [name]
         for key, values in placeholders.items():

@@ -179,7 +179,7 @@ def test_the_option_inputs_at_zero_give_the_plain_design(monkeypatch):
     grid = parse_map("STOT\nTTTT\nOTTE")
     cfg = LearnConfig.make(5, 9, algo="sarsa", seed=3, slippery=True, grid=grid, epsilon_start=0.3)
     plain = learn_eight_amaranth(grid, cfg, runs=10)
-    full = lambda g, c, q=None: EightLearners(g.rows, g.cols, c.n_actions, c.q_bits, episode_bits=c.episode_bits,
+    full = lambda g, c, q=None, settings=None: EightLearners(g.rows, g.cols, c.n_actions, c.q_bits, episode_bits=c.episode_bits,
                                               step_bits=c.step_bits, env_init=env_words(g), walls=True,
                                               random_starts=True, random_ties=True)
     monkeypatch.setattr(amaranth_eight, "build", full)
