@@ -3,7 +3,7 @@
 ``study alpha|gamma|epsilon-decay`` sweeps one learning parameter on a map, ``study obstacles``
 the density of walls on random maps, ``study transfer`` learns on a second map from the first map's
 table against from zero. Every (value, seed) is one run (:mod:`qaccel.runs.study`) on the executor;
-``-o DIR`` gets ``study.json``, ``report.md`` and ``study.png``.
+``-o DIR`` gets ``study.json``, ``metrics.json``, ``report.md`` and ``study.png``.
 """
 
 import argparse
@@ -71,7 +71,7 @@ def _common(p, swept=None):
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="a running Dask scheduler (tcp://host:8786); default: a local cluster, a worker a core")
     p.add_argument("-o", "--out", metavar="DIR", default=None,
-                   help="write study.json, report.md, study.png here (default build/study_SUBCOMMAND)")
+                   help="write study.json, metrics.json, report.md, study.png here (default build/study_SUBCOMMAND)")
     p.add_argument("--json", action="store_true", help="print the study's JSON")
     add_quiet(p)
 
