@@ -69,3 +69,24 @@ def eight_schedule(passes, cells, algo="q"):
         else:
             finals.append(8 * (last + cells) + k + 11)
     return max(finals), taken
+
+
+def eight_bubbles(grid, cfg, trace):
+    """A SARSA run's passes without a step or a draw on the eight-learner top (docs/spec.md section 9.7),
+    from its model ``trace``: with exploring starts only the one after the last episode (a draw pass
+    applies an episode's last update); otherwise one per episode end but the last whose update is owed
+    on the start row, and the one after the last. 0 for Q-learning."""
+    if cfg.algo == "q":
+        return 0
+    if cfg.starts == "random":
+        return 1
+    from qaccel.tiles import Tile
+
+    start, pos, ends = tuple(grid.start), tuple(grid.start), []
+    for t in trace:
+        if t.tile in (Tile.O, Tile.E) or t.step == cfg.max_steps:
+            ends.append(pos == start)
+            pos = start
+        else:
+            pos = (t.a, t.b)
+    return sum(ends[:-1]) + 1

@@ -490,7 +490,7 @@ class EightLearners(RunSettings, RunQueue, wiring.Component):
 
     def _next_step(self, e, last_end):
         """Statements that put a learner's context after its step in stage 7 into P0."""
-        c_in, c7, cfg, cb, sarsa, end = e.p[0], e.p[7], e.cfg, e.mm.col_bits, e.sarsa, e.end
+        c_in, c7, cb, sarsa, end = e.p[0], e.p[7], e.mm.col_bits, e.sarsa, e.end
         return self._episode_draws(e, end & ~c7["last"], c7) + [
             c_in["a"].eq(Mux(end, self._setting(e, c7, "start_a"), c7["target"][cb:])),
             c_in["b"].eq(Mux(end, self._setting(e, c7, "start_b"), c7["target"][:cb])),

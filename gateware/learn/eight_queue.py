@@ -123,7 +123,7 @@ class RunQueue:
         """The ring back after a draw pass: a free cell starts the episode there (the position holds
         it); otherwise the next pass draws again, after the 16th draw the episode starts at the
         fallback cell ``start_a``/``start_b`` (docs/spec.md section 11.2)."""
-        c_in, c7, cfg = e.p[0], e.p[7], e.cfg
+        c_in, c7 = e.p[0], e.p[7]
         with m.If(e.live & c7["drawing"]):
             with m.If(c7["free"]):
                 m.d.sync += c_in["drawing"].eq(0)

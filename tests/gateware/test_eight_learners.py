@@ -27,10 +27,9 @@ from qaccel.maps import load_map, parse_map, random_map
 from qaccel.memmap import MemMap
 from qaccel.prng import AGENT_SEED_XOR, agent_seed
 from qaccel.record import decode
-from qaccel.tiles import Tile
 from sw.learn import learn, learn_eight
 
-from conftest import eight_schedule as schedule
+from conftest import eight_bubbles, eight_schedule as schedule
 
 
 def watch_writes(grid, cfg, q_init=None, runs=AGENTS):
@@ -72,21 +71,6 @@ def watch_writes(grid, cfg, q_init=None, runs=AGENTS):
     return out["writes"], out["records"], out["cycles"]
 
 
-def bubbles(grid, cfg, trace):
-    """A SARSA learner's passes without a step (docs/spec.md section 9.7), from the model's trace: one
-    for each episode end but the last whose step was taken from the start cell, one after the last."""
-    if cfg.algo == "q":
-        return 0
-    start, pos, n, ends = tuple(grid.start), tuple(grid.start), 0, []
-    for t in trace:
-        if t.tile in (Tile.O, Tile.E) or t.step == cfg.max_steps:
-            ends.append(pos == start)
-            pos = start
-        else:
-            pos = (t.a, t.b)
-    return sum(ends[:-1]) + 1
-
-
 def check(grid, cfg, q_init=None, ready=None, runs=AGENTS):
     """The top against ``runs`` model runs in every respect; returns (results, cycles, bubbles per run)."""
     want = learn_eight(grid, cfg, AGENTS, q_init, runs=runs)
@@ -99,7 +83,7 @@ def check(grid, cfg, q_init=None, ready=None, runs=AGENTS):
     for k in range(runs):
         traces.append([])
         learn(grid, replace(cfg, seed=agent_seed(cfg.seed, k)), q_init, trace=traces[-1])
-    bub = [bubbles(grid, cfg, t) for t in traces]
+    bub = [eight_bubbles(grid, cfg, t) for t in traces]
     if ready is None:
         expected, taken = schedule([w.steps + b for w, b in zip(want, bub)], grid.n_states, cfg.algo)
         assert cycles == expected

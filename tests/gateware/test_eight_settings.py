@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gateware.learn.eight import AGENTS, EightLearners
-from gateware.learn.run_settings import settings_layout
+from gateware.learn.run_settings import settings_layout, settings_words
 from qaccel.backends.amaranth.eight import job_config, learn_eight_amaranth, run_settings, start_run
 from qaccel.backends.iverilog.eight import learn_eight_iverilog
 from qaccel.backends.verilator.eight import learn_eight_verilator
@@ -27,7 +27,7 @@ from qaccel.runs.eight import learn_settings_on, settings_jobs
 from qaccel.tiles import Tile
 from sw.learn import learn
 
-from conftest import eight_schedule as schedule
+from conftest import eight_bubbles, eight_schedule as schedule
 
 
 def model_runs(grid, cfgs):
@@ -43,18 +43,11 @@ def same(got, want):
         assert diff is None, f"run {j}: {diff}"
 
 
-def sarsa_bubbles(grid, cfg):
-    """A SARSA run's passes without a step (9.7) with fixed starts, from its model trace."""
+def passes(grid, cfg, steps):
+    """A run's passes (steps and SARSA bubbles, fixed starts) from its model trace (conftest.eight_bubbles)."""
     trace = []
     learn(grid, cfg, trace=trace)
-    start, pos, ends = tuple(grid.start), tuple(grid.start), []
-    for t in trace:
-        if t.tile in (Tile.O, Tile.E) or t.step == cfg.max_steps:
-            ends.append(pos == start)
-            pos = start
-        else:
-            pos = (t.a, t.b)
-    return sum(ends[:-1]) + 1
+    return steps + eight_bubbles(grid, cfg, trace)
 
 
 def varied(base, n, seed=0):
@@ -76,8 +69,7 @@ def test_runs_differing_in_every_setting_and_the_cycles(algo):
     got, cycles = learn_eight_amaranth(grid, None, runs=10, settings=cfgs)
     want = model_runs(grid, cfgs)
     same(got, want)
-    bub = [sarsa_bubbles(grid, c) if algo == "sarsa" else 0 for c in cfgs]
-    assert cycles == schedule([w.steps + b for w, b in zip(want, bub)], grid.n_states, algo)[0]
+    assert cycles == schedule([passes(grid, c, w.steps) for c, w in zip(cfgs, want)], grid.n_states, algo)[0]
     assert len({c.episodes for c in cfgs}) > 1 and len({w.q.tobytes() for w in want}) >= 8
 
 
@@ -188,7 +180,6 @@ def test_short_lists_are_padded_and_long_ones_split():
     same(on_model[505:515], model_runs(grid, many[505:515]))
 
 
-@pytest.mark.filterwarnings("ignore::amaranth.hdl.UnusedElaboratable")
 def test_runs_that_differ_in_a_shared_field_are_refused():
     grid = parse_map("ST\nTE")
     base = LearnConfig.make(3, 4, grid=grid)
@@ -197,9 +188,11 @@ def test_runs_that_differ_in_a_shared_field_are_refused():
     with pytest.raises(ValueError, match="settings"):
         learn_eight_amaranth(grid, None, runs=9, settings=[base] * 8)
     lay = settings_layout(1, 1, 2)
-    with pytest.raises(ValueError, match="episodes 4 does not fit 2 bits"):
-        EightLearners(2, 2, 4, 16, episode_bits=2, run_settings=[{**run_settings(grid, [base])[0], "episodes": 4}] * 8)
     assert "random_starts" not in lay.members
+    with pytest.raises(ValueError, match="episodes 4 does not fit 2 bits"):
+        settings_words([{**run_settings(grid, [base])[0], "episodes": 4}], lay)
+    with pytest.raises(ValueError, match="seed and episodes must not be 0"):
+        settings_words([{**run_settings(grid, [base])[0], "seed": 0}], lay)
 
 
 @pytest.mark.parametrize("learn_on", [learn_eight_iverilog, learn_eight_verilator], ids=["iverilog", "verilator"])

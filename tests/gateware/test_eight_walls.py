@@ -30,7 +30,7 @@ from qaccel.runs.learning import first_learn_difference
 from qaccel.tiles import Tile
 from sw.learn import learn, learn_eight
 
-from conftest import eight_schedule as schedule
+from conftest import eight_bubbles, eight_schedule as schedule
 from test_eight_learners import watch_writes
 
 
@@ -45,24 +45,6 @@ def draws_of(grid, cfg, seed, records):
         for _ in range(rec.steps):
             x = xorshift32(x)
     return draws, fallbacks
-
-
-def bubbles(grid, cfg, trace):
-    """A SARSA run's passes without a step or a draw: with exploring starts only the one after the last
-    episode (a draw pass applies an episode's last update); otherwise one per episode end but the
-    last whose update is owed on the start row, and the one after the last (docs/spec.md section 9.7)."""
-    if cfg.algo == "q":
-        return 0
-    if cfg.starts == "random":
-        return 1
-    start, pos, ends = tuple(grid.start), tuple(grid.start), []
-    for t in trace:
-        if t.tile in (Tile.O, Tile.E) or t.step == cfg.max_steps:
-            ends.append(pos == start)
-            pos = start
-        else:
-            pos = (t.a, t.b)
-    return sum(ends[:-1]) + 1
 
 
 def check(grid, cfg, runs=AGENTS, q_init=None, writes=True):
@@ -80,7 +62,7 @@ def check(grid, cfg, runs=AGENTS, q_init=None, writes=True):
         learn(grid, replace(cfg, seed=agent_seed(cfg.seed, j)), q_init, trace=traces[-1])
         draws.append(draws_of(grid, cfg, agent_seed(cfg.seed, j), want[j].records) if cfg.starts == "random"
                      else (0, 0))
-    passes = [w.steps + d + bubbles(grid, cfg, t) for w, (d, _), t in zip(want, draws, traces)]
+    passes = [w.steps + d + eight_bubbles(grid, cfg, t) for w, (d, _), t in zip(want, draws, traces)]
     expected, taken = schedule(passes, grid.n_states, cfg.algo)
     assert cycles == expected
     if writes:
