@@ -42,6 +42,7 @@ from qaccel.memmap import MemMap
 from qaccel.report.metrics import metrics_from_learner_synth, write_metrics
 from qaccel.pack import pack
 from qaccel.report.flow import LONG_RUN_BACKEND, learner_synth_markdown, write_json
+from qaccel.report import sram as sram_report
 from qaccel.runconfig import RunConfig, bits_for
 from qaccel.record import success_rate
 from qaccel.runs.inference import first_difference, run_model, simulate
@@ -80,7 +81,8 @@ def synthesize_learner(grid, cfg, outdir, liberty=None, fpga=None, clock_ns=None
     """Synthesise the learner sized for ``grid`` and ``cfg`` (``build_learner``, module
     ``qlearner_top``; with ``learner`` "pipelined" :func:`build_pipelined`, module
     :data:`PIPELINED_TOP`) into ``outdir``; write ``report.json``, ``report.md`` and ``metrics.json``
-    there; return the :class:`~qaccel.synth.SynthReport`."""
+    there (the pipelined learner also ``sram_macros.json``, its memories as SRAM macros:
+    :mod:`qaccel.report.sram`); return the :class:`~qaccel.synth.SynthReport`."""
     outdir = Path(outdir)
     top = PIPELINED_TOP if learner == "pipelined" else LEARNER_TOP
     design = build_pipelined(grid, cfg, trace=False) if learner == "pipelined" else build_learner(grid, cfg)
@@ -93,8 +95,13 @@ def synthesize_learner(grid, cfg, outdir, liberty=None, fpga=None, clock_ns=None
     write_json(outdir / "report.json", rep)
     title = title or (f"qaccel synth --learn: {grid.name} ({grid.rows}x{grid.cols}, {cfg.n_actions} actions, "
                       f"W = {cfg.q_bits}), learner {top}")
-    (outdir / "report.md").write_text(learner_synth_markdown(rep, title) + "\n")
-    write_metrics(outdir / "metrics.json", metrics_from_learner_synth(rep))
+    sections, macro_metrics = (), {}
+    if learner == "pipelined":       # its memories as SRAM macros, apart from the cell area (docs/sram.md)
+        macros = sram_report.macro_section(rep, grid.rows, grid.cols, cfg.n_actions, cfg.q_bits)
+        write_json(outdir / "sram_macros.json", macros)
+        sections, macro_metrics = sram_report.markdown(macros), sram_report.metrics(macros)
+    (outdir / "report.md").write_text(learner_synth_markdown(rep, title, sections=sections, learner=learner) + "\n")
+    write_metrics(outdir / "metrics.json", {**metrics_from_learner_synth(rep), **macro_metrics})
     return rep
 
 

@@ -325,10 +325,20 @@ def synth_markdown(syn, title):
     return "\n".join([f"# {title}", ""] + synthesis_sections(syn) + methods_section() + toolchain.markdown())
 
 
-def learner_synth_markdown(syn, title, agents=1):
-    """``report.md`` of ``qaccel synth --learn``: the synthesis sections of :mod:`qaccel.report.flow` and
-    the learner's method notes (``agents`` 8: the eight-learner top of docs/spec.md section 9.7)."""
-    if agents == 1:
+def learner_synth_markdown(syn, title, agents=1, sections=(), learner="classic"):
+    """``report.md`` of ``qaccel synth --learn``: the synthesis sections of :mod:`qaccel.report.flow`,
+    ``sections`` (more markdown lines: the pipelined learner's SRAM macro model, :mod:`qaccel.report.sram`)
+    and the learner's method notes (``agents`` 8: the eight-learner top of docs/spec.md section 9.7;
+    ``learner`` "pipelined": the pipelined learner of section 9.9)."""
+    if learner == "pipelined":
+        notes = [
+            "- The pipelined learner (`PipelinedLearner`, docs/spec.md section 9.9): the step loop takes at most "
+            "one step a cycle; the update runs in its own pipeline; in exact mode a step waits while its row has "
+            "an update in flight, so updates per cycle depends on the run (`bench/learners.py` measures it).",
+            "- Its Q table and environment are synchronous one-read one-write memories (block RAM on an FPGA); "
+            "here they are flip-flops and multiplexers, and the section above models them as SRAM macros, apart "
+            "from the cell area (docs/sram.md)."]
+    elif agents == 1:
         notes = [
             "- The learner (`QLearner`, docs/spec.md section 9) takes one step and applies one exact Q update per "
             "cycle; cycles without a step (bubbles) and the policy write-back are counted in `qaccel flow`, which "
@@ -343,7 +353,7 @@ def learner_synth_markdown(syn, title, agents=1):
             f"- The Q memory ({agents} banks of one row of n_actions W-bit values per cell, two synchronous "
             "reads, one entry write per cycle) is flip-flops and multiplexers: there is no SRAM macro in this "
             "flow."]
-    return "\n".join([f"# {title}", ""] + synthesis_sections(syn) + ["## Notes", ""] + notes + [
+    return "\n".join([f"# {title}", ""] + synthesis_sections(syn) + list(sections) + ["## Notes", ""] + notes + [
         "- Areas are OSU018 cell areas without placement, wires or pads; Fmax is OpenSTA at the typical "
         "corner with an ideal clock and no wire load.", ""] + toolchain.markdown())
 

@@ -192,6 +192,18 @@ METRICS = {
                                                           "slippery episodes (the model, seed 12345)"),
     "qaccel__plearn__lagged__policy_success": ("fraction", "the same for the --lag 5 run's table"),
     "qaccel__plearn__equal_to_model": ("bool", "every run of the bench equal to the model of its lag"),
+    # its memories as GF180MCU SRAM macros (qaccel synth --learn --learner pipelined; docs/sram.md): apart
+    # from the cell area, never added to it
+    "qaccel__plearn__macro__area": ("um^2", "SRAM macro model's area of the memories that are macros (0: none)"),
+    "qaccel__plearn__macro__count": ("count", "macros of that model"),
+    "qaccel__plearn__macro__fmax__mhz": ("MHz", "the learner clock the macros allow: 1 / (2 Tcyc) for the 1R1W Q "
+                                                     "table, 1 / Tcyc for the environment (null: no macro)"),
+    "qaccel__plearn__macro__read__ns": ("ns", "the macros' clock to Q (null: no macro)"),
+    "qaccel__plearn__macro__read__pj": ("pJ", "energy of one read of every macro memory's word"),
+    "qaccel__plearn__macro__write__pj": ("pJ", "energy of one write of every macro memory's word"),
+    "qaccel__plearn__memory__area": ("um^2", "OSU018 cell area of the memory blocks (q_ram, env_sram) as flip-flops"),
+    "qaccel__plearn__ff_memory__area": ("um^2", "of which the memories that stay flip-flops under the model"),
+    "qaccel__plearn__logic__area": ("um^2", "OSU018 cell area without the memory blocks"),
     # the eight-learner top (docs/spec.md section 9.7; qaccel flow on thesis4x4)
     "qaccel__eight__runs": ("count", "runs of the flow's eight-learner job (each the thesis training run)"),
     "qaccel__eight__fmax__mhz": ("MHz", "OpenSTA Fmax of the eight-learner top"),
