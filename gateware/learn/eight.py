@@ -21,7 +21,7 @@ from gateware.blocks.prng import xorshift32_expr
 from gateware.blocks.record_register import drive_record_register
 from gateware.learn.eight_queue import RunQueue, table_row_layout
 from gateware.learn.row_argmax import RowArgmax
-from gateware.learn.run_settings import RunSettings, settings_layout, settings_words
+from gateware.learn.run_settings import RunSettings
 from gateware.learn.tie_break import TieBreak
 from gateware.blocks.slip import drive_slipped_action
 
@@ -72,9 +72,7 @@ class EightLearners(RunSettings, RunQueue, wiring.Component):
         The options of docs/spec.md section 11, off by default (the design without them): a 3-bit
         environment with walls (a move onto ``W`` is blocked); the inputs named below.
     run_settings : list of dict, optional
-        Per-run settings (docs/spec.md section 9.7): the initial words of the run-settings memory, one
-        per run (at least 8), each a dict of :func:`gateware.learn.run_settings.settings_layout`'s
-        fields; None (default): the design without it, every run from the configuration inputs.
+        Per-run settings (docs/spec.md 9.7, :mod:`gateware.learn.run_settings`; None: without them).
 
     Members
     -------
@@ -109,8 +107,7 @@ class EightLearners(RunSettings, RunQueue, wiring.Component):
     q_rd : ``Out(memory.ReadPort.Signature(3 + addr_width, ...))``
         Host read-back of a Q row while idle: ``data`` is the row at the ``addr`` of the
         previous cycle (a block-RAM read; ``en`` is ignored).
-    settings_wr : ``Out(memory.WritePort.Signature(RUN_BITS, shape=settings_layout(...)))``, only with
-        ``run_settings``: host write of run ``addr``'s settings word (dropped while busy).
+    settings_wr : only with ``run_settings``: :class:`~gateware.learn.run_settings.RunSettings`.
     runs : ``In(RUN_BITS)``
         The runs of the job (values below 8 count as 8): run j is seeded agent_seed(seed, j);
         a learner whose run is over drains its bank and, while runs wait, takes the next one
@@ -168,14 +165,7 @@ class EightLearners(RunSettings, RunQueue, wiring.Component):
         self.q_init = rows_init * AGENTS
         ab, fb = mm.addr_bits, FRACTION_BITS
         qab = AGENT_BITS + ab
-        self.run_settings, settings_port = None, {}
-        if run_settings is not None:
-            self.settings_layout = settings_layout(mm.row_bits, mm.col_bits, episode_bits, self.with_random_starts)
-            if not AGENTS <= len(run_settings) <= 1 << RUN_BITS:
-                raise ValueError(f"EightLearners: run_settings must have {AGENTS}..{1 << RUN_BITS} words")
-            self.run_settings = settings_words(run_settings, self.settings_layout)
-            settings_port = {"settings_wr": Out(memory.WritePort.Signature(addr_width=RUN_BITS,
-                                                                          shape=self.settings_layout))}
+        settings_port = self._settings_port(run_settings)
         super().__init__({
             "sarsa": In(1), "episodes": In(episode_bits), "max_steps": In(step_bits),
             "start_a": In(mm.row_bits), "start_b": In(mm.col_bits), "seed": In(32), "slippery": In(1),
@@ -435,8 +425,7 @@ class EightLearners(RunSettings, RunQueue, wiring.Component):
         c4, w = e.p[4], e.w
         m_val = Mux(c4["zero"], 0, c4["m_sel"])
         g_lo, g_hi = Signal(signed(9), name="s4_g_lo"), Signal(signed(9), name="s4_g_hi")
-        gamma = self._setting(e, c4, "gamma")
-        m.d.comb += [g_lo.eq(gamma[:8]), g_hi.eq(gamma[8:])]
+        m.d.comb += [g_lo.eq(self._setting(e, c4, "gamma")[:8]), g_hi.eq(self._setting(e, c4, "gamma")[8:])]
         e.p[5] = self._carry(m, e, 5, **e.keep, rq=signed(w + 1), gm_lo=signed(w + 9), gm_hi=signed(w + 9))
         self._load(m, e, e.p[5], **{k: c4[k] for k in e.keep}, rq=c4["rho_lane"].as_signed() - c4["q_old"],
                    gm_lo=g_lo * m_val, gm_hi=g_hi * m_val)
@@ -452,8 +441,7 @@ class EightLearners(RunSettings, RunQueue, wiring.Component):
         """Stage 6: alpha_q * (t - q_old) as two partial products."""
         c6, w = e.p[6], e.w
         a_lo, a_hi = Signal(signed(9), name="s6_a_lo"), Signal(signed(9), name="s6_a_hi")
-        alpha = self._setting(e, c6, "alpha")
-        m.d.comb += [a_lo.eq(alpha[:8]), a_hi.eq(alpha[8:])]
+        m.d.comb += [a_lo.eq(self._setting(e, c6, "alpha")[:8]), a_hi.eq(self._setting(e, c6, "alpha")[8:])]
         e.p[7] = self._carry(m, e, 7, **e.keep, pl=signed(w + 11), ph=signed(w + 11))
         self._load(m, e, e.p[7], **{k: c6[k] for k in e.keep}, pl=a_lo * c6["diff"], ph=a_hi * c6["diff"])
 
@@ -503,18 +491,3 @@ class EightLearners(RunSettings, RunQueue, wiring.Component):
             c_in["u_q"].eq(Mux(c7["same"] & e.writes, e.new, c7["q_step"])), c_in["u_s2"].eq(c7["target"]),
             c_in["owing"].eq(sarsa & last_end),
         ]
-
-    def _finish(self, m, e):
-        """The end of a job, the start of one, the status outputs and the ``registers`` hook."""
-        busy = e.busy
-        with m.If(busy & (e.finished == AGENTS) & ~self.results.valid & ~self.tables.valid):
-            m.d.sync += busy.eq(0)
-        with m.If(e.accept):
-            m.d.sync += [busy.eq(1), e.started.eq(1), e.fill.eq(0), e.finished.eq(0), e.sat_bits.eq(0),
-                         self.results.valid.eq(0), self.tables.valid.eq(0), e.next_run.eq(0), e.mult.eq(0),
-                         e.claimed.eq(AGENTS)]
-        m.d.comb += [self.busy.eq(busy), self.done.eq(e.started & ~busy), self.wr_ignored.eq(e.wr_ignored),
-                     self.saturated.eq(e.sat_bits)]
-        # verification hook: the ring's registers and counters, for gateware/formal/eight_harness.py
-        self.registers = {"stages": e.p, "fill": e.fill, "finished": e.finished, "run": e.run, "cfg": e.cfg,
-                          "write_enable": e.writes & e.run, "write_agent": e.p[7]["agent"]}

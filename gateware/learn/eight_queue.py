@@ -1,7 +1,7 @@
 """The queue of runs of the eight-learner top (docs/spec.md section 9.7): more runs than learners, each
 learner draining its bank through the ``tables`` stream when its run is over and taking the next
 waiting run on a cleared bank (docs/gateware.md, "A queue of runs"); and where each episode of a run
-starts, with exploring starts its draw passes (docs/spec.md sections 9.7 and 11.2)."""
+starts, with exploring starts its draw passes (docs/spec.md sections 9.7 and 11.2); the start and end of a job."""
 
 from amaranth.hdl import Mux, Signal
 from amaranth.lib import data
@@ -132,3 +132,18 @@ class RunQueue:
                              c_in["b"].eq(self._setting(e, c7, "start_b"))]
             with m.Else():
                 m.d.sync += c_in["draws"].eq(c7["draws"] + 1)
+
+    def _finish(self, m, e):
+        """The end of a job, the start of one, the status outputs and the ``registers`` hook."""
+        busy = e.busy
+        with m.If(busy & (e.finished == self.agents) & ~self.results.valid & ~self.tables.valid):
+            m.d.sync += busy.eq(0)
+        with m.If(e.accept):
+            m.d.sync += [busy.eq(1), e.started.eq(1), e.fill.eq(0), e.finished.eq(0), e.sat_bits.eq(0),
+                         self.results.valid.eq(0), self.tables.valid.eq(0), e.next_run.eq(0), e.mult.eq(0),
+                         e.claimed.eq(self.agents)]
+        m.d.comb += [self.busy.eq(busy), self.done.eq(e.started & ~busy), self.wr_ignored.eq(e.wr_ignored),
+                     self.saturated.eq(e.sat_bits)]
+        # verification hook: the ring's registers and counters, for gateware/formal/eight_harness.py
+        self.registers = {"stages": e.p, "fill": e.fill, "finished": e.finished, "run": e.run, "cfg": e.cfg,
+                          "write_enable": e.writes & e.run, "write_agent": e.p[7]["agent"]}

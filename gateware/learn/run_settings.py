@@ -10,8 +10,12 @@ job's configuration register.
 """
 
 from amaranth.lib import data, memory
+from amaranth.lib.wiring import Out
 
-from qaccel.learnconfig import FRACTION_BITS
+from qaccel.learnconfig import FRACTION_BITS, RUN_BITS
+
+#: The ring's learners: a job with per-run settings has at least this many runs.
+AGENTS = 8
 
 #: The settings a learner carries around the ring (the others, seed and e0, are used once, at the
 #: start of the run); ``last`` is episodes - 1.
@@ -50,7 +54,24 @@ def settings_words(settings, layout):
 
 class RunSettings:
     """The settings part of :class:`~gateware.learn.eight.EightLearners` (a mixin; ``e`` is the
-    elaboration's namespace, ``c`` a stage's context registers)."""
+    elaboration's namespace, ``c`` a stage's context registers).
+
+    Member ``settings_wr`` (only with ``run_settings``): ``Out(memory.WritePort.Signature(RUN_BITS,
+    shape=settings_layout(...)))``, the host's write of run ``addr``'s word, dropped while busy.
+    """
+
+    def _settings_port(self, run_settings):
+        """Called by ``__init__`` (the memmap and options set): ``self.run_settings`` (the checked
+        initial words, or None) and the member it adds to the signature (none without)."""
+        self.run_settings = None
+        if run_settings is None:
+            return {}
+        mm = self.memmap
+        self.settings_layout = settings_layout(mm.row_bits, mm.col_bits, self.episode_bits, self.with_random_starts)
+        if not AGENTS <= len(run_settings) <= 1 << RUN_BITS:
+            raise ValueError(f"EightLearners: run_settings must have {AGENTS}..{1 << RUN_BITS} words")
+        self.run_settings = settings_words(run_settings, self.settings_layout)
+        return {"settings_wr": Out(memory.WritePort.Signature(addr_width=RUN_BITS, shape=self.settings_layout))}
 
     def _settings_memory(self, m, e):
         """The run-settings memory (with ``run_settings``): the host's write port ``settings_wr``
