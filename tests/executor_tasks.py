@@ -1,6 +1,7 @@
 """Module-level task functions for tests/test_executor.py: the workers of a Dask cluster import them
 (put tests/ and the repo root on their PYTHONPATH)."""
 
+import time
 from pathlib import Path
 
 from qaccel.learnconfig import LearnConfig
@@ -28,4 +29,15 @@ def write_or_fail(args):
     if i == bad:
         raise ValueError(f"task {i} is the bad one")
     Path(folder, f"{i}.done").write_text(str(i))
+    return i
+
+
+def wait_for_file(args):
+    """Return ``i`` once ``folder/<name>`` exists (``name`` None: at once); raise TimeoutError after 120 s."""
+    folder, i, name = args
+    deadline = time.monotonic() + 120
+    while name is not None and not Path(folder, name).exists():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"{name} never appeared")
+        time.sleep(0.05)
     return i

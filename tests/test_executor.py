@@ -18,7 +18,7 @@ import executor_tasks as tasks
 
 from qaccel.commands.scheduler import add_scheduler
 from qaccel.errors import UserError
-from qaccel.runs.executor import TaskFailed, run_tasks, shorten
+from qaccel.runs.executor import TaskFailed, run_here, run_tasks, shorten
 from qaccel import tools
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -61,6 +61,48 @@ def test_a_failing_task_lets_the_others_finish(tmp_path, capfd):
     assert "executor_tasks.py:" in str(e) and "in write_or_fail" in str(e)
     assert "Traceback" not in capfd.readouterr().err    # the workers do not log it on our stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["0.done", "1.done", "3.done", "4.done"]
+
+
+def test_on_result_is_called_as_each_task_finishes(tmp_path):
+    """Task 1 waits for a file that on_result writes when task 0's result arrives: it can finish only
+    if on_result is called as tasks finish (here, in this process), not after they all have."""
+    seen = []
+
+    def on_result(i, result):
+        seen.append((i, result))
+        if i == 0:
+            (tmp_path / "go").write_text("")
+
+    args = [(str(tmp_path), 0, None), (str(tmp_path), 1, "go")]
+    assert run_tasks(tasks.wait_for_file, args, workers=2, progress=False, on_result=on_result) == [0, 1]
+    assert seen == [(0, 0), (1, 1)]
+
+
+def test_on_result_skips_a_failing_task_and_the_rest_still_return(tmp_path):
+    seen = {}
+    args = [(str(tmp_path), i, 1) for i in range(4)]
+    with pytest.raises(TaskFailed) as err:
+        run_tasks(tasks.write_or_fail, args, workers=2, progress=False, on_result=seen.__setitem__)
+    assert err.value.index == 1 and seen == {0: 0, 2: 2, 3: 3}
+    xs = [5, 2, 7]
+    got = []
+    assert run_tasks(tasks.square, xs, workers=2, progress=False,
+                     on_result=lambda i, r: got.append((i, r))) == [25, 4, 49]
+    assert sorted(got) == [(0, 25), (1, 4), (2, 49)]
+
+
+def test_run_here_keeps_the_contract_in_process(tmp_path, capsys):
+    xs = [3, 1, 4]
+    seen = []
+    assert run_here(tasks.square, xs, label="squares", on_result=lambda i, r: seen.append((i, r))) == [9, 1, 16]
+    assert seen == [(0, 9), (1, 1), (2, 16)] and "squares" in capsys.readouterr().err
+    args = [(str(tmp_path), i, 1) for i in range(3)]
+    with pytest.raises(TaskFailed) as err:
+        run_here(tasks.write_or_fail, args, progress=False, label="sweep", on_result=lambda i, r: seen.append(i))
+    e = err.value
+    assert (e.index, e.args, type(e.error), e.exit_status) == (1, args[1], ValueError, 1)
+    assert "sweep: task 1" in str(e) and "executor_tasks.py:" in str(e) and "in write_or_fail" in str(e)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["0.done", "2.done"] and seen[-2:] == [0, 2]
 
 
 def test_a_task_raising_bad_input_keeps_exit_2():
@@ -124,6 +166,9 @@ def cluster(tmp_path):
 def test_a_real_cluster_equals_the_local_run(cluster, tmp_path):
     xs = list(range(10))
     assert run_tasks(tasks.square, xs, scheduler=cluster, progress=False) == [x * x for x in xs]
+    seen = {}
+    assert run_tasks(tasks.square, xs, scheduler=cluster, on_result=seen.__setitem__) == [x * x for x in xs]
+    assert seen == {x: x * x for x in xs}
     assert run_tasks(tasks.learn_tiny, SEEDS, scheduler=cluster) == [tasks.learn_tiny(s) for s in SEEDS]
     with pytest.raises(TaskFailed) as err:
         run_tasks(tasks.write_or_fail, [(str(tmp_path), i, 0) for i in range(3)], scheduler=cluster)

@@ -11,6 +11,7 @@ from ..runconfig import RunConfig
 from ..synth import FPGA_DEVICES
 from ..tools import quiet
 from .common import add_ecc, add_quiet, int_arg
+from .scheduler import SCHEDULER_HELP
 
 HELP = "run the whole pipeline (train, pack, simulate, Verilog, synthesis, report); default: thesis4x4"
 
@@ -47,7 +48,10 @@ def add_arguments(p):
     p.add_argument("--allow-drc", action="store_true",
                    help="with --layout: write the reports and exit 0 even if DRC finds errors or LVS a mismatch")
     p.add_argument("--jobs", type=int_arg, metavar="N",
-                   help="with --sweep: configurations run at once, in a process pool (default 1)")
+                   help="with --sweep: configurations run at once, 1..64, as tasks on a local Dask cluster of N "
+                        "worker processes (default: one per core; 1: one after the other in this process)")
+    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help=f"with --sweep: {SCHEDULER_HELP} (its workers need qaccel, the tools and this folder)")
     p.add_argument("--layout-max-cells", type=int_arg, metavar="N",
                    help="with --sweep --layout: lay out configurations of at most N cells, skip the rest and say "
                         "why (default 12000: the 32x32 tops are skipped)")
@@ -75,7 +79,8 @@ def run(args):
 
     fpga = _fpgas(args.fpga)
     if not args.sweep:
-        for flag, value in (("--jobs", args.jobs), ("--layout-max-cells", args.layout_max_cells)):
+        for flag, value in (("--jobs", args.jobs), ("--layout-max-cells", args.layout_max_cells),
+                            ("--scheduler", args.scheduler)):
             if value is not None:
                 raise UserError(f"{flag}: only with --sweep")
     for flag, given in (("--layout-max-cells", args.layout_max_cells is not None), ("--allow-drc", args.allow_drc)):
@@ -83,6 +88,8 @@ def run(args):
             raise UserError(f"{flag}: only with --layout")
     if args.jobs is not None and not 1 <= args.jobs <= 64:
         raise UserError(f"--jobs {args.jobs}: expected 1 to 64")
+    if args.jobs is not None and args.scheduler is not None:
+        raise UserError(f"--jobs {args.jobs}: not with --scheduler (the cluster's workers run the configurations)")
     if args.layout_max_cells is not None and args.layout_max_cells < 1:
         raise UserError(f"--layout-max-cells {args.layout_max_cells}: expected at least 1")
     if args.sweep:
@@ -90,8 +97,8 @@ def run(args):
         max_cells = LAYOUT_MAX_CELLS if args.layout_max_cells is None else args.layout_max_cells
         with quiet(args.quiet):
             text = run_sweep(out, fpga=fpga, liberty=args.liberty, learner=args.learn_episodes != 0,
-                             layout=args.layout, ecc=args.ecc, jobs=args.jobs or 1, allow_drc=args.allow_drc,
-                             layout_max_cells=max_cells)
+                             layout=args.layout, ecc=args.ecc, jobs=args.jobs, allow_drc=args.allow_drc,
+                             layout_max_cells=max_cells, scheduler=args.scheduler)
         if not args.quiet:
             print(text)
         return 0

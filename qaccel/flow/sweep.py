@@ -19,7 +19,6 @@ per bit (never added to the cell area).
 
 import json
 import re
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -27,7 +26,6 @@ import numpy as np
 from amaranth.hdl import Cat, Module, Signal
 from amaranth.lib import data, memory, wiring
 from amaranth.lib.wiring import Out
-from tqdm import tqdm
 
 from gateware.learn.learner import QLearner
 from gateware.learn.blocks import LearnerBlocks
@@ -44,6 +42,7 @@ from qaccel.pack import env_words, pack
 from qaccel.errors import UserError
 from qaccel.pictures.sweep_plots import sweep_figure
 from qaccel.runconfig import RunConfig
+from qaccel.runs.executor import run_here, run_tasks
 from qaccel.runs.inference import BackendMismatch, first_difference, run_model, simulate
 from qaccel.synth import FAST_GENERIC_ABC_SCRIPT, read_liberty, synthesize
 from qaccel.tools import require
@@ -269,6 +268,13 @@ def sweep_point(rows, cols, n_actions, outdir, fpga=None, liberty=None, seed=1, 
                     else None, arch=arch, devices=devices, agents=agents, ecc=costs, layout=laid)
 
 
+def sweep_task(task):
+    """:func:`sweep_point` of one ``task``, a tuple ``(args, kwargs)`` of its positional and keyword
+    arguments: the one-argument, module-level form :func:`~qaccel.runs.executor.run_tasks` calls."""
+    args, kwargs = task
+    return sweep_point(*args, **kwargs)
+
+
 #: The place-and-route figures a sweep row carries (metrics.json names of ``qaccel layout``).
 LAYOUT_FIGURES = ("design__die__area", "design__instance__utilization", "route__wirelength",
                   "magic__drc_error__count", "design__lvs_error__count", "qaccel__route__fmax__mhz")
@@ -366,44 +372,43 @@ def plot(rows, path):
 
 def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), liberty=None, learner=False,
               ff_bits=LEARNER_FF_BITS, layout=False, tops=SWEPT_TOPS, ecc="none", jobs=1,
-              layout_max_cells=LAYOUT_MAX_CELLS, allow_drc=False):
+              layout_max_cells=LAYOUT_MAX_CELLS, allow_drc=False, scheduler=None):
     """Run :func:`sweep_point` for each ``(rows, cols, actions)``; write sweep.json/.md/.png; return the
     table's text. ``learner`` adds each configuration's on-chip learner (a second table; minutes per
     configuration); ``layout`` lays out each configuration of at most ``layout_max_cells`` cells.
-    ``jobs`` > 1 runs that many configurations at once in a process pool (each runs its own tools;
-    the rows keep the configurations' order). A layout with DRC errors or an LVS mismatch raises
+    ``jobs`` 1 with no ``scheduler`` runs the configurations one after the other in this process
+    (:func:`~qaccel.runs.executor.run_here`); otherwise they are tasks of
+    :func:`~qaccel.runs.executor.run_tasks`: on a local Dask cluster of
+    ``jobs`` worker processes (None: one per core), or on the cluster of the ``scheduler`` address
+    (``jobs`` then unused). Either way the rows keep the configurations' order and sweep.json is
+    rewritten as each row finishes. A layout with DRC errors or an LVS mismatch raises
     :class:`~qaccel.layout.result.LayoutCheckFailed` after the files are written, unless
     ``allow_drc``. Raises :class:`~qaccel.runs.inference.BackendMismatch` after writing them if a
-    configuration's Verilog disagreed with the model."""
+    configuration's Verilog disagreed with the model; a configuration that raised is
+    :class:`~qaccel.runs.executor.TaskFailed` naming it, after the others finished."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     points = [(r, c, n, arch, agents) for r, c, n in configs for arch, agents in tops]
+    where = outdir.resolve()    # the tasks' folders: absolute, for workers started elsewhere
 
     def args_of(point):
         r, c, n, arch, agents = point
         name = f"{r}x{c}_{n}" + ("" if arch == "thesis" else f"_{arch}") + ("" if agents == 1 else f"_x{agents}")
-        return ((r, c, n, outdir / name, tuple(fpga), liberty),
+        return ((r, c, n, where / name, tuple(fpga), liberty),
                 dict(learner=learner and arch == "thesis", ff_bits=ff_bits, layout=layout, arch=arch,
                      agents=agents, ecc=ecc, layout_max_cells=layout_max_cells))
 
+    tasks = [args_of(point) for point in points]
     done = [None] * len(points)
 
     def keep(i, row):    # partial results survive, in the configurations' order
         done[i] = row
         (outdir / "sweep.json").write_text(json.dumps([asdict(x) for x in done if x is not None], indent=1) + "\n")
 
-    if jobs <= 1:
-        for i, point in enumerate(tqdm(points, desc="sweep", unit="config")):
-            a, kw = args_of(point)
-            keep(i, sweep_point(*a, **kw))
+    if jobs == 1 and scheduler is None:    # no cluster to start for one worker
+        run_here(sweep_task, tasks, label="sweep", on_result=keep)
     else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {}
-            for i, point in enumerate(points):
-                a, kw = args_of(point)
-                futures[pool.submit(sweep_point, *a, **kw)] = i
-            for fut in tqdm(as_completed(futures), total=len(futures), desc=f"sweep ({jobs} jobs)", unit="config"):
-                keep(futures[fut], fut.result())
+        run_tasks(sweep_task, tasks, scheduler=scheduler, label="sweep", workers=jobs, on_result=keep)
     rows = done
     md = table_md(rows)
     learners = learner_table_md(rows, liberty, ff_bits)

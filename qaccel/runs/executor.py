@@ -1,9 +1,12 @@
 """Running many independent tasks on a Dask cluster (dask.distributed).
 
-:func:`run_tasks` ``(fn, args_list, scheduler=None, progress=True, label="tasks", workers=None)``
-calls ``fn(args)`` for every ``args`` of ``args_list`` and returns the results in the order of
-``args_list``, as a plain loop would. ``fn`` must be a module-level (picklable) function of one
-argument, importable by the workers (on a remote cluster: qaccel installed there too).
+:func:`run_tasks` ``(fn, args_list, scheduler=None, progress=True, label="tasks", workers=None,
+on_result=None)`` calls ``fn(args)`` for every ``args`` of ``args_list`` and returns the results in
+the order of ``args_list``, as a plain loop would; ``on_result(index, result)``, if given, is called
+in the calling process as each task succeeds, in the order they finish (e.g. to write partial
+results). :func:`run_here` has the same contract, in this process, one task after the other.
+``fn`` must be a module-level (picklable) function of one argument, importable by the
+workers (on a remote cluster: qaccel installed there too).
 
 - ``scheduler=None``: a local cluster (one worker process per core, one thread each) is started
   for the call and closed after it.
@@ -81,9 +84,9 @@ def _quiet_worker():
     logging.getLogger("distributed.worker").addFilter(_NoComputeFailed())
 
 
-def _where(fut):
-    """``file:line in function`` of the innermost frame of a failed future's traceback, or None."""
-    frames = traceback.extract_tb(fut.traceback())
+def _where(tb):
+    """``file:line in function`` of the innermost frame of the traceback ``tb``, or None."""
+    frames = traceback.extract_tb(tb)
     return f"{frames[-1].filename}:{frames[-1].lineno} in {frames[-1].name}" if frames else None
 
 
@@ -119,20 +122,30 @@ def open_client(scheduler=None, workers=None):
         yield client
 
 
-def _wait_all(client, fn, args_list, bar):
-    """Submit one task per argument, wait for all of them (ticking ``bar``); the futures in order."""
+def _wait_all(client, fn, args_list, bar, on_result=None):
+    """Submit one task per argument, wait for all of them (ticking ``bar``; ``on_result(index, result)``
+    for each that succeeds, as it finishes). Returns the futures in order and ``{index: result}`` of
+    the results already fetched for ``on_result``."""
     futures = client.map(fn, args_list, pure=False)
-    for _ in as_completed(futures):
+    index = {fut.key: i for i, fut in enumerate(futures)}
+    got = {}
+    for fut in as_completed(futures):
         bar.update(1)
-    return futures
+        if on_result is not None and fut.status == "finished":
+            i = index[fut.key]
+            got[i] = fut.result()
+            on_result(i, got[i])
+    return futures, got
 
 
-def run_tasks(fn, args_list, scheduler=None, progress=True, label="tasks", workers=None):
+def run_tasks(fn, args_list, scheduler=None, progress=True, label="tasks", workers=None, on_result=None):
     """``[fn(a) for a in args_list]``, computed on a Dask cluster (see the module's docstring).
 
     ``scheduler`` None (a local cluster) or a scheduler address; ``progress`` a tqdm bar of the
     tasks done, titled ``label``; ``workers`` the local cluster's worker processes (None: one per
-    core; never more than the tasks). An empty ``args_list`` gives ``[]`` without any cluster.
+    core; never more than the tasks); ``on_result(index, result)`` called here as each task
+    succeeds, in completion order (not for a failing task; an exception it raises propagates at
+    once, the tasks still running abandoned). An empty ``args_list`` gives ``[]`` without any cluster.
     Raises :class:`TaskFailed` for the first failing task, after all the tasks ended.
     """
     args_list = list(args_list)
@@ -142,10 +155,31 @@ def run_tasks(fn, args_list, scheduler=None, progress=True, label="tasks", worke
     workers = min(workers or os.cpu_count() or 1, len(args_list))
     with _quiet_logs(), open_client(scheduler, workers) as client, \
             tqdm(total=len(args_list), desc=label, unit="task", file=sys.stderr, disable=not show) as bar:
-        futures = _wait_all(client, fn, args_list, bar)
+        futures, got = _wait_all(client, fn, args_list, bar, on_result)
         for i, fut in enumerate(futures):
             if fut.status == "error":
-                raise TaskFailed(i, args_list[i], fut.exception(), label, _where(fut))
+                raise TaskFailed(i, args_list[i], fut.exception(), label, _where(fut.traceback()))
             if fut.status != "finished":    # cancelled: the scheduler or its workers went away
                 raise TaskFailed(i, args_list[i], RuntimeError(f"the cluster dropped it ({fut.status})"), label)
-        return client.gather(futures)
+        rest = iter(client.gather([fut for i, fut in enumerate(futures) if i not in got]))
+        return [got[i] if i in got else next(rest) for i in range(len(futures))]
+
+
+def run_here(fn, args_list, progress=True, label="tasks", on_result=None):
+    """:func:`run_tasks` in this process, one task after the other, without Dask: the same results,
+    ``on_result`` calls (in order), progress bar and :class:`TaskFailed` (every task runs, then the
+    first failure is raised). For a single worker, where a cluster would only add its start-up."""
+    args_list = list(args_list)
+    show = progress and not os.environ.get(QUIET_ENV)
+    results, failed = [None] * len(args_list), None
+    for i, args in enumerate(tqdm(args_list, desc=label, unit="task", file=sys.stderr, disable=not show)):
+        try:
+            results[i] = fn(args)
+        except Exception as err:    # reported as TaskFailed once the others ran, as on a cluster
+            failed = failed or TaskFailed(i, args, err, label, _where(err.__traceback__))
+            continue
+        if on_result is not None:
+            on_result(i, results[i])
+    if failed is not None:
+        raise failed
+    return results

@@ -189,7 +189,7 @@ def test_sweep_layout_skips_large_configurations_and_says_why(tmp_path, monkeypa
     limit = 2500    # the 4x4 thesis top has about 1,400 cells, the 8x8 about 3,000 (checked below)
     with pytest.raises(LayoutCheckFailed, match=r"sweep 4x4/4 thesis: layout DRC: 1 errors, first planted .*--allow-drc"):
         sweep.run_sweep(tmp_path / "lay", configs=[(4, 4, 4), (8, 8, 4)], fpga=(), tops=(("thesis", 1),),
-                        layout=True, layout_max_cells=limit, jobs=2)
+                        layout=True, layout_max_cells=limit)
     assert LayoutCheckFailed.exit_status == 1
     small, big = json.loads((tmp_path / "lay" / "sweep.json").read_text())
     assert small["cells"] <= limit < big["cells"]

@@ -1,0 +1,77 @@
+"""``qaccel flow --sweep`` on the executor (qaccel.runs.executor): the configurations as tasks on a local
+Dask cluster or on a running one (``--scheduler``: a `dask scheduler` and a `dask worker` started as
+processes, the fixture of tests/test_executor.py) give sweep.json and sweep.md as one after the other in
+this process; a configuration that fails is named, the others still finish and their rows are in
+sweep.json; ``--scheduler`` without ``--sweep`` and beside ``--jobs`` is refused (exit 2). No tool is
+skipped when missing (as in CI)."""
+
+import json
+
+import pytest
+
+from qaccel.cli import main
+from qaccel.flow.sweep import run_sweep
+from qaccel.runs.executor import TaskFailed
+
+from test_executor import cluster  # noqa: F401 (a fixture)
+
+THESIS = (("thesis", 1),)
+
+
+def outputs(folder):
+    """sweep.json's rows and sweep.md's text of a sweep into ``folder``."""
+    return json.loads((folder / "sweep.json").read_text()), (folder / "sweep.md").read_text()
+
+
+@pytest.fixture(scope="module")
+def in_order(tmp_path_factory):
+    """The 2x2 / 4-action sweep of both one-agent tops, one after the other in this process."""
+    out = tmp_path_factory.mktemp("sweep") / "one"
+    run_sweep(out, configs=[(2, 2, 4)], fpga=(), tops=(("thesis", 1), ("pipelined", 1)), jobs=1)
+    return outputs(out)
+
+
+def test_local_cluster_equals_in_order(tmp_path, in_order):
+    run_sweep(tmp_path, configs=[(2, 2, 4)], fpga=(), tops=(("thesis", 1), ("pipelined", 1)), jobs=2)
+    rows, md = outputs(tmp_path)
+    assert (rows, md) == in_order
+    assert [(r["arch"], r["verilog_equals_model"]) for r in rows] == [("thesis", True), ("pipelined", True)]
+    assert json.loads((tmp_path / "2x2_4_pipelined" / "metrics.json").read_text())["synth__flip_flop__count"] == \
+        rows[1]["flip_flops"]      # the worker wrote each configuration's files where the loop does
+
+
+def test_a_running_cluster_equals_in_order(cluster, tmp_path, in_order):  # noqa: F811
+    run_sweep(tmp_path, configs=[(2, 2, 4)], fpga=(), tops=(("thesis", 1), ("pipelined", 1)), scheduler=cluster)
+    assert outputs(tmp_path) == in_order
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_failing_configuration_is_named_and_the_others_finish(tmp_path, in_order, jobs):
+    with pytest.raises(TaskFailed) as err:     # 5 actions: the accelerator has 4 or 8
+        run_sweep(tmp_path, configs=[(2, 2, 5), (2, 2, 4)], fpga=(), tops=THESIS, jobs=jobs)
+    e = err.value
+    assert e.index == 0 and e.exit_status == 2 and "expected 4 or 8, got 5" in str(e)
+    assert str(e).startswith("sweep: task 0 (((2, 2, 5, ") and "2x2_5" in str(e)
+    assert json.loads((tmp_path / "sweep.json").read_text()) == in_order[0][:1]   # the 2x2/4 thesis row
+    assert not (tmp_path / "sweep.md").exists()
+
+
+def test_layout_runs_inside_a_worker(tmp_path):
+    """A Dask worker is a daemonic process: the layout tools (GrayWolf, qrouter, Magic, Netgen) are
+    subprocesses, which it may start."""
+    run_sweep(tmp_path, configs=[(2, 2, 4)], fpga=(), tops=THESIS, layout=True, jobs=2)
+    [row], md = outputs(tmp_path)
+    lay = row["layout"]
+    assert lay["problems"] == [] and lay["magic__drc_error__count"] == 0 and lay["design__lvs_error__count"] == 0
+    assert json.loads((tmp_path / "2x2_4" / "metrics.json").read_text())["qaccel__route__fmax__mhz"] == \
+        lay["qaccel__route__fmax__mhz"] > 0
+    assert "## Place and route" in md
+
+
+def test_scheduler_flag_checks(capsys, tmp_path):
+    for argv, says in ((["--scheduler", "tcp://127.0.0.1:1"], "--scheduler: only with --sweep"),
+                       (["--sweep", "--jobs", "2", "--scheduler", "tcp://127.0.0.1:1"], "--jobs 2: not with --scheduler")):
+        capsys.readouterr()
+        assert main(["flow", *argv, "-o", str(tmp_path)]) == 2, argv
+        assert says in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
