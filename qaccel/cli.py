@@ -15,7 +15,7 @@ import sys
 from .errors import FieldError, UserError
 
 COMMANDS = ("train", "learn", "pack", "sim", "verilog", "synth", "flow", "layout", "board", "faults", "paths",
-            "study")
+            "study", "conveyor")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,0 +1,174 @@
+"""``qaccel conveyor``: the conveyor case (docs/spec.md section 13): the arm and the part learn together over
+several seeds; write the success curve (curve.json, curve.png) and a GIF of a learned catch into -o DIR."""
+
+import json
+from pathlib import Path
+
+from ..errors import UserError
+from .common import add_quiet, float_arg, int_arg
+
+HELP = "learn the conveyor case (a moving target, docs/spec.md section 13): success curve and a GIF"
+
+#: The flag of each ConveyorConfig.make argument whose flag is not ``--name`` (qaccel.cli re-words a FieldError).
+FLAGS = {"alpha_arm": "--alpha-arm", "alpha_part": "--alpha-part", "gamma_arm": "--gamma", "gamma_part": "--gamma",
+         "rewards.step": "--reward-step", "rewards.catch": "--reward-catch", "rewards.caught": "--reward-caught",
+         "rewards.reach": "--reward-reach", "rewards.obstacle": "--reward-obstacle",
+         "worker_rows": "--worker-box", "worker_cols": "--worker-box", "obstacles": "--obstacles",
+         "rows": "--rows", "cols": "--cols"}
+
+#: Worker cells tried for the GIF (numpy seeds 0..GIF_TRIES-1 of the env's draw) before taking the first.
+GIF_TRIES = 20
+
+
+def add_arguments(p):
+    from sw.conveyor import SEED_ALPHA_ARM, SEED_ALPHA_PART, SEED_GAMMA
+
+    p.add_argument("-o", "--out", metavar="DIR", default="build/conveyor",
+                   help="output folder for curve.json, curve.png and catch.gif (default build/conveyor)")
+    p.add_argument("--episodes", metavar="N", type=int_arg, default=200, help="episodes a seed (default 200, Table 3)")
+    p.add_argument("--seeds", metavar="K", type=int_arg, default=10, help="seeds to run, S..S+K-1 (default 10)")
+    p.add_argument("--seed", metavar="S", type=int_arg, default=1, help="first seed (default 1)")
+    p.add_argument("--model", choices=("float", "fixed"), default="float",
+                   help="float: the float reference (sw/conveyor_env.py, default); fixed: the fixed-point model")
+    p.add_argument("--rows", metavar="R", type=int_arg, default=None, help="grid rows (default 10, or the map's)")
+    p.add_argument("--cols", metavar="C", type=int_arg, default=None, help="grid columns (default 10, or the map's)")
+    p.add_argument("--obstacles", metavar="none|seed|MAPFILE", default="none",
+                   help="none (the seed's, default), seed (its commented-out five cells) or a map file: O an "
+                        "obstacle, S/T/F free; the map's size is the grid's")
+    p.add_argument("--worker-box", metavar="R,C", default=None,
+                   help="the worker is drawn in rows 0..R-1, columns 0..C-1 (default the seed's 9,9, clipped)")
+    p.add_argument("--view", metavar="V", type=int_arg, default=None,
+                   help="clamp each state offset to -V..V (default: none, the seed's full offsets)")
+    p.add_argument("--max-moves", metavar="M", type=int_arg, default=100, help="move budget (default 100)")
+    p.add_argument("--alpha-arm", metavar="A", type=float_arg, default=SEED_ALPHA_ARM,
+                   help=f"the arm's learning rate (default {SEED_ALPHA_ARM})")
+    p.add_argument("--alpha-part", metavar="A", type=float_arg, default=SEED_ALPHA_PART,
+                   help=f"the part's learning rate (default {SEED_ALPHA_PART})")
+    p.add_argument("--gamma", metavar="G", type=float_arg, default=SEED_GAMMA, help=f"discount, both (default {SEED_GAMMA})")
+    p.add_argument("--epsilon-start", metavar="P", type=float_arg, default=None,
+                   help="epsilon of the first episode (default 0.99: the seed's 1.0 decayed once)")
+    p.add_argument("--epsilon-decay", metavar="D", type=float_arg, default=None, help="per episode (default 0.99)")
+    p.add_argument("--epsilon-min", metavar="P", type=float_arg, default=None, help="floor (default 0.05)")
+    for name, default in (("step", -1), ("catch", 50), ("caught", -20), ("reach", 50), ("obstacle", -20)):
+        p.add_argument(f"--reward-{name}", metavar="X", type=float_arg, default=float(default),
+                       help=f"reward: {name} (default {default}, docs/spec.md 13.3)")
+    p.add_argument("--q-bits", metavar="W", type=int_arg, default=16, help="fixed point: value width (default 16)")
+    p.add_argument("--q-frac", metavar="F", type=int_arg, default=None,
+                   help="fixed point: fraction bits (default the largest the rewards allow)")
+    add_quiet(p)
+
+
+def _box(text):
+    try:
+        r, c = (int(v) for v in text.split(","))
+    except ValueError:
+        raise UserError(f"--worker-box {text!r}: expected two integers R,C (rows, columns)") from None
+    return r, c
+
+
+def config_kwargs(args):
+    """The :meth:`sw.conveyor.ConveyorConfig.make` keyword arguments of the options (seed ``--seed``)."""
+    from sw.conveyor import (SEED_COLS, SEED_EPSILON_DECAY, SEED_EPSILON_MIN, SEED_EPSILON_START, SEED_OBSTACLES,
+                             SEED_ROWS, ConveyorRewards, parse_obstacles)
+
+    rows, cols, obstacles = args.rows, args.cols, ()
+    if args.obstacles == "seed":
+        obstacles = SEED_OBSTACLES
+    elif args.obstacles != "none":
+        path = Path(args.obstacles)
+        try:
+            text = path.read_text()
+        except (OSError, UnicodeDecodeError) as err:
+            raise UserError(f"--obstacles {args.obstacles}: cannot read it ({getattr(err, 'strerror', None) or err}); "
+                            f"expected none, seed or a map file") from None
+        mrows, mcols, obstacles = parse_obstacles(text, str(path))
+        for flag, given, have in (("--rows", rows, mrows), ("--cols", cols, mcols)):
+            if given is not None and given != have:
+                raise UserError(f"{flag} {given}: the map {path} has {have}; give the map's size or leave it out")
+        rows, cols = mrows, mcols
+    wr, wc = _box(args.worker_box) if args.worker_box else (None, None)
+    rewards = ConveyorRewards(step=args.reward_step, catch=args.reward_catch, caught=args.reward_caught,
+                              reach=args.reward_reach, obstacle=args.reward_obstacle)
+    return dict(
+        episodes=args.episodes, rows=SEED_ROWS if rows is None else rows, cols=SEED_COLS if cols is None else cols,
+        obstacles=obstacles, worker_rows=wr, worker_cols=wc, view=args.view, max_moves=args.max_moves,
+        alpha_arm=args.alpha_arm, alpha_part=args.alpha_part, gamma_arm=args.gamma, gamma_part=args.gamma,
+        epsilon_start=SEED_EPSILON_START if args.epsilon_start is None else args.epsilon_start,
+        epsilon_decay=SEED_EPSILON_DECAY if args.epsilon_decay is None else args.epsilon_decay,
+        epsilon_min=SEED_EPSILON_MIN if args.epsilon_min is None else args.epsilon_min,
+        rewards=rewards, q_bits=args.q_bits, q_frac=args.q_frac, seed=args.seed)
+
+
+def run(args):
+    from sw.conveyor import ConveyorConfig
+
+    kwargs = config_kwargs(args)
+    cfg, rewards = ConveyorConfig.make(**kwargs), kwargs["rewards"]  # checks every number (exit 2 naming it)
+    if not 1 <= args.seeds <= 1000:
+        raise UserError(f"--seeds {args.seeds}: expected an integer 1..1000")
+    if args.seed + args.seeds - 1 > 0xFFFF_FFFF:
+        raise UserError(f"--seed {args.seed}: expected the seeds S..S+K-1 to be at most 4294967295")
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise UserError(f"-o {args.out}: cannot create the folder ({err.strerror or err})") from None
+
+    import dataclasses
+
+    from sw.conveyor import learn_conveyor
+    from qaccel.pictures.conveyor import curve_figure
+    from sw.conveyor_env import curve_summary, greedy_frames, success_curves, train_conveyor, write_gif
+
+    seeds = list(range(args.seed, args.seed + args.seeds))
+    if args.model == "float":
+        runs = [train_conveyor(cfg, rewards, args.episodes, args.alpha_arm, args.alpha_part, args.gamma,
+                               kwargs["epsilon_start"], kwargs["epsilon_decay"], kwargs["epsilon_min"], seed=s)
+                for s in seeds]
+        tables = runs[0].q_arm, runs[0].q_part
+    else:
+        runs = [learn_conveyor(ConveyorConfig.make(**{**kwargs, "seed": s})) for s in seeds]
+        scale = 2.0 ** cfg.arm.q_frac
+        tables = runs[0].q_arm / scale, runs[0].q_part / scale
+    summary = curve_summary(success_curves(runs))
+    label = "float reference" if args.model == "float" else f"fixed point W={cfg.arm.q_bits} F={cfg.arm.q_frac}"
+    title = (f"conveyor {cfg.rows}x{cfg.cols}, {len(cfg.obstacles)} obstacles, {label}: success over "
+             f"{len(seeds)} seeds")
+    frames, outcome = None, None
+    for k in range(GIF_TRIES):
+        f, o = greedy_frames(cfg, *tables, seed=k, rewards=rewards)
+        if frames is None or o == "caught":
+            frames, outcome = f, o
+        if o == "caught":
+            break
+    doc = {"model": args.model, "seeds": seeds, "config": {
+        "rows": cfg.rows, "cols": cfg.cols, "obstacles": [list(c) for c in cfg.obstacles],
+        "worker_box": [cfg.worker_rows, cfg.worker_cols], "view": cfg.view, "max_moves": cfg.max_moves,
+        "episodes": cfg.episodes, "rewards": dataclasses.asdict(rewards),
+        "alpha_arm": args.alpha_arm, "alpha_part": args.alpha_part, "gamma": args.gamma,
+        "arm": cfg.arm.as_dict(), "part": cfg.part.as_dict()},
+        "success": summary, "gif_outcome": outcome,
+        "outcomes": [dict(zip(("caught", "reached", "out of moves"),
+                              [sum(r.outcome == o for r in run.records) for o in ("caught", "reached", "out of moves")]))
+                     for run in runs]}
+    if args.model == "fixed":
+        doc["saturated"] = [bool(r.saturated) for r in runs]
+    try:
+        (out / "curve.json").write_text(json.dumps(doc, indent=1) + "\n")
+        curve_figure(summary, out / "curve.png", title)
+        write_gif(frames, out / "catch.gif")
+    except OSError as err:
+        raise UserError(f"-o {args.out}: cannot write {err.filename or ''}: {err.strerror or err}") from None
+    if not args.quiet:
+        print(f"conveyor {cfg.rows}x{cfg.cols} ({label}), {len(seeds)} seeds of {cfg.episodes} episodes:")
+        for at in summary["at"]:
+            seed = "" if at["seed_thesis"] is None else f"   (seed thesis {100 * at['seed_thesis']:.0f} %)"
+            if at["episodes"] in (50, 200) or args.episodes < 50:
+                print(f"  success after {at['episodes']:>4} episodes: {100 * at['mean']:5.1f} % "
+                      f"+- {100 * at['std']:.1f} (least {100 * at['min']:.0f}, most {100 * at['max']:.0f}){seed}")
+        if not any(at["episodes"] in (50, 200) for at in summary["at"]):
+            last = summary["mean"][-1]
+            print(f"  success after {cfg.episodes} episodes: {100 * last:.1f} % (the seed's figures are at 50 and 200)")
+        print(f"  greedy episode in catch.gif: {outcome}")
+        print(f"wrote {out / 'curve.json'}, {out / 'curve.png'}, {out / 'catch.gif'}")
+    return 0
