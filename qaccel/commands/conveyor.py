@@ -16,6 +16,9 @@ FLAGS = {"alpha_arm": "--alpha-arm", "alpha_part": "--alpha-part", "gamma_arm": 
          "worker_rows": "--worker-box", "worker_cols": "--worker-box", "obstacles": "--obstacles",
          "rows": "--rows", "cols": "--cols"}
 
+#: The --backend choices: the fixed-point model and the accelerator's three simulators (docs/spec.md 13.7).
+BACKENDS = ("model", "amaranth", "iverilog", "verilator")
+
 #: Worker cells tried for the GIF (numpy seeds 0..GIF_TRIES-1 of the env's draw) before taking the first.
 GIF_TRIES = 20
 
@@ -28,8 +31,14 @@ def add_arguments(p):
     p.add_argument("--episodes", metavar="N", type=int_arg, default=200, help="episodes a seed (default 200, Table 3)")
     p.add_argument("--seeds", metavar="K", type=int_arg, default=10, help="seeds to run, S..S+K-1 (default 10)")
     p.add_argument("--seed", metavar="S", type=int_arg, default=1, help="first seed (default 1)")
-    p.add_argument("--model", choices=("float", "fixed"), default="float",
+    p.add_argument("--model", choices=("float", "fixed"), default=None,
                    help="float: the float reference (sw/conveyor_env.py, default); fixed: the fixed-point model")
+    p.add_argument("--backend", choices=BACKENDS, default=None,
+                   help="run the fixed-point run on: model (sw/conveyor.py, as --model fixed) or the accelerator "
+                        "(gateware/learn/conveyor.py) in amaranth.sim, Icarus or Verilator, checked against the "
+                        "model (exit 1 naming the first difference); default: --model's")
+    p.add_argument("--json", action="store_true",
+                   help="print the records and the tables of every seed (and the success curve) as JSON")
     p.add_argument("--rows", metavar="R", type=int_arg, default=None, help="grid rows (default 10, or the map's)")
     p.add_argument("--cols", metavar="C", type=int_arg, default=None, help="grid columns (default 10, or the map's)")
     p.add_argument("--obstacles", metavar="none|seed|MAPFILE", default="none",
@@ -102,6 +111,10 @@ def config_kwargs(args):
 def run(args):
     from sw.conveyor import ConveyorConfig
 
+    if args.backend is not None and args.model == "float":
+        raise UserError(f"--model float: --backend {args.backend} runs the fixed-point run (docs/spec.md 13.7); "
+                        f"leave --model out or give --model fixed")
+    model = args.model or ("fixed" if args.backend else "float")
     kwargs = config_kwargs(args)
     cfg, rewards = ConveyorConfig.make(**kwargs), kwargs["rewards"]  # checks every number (exit 2 naming it)
     if not 1 <= args.seeds <= 1000:
@@ -121,17 +134,21 @@ def run(args):
     from sw.conveyor_env import curve_summary, greedy_frames, success_curves, train_conveyor, write_gif
 
     seeds = list(range(args.seed, args.seed + args.seeds))
-    if args.model == "float":
+    cycles = None
+    if model == "float":
         runs = [train_conveyor(cfg, rewards, args.episodes, args.alpha_arm, args.alpha_part, args.gamma,
                                kwargs["epsilon_start"], kwargs["epsilon_decay"], kwargs["epsilon_min"], seed=s)
                 for s in seeds]
         tables = runs[0].q_arm, runs[0].q_part
     else:
-        runs = [learn_conveyor(ConveyorConfig.make(**{**kwargs, "seed": s})) for s in seeds]
+        configs = [ConveyorConfig.make(**{**kwargs, "seed": s}) for s in seeds]
+        runs = [learn_conveyor(c) for c in configs]
+        if args.backend not in (None, "model"):
+            runs, cycles = on_accelerator(args.backend, configs, runs, out)
         scale = 2.0 ** cfg.arm.q_frac
         tables = runs[0].q_arm / scale, runs[0].q_part / scale
     summary = curve_summary(success_curves(runs))
-    label = "float reference" if args.model == "float" else f"fixed point W={cfg.arm.q_bits} F={cfg.arm.q_frac}"
+    label = "float reference" if model == "float" else f"fixed point W={cfg.arm.q_bits} F={cfg.arm.q_frac}"
     title = (f"conveyor {cfg.rows}x{cfg.cols}, {len(cfg.obstacles)} obstacles, {label}: success over "
              f"{len(seeds)} seeds")
     frames, outcome = None, None
@@ -141,7 +158,7 @@ def run(args):
             frames, outcome = f, o
         if o == "caught":
             break
-    doc = {"model": args.model, "seeds": seeds, "config": {
+    doc = {"model": model, "backend": args.backend or model, "seeds": seeds, "config": {
         "rows": cfg.rows, "cols": cfg.cols, "obstacles": [list(c) for c in cfg.obstacles],
         "worker_box": [cfg.worker_rows, cfg.worker_cols], "view": cfg.view, "max_moves": cfg.max_moves,
         "episodes": cfg.episodes, "rewards": dataclasses.asdict(rewards),
@@ -151,15 +168,19 @@ def run(args):
         "outcomes": [dict(zip(("caught", "reached", "out of moves"),
                               [sum(r.outcome == o for r in run.records) for o in ("caught", "reached", "out of moves")]))
                      for run in runs]}
-    if args.model == "fixed":
+    if model == "fixed":
         doc["saturated"] = [bool(r.saturated) for r in runs]
+    if cycles is not None:
+        doc["cycles"] = cycles
     try:
         (out / "curve.json").write_text(json.dumps(doc, indent=1) + "\n")
         curve_figure(summary, out / "curve.png", title)
         write_gif(frames, out / "catch.gif")
     except OSError as err:
         raise UserError(f"-o {args.out}: cannot write {err.filename or ''}: {err.strerror or err}") from None
-    if not args.quiet:
+    if args.json:
+        print(json.dumps({**doc, "runs": [run_json(s, r, model) for s, r in zip(seeds, runs)]}))
+    elif not args.quiet:
         print(f"conveyor {cfg.rows}x{cfg.cols} ({label}), {len(seeds)} seeds of {cfg.episodes} episodes:")
         for at in summary["at"]:
             seed = "" if at["seed_thesis"] is None else f"   (seed thesis {100 * at['seed_thesis']:.0f} %)"
@@ -169,6 +190,66 @@ def run(args):
         if not any(at["episodes"] in (50, 200) for at in summary["at"]):
             last = summary["mean"][-1]
             print(f"  success after {cfg.episodes} episodes: {100 * last:.1f} % (the seed's figures are at 50 and 200)")
+        if cycles is not None:
+            print(f"  accelerator ({args.backend}): equal to the model on every seed, {cycles} cycles "
+                  f"(docs/spec.md 13.7)")
         print(f"  greedy episode in catch.gif: {outcome}")
         print(f"wrote {out / 'curve.json'}, {out / 'curve.png'}, {out / 'catch.gif'}")
     return 0
+
+
+def on_accelerator(backend, configs, expected, out):
+    """Run every config on the accelerator's ``backend`` (docs/spec.md 13.7): ``(results, cycles per seed)``;
+    a result that differs from the model's (``expected``) is exit 1 naming the first difference."""
+    if backend == "amaranth":
+        from qaccel.backends.amaranth.conveyor import learn_conveyor_amaranth as learn
+    elif backend == "iverilog":
+        from qaccel.backends.iverilog.conveyor import learn_conveyor_iverilog as learn
+    else:
+        from functools import partial
+
+        from qaccel.backends.verilator.conveyor import learn_conveyor_verilator
+        learn = partial(learn_conveyor_verilator, cache=out / "verilator-cache")
+    results, cycles = [], []
+    for c, ref in zip(configs, expected):
+        res, n = learn(c)
+        diff = first_difference(res, ref)
+        if diff:
+            raise RuntimeError(f"--backend {backend}, seed {c.seed}: the accelerator differs from the model: "
+                               f"{diff}")   # qaccel.cli: exit 1
+        results.append(res)
+        cycles.append(n)
+    return results, cycles
+
+
+def first_difference(res, ref):
+    """Text of the first difference between two :class:`sw.conveyor.ConveyorResult`\\ s, or None."""
+    import numpy as np
+
+    for got, want in zip(res.records, ref.records):
+        if got != want:
+            field = next(f for f in ("outcome", "moves", "worker", "arm_return", "part_return")
+                         if getattr(got, f) != getattr(want, f))
+            return f"episode {want.episode} {field} {getattr(got, field)!r}, the model's {getattr(want, field)!r}"
+    if len(res.records) != len(ref.records):
+        return f"{len(res.records)} records, the model's {len(ref.records)}"
+    for name in ("q_arm", "q_part"):
+        got, want = getattr(res, name), getattr(ref, name)
+        bad = np.argwhere(got != want)
+        if len(bad):
+            s, a = (int(v) for v in bad[0])
+            return f"{name}[{s}][{a}] {int(got[s, a])}, the model's {int(want[s, a])}"
+    if bool(res.saturated) != bool(ref.saturated):
+        return f"saturated {bool(res.saturated)}, the model's {bool(ref.saturated)}"
+    return None
+
+
+def run_json(seed, run, model):
+    """One seed's run as JSON: its records and tables (integers at F in fixed point, floats otherwise)."""
+    def num(v):
+        return int(v) if model == "fixed" else float(v)
+    return {"seed": seed,
+            "records": [{"episode": r.episode, "outcome": r.outcome, "moves": r.moves, "worker": list(r.worker),
+                         "arm_return": num(r.arm_return), "part_return": num(r.part_return)} for r in run.records],
+            "q_arm": [[num(v) for v in row] for row in run.q_arm],
+            "q_part": [[num(v) for v in row] for row in run.q_part]}
