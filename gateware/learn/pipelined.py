@@ -25,6 +25,7 @@ from gateware.learn.epsilon_schedule import EpsilonSchedule
 from gateware.learn.q_update import (drive_bootstrap, drive_diff, drive_difference, drive_new_value,
                                      drive_saturate, drive_step)
 from gateware.learn.row_argmax import RowArgmax
+from gateware.learn.stand_ins import STAND_INS, EnvSRAMStandIn, TableRAMStandIn
 from gateware.learn.table_ram import TableRAM
 
 #: The update pipeline's depths S (``stages``): P1 then 2 or 4 arithmetic stages. Its lag (docs/spec.md
@@ -99,6 +100,11 @@ class PipelinedLearner(wiring.Component):
         S, the update pipeline's depth: 3 (default: P2 computes t - Q[s][c], P3 the new value) or 5
         (P2 gamma * m, P3 t - Q[s][c], P4 alpha * (t - Q[s][c]), P5 the new value: a shorter clock, a
         longer wait). The lag of lagged mode is S.
+    stand_ins : set of str
+        Memory blocks to synthesise as macro stand-ins (:mod:`gateware.learn.stand_ins`): any of
+        ``"q_ram"`` (:class:`~gateware.learn.stand_ins.TableRAMStandIn`) and ``"env_sram"``
+        (:class:`~gateware.learn.stand_ins.EnvSRAMStandIn`); for synthesis only (they do not store
+        the table or the map). Default none: the real memories.
 
     Members
     -------
@@ -125,10 +131,15 @@ class PipelinedLearner(wiring.Component):
     SYNTH_BOOTH = True
 
     def __init__(self, rows, cols, n_actions, q_bits, *, episode_bits=DEFAULT_COUNTER_BITS,
-                 step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None, trace=True, stages=DEFAULT_STAGES):
+                 step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None, trace=True, stages=DEFAULT_STAGES,
+                 stand_ins=frozenset()):
         if stages not in STAGES:
             raise ValueError(f"PipelinedLearner stages: expected one of {STAGES}, got {stages!r}")
         self.stages = stages
+        self.stand_ins = frozenset(stand_ins)
+        if not self.stand_ins <= set(STAND_INS):
+            raise ValueError(f"PipelinedLearner stand_ins: expected a set of {', '.join(STAND_INS)}, "
+                             f"got {sorted(map(str, self.stand_ins))}")
         if not (1 <= rows <= 256 and 1 <= cols <= 256):
             raise ValueError(f"PipelinedLearner: grid {rows}x{cols}; expected 1..256 rows and columns")
         if not isinstance(q_bits, int) or not 2 <= q_bits <= 32:
@@ -176,8 +187,10 @@ class PipelinedLearner(wiring.Component):
     def _blocks(self, m):
         mm, w, n = self.memmap, self.q_bits, self.n_actions
         e = SimpleNamespace(mm=mm, w=w, n=n, abits=self.actions.bits)
-        m.submodules.q_ram = e.qram = TableRAM(self.rows, self.cols, n, w, self.q_init)
-        m.submodules.env_sram = e.env = EnvSRAM(self.rows, self.cols, self.env_init, sync_read=True)
+        qram = TableRAMStandIn if "q_ram" in self.stand_ins else TableRAM
+        env = EnvSRAMStandIn if "env_sram" in self.stand_ins else EnvSRAM
+        m.submodules.q_ram = e.qram = qram(self.rows, self.cols, n, w, self.q_init)
+        m.submodules.env_sram = e.env = env(self.rows, self.cols, self.env_init, sync_read=True)
         m.submodules.boot_max = e.bmax = RowArgmax(n, w)
         m.submodules.epsilon_schedule = e.eps = EpsilonSchedule(two_cycle=True)
         m.submodules.prng = e.prng = PRNG()

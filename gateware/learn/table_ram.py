@@ -65,20 +65,7 @@ class TableRAM(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         n = self.n_actions
-        # no_rw_check: a read of the row written at the same edge may return anything in the entries
-        # written (the forward register below replaces each of them), so Yosys adds no read-first logic
-        m.submodules.mem = mem = memory.Memory(shape=self.layout, depth=self.memmap.depth,
-                                               init=self.init or [], attrs={"no_rw_check": 1})
-        self.memory = mem
-        # the read: an asynchronous port and a reset-less register, which Yosys's memory_dff merges into
-        # the block RAM's synchronous read port (collisions marked don't-care, as no_rw_check asks; on a
-        # lib.memory synchronous port the attribute is not seen and Yosys emulates read-first in fabric)
-        rp = mem.read_port(domain="comb")
-        wp = mem.write_port(granularity=1)
-        raw = Signal(self.layout, reset_less=True, name="rd_reg")
-        m.d.comb += [rp.addr.eq(self.rd.addr),
-                     wp.addr.eq(self.wr.addr), wp.data.eq(self.wr.data), wp.en.eq(self.wr.en)]
-        m.d.sync += raw.eq(rp.data)
+        raw = self._storage(m)
         # the forward register: the last write, and per entry whether it hit the row being read
         # (compared as the addresses are presented, so each entry of the read goes through one 2:1 mux
         # selected by a register)
@@ -91,3 +78,22 @@ class TableRAM(wiring.Component):
             m.d.comb += self.rd.data[i].eq(Mux(hit[i], fw_data[i], raw[i]))
         m.d.comb += [self.raw.eq(raw), self.fw_value.eq(fw_value), self.fw_hit.eq(hit)]
         return m
+
+    def _storage(self, m):
+        """Add the memory and its read register to ``m``; return the register (the row at the read
+        address of the previous cycle, before the forward register's patch)."""
+        # no_rw_check: a read of the row written at the same edge may return anything in the entries
+        # written (the forward register of :meth:`elaborate` replaces each), so Yosys adds no read-first logic
+        m.submodules.mem = mem = memory.Memory(shape=self.layout, depth=self.memmap.depth,
+                                               init=self.init or [], attrs={"no_rw_check": 1})
+        self.memory = mem
+        # the read: an asynchronous port and a reset-less register, which Yosys's memory_dff merges into
+        # the block RAM's synchronous read port (collisions marked don't-care, as no_rw_check asks; on a
+        # lib.memory synchronous port the attribute is not seen and Yosys emulates read-first in fabric)
+        rp = mem.read_port(domain="comb")
+        wp = mem.write_port(granularity=1)
+        raw = Signal(self.layout, reset_less=True, name="rd_reg")
+        m.d.comb += [rp.addr.eq(self.rd.addr),
+                     wp.addr.eq(self.wr.addr), wp.data.eq(self.wr.data), wp.en.eq(self.wr.en)]
+        m.d.sync += raw.eq(rp.data)
+        return raw

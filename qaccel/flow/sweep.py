@@ -31,6 +31,9 @@ from gateware.learn.learner import QLearner
 from gateware.learn.blocks import LearnerBlocks
 
 from qaccel.flow.ecc import inference_costs
+from qaccel.flow.learner_sweep import SIDES as LEARNER_SIDES
+from qaccel.flow.learner_sweep import learner_sweep, learner_sweep_md
+from qaccel.flow.learner_sweep import title as learner_sweep_title
 from qaccel.report.ecc import cost_metrics, sweep_lines
 from qaccel.layout.outputs import layout_stage
 from qaccel.layout.result import LayoutCheckFailed, layout_problems
@@ -372,10 +375,13 @@ def plot(rows, path):
 
 def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), liberty=None, learner=False,
               ff_bits=LEARNER_FF_BITS, layout=False, tops=SWEPT_TOPS, ecc="none", jobs=1,
-              layout_max_cells=LAYOUT_MAX_CELLS, allow_drc=False, scheduler=None):
+              layout_max_cells=LAYOUT_MAX_CELLS, allow_drc=False, scheduler=None, learner_sides=LEARNER_SIDES):
     """Run :func:`sweep_point` for each ``(rows, cols, actions)``; write sweep.json/.md/.png; return the
     table's text. ``learner`` adds each configuration's on-chip learner (a second table; minutes per
-    configuration); ``layout`` lays out each configuration of at most ``layout_max_cells`` cells.
+    configuration) and the pipelined learner of each side of ``learner_sides``
+    (:func:`~qaccel.flow.learner_sweep.learner_sweep` into ``outdir/learner_sweep/``, its table in sweep.md;
+    about 2.5 minutes for the 7 default sides one after the other); ``layout`` lays out each configuration
+    of at most ``layout_max_cells`` cells.
     ``jobs`` 1 with no ``scheduler`` runs the configurations one after the other in this process
     (:func:`~qaccel.runs.executor.run_here`); otherwise they are tasks of
     :func:`~qaccel.runs.executor.run_tasks`: on a local Dask cluster of
@@ -414,6 +420,14 @@ def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), libert
     learners = learner_table_md(rows, liberty, ff_bits)
     if learners:
         md += "\n\nThe on-chip learner of each configuration (OSU018 cells, OpenSTA):\n\n" + learners
+    pipelined = ""
+    if learner:    # the pipelined learner, 16 to 65,536 states (qaccel.flow.learner_sweep), its own files
+        points = learner_sweep(outdir / "learner_sweep", learner_sides, liberty=liberty, jobs=jobs,
+                               scheduler=scheduler)
+        pipelined = (f"\n## {learner_sweep_title(points)}\n\n"
+                     "`learner_sweep/` (learner_sweep.json, learner_sweep.md, metrics.json).\n\n"
+                     + learner_sweep_md(points) + "\n")
+        md += "\n" + pipelined
     protection = "\n".join(sweep_lines(rows))
     if protection:
         md += "\n\n" + protection
@@ -432,6 +446,7 @@ def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), libert
                                      "model (last column).\n\n"
                                      "![area, Fmax and throughput against the number of states](sweep.png)\n"
                                      + ("\n## The on-chip learner\n\n" + learners + "\n" if learners else "")
+                                     + pipelined
                                      + ("\n" + protection if protection else "")
                                      + ("\n## Place and route\n\nqaccel layout of each configuration (no power: "
                                         "the sweep's tables are random); larger ones are skipped, the row says "

@@ -101,6 +101,35 @@ def _study_rows():
     return rows
 
 
+#: The most points ``qaccel flow --sweep``'s learner sweep names in its ``metrics.json`` (``<i>`` is
+#: 0 .. LSWEEP_POINTS - 1; :func:`qaccel.flow.learner_sweep.check_sides` refuses more sides): the
+#: study's bound, so that ``<i>`` in docs/metrics.md means 0 .. 99 in every family.
+LSWEEP_POINTS = STUDY_POINTS
+
+
+def _lsweep_rows():
+    """``qaccel flow --sweep``'s pipelined learner sweep (:mod:`qaccel.flow.learner_sweep`): each point
+    ``<i>`` in the order of learner_sweep.json."""
+    i = {"i": range(LSWEEP_POINTS)}
+    rows = {"qaccel__lsweep__points": ("count", "points (map sides) of the pipelined learner sweep")}
+    for name, unit, what in (
+            ("states", "count", "states of point {i}'s map (side x side)"),
+            ("actions", "count", "actions of point {i}"),
+            ("logic__area", "um^2", "point {i}: OSU018 cell area of the learner, the memory stand-ins' storage "
+                                    "blocks subtracted (flip-flop memories included)"),
+            ("ff_memory__area", "um^2", "point {i}: of which the memory blocks kept as flip-flops"),
+            ("macro__area", "um^2", "point {i}: SRAM macro model's area of the memories that are macros (apart)"),
+            ("macro__count", "count", "point {i}: macros of the model"),
+            ("fmax__mhz", "MHz", "point {i}: OpenSTA Fmax of the logic (macros' timing not included)"),
+            ("clock__mhz", "MHz", "point {i}: the learner clock, the lower of that Fmax and the macros' model clock"),
+            ("updates_per_second", "updates/s", "point {i}: one update a cycle (lagged mode) at the learner clock"),
+            ("bram__updates_per_second", "updates/s", "point {i}: one update a cycle at the logic's Fmax, with "
+                                                      "block RAM that keeps up (assumed)"),
+            ("synth__seconds", "s", "point {i}: wall time of its synthesis")):
+        rows.update(indexed(f"qaccel__lsweep__point__<i>__{name}", unit, what, **i))
+    return rows
+
+
 #: name -> (unit, description). Filled by: synth = :func:`metrics_from_synth` (and
 #: :func:`metrics_from_learner_synth`); flow = ``qaccel flow``; place and route =
 #: :func:`qaccel.layout.report.metrics` (``qaccel layout``); study = :func:`study_metrics`
@@ -271,6 +300,8 @@ METRICS = {
     "qaccel__layout__seconds": ("s", "wall time of the layout run"),
     # studies (qaccel study: study_metrics)
     **_study_rows(),
+    # qaccel flow --sweep's pipelined learner sweep (qaccel.flow.learner_sweep.lsweep_metrics)
+    **_lsweep_rows(),
 }
 
 

@@ -317,7 +317,7 @@ def test_sweep_learner_rows_flip_flops_and_macro(tmp_path, monkeypatch):
     from qaccel.flow import sweep
     monkeypatch.setattr(sweep, "LEARNER_Q_BITS", 4)
     text = sweep.run_sweep(tmp_path, configs=[(2, 2, 4), (3, 3, 4)], fpga=(), learner=True, ff_bits=100,
-                           tops=(("thesis", 1),))
+                           tops=(("thesis", 1),), learner_sides=(4,))
     small, big = (r["learner"] for r in json.loads((tmp_path / "sweep.json").read_text()))
     assert small["q_memory"] == "flip-flops" and small["q_memory_bits"] == 4 * 4 * 4
     rep = json.loads((tmp_path / "2x2_4" / "synth_learn" / "synth.json").read_text())

@@ -13,7 +13,8 @@ import pkgutil
 
 import pytest
 from amaranth.back import verilog
-from amaranth.lib import wiring
+from amaranth.hdl import signed
+from amaranth.lib import data, wiring
 
 import gateware
 from gateware.link import board
@@ -26,6 +27,9 @@ from gateware.learn import eight as eight_learners
 from gateware.learn import learner
 from gateware.learn import pipelined
 from gateware.learn import table_ram
+from gateware.learn import stand_ins
+from gateware.learn import conveyor as conveyor_learner
+from sw.conveyor import ConveyorConfig
 from gateware.link import crossing as link_crossing
 from gateware.learn import q_update
 from gateware.learn import qtable_memory
@@ -63,6 +67,13 @@ FACTORIES = {
     "EightLearners": lambda: eight_learners.EightLearners(3, 5, 8, 12, episode_bits=9, step_bits=6),
     "PipelinedLearner": lambda: pipelined.PipelinedLearner(3, 5, 8, 12, episode_bits=9, step_bits=6, stages=5),
     "TableRAM": lambda: table_ram.TableRAM(3, 5, 4, 9),
+    # the flow's learner sweep: stand-ins for memories that the SRAM macro model makes macros
+    "RowStandIn": lambda: stand_ins.RowStandIn(4, data.ArrayLayout(signed(9), 4)),
+    "TableRAMStandIn": lambda: stand_ins.TableRAMStandIn(3, 5, 4, 9),
+    "EnvSRAMStandIn": lambda: stand_ins.EnvSRAMStandIn(4, 4),
+    # the conveyor case (docs/spec.md 13.7)
+    "ConveyorLearner": lambda: conveyor_learner.ConveyorLearner(ConveyorConfig.make(episodes=3, rows=3, cols=2,
+                                                                                     max_moves=4, view=1)),
     # The board design (issue 13): UART, frames, the host link, the whole board core.
     "UARTRx": lambda: uart.UARTRx(104),
     "UARTTx": lambda: uart.UARTTx(104),
