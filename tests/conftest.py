@@ -90,3 +90,18 @@ def eight_bubbles(grid, cfg, trace):
         else:
             pos = (t.a, t.b)
     return sum(ends[:-1]) + 1
+
+
+def status(argv):
+    """The exit status of ``qaccel`` with ``argv`` (main's return value, or a SystemExit's code)."""
+    from qaccel.cli import main
+
+    try:
+        return main(argv)
+    except SystemExit as e:
+        return e.code
+
+
+def serial(fn, args_list, scheduler=None, progress=True, label="tasks", **kw):
+    """A plain loop in place of the Dask executor (``qaccel.runs.executor.run_tasks``'s signature)."""
+    return [fn(a) for a in args_list]

@@ -21,20 +21,10 @@ from sw.convergence import convergence, tables_at
 from sw.lagged import learn_lagged
 from sw.learn import learn
 
+from conftest import status, serial
+
 ROOM = "STTWTT\nTWTWTT\nTWTTTT\nTWWWTW\nTTTTTE\n"
 DELTAS = ((0, -1), (0, 1), (-1, 0), (1, 0))   # left, right, up, down (docs/spec.md section 3)
-
-
-def serial(fn, args_list, scheduler=None, progress=True, label="tasks"):
-    """A plain loop in place of the Dask executor."""
-    return [fn(a) for a in args_list]
-
-
-def status(argv):
-    try:
-        return main(argv)
-    except SystemExit as e:
-        return e.code
 
 
 def run_json(argv, capsys):

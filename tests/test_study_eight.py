@@ -11,14 +11,9 @@ import qaccel.runs.study as study_runs
 from qaccel.cli import main
 from qaccel.learnconfig import MAX_RUNS
 
+from conftest import status
+
 ROOM = "STTT\nTWTT\nTTWE\n"
-
-
-def status(argv):
-    try:
-        return main(argv)
-    except SystemExit as e:
-        return e.code
 
 
 def study_json(argv, capsys):

@@ -11,19 +11,9 @@ from qaccel.cli import main
 from qaccel.pictures.study_text import study_chart
 from qaccel.report.metrics import METRICS, STUDY_POINTS, study_metrics, write_metrics
 
+from conftest import status, serial
+
 TINY = "STT\nTWE\n"
-
-
-def serial(fn, args_list, scheduler=None, progress=True, label="tasks"):
-    """A plain loop in place of the Dask executor."""
-    return [fn(a) for a in args_list]
-
-
-def status(argv):
-    try:
-        return main(argv)
-    except SystemExit as e:
-        return e.code
 
 
 def expected_metrics(study):

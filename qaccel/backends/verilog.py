@@ -107,6 +107,18 @@ def ecc_testbench_parts(ecc, sl, shown=("episode", "last_tile", "steps", "reward
     return wires, ports, line, "RECORD" + " %0d" * len(fields), ", ".join(sl(k) for k in fields)
 
 
+def testbench_reset(var="v64"):
+    """The lines of a testbench's ``initial`` block after its plusargs (Verilog text): the time-out
+    (``+timeout=N``, read through the 64-bit register ``var``, default 1,000,000 cycles) and three
+    cycles of reset, released on a falling edge."""
+    return f"""    timeout = 1000000;
+    if ($value$plusargs("timeout=%d", {var})) timeout = {var};
+    // Inputs change on falling edges, so every rising edge sees settled values.
+    repeat (3) @(negedge clk);
+    rst = 1'b0;
+"""
+
+
 def testbench_run_loop(done_lines, record_fmt, record_args, after_edge="", before_record=""):
     """The end of every testbench's ``initial`` block (Verilog text): ``start`` in cycle 0, then one
     iteration per cycle: at ``done`` the ``done_lines`` and ``END``; ``before_record`` (more output of

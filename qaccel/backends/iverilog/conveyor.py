@@ -20,7 +20,7 @@ from amaranth.back import verilog as amaranth_verilog
 from gateware.learn.conveyor import ConveyorLearner
 from qaccel.backends.amaranth.conveyor import cycle_limit, input_values, record_of
 from qaccel.backends.iverilog.learner import row_values, run_testbench
-from qaccel.backends.verilog import testbench_run_loop
+from qaccel.backends.verilog import testbench_reset, testbench_run_loop
 from qaccel.errors import UserError
 from sw.conveyor import ConveyorResult
 
@@ -83,12 +83,7 @@ module {TB};
 
   initial begin
 {reads}
-    timeout = 1000000;
-    if ($value$plusargs("timeout=%d", v64)) timeout = v64;
-    // Inputs change on falling edges, so every rising edge sees settled values.
-    repeat (3) @(negedge clk);
-    rst = 1'b0;
-""" + testbench_run_loop(f"""
+""" + testbench_reset() + testbench_run_loop(f"""
         $display("CYCLES %0d", cycle);
         $display("SATURATED %0d", saturated);
         for (i = 0; i < {dut.n_arm}; i = i + 1) begin

@@ -24,7 +24,7 @@ from qaccel.backends.amaranth.eight import check_runs, check_settings, config_va
 from qaccel.memmap import MemMap
 from qaccel.record import field_slices
 from qaccel.tools import require, run_tool
-from qaccel.backends.verilog import testbench_run_loop
+from qaccel.backends.verilog import testbench_reset, testbench_run_loop
 
 TB = "tb_eight"
 
@@ -88,12 +88,7 @@ module {TB};
 
   initial begin
 {sets}
-    timeout = 1000000;
-    if ($value$plusargs("timeout=%d", v64)) timeout = v64;
-    // Inputs change on falling edges, so every rising edge sees settled values.
-    repeat (3) @(negedge clk);
-    rst = 1'b0;
-""" + testbench_run_loop(f"""
+""" + testbench_reset() + testbench_run_loop(f"""
         $display("CYCLES %0d", cycle);
         $display("SATURATED %0d", saturated);
         for (i = 0; i < {AGENTS * mm.depth}; i = i + 1) begin

@@ -36,7 +36,7 @@ from qaccel.backends.amaranth.learner import episode_draws, rows_in_address_orde
 from qaccel.pack import env_words
 from qaccel.record import field_slices
 from qaccel.backends.iverilog.inference import record_line
-from qaccel.backends.verilog import ecc_testbench_parts, testbench_run_loop
+from qaccel.backends.verilog import ecc_testbench_parts, testbench_reset, testbench_run_loop
 from qaccel.synth import FAST_GENERIC_ABC_SCRIPT, synthesize
 from qaccel.tools import require, run_tool
 
@@ -158,12 +158,7 @@ module {TB};
     if ($value$plusargs("r_step=%d", v)) r_step = v;
     if ($value$plusargs("r_obstacle=%d", v)) r_obstacle = v;
     if ($value$plusargs("r_goal=%d", v)) r_goal = v;{extra_reads}
-    timeout = 1000000;
-    if ($value$plusargs("timeout=%d", v64)) timeout = v64;
-    // Inputs change on falling edges, so every rising edge sees settled values.
-    repeat (3) @(negedge clk);
-    rst = 1'b0;
-{LOAD_IMAGES}""" + testbench_run_loop(ecc_line + """
+{testbench_reset()}{LOAD_IMAGES}""" + testbench_run_loop(ecc_line + """
         $display("CYCLES %0d", cycle);
         $display("SATURATED %0d", saturated);
         for (i = 0; i < DEPTH; i = i + 1) begin

@@ -25,7 +25,7 @@ from gateware.learn.pipelined import check_lag
 
 from qaccel.backends.amaranth.pipelined_learner import build_pipelined, pipelined_inputs, run_limit
 from qaccel.backends.iverilog.learner import LOAD_IMAGES, parse_output, run_testbench, write_images
-from qaccel.backends.verilog import ecc_testbench_parts, testbench_run_loop
+from qaccel.backends.verilog import ecc_testbench_parts, testbench_reset, testbench_run_loop
 from qaccel.errors import UserError
 from qaccel.learnconfig import FRACTION_BITS, policy_words
 from qaccel.memmap import MemMap
@@ -112,12 +112,7 @@ module {TB};
 
   initial begin
 {reads}
-    timeout = 1000000;
-    if ($value$plusargs("timeout=%d", v)) timeout = v;
-    // Inputs change on falling edges, so every rising edge sees settled values.
-    repeat (3) @(negedge clk);
-    rst = 1'b0;
-{LOAD_IMAGES}""" + testbench_run_loop("""
+{testbench_reset("v")}{LOAD_IMAGES}""" + testbench_run_loop("""
         $display("CYCLES %0d", cycle);
         $display("SATURATED %0d", saturated);
         for (i = 0; i < DEPTH; i = i + 1) begin
