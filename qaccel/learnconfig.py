@@ -32,7 +32,10 @@ from .rewards import PRESETS, THESIS, Rewards
 from .runconfig import DEFAULT_COUNTER_BITS, bits_for
 from .word import pack_word
 
-ALGOS = ("q", "sarsa")
+ALGOS = ("q", "sarsa", "double")
+#: The bit of a step's draw that picks the table a double Q-learning step updates (docs/spec.md 9.10); it is
+#: free in section 9.2 only with 4 actions (the random action uses bits 16-17) and --ties lowest.
+DOUBLE_TABLE_BIT = 18
 #: ``--ties`` (docs/spec.md section 11.3); ``--starts`` is :data:`qaccel.maps.STARTS` (section 11.2).
 TIES = ("lowest", "random")
 
@@ -132,7 +135,7 @@ def _is_real(v):
 class LearnConfig:
     """The integers of one learning run (docs/spec.md section 9.1).
 
-    ``algo`` "q" or "sarsa"; ``episodes`` and ``max_steps`` 1..2^32-1;
+    ``algo`` "q", "sarsa" or "double" (section 9.10: 4 actions, ``ties`` "lowest"); ``episodes`` and ``max_steps`` 1..2^32-1;
     ``n_actions`` 4 or 8; ``q_bits`` W (2..32) and ``q_frac`` F (0..W-1) of
     the Q values; ``alpha_q`` (1..65535), ``gamma_q`` and ``decay_q``
     (0..65535) 16-bit fractions; ``eps0`` and ``eps_min`` 16-bit epsilon
@@ -182,7 +185,7 @@ class LearnConfig:
             if not ok(value):
                 raise FieldError(name, value, expected)
 
-        need("algo", lambda v: v in ALGOS, "q or sarsa")
+        need("algo", lambda v: v in ALGOS, "q, sarsa or double")
         need("episodes", lambda v: _is_int(v) and 1 <= v <= MAX_COUNT, f"an integer 1..{MAX_COUNT}")
         need("max_steps", lambda v: _is_int(v) and 1 <= v <= MAX_COUNT, f"an integer 1..{MAX_COUNT}")
         need("n_actions", lambda v: _is_int(v) and v in (4, 8), "4 or 8")
@@ -199,7 +202,12 @@ class LearnConfig:
         need("ties", lambda v: v in TIES, f"one of {', '.join(TIES)}")
         need("lag", lambda v: _is_int(v) and 0 <= v <= MAX_LAG, f"an integer 0..{MAX_LAG} (docs/spec.md 9.8)")
         need("lag", lambda v: v == 0 or self.algo == "q",
-             "0 with --algo sarsa (a pending SARSA update has no lagged form, docs/spec.md 9.8)")
+             f"0 with --algo {self.algo} (only Q-learning has a lagged form, docs/spec.md 9.8)")
+        if self.algo == "double":   # bit 18 of the draw picks the table: it must be free (docs/spec.md 9.10)
+            need("n_actions", lambda v: v == 4, "4 with --algo double (with 8 the random action uses bit 18 of "
+                 "the draw, which picks the table to update; docs/spec.md 9.10)")
+            need("ties", lambda v: v == "lowest", "lowest with --algo double (--ties random uses bit 18 of the "
+                 "draw, which picks the table to update; docs/spec.md 9.10)")
         need("seed", lambda v: _is_int(v) and 1 <= v <= 0xFFFF_FFFF,
              "a non-zero 32-bit value 1..4294967295 (xorshift32 stays at 0 forever)")
         need("slippery", lambda v: isinstance(v, (bool, np.bool_)), "True or False")
@@ -249,7 +257,7 @@ class LearnConfig:
             if not ok(value):
                 raise FieldError(name, value, expected)
 
-        need("algo", algo, lambda v: v in ALGOS, "q or sarsa")
+        need("algo", algo, lambda v: v in ALGOS, "q, sarsa or double")
         for name, value in (("episodes", episodes), ("max_steps", max_steps)):
             if value is None and name == "max_steps":
                 if grid is None:

@@ -91,6 +91,8 @@ def learn(grid, cfg, q_init=None, trace=None):
     ``trace`` is a list, one :class:`LearnStep` per step is appended to it.
     Returns a :class:`LearnResult`.
     """
+    if cfg.algo == "double":
+        raise ValueError("sw.learn.learn: --algo double is sw.double.learn_double (docs/spec.md 9.10)")
     acts = action_set(cfg.n_actions)
     q = initial_table(grid, cfg, q_init)
     random_ties = cfg.ties == "random"

@@ -245,7 +245,7 @@ BAD = [
     (["--max-steps", "0"], "--max-steps"), (["--max-steps", str(2 ** 32)], "--max-steps"),
     (["--seed", "0"], "--seed"), (["--seed", str(2 ** 32)], "--seed"),
     (["--episode-bits", "4"], "--episode-bits"), (["--step-bits", "40"], "--step-bits"),
-    (["--algo", "double"], "--algo"), (["--actions", "5"], "--actions"), (["--backend", "fpga"], "--backend"),
+    (["--algo", "dqn"], "--algo"), (["--actions", "5"], "--actions"), (["--backend", "fpga"], "--backend"),
     (["--start", "x"], "--start"), (["--start", "1,1"], "start (1,1)"),
     (["--rows", "-1"], "--rows"),
 ]

@@ -25,6 +25,8 @@ def check_learner(learner, grid, cfg, backend):
                         f"{' or '.join(map(str, lags))} (docs/spec.md 9.8; the model runs every D)"
                         + (f"; --learner pipelined runs --lag {' or '.join(map(str, STAGES))}"
                            if learner == "classic" else ""))
+    if cfg.algo == "double":
+        return check_double(learner, grid, cfg, backend)
     if learner == "classic":
         return learner
     lacks = [(cfg.algo != "q", f"--algo {cfg.algo}"), (grid.has_walls, f"a map with walls (--map {grid.name})"),
@@ -35,4 +37,27 @@ def check_learner(learner, grid, cfg, backend):
         if missing:
             raise UserError(f"{option}: the pipelined learner runs Q-learning from the fixed start on maps "
                             f"without walls, with no memory code (docs/spec.md 9.9); use --learner classic")
+    return learner
+
+
+#: The hardware backends that run ``--algo double`` (:class:`gateware.learn.double.DoubleQLearner`).
+DOUBLE_BACKENDS = ("amaranth", "iverilog", "verilator")
+
+
+def check_double(learner, grid, cfg, backend):
+    """``learner`` when the double Q-learning run ``cfg`` on ``grid`` is one the double learner runs on
+    ``backend`` (docs/spec.md 9.10); else a :class:`~qaccel.errors.UserError` naming the option."""
+    if learner != "classic":
+        raise UserError(f"--learner {learner} with --algo double: the pipelined learner runs Q-learning only "
+                        f"(docs/spec.md 9.9); --algo double has its own learner (9.10): give --learner classic")
+    if backend not in DOUBLE_BACKENDS:
+        raise UserError(f"--algo double on --backend {backend}: the double learner runs on "
+                        f"{', '.join(DOUBLE_BACKENDS)} and the model (docs/spec.md 9.10); the gate backend "
+                        f"simulates the classic learner's netlist only")
+    if cfg.starts != "fixed":
+        raise UserError(f"--starts {cfg.starts} with --algo double: the double learner starts every episode at the "
+                        f"map's start (docs/spec.md 9.10); the model (--backend model) runs exploring starts")
+    if cfg.ecc != "none":
+        raise UserError(f"--ecc {cfg.ecc} with --algo double: the double learner's memories have no code "
+                        f"(docs/spec.md 9.10)")
     return learner

@@ -1,7 +1,7 @@
 """The ``model`` backend: the software reference models as a simulator backend.
 
 Inference is :func:`sw.model.run` (docs/spec.md section 4), learning :func:`sw.learn.learn`
-(section 9), an eight-learner job one :func:`sw.learn.learn` run per queued run (section 9.7),
+(section 9; double Q-learning :func:`sw.double.learn_double`, 9.10), an eight-learner job one :func:`sw.learn.learn` run per queued run (section 9.7),
 shared among the machine's cores for long jobs (:class:`ModelRuns`), the greedy paths of section
 11.4 one :func:`sw.paths.episode` per start. The model has no clock: ``cycles`` is None.
 """
@@ -11,6 +11,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from sw.double import learn_double
 from sw.lagged import learn_lagged
 from sw.learn import learn, learn_eight, learn_runs, learn_settings
 from sw.model import run as model_run
@@ -90,7 +91,9 @@ class ModelBackend(Backend):
 
     def learn(self, grid, cfg, q_init=None, learner=None, **options):
         """``(sw.learn.learn(...), None)``, or with ``cfg.lag`` > 0 ``sw.lagged.learn_lagged`` (docs/spec.md
-        9.8); ``learner`` (which hardware learner) does not change what the model computes."""
+        9.8), with ``cfg.algo`` "double" ``sw.double.learn_double`` (9.10); ``learner`` (which hardware learner) does not change what the model computes."""
+        if cfg.algo == "double":
+            return learn_double(grid, cfg, q_init=q_init, **options), None
         if cfg.lag:
             return learn_lagged(grid, cfg, q_init=q_init, lag=cfg.lag, **options), None
         return learn(grid, cfg, q_init=q_init, **options), None

@@ -19,11 +19,14 @@ from ..prng import agent_seed
 from qaccel.backends.learners import LEARNERS
 from qaccel.backends.registry import names
 from ..qtable import read_npy
-from ..learnconfig import TIES
+from ..learnconfig import ALGOS, TIES
 from ..rewards import PRESETS
 from ..tools import quiet
 from .common import (add_ecc, add_map, add_quiet, check_writable, float_arg, get_map, int_arg, learning_warnings,
                      outputs, rewards_from, write_outputs)
+
+#: The name of each ``--algo`` in titles and summaries.
+ALGO_NAMES = {"q": "Q-learning", "sarsa": "SARSA", "double": "double Q-learning"}
 
 HELP = "learn a Q-table on the accelerator (fixed-point Q-learning or SARSA; model or hardware backend)"
 
@@ -50,7 +53,8 @@ def add_arguments(p):
     p.add_argument("--episodes", metavar="N", type=int_arg, required=True, help="episodes to learn")
     p.add_argument("--max-steps", metavar="L", type=int_arg, default=None,
                    help="step limit per episode (default 100 up to 16 states, 200 up to 64, else 4*rows*cols)")
-    p.add_argument("--algo", choices=("q", "sarsa"), default="q", help="q (Q-learning, default) or sarsa")
+    p.add_argument("--algo", choices=ALGOS, default="q",
+                   help="q (Q-learning, default), sarsa or double (double Q-learning, two tables, docs/spec.md 9.10)")
     p.add_argument("--alpha", metavar="A", type=float_arg, default=None, help="learning rate, 0 < alpha <= 1 (default 0.1)")
     p.add_argument("--gamma", metavar="G", type=float_arg, default=None, help="discount, 0 <= gamma <= 1 (default 0.99)")
     p.add_argument("--epsilon-start", metavar="P", type=float_arg, default=None,
@@ -156,7 +160,7 @@ def config_and_table(args, grid):
 
 def run_title(args, grid, cfg):
     """The title of a run's pictures."""
-    return (f"{'Q-learning' if cfg.algo == 'q' else 'SARSA'} on {grid.name}, "
+    return (f"{ALGO_NAMES[cfg.algo]} on {grid.name}, "
             f"{'slippery' if cfg.slippery else 'deterministic'}, W={cfg.q_bits} F={cfg.q_frac}, {args.backend}")
 
 
@@ -210,12 +214,15 @@ def print_one(args, grid, cfg, job, out):
         obj = as_json(result, cycles, args.backend)
         if args.learner != "classic" or cfg.lag:       # docs/spec.md 9.9
             obj.update(learner=args.learner, lag=cfg.lag)
+        if cfg.algo == "double":                        # docs/spec.md 9.10: the two tables beside the mean
+            obj.update(q_a=[[int(v) for v in row] for row in result.q_a],
+                       q_b=[[int(v) for v in row] for row in result.q_b])
         print(json.dumps(obj))
         return
     print(format_records(result.records, args.rows))
     n = len(result.records)
     wins = sum(r.reward for r in result.records)
-    print(f"{'Q-learning' if cfg.algo == 'q' else 'SARSA'} ({cfg.q_bits}-bit Q, {cfg.q_frac} fraction bits): "
+    print(f"{ALGO_NAMES[cfg.algo]} ({cfg.q_bits}-bit Q, {cfg.q_frac} fraction bits): "
           f"success rate {wins / n:.4f} ({wins}/{n}), saturated: {str(bool(result.saturated)).lower()}, "
           f"{result.updates} updates in {result.steps} steps")
     if cycles is not None:

@@ -44,6 +44,9 @@ def check_agents(agents, cfg, backend, runs=None, q_init=None):
     if cfg.ecc != "none":
         raise UserError(f"--ecc {cfg.ecc} with --agents {agents}: the eight-learner top has no memory code; "
                         f"use --agents 1")
+    if cfg.algo == "double":
+        raise UserError(f"--algo double with --agents {agents}: the eight learners run Q-learning or SARSA "
+                        f"(docs/spec.md 9.10); use --agents 1")
     get_backend(backend, "eight", context=f" with --agents {agents}")
 
 

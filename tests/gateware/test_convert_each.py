@@ -74,6 +74,7 @@ FACTORIES = {
     # the conveyor case (docs/spec.md 13.7)
     "ConveyorLearner": lambda: conveyor_learner.ConveyorLearner(ConveyorConfig.make(episodes=3, rows=3, cols=2,
                                                                                      max_moves=4, view=1)),
+    "DoubleQLearner": lambda: importlib.import_module("gateware.learn.double").DoubleQLearner(2, 3, 8, 4, 4, [0, 1, 3] + [2] * 5),
     # The board design (issue 13): UART, frames, the host link, the whole board core.
     "UARTRx": lambda: uart.UARTRx(104),
     "UARTTx": lambda: uart.UARTTx(104),

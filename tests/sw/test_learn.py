@@ -363,7 +363,7 @@ def test_learned_table_quality():
 # --- checking the inputs ------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("kwargs,field", [
-    (dict(algo="double"), "algo"),
+    (dict(algo="dqn"), "algo"),
     (dict(episodes=0), "episodes"),
     (dict(episodes=2 ** 32), "episodes"),
     (dict(max_steps=0), "max_steps"),
@@ -410,7 +410,7 @@ def test_config_counter_widths():
     (dict(rewards="casino"), "rewards"),
     (dict(episodes=0), "episodes"), (dict(episodes=2 ** 32), "episodes"),
     (dict(max_steps=0), "max_steps"), (dict(max_steps=2 ** 32), "max_steps"), (dict(max_steps=None), "max_steps"),
-    (dict(algo="double"), "algo"), (dict(seed=0), "seed"), (dict(n_actions=3), "n_actions"),
+    (dict(algo="dqn"), "algo"), (dict(seed=0), "seed"), (dict(n_actions=3), "n_actions"),
 ])
 def test_make_checks_the_reals(kwargs, field):
     args = {"episodes": 10, "max_steps": 10, **kwargs}

@@ -8,6 +8,7 @@ from qaccel.backends.amaranth.learner import LEARN_FEATURES, learn_amaranth
 from qaccel.backends.amaranth.paths import paths_amaranth
 from qaccel.backends.amaranth.pipelined_learner import learn_pipelined_amaranth
 from qaccel.backends.learners import check_learner
+from qaccel.backends.amaranth.double import learn_double_amaranth
 from qaccel.backends.tops import INFERENCE_FEATURES, run_start
 from qaccel.backends.base import Backend
 from qaccel.backends.amaranth.eight import EIGHT_FEATURES
@@ -28,6 +29,8 @@ class AmaranthBackend(Backend):
     def learn(self, grid, cfg, q_init=None, learner="classic", **options):
         if check_learner(learner, grid, cfg, self.name) == "pipelined":
             return learn_pipelined_amaranth(grid, cfg, q_init=q_init, lag=cfg.lag, **options)
+        if cfg.algo == "double":                      # docs/spec.md 9.10
+            return learn_double_amaranth(grid, cfg, q_init=q_init, **options)
         return learn_amaranth(grid, cfg, q_init=q_init, **options)
 
     def eight(self, grid, cfg, q_init=None, runs=AGENTS, **options):

@@ -15,6 +15,7 @@ from qaccel.backends.amaranth.learner import LEARN_FEATURES
 from qaccel.backends.iverilog.paths import paths_gate, paths_iverilog
 from qaccel.backends.tops import INFERENCE_FEATURES, run_start
 from qaccel.backends.learners import check_learner
+from qaccel.backends.iverilog.double import learn_double_iverilog
 from qaccel.backends.iverilog.pipelined_learner import learn_pipelined_iverilog
 from qaccel.errors import UserError
 
@@ -34,6 +35,8 @@ class IverilogBackend(Backend):
     def learn(self, grid, cfg, q_init=None, learner="classic", **options):
         if check_learner(learner, grid, cfg, self.name) == "pipelined":
             return learn_pipelined_iverilog(grid, cfg, q_init=q_init, lag=cfg.lag, **options)
+        if cfg.algo == "double":                      # docs/spec.md 9.10
+            return learn_double_iverilog(grid, cfg, q_init=q_init, **options)
         return learn_iverilog(grid, cfg, q_init=q_init, **options)
 
     def eight(self, grid, cfg, q_init=None, runs=AGENTS, **options):

@@ -9,6 +9,7 @@ from qaccel.backends.verilator.faults import runs_verilator
 from qaccel.backends.verilator.inference import simulate_verilator
 from qaccel.backends.verilator.learner import learn_verilator
 from qaccel.backends.learners import check_learner
+from qaccel.backends.verilator.double import learn_double_verilator
 from qaccel.backends.verilator.pipelined_learner import learn_pipelined_verilator
 from qaccel.backends.amaranth.learner import LEARN_FEATURES
 from qaccel.backends.verilator.paths import paths_verilator
@@ -55,6 +56,8 @@ class VerilatorBackend(Backend):
             if max(grid.rows, grid.cols) > THESIS_MAX_SIDE:
                 options.setdefault("load", True)
             return learn_pipelined_verilator(grid, cfg, q_init=q_init, lag=cfg.lag, **options)
+        if cfg.algo == "double":                      # docs/spec.md 9.10
+            return learn_double_verilator(grid, cfg, q_init=q_init, **options)
         return learn_verilator(grid, cfg, q_init=q_init, **options)
 
     def eight(self, grid, cfg, q_init=None, runs=AGENTS, **options):
