@@ -10,7 +10,8 @@ a numpy Q-learning trainer over it in the seed thesis's floats, pictures and an 
   one epsilon for both (0.99, 0.9801, ...: the seed's 1.0 decayed before every episode), explore when a
   uniform draw is at most epsilon; one :class:`sw.conveyor.EpisodeRecord` per episode and the two tables.
 - :func:`success_curves` / :func:`curve_summary` the Table 3 curve over several seeds;
-  :func:`plot_curve` its PNG; :func:`greedy_frames` and :func:`write_gif` one greedy episode.
+  :func:`greedy_episode`, :func:`greedy_frames` and :func:`write_gif` one
+  greedy episode.
 """
 
 from dataclasses import dataclass
@@ -221,20 +222,30 @@ def curve_summary(curves, marks=None):
             "std": curves.std(0).tolist(), "min": curves.min(0).tolist(), "max": curves.max(0).tolist(), "at": at}
 
 
-def greedy_frames(cfg, q_arm, q_part, worker=None, seed=0, cell=32, rewards=None):
-    """The frames (uint8 arrays) of one greedy episode (argmax, lowest code on a tie) of a learned pair,
-    from the reset to the last move; ``worker`` the worker's cell (None: drawn with ``seed``).
-    Returns ``(frames, outcome)``."""
-    env = ConveyorEnv(cfg, rewards, render_mode="rgb_array", cell=cell)
+def greedy_episode(cfg, q_arm, q_part, worker=None, seed=0, rewards=None):
+    """One greedy episode (argmax, lowest code on a tie) of a learned pair: ``(states, outcome)``, the
+    states a list of ``(arm, part, worker, moves)`` from the reset to the last move; ``worker`` the
+    worker's cell (None: drawn with ``seed``)."""
+    env = ConveyorEnv(cfg, rewards)
     obs, _ = env.reset(seed=seed, options=None if worker is None else {"worker": worker})
-    frames = [draw_frame(env.cfg, env.arm, env.part, env.worker, cell, caption="move 0")]
+    states = [(env.arm, env.part, env.worker, 0)]
     while True:
         a = (int(np.argmax(q_arm[obs["arm"]])), int(np.argmax(q_part[obs["part"]])))
         obs, _, terminated, truncated, info = env.step(a)
-        caption = f"move {info['moves']}" + (f": {info['outcome']}" if "outcome" in info else "")
-        frames.append(draw_frame(env.cfg, env.arm, env.part, env.worker, cell, caption=caption))
+        states.append((env.arm, env.part, env.worker, info["moves"]))
         if terminated or truncated:
-            return frames, info["outcome"]
+            return states, info["outcome"]
+
+
+def greedy_frames(cfg, q_arm, q_part, worker=None, seed=0, cell=32, rewards=None):
+    """The frames (uint8 arrays) of :func:`greedy_episode` (same parameters; ``cell`` the pixels of a
+    cell side). Returns ``(frames, outcome)``."""
+    states, outcome = greedy_episode(cfg, q_arm, q_part, worker, seed, rewards)
+    cfg = ConveyorConfig.make() if cfg is None else cfg
+    frames = [draw_frame(cfg, arm, part, w, cell, caption=f"move {moves}"
+                         + (f": {outcome}" if k == len(states) - 1 else ""))
+              for k, (arm, part, w, moves) in enumerate(states)]
+    return frames, outcome
 
 
 def write_gif(frames, path, ms=400):

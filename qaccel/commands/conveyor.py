@@ -1,5 +1,6 @@
 """``qaccel conveyor``: the conveyor case (docs/spec.md section 13): the arm and the part learn together over
-several seeds; write the success curve (curve.json, curve.png) and a GIF of a learned catch into -o DIR."""
+several seeds; write the success curve (curve.json, curve.png), a GIF of a learned catch and its text
+(catch.gif, catch.txt) into -o DIR; with ``--synth`` the accelerator's synthesis into DIR/synth."""
 
 import json
 from pathlib import Path
@@ -19,7 +20,8 @@ FLAGS = {"alpha_arm": "--alpha-arm", "alpha_part": "--alpha-part", "gamma_arm": 
 #: The --backend choices: the fixed-point model and the accelerator's three simulators (docs/spec.md 13.7).
 BACKENDS = ("model", "amaranth", "iverilog", "verilator")
 
-#: Worker cells tried for the GIF (numpy seeds 0..GIF_TRIES-1 of the env's draw) before taking the first.
+#: Worker cells tried for the GIF and catch.txt with each seed's tables (numpy seeds 0..GIF_TRIES-1 of the env's
+#: draw): the shortest catch is shown.
 GIF_TRIES = 20
 
 
@@ -27,7 +29,7 @@ def add_arguments(p):
     from sw.conveyor import SEED_ALPHA_ARM, SEED_ALPHA_PART, SEED_GAMMA
 
     p.add_argument("-o", "--out", metavar="DIR", default="build/conveyor",
-                   help="output folder for curve.json, curve.png and catch.gif (default build/conveyor)")
+                   help="output folder for curve.json, curve.png, catch.gif and catch.txt (default build/conveyor)")
     p.add_argument("--episodes", metavar="N", type=int_arg, default=200, help="episodes a seed (default 200, Table 3)")
     p.add_argument("--seeds", metavar="K", type=int_arg, default=10, help="seeds to run, S..S+K-1 (default 10)")
     p.add_argument("--seed", metavar="S", type=int_arg, default=1, help="first seed (default 1)")
@@ -37,6 +39,11 @@ def add_arguments(p):
                    help="run the fixed-point run on: model (sw/conveyor.py, as --model fixed) or the accelerator "
                         "(gateware/learn/conveyor.py) in amaranth.sim, Icarus or Verilator, checked against the "
                         "model (exit 1 naming the first difference); default: --model's")
+    p.add_argument("--synth", action="store_true",
+                   help="also synthesise the accelerator of this configuration (Yosys, OSU018, OpenSTA) into "
+                        "DIR/synth: report.md, metrics.json; its tables are flip-flops, so give --view (on the seed's "
+                        "grid 1: a minute, 2: ten; larger tables are refused)")
+    p.add_argument("--liberty", metavar="FILE", help="--synth: liberty file (default OSU018 from qflow-tech-osu018)")
     p.add_argument("--json", action="store_true",
                    help="print the records and the tables of every seed (and the success curve) as JSON")
     p.add_argument("--rows", metavar="R", type=int_arg, default=None, help="grid rows (default 10, or the map's)")
@@ -121,6 +128,7 @@ def run(args):
         raise UserError(f"--seeds {args.seeds}: expected an integer 1..1000")
     if args.seed + args.seeds - 1 > 0xFFFF_FFFF:
         raise UserError(f"--seed {args.seed}: expected the seeds S..S+K-1 to be at most 4294967295")
+    check_synth_args(args, cfg)       # before the run: exit 2 naming --view
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -132,6 +140,7 @@ def run(args):
     from sw.conveyor import learn_conveyor
     from qaccel.pictures.conveyor import curve_figure
     from sw.conveyor_env import curve_summary, greedy_frames, success_curves, train_conveyor, write_gif
+    from qaccel.pictures.conveyor_text import catch_text
 
     seeds = list(range(args.seed, args.seed + args.seeds))
     cycles = None
@@ -139,25 +148,20 @@ def run(args):
         runs = [train_conveyor(cfg, rewards, args.episodes, args.alpha_arm, args.alpha_part, args.gamma,
                                kwargs["epsilon_start"], kwargs["epsilon_decay"], kwargs["epsilon_min"], seed=s)
                 for s in seeds]
-        tables = runs[0].q_arm, runs[0].q_part
+        tables = [(r.q_arm, r.q_part) for r in runs]
     else:
         configs = [ConveyorConfig.make(**{**kwargs, "seed": s}) for s in seeds]
         runs = [learn_conveyor(c) for c in configs]
         if args.backend not in (None, "model"):
             runs, cycles = on_accelerator(args.backend, configs, runs, out)
         scale = 2.0 ** cfg.arm.q_frac
-        tables = runs[0].q_arm / scale, runs[0].q_part / scale
+        tables = [(r.q_arm / scale, r.q_part / scale) for r in runs]
     summary = curve_summary(success_curves(runs))
     label = "float reference" if model == "float" else f"fixed point W={cfg.arm.q_bits} F={cfg.arm.q_frac}"
     title = (f"conveyor {cfg.rows}x{cfg.cols}, {len(cfg.obstacles)} obstacles, {label}: success over "
              f"{len(seeds)} seeds")
-    frames, outcome = None, None
-    for k in range(GIF_TRIES):
-        f, o = greedy_frames(cfg, *tables, seed=k, rewards=rewards)
-        if frames is None or o == "caught":
-            frames, outcome = f, o
-        if o == "caught":
-            break
+    shown, outcome, states = learned_catch(cfg, tables, rewards)
+    frames, _ = greedy_frames(cfg, *tables[shown], worker=states[0][2], rewards=rewards)
     doc = {"model": model, "backend": args.backend or model, "seeds": seeds, "config": {
         "rows": cfg.rows, "cols": cfg.cols, "obstacles": [list(c) for c in cfg.obstacles],
         "worker_box": [cfg.worker_rows, cfg.worker_cols], "view": cfg.view, "max_moves": cfg.max_moves,
@@ -176,6 +180,9 @@ def run(args):
         (out / "curve.json").write_text(json.dumps(doc, indent=1) + "\n")
         curve_figure(summary, out / "curve.png", title)
         write_gif(frames, out / "catch.gif")
+        (out / "catch.txt").write_text(catch_text(cfg, states, outcome, f"qaccel conveyor {cfg.rows}x{cfg.cols}"
+                                                  f"{'' if cfg.view is None else f' --view {cfg.view}'} ({label}): "
+                                                  f"seed {seeds[shown]}'s tables, greedy"))
     except OSError as err:
         raise UserError(f"-o {args.out}: cannot write {err.filename or ''}: {err.strerror or err}") from None
     if args.json:
@@ -193,9 +200,60 @@ def run(args):
         if cycles is not None:
             print(f"  accelerator ({args.backend}): equal to the model on every seed, {cycles} cycles "
                   f"(docs/spec.md 13.7)")
-        print(f"  greedy episode in catch.gif: {outcome}")
-        print(f"wrote {out / 'curve.json'}, {out / 'curve.png'}, {out / 'catch.gif'}")
+        print(f"  greedy episode in catch.gif and catch.txt (seed {seeds[shown]}'s tables): {outcome} after "
+              f"{states[-1][3]} moves")
+        print(f"wrote {out / 'curve.json'}, {out / 'curve.png'}, {out / 'catch.gif'}, {out / 'catch.txt'}")
+    if args.synth:
+        synth(args, cfg, out / "synth", cycles)
     return 0
+
+
+def check_synth_args(args, cfg):
+    """``--synth`` and ``--liberty`` checked before the run (a design too big for flip-flops names --view)."""
+    if args.synth:
+        from qaccel.flow.conveyor import check_synth_size
+        check_synth_size(cfg)
+    elif args.liberty:
+        raise UserError(f"--liberty {args.liberty}: only with --synth")
+    if args.liberty and not Path(args.liberty).is_file():
+        raise UserError(f"--liberty {args.liberty}: no such file")
+
+
+def learned_catch(cfg, tables, rewards):
+    """``(i, outcome, states)`` of the greedy episode shown (:func:`sw.conveyor_env.greedy_episode`) of
+    ``tables[i]`` (one (arm, part) pair a seed): the shortest catch over every pair and the env's worker
+    draws with numpy seeds 0..GIF_TRIES-1 (the first on a tie), else the first pair's first episode."""
+    from sw.conveyor_env import greedy_episode
+
+    best = None
+    for i, pair in enumerate(tables):
+        for k in range(GIF_TRIES):
+            states, outcome = greedy_episode(cfg, *pair, seed=k, rewards=rewards)
+            if best is None or (outcome == "caught" and (best[1] != "caught" or len(states) < len(best[2]))):
+                best = (i, outcome, states)
+    return best
+
+
+def synth(args, cfg, outdir, cycles):
+    """``--synth``: synthesise ``cfg``'s accelerator into ``outdir`` and print its cell area, flip-flops
+    and Fmax (with ``cycles``, the accelerator run's cycles a seed, the time at that Fmax)."""
+    from qaccel.flow.conveyor import describe, synthesize_conveyor
+    from qaccel.tools import quiet
+
+    with quiet(args.quiet or args.json):
+        rep = synthesize_conveyor(cfg, outdir, liberty=args.liberty)
+    if args.quiet or args.json:
+        return rep
+    a, t = rep.asic, rep.timing
+    print(f"synthesis: {describe(cfg)}")
+    print(f"  cell area {a.total_um2:,.0f} um2 ({a.total_mm2:.3f} mm2, OSU018), {a.total_flip_flops:,} flip-flops, "
+          f"{a.total_cells:,} cells; " + (f"Fmax {t.fmax_mhz:.1f} MHz ({t.critical_path})" if t.fmax_mhz
+                                         else f"timing: {t.note}") + f"; {rep.seconds.total:.0f} s")
+    if cycles and t.fmax_mhz:
+        print(f"  the run at that Fmax: {cycles[0]:,} cycles = {cycles[0] / t.fmax_mhz:,.0f} us a seed "
+              f"({sum(cycles) / len(cycles):,.0f} cycles on average)")
+    print(f"wrote {outdir / 'report.md'}, {outdir / 'metrics.json'}")
+    return rep
 
 
 def on_accelerator(backend, configs, expected, out):

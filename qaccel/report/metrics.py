@@ -233,6 +233,14 @@ METRICS = {
     "qaccel__plearn__memory__area": ("um^2", "OSU018 cell area of the memory blocks (q_ram, env_sram) as flip-flops"),
     "qaccel__plearn__ff_memory__area": ("um^2", "of which the memories that stay flip-flops under the model"),
     "qaccel__plearn__logic__area": ("um^2", "OSU018 cell area without the memory blocks"),
+    # the conveyor case's accelerator (docs/spec.md 13.7; qaccel conveyor --synth: metrics_from_conveyor_synth)
+    "qaccel__conveyor__fmax__mhz": ("MHz", "OpenSTA Fmax of the conveyor accelerator (ConveyorLearner)"),
+    "qaccel__conveyor__instance__area": ("um^2", "its OSU018 cell area (both tables in flip-flops)"),
+    "qaccel__conveyor__flip_flop__count": ("count", "its flip-flops"),
+    "qaccel__conveyor__view": ("cells", "the view V of the synthesised design (each offset clamped to -V..V)"),
+    "qaccel__conveyor__table__bits": ("bits", "bits of its two Q tables (arm and part rows x 4 x W)"),
+    "qaccel__conveyor__cycles_per_step": ("cycles/step", "cycles of one step of both agents (worker draws apart)"),
+    "qaccel__conveyor__steps_per_second": ("steps/s", "steps of both agents per second at its Fmax (draws apart)"),
     # the eight-learner top (docs/spec.md section 9.7; qaccel flow on thesis4x4)
     "qaccel__eight__runs": ("count", "runs of the flow's eight-learner job (each the thesis training run)"),
     "qaccel__eight__fmax__mhz": ("MHz", "OpenSTA Fmax of the eight-learner top"),
@@ -393,6 +401,22 @@ def metrics_from_learner_synth(report):
     m = {k: v for k, v in metrics_from_synth(report).items() if k not in _INFERENCE_ONLY}
     if report.timing is not None:
         m["qaccel__learn__fmax__mhz"] = report.timing.fmax_mhz
+    return m
+
+
+def metrics_from_conveyor_synth(report, view, table_bits, cycles_per_step):
+    """The metrics of the conveyor accelerator's :class:`qaccel.synth.SynthReport` (``qaccel conveyor
+    --synth``): those of :func:`metrics_from_learner_synth` but its ``qaccel__learn__fmax__mhz``, plus the
+    ``qaccel__conveyor__`` figures; ``view`` the design's V, ``table_bits`` its tables' bits,
+    ``cycles_per_step`` its cycles a step."""
+    m = {k: v for k, v in metrics_from_learner_synth(report).items() if k != "qaccel__learn__fmax__mhz"}
+    fmax = None if report.timing is None else report.timing.fmax_mhz
+    m.update({"qaccel__conveyor__fmax__mhz": fmax, "qaccel__conveyor__view": view,
+              "qaccel__conveyor__table__bits": table_bits, "qaccel__conveyor__cycles_per_step": cycles_per_step,
+              "qaccel__conveyor__steps_per_second": None if fmax is None else fmax * 1e6 / cycles_per_step})
+    if report.asic is not None:
+        m["qaccel__conveyor__instance__area"] = report.asic.total_um2
+        m["qaccel__conveyor__flip_flop__count"] = report.asic.total_flip_flops
     return m
 
 
