@@ -272,9 +272,10 @@ def sweep_point(rows, cols, n_actions, outdir, fpga=None, liberty=None, seed=1, 
 
 
 def sweep_task(task):
-    """:func:`sweep_point` of one ``task``, a tuple ``(args, kwargs)`` of its positional and keyword
-    arguments: the one-argument, module-level form :func:`~qaccel.runs.executor.run_tasks` calls."""
-    args, kwargs = task
+    """:func:`sweep_point` of one ``task``, a tuple ``(name, args, kwargs)``: the configuration's name
+    (first, so a failure's message names it however long the rest), its positional and keyword
+    arguments; the one-argument, module-level form :func:`~qaccel.runs.executor.run_tasks` calls."""
+    _, args, kwargs = task
     return sweep_point(*args, **kwargs)
 
 
@@ -400,7 +401,7 @@ def run_sweep(outdir, configs=TABLE_3_1, fpga=("ice40-up5k", "ecp5-25k"), libert
     def args_of(point):
         r, c, n, arch, agents = point
         name = f"{r}x{c}_{n}" + ("" if arch == "thesis" else f"_{arch}") + ("" if agents == 1 else f"_x{agents}")
-        return ((r, c, n, where / name, tuple(fpga), liberty),
+        return (name, (r, c, n, where / name, tuple(fpga), liberty),
                 dict(learner=learner and arch == "thesis", ff_bits=ff_bits, layout=layout, arch=arch,
                      agents=agents, ecc=ecc, layout_max_cells=layout_max_cells))
 

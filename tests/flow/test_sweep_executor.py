@@ -51,7 +51,7 @@ def test_a_failing_configuration_is_named_and_the_others_finish(tmp_path, in_ord
         run_sweep(tmp_path, configs=[(2, 2, 5), (2, 2, 4)], fpga=(), tops=THESIS, jobs=jobs)
     e = err.value
     assert e.index == 0 and e.exit_status == 2 and "expected 4 or 8, got 5" in str(e)
-    assert str(e).startswith("sweep: task 0 (((2, 2, 5, ") and "2x2_5" in str(e)
+    assert str(e).startswith("sweep: task 0 (('2x2_5', (2, 2, 5, ")    # the configuration's name first
     assert json.loads((tmp_path / "sweep.json").read_text()) == in_order[0][:1]   # the 2x2/4 thesis row
     assert not (tmp_path / "sweep.md").exists()
 
