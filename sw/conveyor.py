@@ -18,6 +18,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from qaccel.actions import action_set
 from qaccel.errors import FieldError, UserError
 from qaccel.learnconfig import DEFAULT_Q_BITS, LearnConfig, default_q_frac, next_epsilon, update_value
 from qaccel.maps.grid import parse_text
@@ -47,7 +48,7 @@ SEED_TABLE3_SECONDS = {50: 120, 100: 230, 150: 339, 200: 448}
 CAUGHT, REACHED, OUT_OF_MOVES = "caught", "reached", "out of moves"
 OUTCOMES = (CAUGHT, REACHED, OUT_OF_MOVES)
 #: Action deltas (d_row, d_col) of the 4-action codes of docs/spec.md section 3: left, right, up, down.
-DELTAS = ((0, -1), (0, 1), (-1, 0), (1, 0))
+DELTAS = action_set(4).deltas
 
 
 @dataclass(frozen=True)

@@ -23,13 +23,11 @@ from qaccel.word import pack_word
 from .learn import LearnResult, LearnStep, greedy_choice, initial_table
 from .model import executed_action, move
 
-#: The bit of a step's draw r that picks the table to update (docs/spec.md 9.10): (r >> 18) & 1.
-TABLE_BIT = DOUBLE_TABLE_BIT
-
 
 def table_choice(r):
-    """Which table a step with draw ``r`` updates: 0 (QA) or 1 (QB), bit :data:`TABLE_BIT` of ``r``."""
-    return (r >> TABLE_BIT) & 1
+    """Which table a step with draw ``r`` updates: 0 (QA) or 1 (QB), bit
+    :data:`~qaccel.learnconfig.DOUBLE_TABLE_BIT` of ``r``."""
+    return (r >> DOUBLE_TABLE_BIT) & 1
 
 
 @dataclass(frozen=True)

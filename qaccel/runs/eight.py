@@ -75,9 +75,11 @@ def learn_settings_on(backend, grid, settings, q_init=None, cycles_out=None):
     records carrying j as ``agent``. ``cycles_out``, a list, gets each job's cycles (None: model).
     ``q_init`` is refused (ValueError) for a job of more than AGENTS runs, as by ``--runs``."""
     b = get_backend(backend, "eight", context=f" with --agents {AGENTS}")
-    for c in settings[:1]:
-        b.check("eight", grid, starts="random" if any(x.starts == "random" for x in settings) else "fixed",
-                ties=c.ties, wall_reward=c.r_wall != c.r_step)
+    if not settings:
+        return []
+    c = settings[0]      # the fields a job shares (job_config refuses runs that differ in them)
+    b.check("eight", grid, starts="random" if any(x.starts == "random" for x in settings) else "fixed",
+            ties=c.ties, wall_reward=c.r_wall != c.r_step)
     out = []
     for first, chunk in settings_jobs(settings):
         if q_init is not None and len(chunk) > AGENTS:

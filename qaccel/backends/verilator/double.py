@@ -17,16 +17,11 @@ from qaccel.backends.verilator.build import (HARNESS_LIB, HARNESS_MAIN_END, HARN
                                              HARNESS_RECORD_OR_TIMEOUT, HARNESS_START_LOOP, build, cpp_name, mask,
                                              model_includes)
 from qaccel.backends.verilator.build import run as run_binary
-from qaccel.backends.verilator.learner import CYCLES_LINE
+from qaccel.backends.verilator.learner import CYCLES_LINE, HARNESS_RESET
 
 _MAIN = Template(HARNESS_MAIN_OPENING + r"""  top->start = 0;
   top->${ready} = 1;
-${config}
-  const uint64_t timeout = qh::arg("timeout", 1000000);
-  top->eval();
-  for (int i = 0; i < 3; ++i) tick();
-  top->rst = 0;
-""" + HARNESS_START_LOOP + CYCLES_LINE + r"""      for (int i = 0; i < ${depth}; ++i) {
+""" + HARNESS_RESET + HARNESS_START_LOOP + CYCLES_LINE + r"""      for (int i = 0; i < ${depth}; ++i) {
         top->qa_addr = i;
         top->qb_addr = i;
         top->eval();

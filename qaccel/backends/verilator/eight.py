@@ -29,18 +29,14 @@ from qaccel.record import Record, field_slices
 from qaccel.tiles import Tile
 from qaccel.backends.verilator.build import (HARNESS_LIB, HARNESS_MAIN_END, HARNESS_MAIN_OPENING, HARNESS_RECORD_OR_TIMEOUT, HARNESS_START_LOOP, build, cpp_name, mask, model_includes)
 from qaccel.backends.verilator.build import run as run_binary
+from qaccel.backends.verilator.learner import HARNESS_RESET
 
 TOP = "eight_top"
 
 _MAIN = Template(HARNESS_MAIN_OPENING + r"""  top->start = 0;
   top->${ready} = 1;
   top->${t_ready} = 1;
-${config}
-  const uint64_t timeout = qh::arg("timeout", 1000000);
-  top->eval();
-  for (int i = 0; i < 3; ++i) tick();
-  top->rst = 0;
-""" + HARNESS_START_LOOP + r"""
+""" + HARNESS_RESET + HARNESS_START_LOOP + r"""
       std::printf("CYCLES %llu\nSECONDS %.6f\nSATURATED %llu\n", static_cast<unsigned long long>(cycle), s,
                   static_cast<unsigned long long>(top->saturated));
       for (int i = 0; i < ${rows}; ++i) {

@@ -55,12 +55,14 @@ LOAD_IMAGES = r"""  if (qh::flag("load")) {
 
 #: The harness after the configuration's default members: the plusargs (``${config}``), reset, the
 #: ``+load`` and the start, up to the cycle loop's ``done`` branch (both learners' harnesses).
-RESET_LOAD_START = r"""${config}
+#: A learner harness's configuration (``${config}``), time-out and three cycles of reset.
+HARNESS_RESET = r"""${config}
   const uint64_t timeout = qh::arg("timeout", 1000000);
   top->eval();
   for (int i = 0; i < 3; ++i) tick();
   top->rst = 0;
-""" + LOAD_IMAGES + HARNESS_START_LOOP
+"""
+RESET_LOAD_START = HARNESS_RESET + LOAD_IMAGES + HARNESS_START_LOOP
 
 #: The ``CYCLES``, ``SECONDS`` and ``SATURATED`` lines printed at ``done``.
 CYCLES_LINE = r"""
