@@ -148,6 +148,7 @@ class PipelinedLearner(wiring.Component):
         self.memmap = mm = MemMap(rows, cols)
         self.actions = action_set(n_actions)
         self.n_actions, self.q_bits = n_actions, q_bits
+        self.word_bits = self.actions.bits + q_bits     # a policy word (9.3), which the host forms from the table
         self.episode_bits, self.step_bits = episode_bits, step_bits
         self.env_init, self.q_init = env_init, q_init
         self.has_trace = bool(trace)

@@ -15,6 +15,7 @@ from amaranth.lib.wiring import In, Out
 
 from gateware.link.host_link import HostLink
 from gateware.learn.learner import QLearner
+from gateware.learn.pipelined import PipelinedLearner
 from gateware.link.crossing import LinkCrossing
 from gateware.tops import top_class
 from gateware.link.uart import UARTRx, UARTTx
@@ -43,6 +44,10 @@ class BoardDesign(wiring.Component):
     learn : bool
         The on-chip learner :class:`~gateware.learn.learner.QLearner` instead, with W = ``value_bits``
         and its Q memory from ``q_init`` (rows in address order; default 0).
+    learner : str
+        With ``learn``: ``"classic"`` (default, QLearner) or ``"pipelined"``
+        (:class:`~gateware.learn.pipelined.PipelinedLearner` with its 3-stage update pipeline: exact or
+        lagged by 3, its tables in block RAM).
 
     Members
     -------
@@ -56,9 +61,15 @@ class BoardDesign(wiring.Component):
 
     def __init__(self, rows, cols, n_actions, value_bits, *, episode_bits=8, step_bits=8,
                  clk_hz, divisor, timeout, core_hz=None, env_init=None, policy_init=None, arch="pipelined",
-                 agents=1, learn=False, q_init=None):
+                 agents=1, learn=False, q_init=None, learner="classic"):
         self.arch, self.agents, self.learn = arch, agents, learn
-        if learn:       # the on-chip learner, value_bits its W (docs/uart.md, "The learner bitstream")
+        if learner not in ("classic", "pipelined"):
+            raise ValueError(f"BoardDesign learner: expected classic or pipelined, got {learner!r}")
+        self.learner = learner if learn else None
+        if learn and learner == "pipelined":
+            self.accel = PipelinedLearner(rows, cols, n_actions, value_bits, episode_bits=episode_bits,
+                                          step_bits=step_bits, env_init=env_init, q_init=q_init, trace=False)
+        elif learn:       # the on-chip learner, value_bits its W (docs/uart.md, "The learner bitstream")
             self.accel = QLearner(rows, cols, n_actions, value_bits, episode_bits=episode_bits,
                                   step_bits=step_bits, env_init=env_init, q_init=q_init, trace=False)
         else:

@@ -3,7 +3,10 @@
 An inference top (:class:`~gateware.tops.thesis.QAccelerator` and its pipelined and
 two-agent forms) takes CONFIG and WRITE_POLICY; the on-chip learner
 (:class:`~gateware.learn.learner.QLearner`) takes LEARN_CONFIG, WRITE_Q, READ_Q and
-READ_POLICY. Both take WRITE_ENV, START, CREDIT, STATUS and INFO.
+READ_POLICY; the pipelined learner (:class:`~gateware.learn.pipelined.PipelinedLearner`) takes
+LEARN_CONFIG in its own layout (``lagged`` where the classic one has ``mode`` and ``sarsa``),
+WRITE_Q and READ_Q (it has no policy memory: the host forms the policy words from the table).
+All take WRITE_ENV, START, CREDIT, STATUS and INFO.
 """
 
 import enum
@@ -33,6 +36,11 @@ CONFIG_FIELDS = (("episodes", 4), ("max_steps", 4), ("start_a", 1), ("start_b", 
 LEARN_CONFIG_FIELDS = (("mode", 1), ("sarsa", 1), ("episodes", 4), ("max_steps", 4), ("start_a", 1),
                        ("start_b", 1), ("alpha", 2), ("gamma", 2), ("eps0", 2), ("eps_min", 2), ("decay", 2),
                        ("r_step", 4), ("r_obstacle", 4), ("r_goal", 4), ("seed", 4), ("slippery", 1))
+#: The pipelined learner's LEARN_CONFIG payload (38 bytes): ``lagged`` (0 exact, 1 lagged by its
+#: pipeline's depth, docs/spec.md 9.8), then the classic learner's fields from ``episodes`` on.
+PIPELINED_LEARN_CONFIG_FIELDS = (("lagged", 1),) + LEARN_CONFIG_FIELDS[2:]
+#: INFO's W byte (docs/uart.md): W in bits 0..5; bit 6 set on the pipelined learner's bitstream.
+PIPELINED_FLAG = 0x40
 #: Fields that must not be 0 (VALUE).
 NONZERO = ("episodes", "max_steps", "seed")
 
@@ -48,8 +56,10 @@ class LinkTarget:
 
     ``config`` is the configuration command and its ``fields``; ``writes`` and ``reads`` are
     ``(command, port name, word bits)`` of its memory ports (a write port per WRITE command,
-    a combinational read port per READ command); ``saturated`` says whether it has that
-    output (STATUS flag bit 4); ``q_bits`` is INFO's last byte.
+    a read port per READ command: combinational, or synchronous with its address held, which the
+    crossing's snapshot allows); ``saturated`` says whether it has that output (STATUS flag bit 4);
+    ``q_bits`` is W (0 for an inference top) and ``pipelined`` marks the pipelined learner: INFO's
+    W byte is ``q_bits | PIPELINED_FLAG`` then.
     """
 
     config: Command
@@ -58,6 +68,12 @@ class LinkTarget:
     reads: tuple
     saturated: bool
     q_bits: int
+    pipelined: bool = False
+
+    @property
+    def info_byte(self):
+        """INFO's W byte (docs/uart.md)."""
+        return self.q_bits | (PIPELINED_FLAG if self.pipelined else 0)
 
     @property
     def config_bytes(self):
@@ -71,7 +87,13 @@ class LinkTarget:
 
 
 def target_of(core):
-    """The :class:`LinkTarget` of ``core``: the learner if it has a Q write port, else an inference top."""
+    """The :class:`LinkTarget` of ``core``: a learner if it has a Q write port (the pipelined one if it has
+    a ``lagged`` input), else an inference top."""
+    if hasattr(core, "q_bits") and hasattr(core, "lagged"):
+        row_bits = core.n_actions * core.q_bits
+        return LinkTarget(Command.LEARN_CONFIG, PIPELINED_LEARN_CONFIG_FIELDS,
+                          ((Command.WRITE_ENV, "env_wr", 2), (Command.WRITE_Q, "q_wr", row_bits)),
+                          ((Command.READ_Q, "q_rd", row_bits),), True, core.q_bits, pipelined=True)
     if hasattr(core, "q_bits") and hasattr(core, "policy_rd"):
         row_bits = core.n_actions * core.q_bits
         return LinkTarget(Command.LEARN_CONFIG, LEARN_CONFIG_FIELDS,

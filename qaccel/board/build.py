@@ -50,6 +50,7 @@ class BoardSpec:
     bitstream: str        # the file suffix the platform's build writes
     leds: tuple           # ``led`` resource indices showing busy, done
     led_names: tuple      # what the board's silkscreen or manual calls them
+    brams: int = 0        # block RAMs of the FPGA (iCE40 EBR SB_RAM40_4K, ECP5 DP16KD), from its data sheet
 
     def default_clock_mhz(self, depth, n_actions=4, top="pipelined-1"):
         """The default clock of ``top`` (``thesis-1``, ``pipelined-1``, ``pipelined-2`` or ``learner``)
@@ -72,18 +73,57 @@ BOARDS = {
         "thesis-1": ((16, None, 18.0), (None, None, 12.0)),
         "pipelined-1": ((None, 4, 39.75), (256, None, 32.0), (None, None, 27.75)),
         "pipelined-2": ((None, 4, 62.5), (None, None, 54.0)),
-        # no "learner": it does not fit the UP5K (docs/board.md)
-    }, "bin", (0, 1), ("red LED (pin 11)", "green LED (pin 37)")),
+        # no "learner": it does not fit the UP5K (docs/board.md); the pipelined learner does with 4 actions
+        # (with 8, 6,645 logic cells at 8x8)
+        "plearner": ((None, 4, 16.0),),
+    }, "bin", (0, 1), ("red LED (pin 11)", "green LED (pin 37)"), 30),
     # ECP5: the thesis top 62.5 MHz up to 8x8, 50 MHz up to 16x16, 36 MHz at 32x32
     **{f"ulx3s-{n}f": BoardSpec(cls, "ecp5", {
         "thesis-1": ((64, None, 62.5), (256, None, 50.0), (None, None, 36.0)),
         "pipelined-1": ((None, None, 62.5),),
         "pipelined-2": ((None, None, 62.5),),
         "learner": ((16, None, 16.0), (None, None, 12.5)),
-    }, "bit", (0, 1), ("LED D0 (B2)", "LED D1 (C2)"))
-       for n, cls in ((12, ULX3S_12F_Platform), (25, ULX3S_25F_Platform), (45, ULX3S_45F_Platform),
-                      (85, ULX3S_85F_Platform))},
+        "plearner": ((None, None, 25.0),),
+    }, "bit", (0, 1), ("LED D0 (B2)", "LED D1 (C2)"), brams)
+       for n, cls, brams in ((12, ULX3S_12F_Platform, 32), (25, ULX3S_25F_Platform, 56),
+                             (45, ULX3S_45F_Platform, 108), (85, ULX3S_85F_Platform, 208))},
 }
+
+#: The block RAM mode the pipelined learner's memories take, per family: (words, bits) of one block --
+#: the iCE40 EBR at 256 x 16 (the Q row is written an entry at a time, a bit mask: the 16-bit mode),
+#: the ECP5 DP16KD at 1024 x 18 (tests/board/test_pipelined_bram.py checks Yosys's mapping).
+BRAM_MODE = {"ice40": (256, 16), "ecp5": (1024, 18)}
+
+
+def blocks(family, depth, bits):
+    """Block RAMs a ``depth`` x ``bits`` memory takes in :data:`BRAM_MODE` (at most as deep as its words:
+    a narrower, deeper mode when the memory is narrow, as the environment's 2 bits)."""
+    words, width = BRAM_MODE[family]
+    while bits * 2 <= width and width > 2:       # 16 -> 8 -> 4 -> 2 bits (iCE40), 18 -> 9 -> 4 -> 2 (ECP5)
+        words, width = words * 2, width // 2
+    return -(-bits // width) * -(-depth // words)
+
+
+def learner_blocks(family, image, q_bits):
+    """Block RAMs of the pipelined learner's Q table and environment for ``image``'s map."""
+    depth = image.memmap.depth
+    return blocks(family, depth, image.n_actions * q_bits) + blocks(family, depth, 2)
+
+
+def check_fits(spec, board, image, q_bits=16):
+    """A :class:`UserError` (exit 2) when the pipelined learner's memories for ``image``'s map need more
+    block RAM than ``board``'s FPGA has, naming the map, the blocks and the largest board that takes it."""
+    if not any(actions is None or image.n_actions <= actions for _, actions, _ in spec.clocks["plearner"]):
+        raise UserError(f"--actions {image.n_actions}: the pipelined learner with {image.n_actions} actions does not "
+                        f"fit the {board}'s FPGA (docs/board.md: the placement needs more logic cells than it has); "
+                        "build it for a ULX3S")
+    need = learner_blocks(spec.family, image, q_bits)
+    if need > spec.brams:
+        mm = image.memmap
+        raise UserError(f"--map: a {mm.rows}x{mm.cols} map's Q table ({mm.depth} rows x {image.n_actions} x "
+                        f"{q_bits} bits) and environment need {need} block RAMs; the {board}'s FPGA has "
+                        f"{spec.brams} (docs/board.md)")
+    return need
 
 #: The toolchain each family's build script runs: environment variable -> YoWASP tool.
 TOOLCHAIN = {
@@ -183,15 +223,18 @@ def _nextpnr_report(out):
 
 def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=None, baud=DEFAULT_BAUD,
                 timeout_ms=DEFAULT_TIMEOUT_MS, map_name="", seed=1, timeout=3600, arch="pipelined", agents=1,
-                learn=False, q_bits=16):
+                learn=False, q_bits=16, learner="classic"):
     """Build the bitstream of ``image`` (a :class:`qaccel.pack.Image`: the memories' initial
     contents and the sizes) for ``board`` into ``out``; return the :class:`BuildReport`
     (also written to ``out/report.json``). Raises :class:`TimingFailed` when timing is not met.
-    ``learn`` builds the on-chip learner with W = ``q_bits`` instead (its Q memory starts at 0)."""
+    ``learn`` builds the on-chip learner with W = ``q_bits`` instead (its Q memory starts at 0): the
+    ``learner`` ``"classic"`` or ``"pipelined"`` (:class:`gateware.learn.pipelined.PipelinedLearner`)."""
     spec = check_board(board)
     platform = spec.platform()
-    top_name = "learner" if learn else f"{arch}-{agents}"
-    if top_name not in spec.clocks:
+    top_name = ("plearner" if learner == "pipelined" else "learner") if learn else f"{arch}-{agents}"
+    if top_name == "plearner":
+        check_fits(spec, board, image, q_bits)
+    elif top_name not in spec.clocks:
         raise UserError(f"--learn: the on-chip learner does not fit the {board}'s FPGA with the host link (its "
                         "Q memory and update lanes need more logic cells than it has, docs/board.md); build it "
                         "for a ULX3S")
@@ -204,7 +247,8 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
     design = BoardDesign(mm.rows, mm.cols, image.n_actions, q_bits if learn else image.value_bits,
                          episode_bits=episode_bits, step_bits=step_bits, clk_hz=round(link_hz), divisor=divisor,
                          timeout=max(1, round(timeout_ms * 1e-3 * link_hz)), core_hz=round(clk_hz), env_init=image.env,
-                         policy_init=None if learn else image.policy, arch=arch, agents=agents, learn=learn)
+                         policy_init=None if learn else image.policy, arch=arch, agents=agents, learn=learn,
+                         learner=learner)
     word_bits = design.accel.word_bits
     top = BoardTop(design, pll, spec.leds)
     out = Path(out)
@@ -243,7 +287,7 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
         bitstream = failed
     report = BuildReport(
         board=board, device=f"{platform.device} {platform.package}", map=map_name,
-        arch="learner" if learn else arch, agents=agents,
+        arch=top_name if learn else arch, agents=agents,
         rows=mm.rows, cols=mm.cols,
         n_actions=image.n_actions, word_bits=word_bits, episode_bits=episode_bits, step_bits=step_bits,
         board_clock_mhz=platform.default_clk_frequency / 1e6, clock_mhz=round(clk_hz / 1e6, 6),

@@ -15,7 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 import serial
 
+from gateware.learn.pipelined import DEFAULT_STAGES
+
+from ..backends.learners import check_learner
 from ..errors import UserError
+from ..learnconfig import policy_words
 from ..memmap import MemMap
 from ..pack import env_words
 from ..record import by_agent, decode
@@ -277,6 +281,7 @@ class Board:
                               ("--max-steps", cfg.max_steps, info.step_bits)):
             if n >= 1 << bits:
                 raise BoardMismatch(f"{flag} {n}: the bitstream's counter is {bits} bits wide")
+        check_board_learner(info, grid, cfg)
         mm = MemMap(grid.rows, grid.cols)
         table = np.zeros((grid.n_states, cfg.n_actions), dtype=np.int64) if q_init is None else np.asarray(q_init)
         rows = [0] * mm.depth
@@ -284,7 +289,7 @@ class Board:
             rows[mm.address(*divmod(s, grid.cols))] = q_row_word(table[s], cfg.q_bits)
         self.write_memory(Command.WRITE_ENV, env_words(grid), 2)
         self.write_memory(Command.WRITE_Q, rows, cfg.n_actions * cfg.q_bits)
-        self.command(Command.LEARN_CONFIG, learn_config_payload(cfg, grid.start))
+        self.command(Command.LEARN_CONFIG, learn_config_payload(cfg, grid.start, pipelined=info.pipelined))
         records, status = self.collect(cfg.episodes, window)
         q = np.zeros((grid.n_states, cfg.n_actions), dtype=np.int64)
         policy = [0] * grid.n_states
@@ -292,7 +297,10 @@ class Board:
             addr = mm.address(*divmod(s, grid.cols)).to_bytes(2, "little")
             q[s] = q_row_values(int.from_bytes(self.command(Command.READ_Q, addr), "little"), cfg.n_actions,
                                 cfg.q_bits)
-            policy[s] = int.from_bytes(self.command(Command.READ_POLICY, addr), "little")
+            if not info.pipelined:
+                policy[s] = int.from_bytes(self.command(Command.READ_POLICY, addr), "little")
+        if info.pipelined:              # no policy memory: the words of section 9.3 from the table read back
+            policy = policy_words(q, cfg.q_bits)
         return BoardLearn(records, q, policy, status.saturated, status.cycles, status)
 
 
@@ -308,3 +316,26 @@ ERROR_TEXT = {
     Error.VALUE: "a field out of range",
     Error.STATE: "START before CONFIG (LEARN_CONFIG on the learner)",
 }
+
+
+#: The lags of the pipelined learner's bitstream (docs/board.md): exact, and its 3-stage pipeline's depth.
+BOARD_LAGS = (0, DEFAULT_STAGES)
+
+
+def check_board_learner(info, grid, cfg):
+    """A :class:`~qaccel.errors.UserError` (exit 2) naming the option when the learner bitstream ``info``
+    describes cannot run ``cfg`` on ``grid``: a map with walls, a lag other than 0 (classic) or :data:`BOARD_LAGS`
+    (pipelined), and what :func:`qaccel.backends.learners.check_learner` refuses the pipelined learner."""
+    if grid.has_walls:
+        raise UserError(f"--map {grid.name}: a map with walls; the board's learner bitstreams have the 2-bit "
+                        "environment of maps without walls (docs/spec.md 11.1): learn it with qaccel learn")
+    if not info.pipelined:
+        if cfg.lag:
+            raise UserError(f"--lag {cfg.lag}: the board runs the classic learner, which is exact (lag 0); build "
+                            "qaccel board build --learn --learner pipelined for --lag "
+                            f"{BOARD_LAGS[1]} (docs/board.md)")
+        return
+    if cfg.lag not in BOARD_LAGS:
+        raise UserError(f"--lag {cfg.lag}: the pipelined learner's bitstream runs --lag "
+                        f"{' or '.join(map(str, BOARD_LAGS))} (its 3-stage update pipeline, docs/board.md)")
+    check_learner("pipelined", grid, cfg, "board")

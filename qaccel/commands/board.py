@@ -58,6 +58,9 @@ def add_arguments(p):
     b.add_argument("--learn", action="store_true",
                    help="the on-chip learner instead of an inference top (docs/uart.md; qaccel board learn)")
     b.add_argument("--q-bits", metavar="W", type=int_arg, default=16, help="with --learn: Q value width (default 16)")
+    b.add_argument("--learner", choices=("classic", "pipelined"), default="classic",
+                   help="with --learn: the classic learner (default; ULX3S only) or the pipelined one (its tables "
+                        "in block RAM, exact or --lag 3; docs/board.md)")
     b.add_argument("--seed", type=int_arg, default=1, help="nextpnr placement seed (default 1)")
     b.add_argument("-o", "--out", metavar="DIR", help="output directory (default build/NAME/board_BOARD)")
     add_quiet(b)
@@ -120,6 +123,8 @@ def run_build(args):
         q = np.zeros((grid.n_states, args.actions or 4))
     RunConfig.make(1, 1, episode_bits=args.episode_bits, step_bits=args.step_bits)   # checks the widths
     arch, agents = board_top(args)
+    if args.learner != "classic" and not args.learn:
+        raise UserError(f"--learner {args.learner}: a learner is built with --learn")
     if args.learn and not 2 <= args.q_bits <= 32:
         raise UserError(f"--q-bits {args.q_bits}: expected 2..32")
     image = pack(grid, q, args.value_bits)
@@ -134,7 +139,7 @@ def run_build(args):
             rep = build_board(args.board, image, out, episode_bits=args.episode_bits, step_bits=args.step_bits,
                               clock_mhz=args.clock_mhz, baud=args.baud, timeout_ms=args.frame_timeout_ms,
                               map_name=grid.name, seed=args.seed, arch=arch, agents=agents, learn=args.learn,
-                              q_bits=args.q_bits)
+                              q_bits=args.q_bits, learner=args.learner)
     except UserError as err:
         if (out / "report.json").is_file():
             _write_metrics(out, json.loads((out / "report.json").read_text()))

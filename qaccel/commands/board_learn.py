@@ -71,6 +71,12 @@ def add_learn_parser(sub, parser_class):
     r.add_argument("--baud", type=float_arg, default=115200, help="UART rate (default 115200)")
     r.add_argument("--window", type=int_arg, default=WINDOW, help=f"records in flight at most (default {WINDOW})")
     r.add_argument("--timeout", type=float_arg, default=1.0, help="seconds to wait for a reply (default 1)")
+    r.add_argument("--lag", metavar="D", type=int_arg, default=0,
+                   help="updates a read may miss (docs/spec.md 9.8): 0 (exact, default), or 3 on the pipelined "
+                        "learner's bitstream")
+    r.add_argument("--learner", choices=("classic", "pipelined"), default=None,
+                   help="the learner: with --port sim the design simulated (default classic); on a board its "
+                        "bitstream's, which INFO names (given, it must match)")
     r.add_argument("--json", action="store_true",
                    help='print {"episodes", "q", "policy", "saturated", "cycles", "backend": "board"}')
     r.add_argument("--no-check", action="store_true", help="do not compare with the fixed-point model")
@@ -85,13 +91,16 @@ def run_learn(args):
     if args.port == "sim":
         design = BoardDesign(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
                              step_bits=cfg.step_bits, clk_hz=SIM_CLOCK_HZ, divisor=SIM_DIVISOR,
-                             timeout=SIM_TIMEOUT_CYCLES, learn=True)
+                             timeout=SIM_TIMEOUT_CYCLES, learn=True, learner=args.learner or "classic")
         board = Board(SimSerial(design), timeout=0.05, name="--port sim")
     else:
         if not args.baud > 0:
             raise UserError(f"--baud {args.baud}: expected a positive rate")
         board = Board.open(args.port, args.baud, timeout=args.timeout)
     with board:
+        if args.learner is not None and board.info().pipelined != (args.learner == "pipelined"):
+            raise UserError(f"--learner {args.learner}: {args.port} runs the "
+                            f"{'pipelined' if board.info().pipelined else 'classic'} learner's bitstream")
         result = board.learn(grid, cfg, q_init, window=args.window)
     status = 0
     if not args.no_check:
