@@ -9,7 +9,7 @@ both with epsilon 0.1 (6554), run i with PRNG seed i + 1, the campaign's choices
 Every upset is one run; the model's fault-free records are computed once per map and shared by
 the six campaigns of that map.
 
-    python bench/faults_campaign.py [--single N] [--double N] [--out DIR] [--arch thesis|pipelined]
+    python bench/faults_campaign.py [--single N] [--double N] [--out DIR] [--arch thesis|pipelined] [--jobs N]
 
 A report, not a test: it exits 1 if a campaign counted an ``unexpected`` outcome (tests/flow/test_fault_campaign.py
 runs small campaigns).
@@ -25,7 +25,10 @@ import numpy as np
 
 from qaccel import ecc as code
 from qaccel.report.ecc import campaign_lines
-from qaccel.runs.faults import campaign, reference
+from qaccel.backends.verilator.build import cache_root
+from qaccel.flow.ecc import campaign_task
+from qaccel.runs.executor import run_here, run_tasks
+from qaccel.runs.faults import reference
 from qaccel.maps import load_map, random_map
 from qaccel.pack import pack
 from qaccel.qtable import from_gymnasium
@@ -50,7 +53,10 @@ def main():
     ap.add_argument("--arch", default="thesis", choices=("thesis", "pipelined"))
     ap.add_argument("--out", default="build/faults")
     ap.add_argument("--cache", help="Verilator build cache")
+    ap.add_argument("--jobs", type=int, default=None,
+                    help="Dask workers, one campaign (code, bits) a task (default one per core; 1: in this process)")
     args = ap.parse_args()
+    cache = cache_root(args.cache)        # resolved here: every worker uses this process's folder
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     md = ["# qaccel fault injection: memory codes against upsets", "",
@@ -66,13 +72,13 @@ def main():
         t0 = time.perf_counter()
         wants = reference(grid, q, base, max(args.single, args.double))
         t_model = time.perf_counter() - t0
-        rows = []
-        for mode in code.MODES:
-            for bits, n in ((1, args.single), (2, args.double)):
-                c = campaign(grid, q, image, replace(base, ecc=mode), n, bits=bits, wants=wants, cache=args.cache)
-                print(c.summary(), flush=True)
-                rows.append(c)
-                bad += c.unexpected
+        tasks = [(mode, bits, n, grid, q, image, replace(base, ecc=mode), wants[:n], None, cache)
+                 for mode in code.MODES for bits, n in ((1, args.single), (2, args.double))]
+        rows = (run_here(campaign_task, tasks, label="fault campaigns") if args.jobs == 1 else
+                run_tasks(campaign_task, tasks, label="fault campaigns", workers=args.jobs))
+        for c in rows:
+            print(c.summary(), flush=True)
+            bad += c.unexpected
         steps = sum(r.steps for w in wants for r in w)
         md += [f"## {label}", "", f"Model reference: {len(wants):,} runs, {steps:,} steps, {t_model:.0f} s.", ""]
         md += campaign_lines(rows)[4:]
