@@ -2,6 +2,7 @@
 (``report.json``, ``report.md``, ``metrics.json``); with ``--learn`` of the on-chip learner
 (``qlearner_top``, docs/spec.md section 9) into build/NAME/synth_learn/."""
 
+import argparse
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -9,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from qaccel.flow.ecc import inference_costs
-from ..errors import UserError
+from ..errors import FieldError, UserError
 from qaccel.flow.eight import EIGHT_TOP, synthesize_eight
 from qaccel.runs.eight import AGENTS
 from qaccel.flow.learn import PIPELINED_TOP, synthesize_learner
@@ -56,6 +57,10 @@ def add_arguments(p):
     p.add_argument("--lag", metavar="D", type=int_arg, default=0,
                    help="--learn --learner pipelined: 0 or 3 (the 3-stage design, default) or 5 (the 5-stage one; "
                         "docs/spec.md 9.9)")
+    p.add_argument("--fold", metavar="ALPHA,GAMMA", type=fold_arg, default=None,
+                   help="--learn: alpha and gamma as the design's constants (quantised as qaccel learn does), so "
+                        "synthesis folds their multipliers into adders; the design then runs those values only "
+                        "(default: run-time inputs; build/NAME/synth_learn_fold)")
     p.add_argument("--learn", action="store_true",
                    help="synthesise the on-chip learner (qlearner_top) instead, sized by --actions, --q-bits, "
                         "--episode-bits and --step-bits (default output build/NAME/synth_learn); with --agents 8 "
@@ -116,6 +121,15 @@ def _print_timing_fpga(rep):
         print(f"{f.device}: {f.luts_design} LUTs, {f.ffs_design} FFs, {f.brams} BRAMs, Fmax {f.fmax_mhz} MHz")
 
 
+def fold_arg(text):
+    """``--fold ALPHA,GAMMA``: two numbers (LearnConfig checks their range)."""
+    try:
+        alpha, gamma = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected two numbers ALPHA,GAMMA, got {text!r}") from None
+    return alpha, gamma
+
+
 def run_learn(args, grid):
     """``qaccel synth --learn``: the learner for ``grid``'s size, W, the action count and counter widths."""
     if args.qtable:
@@ -127,8 +141,15 @@ def run_learn(args, grid):
     q_bits = DEFAULT_Q_BITS if args.q_bits is None else args.q_bits
     # The design depends on the sizes only; episodes, steps, F and the rewards are inputs of the run.
     # Walls come from the map; --starts, --ties and --wall-reward add the section 11 inputs.
-    cfg = LearnConfig.make(1, 1, q_bits=q_bits, n_actions=args.actions or 4, episode_bits=args.episode_bits,
-                           step_bits=args.step_bits, ecc=args.ecc, starts=args.starts, ties=args.ties, lag=args.lag)
+    fold = {} if args.fold is None else {"alpha": args.fold[0], "gamma": args.fold[1]}
+    try:
+        cfg = LearnConfig.make(1, 1, q_bits=q_bits, n_actions=args.actions or 4, episode_bits=args.episode_bits,
+                               step_bits=args.step_bits, ecc=args.ecc, starts=args.starts, ties=args.ties,
+                               lag=args.lag, **fold)
+    except FieldError as err:
+        if err.field in fold:
+            raise UserError(f"--fold {args.fold[0]:g},{args.fold[1]:g}: {err}") from None
+        raise
     if args.wall_reward:
         cfg = replace(cfg, r_wall=cfg.r_step - 1)  # any R_W other than R_T: the design has the r_wall input
     _check_common(args)
@@ -145,20 +166,24 @@ def run_learn(args, grid):
         raise UserError(f"--learner pipelined with --agents {args.agents}: the eight learners are one design")
     check_learner(args.learner, grid, cfg, "synth")
     stages = stages_for(cfg.lag)
+    if args.fold is not None and (eight or pipelined):
+        raise UserError(f"--fold with {'--agents 8' if eight else '--learner pipelined'}: only the classic "
+                        "learner has a folded form (QLearner(hyper=...))")
     folder = ("synth_eight" if eight else f"synth_learn_pipelined{'' if stages == DEFAULT_STAGES else stages}"
-              if pipelined else "synth_learn")
+              if pipelined else "synth_learn_fold" if args.fold else "synth_learn")
     out = _outdir(Path(args.out or Path("build") / build_name(args.map) / folder))
     with quiet(args.quiet):
         if eight:
             rep = synthesize_eight(grid, cfg, out, liberty=args.liberty, fpga=args.fpga, clock_ns=args.clock_ns)
         else:
             rep = synthesize_learner(grid, cfg, out, liberty=args.liberty, fpga=args.fpga, clock_ns=args.clock_ns,
-                                     learner=args.learner)
+                                     learner=args.learner, constant_hyper=args.fold is not None)
     if args.quiet:
         return 0
     top = EIGHT_TOP if eight else PIPELINED_TOP if pipelined else LEARNER_TOP
     print(f"{grid.name}: {grid.rows}x{grid.cols}, {cfg.n_actions} actions, "
-          f"{'eight-learner top' if eight else 'learner'} {top}{f' ({stages} update stages)' if pipelined else ''} "
+          f"{'eight-learner top' if eight else 'learner'} {top}{f' ({stages} update stages)' if pipelined else ''}"
+          f"{f' (alpha_q {cfg.alpha_q}, gamma_q {cfg.gamma_q} folded)' if args.fold else ''} "
           f"(W = {cfg.q_bits}, {cfg.episode_bits}-bit episode and {cfg.step_bits}-bit step counters)")
     _print_areas(rep.asic)
     print(f"transistors (stat -tech cmos): {rep.transistors.total:,}")

@@ -77,15 +77,17 @@ def learn_config(grid, episodes, seed=LEARN_SEED, episode_bits=None):
 
 # ---------------------------------------------------------------- synthesis
 
-def synthesize_learner(grid, cfg, outdir, liberty=None, fpga=None, clock_ns=None, title=None, learner="classic"):
+def synthesize_learner(grid, cfg, outdir, liberty=None, fpga=None, clock_ns=None, title=None, learner="classic",
+                       constant_hyper=False):
     """Synthesise the learner sized for ``grid`` and ``cfg`` (``build_learner``, module
-    ``qlearner_top``; with ``learner`` "pipelined" :func:`build_pipelined`, module
-    :data:`PIPELINED_TOP`) into ``outdir``; write ``report.json``, ``report.md`` and ``metrics.json``
+    ``qlearner_top``, with ``constant_hyper`` cfg's alpha_q and gamma_q folded in; with ``learner``
+    "pipelined" :func:`build_pipelined`, module :data:`PIPELINED_TOP`) into ``outdir``; write ``report.json``, ``report.md`` and ``metrics.json``
     there (the pipelined learner also ``sram_macros.json``, its memories as SRAM macros:
     :mod:`qaccel.report.sram`); return the :class:`~qaccel.synth.SynthReport`."""
     outdir = Path(outdir)
     top = PIPELINED_TOP if learner == "pipelined" else LEARNER_TOP
-    design = build_pipelined(grid, cfg, trace=False) if learner == "pipelined" else build_learner(grid, cfg)
+    design = (build_pipelined(grid, cfg, trace=False) if learner == "pipelined" else
+              build_learner(grid, cfg, constant_hyper=constant_hyper))
     rep = synthesize(design, top, outdir, liberty=liberty, fpga=fpga, clock_ns=clock_ns,
                      generic_abc_script=FAST_GENERIC_ABC_SCRIPT)
     if cfg.ecc != "none":            # docs/spec.md section 10: next to the learner without a code
@@ -94,7 +96,8 @@ def synthesize_learner(grid, cfg, outdir, liberty=None, fpga=None, clock_ns=None
         rep.ecc_costs = [EccCost.of(mode, r, learner_words(cfg)) for mode, r in (("none", base), (cfg.ecc, rep))]
     write_json(outdir / "report.json", rep)
     title = title or (f"qaccel synth --learn: {grid.name} ({grid.rows}x{grid.cols}, {cfg.n_actions} actions, "
-                      f"W = {cfg.q_bits}), learner {top}")
+                      f"W = {cfg.q_bits}), learner {top}"
+                      + (f", alpha_q {cfg.alpha_q} and gamma_q {cfg.gamma_q} folded" if constant_hyper else ""))
     sections, macro_metrics = (), {}
     if learner == "pipelined":       # its memories as SRAM macros, apart from the cell area (docs/sram.md)
         macros = sram_report.macro_section(rep, grid.rows, grid.cols, cfg.n_actions, cfg.q_bits)

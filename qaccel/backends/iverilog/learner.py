@@ -27,12 +27,11 @@ from pathlib import Path
 import numpy as np
 from amaranth.back import verilog as amaranth_verilog
 
-from gateware.learn.learner import QLearner
 from sw.learn import LearnResult
 
 from qaccel.errors import UserError
 from qaccel.memmap import MemMap
-from qaccel.backends.amaranth.learner import episode_draws, rows_in_address_order, section11_options, start_cell
+from qaccel.backends.amaranth.learner import build, episode_draws, rows_in_address_order, section11_options, start_cell
 from qaccel.pack import env_words
 from qaccel.record import field_slices
 from qaccel.backends.iverilog.inference import record_line
@@ -53,12 +52,10 @@ def row_values(word, cfg):
     return values
 
 
-def build_learner(grid, cfg, trace=False, q_init=None):
-    """The learner for ``grid``'s geometry and ``cfg``'s widths, environment SRAM from the map."""
-    return QLearner(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
-                    step_bits=cfg.step_bits, env_init=env_words(grid),
-                    q_init=None if q_init is None else rows_in_address_order(grid, np.asarray(q_init)),
-                    trace=trace, ecc=cfg.ecc, **section11_options(grid, cfg))
+def build_learner(grid, cfg, trace=False, q_init=None, constant_hyper=False):
+    """The learner for ``grid``'s geometry and ``cfg``'s widths, environment SRAM from the map: the amaranth
+    backend's :func:`~qaccel.backends.amaranth.learner.build` (``constant_hyper``: alpha_q, gamma_q folded)."""
+    return build(grid, cfg, q_init, trace=trace, constant_hyper=constant_hyper)
 
 
 def _section11_parts(grid, cfg):
