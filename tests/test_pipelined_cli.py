@@ -64,7 +64,6 @@ def test_table_output_names_learner_and_lag(capsys):
     (["--backend", "amaranth", "--learner", "pipelined", "--starts", "random"], "--starts random"),
     (["--backend", "amaranth", "--learner", "pipelined", "--ties", "random"], "--ties random"),
     (["--backend", "amaranth", "--learner", "pipelined", "--ecc", "parity"], "--ecc parity"),
-    (["--backend", "amaranth", "--learner", "pipelined", "--reward-wall", "-0.5"], "--reward-wall"),
     (["--backend", "amaranth", "--learner", "pipelined", "--agents", "8"], "--agents 8"),
     (["--backend", "gate", "--learner", "pipelined"], "gate"),
     (["--backend", "amaranth", "--learner", "fast"], "--learner"),
@@ -72,12 +71,6 @@ def test_table_output_names_learner_and_lag(capsys):
 def test_refused(extra, named, capsys):
     code, _, err = run(THESIS + extra, capsys)
     assert code == 2 and named in err and "Traceback" not in err
-
-
-def test_walls_refused(capsys):
-    code, _, err = run(["learn", "--map", "indoor11x11", "--episodes", "3", "--backend", "amaranth",
-                        "--learner", "pipelined"], capsys)
-    assert code == 2 and "walls" in err
 
 
 def test_synth_learner_needs_learn(capsys):

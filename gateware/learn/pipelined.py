@@ -13,7 +13,7 @@ from qaccel.learnconfig import FRACTION_BITS
 from qaccel.memmap import MemMap
 from qaccel.prng import EPSILON_BITS
 from qaccel.runconfig import DEFAULT_COUNTER_BITS
-from qaccel.tiles import TILE_BITS, Tile
+from qaccel.tiles import TILE_BITS, WALL_TILE_BITS, Tile
 
 from gateware.blocks.coord_unit import CoordUnit
 from gateware.blocks.env_sram import EnvSRAM
@@ -22,6 +22,7 @@ from gateware.blocks.prng import PRNG
 from gateware.blocks.record_register import drive_record_register
 from gateware.blocks.slip import Slip
 from gateware.learn.epsilon_schedule import EpsilonSchedule
+from gateware.learn.pipelined_walls import drive_wall_registers, wall_cycle
 from gateware.learn.q_update import (drive_bootstrap, drive_diff, drive_difference, drive_new_value,
                                      drive_saturate, drive_step)
 from gateware.learn.row_argmax import RowArgmax
@@ -105,6 +106,11 @@ class PipelinedLearner(wiring.Component):
         ``"q_ram"`` (:class:`~gateware.learn.stand_ins.TableRAMStandIn`) and ``"env_sram"``
         (:class:`~gateware.learn.stand_ins.EnvSRAMStandIn`); for synthesis only (they do not store
         the table or the map). Default none: the real memories.
+    walls : bool
+        The walls form (docs/spec.md 11.1; for a map with walls, or R_W other than R_T): 3-bit tiles
+        (``env_wr`` and the environment RAM) and the input ``r_wall``; a move into ``W`` is blocked,
+        at the cost of one stall cycle (:mod:`gateware.learn.pipelined_walls`). The trace's ``a``,
+        ``b`` of a blocked move are the wall's cell. Default False: the design without walls.
 
     Members
     -------
@@ -113,6 +119,8 @@ class PipelinedLearner(wiring.Component):
         As for :class:`~gateware.learn.learner.QLearner` (learning only: no ``mode``, no ``sarsa``).
     lagged : ``In(1)``
         0 exact, 1 lagged (D = S); latched at ``start``.
+    r_wall : ``In(W)``, only with ``walls``
+        R_W, the reward of every blocked move (a wall or the grid's edge); latched at ``start``.
     q_rd : ``Out(memory.ReadPort.Signature(...))``
         Host read-back while idle: ``q_rd.data`` one cycle after ``q_rd.addr`` (a block RAM read).
     trace : ``Out(pipelined_trace_signature(...))``
@@ -132,7 +140,7 @@ class PipelinedLearner(wiring.Component):
 
     def __init__(self, rows, cols, n_actions, q_bits, *, episode_bits=DEFAULT_COUNTER_BITS,
                  step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None, trace=True, stages=DEFAULT_STAGES,
-                 stand_ins=frozenset()):
+                 stand_ins=frozenset(), walls=False):
         if stages not in STAGES:
             raise ValueError(f"PipelinedLearner stages: expected one of {STAGES}, got {stages!r}")
         self.stages = stages
@@ -152,6 +160,8 @@ class PipelinedLearner(wiring.Component):
         self.episode_bits, self.step_bits = episode_bits, step_bits
         self.env_init, self.q_init = env_init, q_init
         self.has_trace = bool(trace)
+        self.walls = bool(walls)
+        self.tile_bits = WALL_TILE_BITS if self.walls else TILE_BITS
         self.record_layout = record.layout(episode_bits, step_bits)
         self.row_layout = data.ArrayLayout(signed(q_bits), n_actions)
         ab = mm.addr_bits
@@ -163,11 +173,13 @@ class PipelinedLearner(wiring.Component):
             "r_step": In(q_bits), "r_obstacle": In(q_bits), "r_goal": In(q_bits),
             "seed": In(32), "slippery": In(1), "lagged": In(1), "start": In(1),
             "busy": Out(1), "done": Out(1), "wr_ignored": Out(1), "saturated": Out(1),
-            "env_wr": Out(memory.WritePort.Signature(addr_width=ab, shape=TILE_BITS)),
+            "env_wr": Out(memory.WritePort.Signature(addr_width=ab, shape=self.tile_bits)),
             "q_wr": Out(memory.WritePort.Signature(addr_width=ab, shape=self.row_layout)),
             "q_rd": Out(memory.ReadPort.Signature(addr_width=ab, shape=self.row_layout)),
             "results": Out(stream.Signature(self.record_layout)),
         }
+        if self.walls:
+            members["r_wall"] = In(q_bits)
         if self.has_trace:
             members["trace"] = Out(pipelined_trace_signature(mm, n_actions, q_bits, episode_bits, step_bits))
         super().__init__(members)
@@ -191,7 +203,8 @@ class PipelinedLearner(wiring.Component):
         qram = TableRAMStandIn if "q_ram" in self.stand_ins else TableRAM
         env = EnvSRAMStandIn if "env_sram" in self.stand_ins else EnvSRAM
         m.submodules.q_ram = e.qram = qram(self.rows, self.cols, n, w, self.q_init)
-        m.submodules.env_sram = e.env = env(self.rows, self.cols, self.env_init, sync_read=True)
+        wall_kw = {"tile_bits": WALL_TILE_BITS} if self.walls else {}
+        m.submodules.env_sram = e.env = env(self.rows, self.cols, self.env_init, sync_read=True, **wall_kw)
         m.submodules.boot_max = e.bmax = RowArgmax(n, w)
         m.submodules.epsilon_schedule = e.eps = EpsilonSchedule(two_cycle=True)
         m.submodules.prng = e.prng = PRNG()
@@ -215,7 +228,7 @@ class PipelinedLearner(wiring.Component):
         ab = mm.addr_bits
         e.cfg = {name: Signal.like(getattr(self, name), name=f"cfg_{name}") for name in (
             "episodes", "max_steps", "start_a", "start_b", "alpha", "gamma", "eps_min", "decay",
-            "r_step", "r_obstacle", "r_goal", "slippery", "lagged")}
+            "r_step", "r_obstacle", "r_goal", "slippery", "lagged", *(("r_wall",) if self.walls else ()))}
         e.running, e.flushing, e.started = Signal(), Signal(), Signal()
         e.wr_ignored, e.saturated = Signal(), Signal()
         e.land = Signal(ab)              # the cell the last step landed on: the RAMs' address while running
@@ -248,11 +261,13 @@ class PipelinedLearner(wiring.Component):
         m.d.comb += e.start_addr.eq(Cat(cfg["start_b"], cfg["start_a"]))
         e.new_ep = Signal()              # this cycle's step begins an episode
         e.end_now = Signal()             # the last step ended its episode (decided here)
-        e.tile = Signal(TILE_BITS)       # the landing cell's tile
+        e.tile = Signal(self.tile_bits)  # the landing cell's tile
         m.d.comb += e.tile.eq(e.env.rd.data)
         e.terminal = Signal()
+        e.wall = wall_cycle(m, e) if self.walls else None
+        end_now = e.running & e.last & (e.terminal | e.last_cut)
         m.d.comb += [e.terminal.eq((e.tile == int(Tile.O)) | (e.tile == int(Tile.E))),
-                     e.end_now.eq(e.running & e.last & (e.terminal | e.last_cut)),
+                     e.end_now.eq(end_now if e.wall is None else end_now & ~e.wall),
                      e.new_ep.eq(e.ep_first | e.end_now)]
         e.ram_row = e.qram.rd.data       # the row at ``land`` (the landing row)
         first_row = Signal(self.row_layout)  # an episode's first row: the register, or the RAM at the run's start
@@ -314,13 +329,15 @@ class PipelinedLearner(wiring.Component):
         p1 = e.p[0]
         lagged = e.cfg["lagged"]
         want = Signal()                  # a step is due and nothing but the interlock holds it
-        m.d.comb += want.eq(e.running & ~e.flushing & (~e.end_now | e.do_end) & ~(e.do_end & e.last_ep))
+        due = e.running & ~e.flushing & (~e.end_now | e.do_end) & ~(e.do_end & e.last_ep)
+        m.d.comb += want.eq(due if e.wall is None else due & ~e.wall)
         hazard = Signal()                # exact: this step's row has an update in flight
         m.d.comb += hazard.eq(Cat(*[st.valid & (st.s == e.s) for st in e.p]).any())
         landing_clean = Signal()         # exact: no older update of the landing row in flight
         m.d.comb += landing_clean.eq(~Cat(*[st.valid & (st.s == e.land) for st in e.p[1:]]).any())
         p1_ready = Signal()              # exact: P1 has its m
-        m.d.comb += p1_ready.eq(e.terminal | e.p1_bump | landing_clean)
+        ready = e.terminal | e.p1_bump | landing_clean
+        m.d.comb += p1_ready.eq(ready if e.wall is None else ~e.wall & (ready | e.p1_wall))
         go1 = Signal()                   # exact: P1 moves on
         m.d.comb += go1.eq(p1.valid & p1_ready)
         e.take, e.move1, e.move_rest = Signal(), Signal(), Signal()
@@ -330,18 +347,21 @@ class PipelinedLearner(wiring.Component):
             e.move1.eq(Mux(lagged, (want | e.flushing) & p1.valid, go1)),
         ]
         e.stall = Signal()
-        m.d.comb += e.stall.eq(e.running & ~e.flushing & ~e.take & ~(e.end_now & e.last_ep))
+        ends = e.end_now if e.wall is None else e.end_now | (e.wall & e.last_cut)   # the run's last step
+        m.d.comb += e.stall.eq(e.running & ~e.flushing & ~e.take & ~(ends & e.last_ep))
 
     def _update(self, m, e):
         """P1 -> P2 -> ... -> PS -> the write: the update arithmetic of section 9.2, cut in 2 or 4 parts."""
         w, cfg, p = e.w, e.cfg, e.p
         m1 = Signal(signed(w))           # the bootstrap value
         rho = Signal(signed(w))
+        bumped = e.p1_bump if e.wall is None else e.p1_bump | e.p1_wall    # s' = s
+        by_tile = Mux(e.tile == int(Tile.E), cfg["r_goal"],
+                      Mux(e.tile == int(Tile.O), cfg["r_obstacle"], cfg["r_step"]))
         m.d.comb += [
             e.bmax.row.eq(e.ram_row),
-            m1.eq(Mux(e.terminal, 0, Mux(~cfg["lagged"] & e.p1_bump, e.p1_rmax, e.bmax.max))),
-            rho.eq(Mux(e.tile == int(Tile.E), cfg["r_goal"],
-                       Mux(e.tile == int(Tile.O), cfg["r_obstacle"], cfg["r_step"])).as_signed()),
+            m1.eq(Mux(e.terminal, 0, Mux(~cfg["lagged"] & bumped, e.p1_rmax, e.bmax.max))),
+            rho.eq((by_tile if e.wall is None else Mux(bumped, cfg["r_wall"], by_tile)).as_signed()),
         ]
         gamma, alpha = Signal(signed(FRACTION_BITS + 1)), Signal(signed(FRACTION_BITS + 1))
         m.d.comb += [gamma.eq(cfg["gamma"]), alpha.eq(cfg["alpha"])]
@@ -398,6 +418,8 @@ class PipelinedLearner(wiring.Component):
                          e.steps.eq(e.new_steps), e.ep_first.eq(0), e.run_first.eq(0)]
             with m.If(e.run_first):
                 m.d.sync += e.start_row.eq(e.ram_row)
+        if e.wall is not None:
+            drive_wall_registers(m, e)
         with m.If(e.write & (last.s == e.start_addr)):  # the start row register is written through
             m.d.sync += e.start_row[last.c].eq(e.new)
         with m.If(e.flushing & ~Cat(*[st.valid for st in e.p]).any()):
@@ -411,7 +433,7 @@ class PipelinedLearner(wiring.Component):
         with m.If(e.accept):
             m.d.comb += addr.eq(Cat(self.start_b, self.start_a))
         with m.Elif(e.running):
-            m.d.comb += addr.eq(Mux(e.take, e.s2, e.land))
+            m.d.comb += addr.eq(Mux(e.take, e.s2, e.land if e.wall is None else Mux(e.wall, e.p[0].s, e.land)))
         with m.Else():
             m.d.comb += addr.eq(self.q_rd.addr)
         m.d.comb += [qram.rd.addr.eq(addr), env.rd.addr.eq(addr), env.rd.en.eq(1),

@@ -10,6 +10,9 @@ from qaccel.errors import UserError
 #: the pipelined one (:class:`gateware.learn.pipelined.PipelinedLearner`, 9.9).
 LEARNERS = ("classic", "pipelined")
 
+#: Where the pipelined learner has no walls form (docs/spec.md 11.1): its board bitstream.
+NO_WALLS_BACKENDS = ("board",)
+
 #: The lags each learner runs on hardware (docs/spec.md 9.8); the model computes every D.
 LEARNER_LAGS = {"classic": (0,), "pipelined": LAGS}
 
@@ -29,14 +32,20 @@ def check_learner(learner, grid, cfg, backend):
         return check_double(learner, grid, cfg, backend)
     if learner == "classic":
         return learner
-    lacks = [(cfg.algo != "q", f"--algo {cfg.algo}"), (grid.has_walls, f"a map with walls (--map {grid.name})"),
+    lacks = [(cfg.algo != "q", f"--algo {cfg.algo}"),
              (cfg.starts != "fixed", f"--starts {cfg.starts}"), (cfg.ties != "lowest", f"--ties {cfg.ties}"),
-             (cfg.r_wall != cfg.r_step, "--reward-wall other than the step reward"),
              (cfg.ecc != "none", f"--ecc {cfg.ecc}")]
     for missing, option in lacks:
         if missing:
-            raise UserError(f"{option}: the pipelined learner runs Q-learning from the fixed start on maps "
-                            f"without walls, with no memory code (docs/spec.md 9.9); use --learner classic")
+            raise UserError(f"{option}: the pipelined learner runs Q-learning from the fixed start, with "
+                            f"no memory code (docs/spec.md 9.9); use --learner classic")
+    if backend in NO_WALLS_BACKENDS:
+        walls = [(grid.has_walls, f"a map with walls (--map {grid.name})"),
+                 (cfg.r_wall != cfg.r_step, "--reward-wall other than the step reward")]
+        for missing, option in walls:
+            if missing:
+                raise UserError(f"{option}: the pipelined learner's {backend} design has no walls form (it runs maps "
+                                f"without walls); use --learner classic")
     return learner
 
 

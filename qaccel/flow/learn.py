@@ -34,7 +34,7 @@ from qaccel.report.ecc import EccCost, learner_words
 from qaccel.report.learn import DynamicEnvironment, LearnRun, LearnThroughput, OnChipLearning, PolicySuccess
 from qaccel.backends.iverilog.learner import TOP as LEARNER_TOP
 from qaccel.backends.iverilog.learner import build_learner
-from qaccel.backends.amaranth.pipelined_learner import build_pipelined
+from qaccel.backends.amaranth.pipelined_learner import build_pipelined, pipelined_walls
 from qaccel.learnconfig import LearnConfig
 from qaccel.runs.learning import first_learn_difference, learn_on
 from qaccel.maps import parse_map, reachable
@@ -47,7 +47,7 @@ from qaccel.runconfig import RunConfig, bits_for
 from qaccel.record import success_rate
 from qaccel.runs.inference import first_difference, run_model, simulate
 from qaccel.synth import FAST_GENERIC_ABC_SCRIPT, synthesize
-from qaccel.tiles import Tile
+from qaccel.tiles import TILE_BITS, WALL_TILE_BITS, Tile
 from qaccel.tools import say
 
 #: The hardware learning run of the flow: episodes, and the seed of ``qaccel learn``.
@@ -100,7 +100,8 @@ def synthesize_learner(grid, cfg, outdir, liberty=None, fpga=None, clock_ns=None
                       + (f", alpha_q {cfg.alpha_q} and gamma_q {cfg.gamma_q} folded" if constant_hyper else ""))
     sections, macro_metrics = (), {}
     if learner == "pipelined":       # its memories as SRAM macros, apart from the cell area (docs/sram.md)
-        macros = sram_report.macro_section(rep, grid.rows, grid.cols, cfg.n_actions, cfg.q_bits)
+        tile_bits = WALL_TILE_BITS if pipelined_walls(grid, cfg) else TILE_BITS    # the walls form: 3 (11.1)
+        macros = sram_report.macro_section(rep, grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, tile_bits)
         write_json(outdir / "sram_macros.json", macros)
         sections, macro_metrics = sram_report.markdown(macros), sram_report.metrics(macros)
     (outdir / "report.md").write_text(learner_synth_markdown(rep, title, sections=sections, learner=learner) + "\n")

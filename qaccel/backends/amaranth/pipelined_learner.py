@@ -37,29 +37,40 @@ class PipelinedCycle(NamedTuple):
     write: tuple
 
 
+def pipelined_walls(grid, cfg):
+    """Whether the run ``cfg`` on ``grid`` needs the learner's walls form (docs/spec.md 11.1): a map
+    with walls, or a blocked move's reward R_W other than R_T (the form with the input ``r_wall``)."""
+    return grid.has_walls or cfg.r_wall != cfg.r_step
+
+
 def build_pipelined(grid, cfg, q_init=None, trace=False):
-    """The pipelined learner sized for ``grid`` and ``cfg`` (its depth :func:`stages_for` ``cfg.lag``), its
-    memories from the map and ``q_init``."""
+    """The pipelined learner sized for ``grid`` and ``cfg`` (its depth :func:`stages_for` ``cfg.lag``,
+    walls when :func:`pipelined_walls`), its memories from the map and ``q_init``."""
     return PipelinedLearner(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
                             step_bits=cfg.step_bits, env_init=env_words(grid),
                             q_init=None if q_init is None else rows_in_address_order(grid, np.asarray(q_init)),
-                            trace=trace, stages=stages_for(cfg.lag))
+                            trace=trace, stages=stages_for(cfg.lag), walls=pipelined_walls(grid, cfg))
 
 
 def pipelined_inputs(grid, cfg, lag):
-    """The configuration inputs of a run (name -> unsigned value), the rewards in two's complement."""
+    """The configuration inputs of a run (name -> unsigned value), the rewards in two's complement;
+    ``r_wall`` last, only for the walls form (:func:`pipelined_walls`)."""
     mask = (1 << cfg.q_bits) - 1
     a, b = grid.start
-    return {"episodes": cfg.episodes, "max_steps": cfg.max_steps, "start_a": a, "start_b": b,
-            "alpha": cfg.alpha_q, "gamma": cfg.gamma_q, "eps0": cfg.eps0, "eps_min": cfg.eps_min,
-            "decay": cfg.decay_q, "r_step": cfg.r_step & mask, "r_obstacle": cfg.r_obstacle & mask,
-            "r_goal": cfg.r_goal & mask, "seed": cfg.seed, "slippery": int(cfg.slippery),
-            "lagged": int(lag != 0)}
+    inputs = {"episodes": cfg.episodes, "max_steps": cfg.max_steps, "start_a": a, "start_b": b,
+              "alpha": cfg.alpha_q, "gamma": cfg.gamma_q, "eps0": cfg.eps0, "eps_min": cfg.eps_min,
+              "decay": cfg.decay_q, "r_step": cfg.r_step & mask, "r_obstacle": cfg.r_obstacle & mask,
+              "r_goal": cfg.r_goal & mask, "seed": cfg.seed, "slippery": int(cfg.slippery),
+              "lagged": int(lag != 0)}
+    if pipelined_walls(grid, cfg):
+        inputs["r_wall"] = cfg.r_wall & mask
+    return inputs
 
 
 def run_limit(grid, cfg):
-    """More cycles than any run can take: every step can stall S cycles (docs/spec.md 9.9)."""
-    return (max(STAGES) + 1) * cfg.episodes * cfg.max_steps + 16
+    """More cycles than any run can take: every step can stall S cycles, one more with walls (the
+    wall cycle, docs/spec.md 9.9)."""
+    return (max(STAGES) + 1 + int(pipelined_walls(grid, cfg))) * cfg.episodes * cfg.max_steps + 16
 
 
 async def run_pipelined(ctx, dut, grid, cfg, lag=0, ready=None, trace=None):

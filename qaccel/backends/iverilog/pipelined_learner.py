@@ -23,7 +23,7 @@ from amaranth.back import verilog as amaranth_verilog
 
 from gateware.learn.pipelined import check_lag
 
-from qaccel.backends.amaranth.pipelined_learner import build_pipelined, pipelined_inputs, run_limit
+from qaccel.backends.amaranth.pipelined_learner import build_pipelined, pipelined_inputs, pipelined_walls, run_limit
 from qaccel.backends.iverilog.learner import LOAD_IMAGES, parse_output, run_testbench, write_images
 from qaccel.backends.verilog import ecc_testbench_parts, testbench_reset, testbench_run_loop
 from qaccel.errors import UserError
@@ -31,7 +31,7 @@ from qaccel.learnconfig import FRACTION_BITS, policy_words
 from qaccel.memmap import MemMap
 from qaccel.prng import EPSILON_BITS
 from qaccel.record import field_slices
-from qaccel.tiles import TILE_BITS
+from qaccel.tiles import TILE_BITS, WALL_TILE_BITS
 
 TOP = "plearner_top"
 TB = "tb_plearner"
@@ -42,13 +42,17 @@ _DEFAULTS = {"episodes": 1, "max_steps": 1, "seed": 1}
 
 def input_widths(grid, cfg):
     """The width of every configuration input of the learner for ``grid`` and ``cfg`` (name -> bits),
-    in the order of :func:`~qaccel.backends.amaranth.pipelined_learner.pipelined_inputs`."""
+    in the order of :func:`~qaccel.backends.amaranth.pipelined_learner.pipelined_inputs` (``r_wall``
+    with walls)."""
     mm = MemMap(grid.rows, grid.cols)
     w = cfg.q_bits
-    return {"episodes": cfg.episode_bits, "max_steps": cfg.step_bits, "start_a": mm.row_bits,
-            "start_b": mm.col_bits, "alpha": FRACTION_BITS, "gamma": FRACTION_BITS, "eps0": EPSILON_BITS,
-            "eps_min": EPSILON_BITS, "decay": FRACTION_BITS, "r_step": w, "r_obstacle": w, "r_goal": w,
-            "seed": 32, "slippery": 1, "lagged": 1}
+    widths = {"episodes": cfg.episode_bits, "max_steps": cfg.step_bits, "start_a": mm.row_bits,
+              "start_b": mm.col_bits, "alpha": FRACTION_BITS, "gamma": FRACTION_BITS, "eps0": EPSILON_BITS,
+              "eps_min": EPSILON_BITS, "decay": FRACTION_BITS, "r_step": w, "r_obstacle": w, "r_goal": w,
+              "seed": 32, "slippery": 1, "lagged": 1}
+    if pipelined_walls(grid, cfg):
+        widths["r_wall"] = w
+    return widths
 
 
 def input_default(name):
@@ -76,6 +80,7 @@ def pipelined_testbench(grid, cfg):
 
     _, _, _, record_fmt, record_args = ecc_testbench_parts(False, sl)
     widths = input_widths(grid, cfg)
+    tb = WALL_TILE_BITS if pipelined_walls(grid, cfg) else TILE_BITS     # the environment word (11.1)
     decls = "\n".join(f"  reg [{bits - 1}:0] {name} = {input_default(name)};" for name, bits in widths.items())
     ports = ", ".join(f".{name}({name})" for name in widths)
     reads = "\n".join(f'    if ($value$plusargs("{name}=%d", v)) {name} = v;' for name in widths)
@@ -90,7 +95,7 @@ module {TB};
 {decls}
   reg env_wr__en = 0, q_wr__en = 0;
   reg [{mm.addr_bits - 1}:0] env_wr__addr = 0, q_wr__addr = 0, q_rd__addr = 0;
-  reg [{TILE_BITS - 1}:0] env_wr__data = 0;
+  reg [{tb - 1}:0] env_wr__data = 0;
   reg [{row - 1}:0] q_wr__data = 0;
   wire busy, done, wr_ignored, saturated, results__valid;
   wire [{row - 1}:0] q_rd__data;
@@ -105,7 +110,7 @@ module {TB};
     .results__valid(results__valid), .results__ready(results__ready), .results__payload(results__payload)
   );
 
-  reg [{TILE_BITS - 1}:0] env_img [0:DEPTH-1];
+  reg [{tb - 1}:0] env_img [0:DEPTH-1];
   reg [{row - 1}:0] q_img [0:DEPTH-1];
   integer i;
   reg [63:0] v, cycle, timeout;

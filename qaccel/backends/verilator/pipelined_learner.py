@@ -28,6 +28,7 @@ from amaranth.back import verilog as amaranth_verilog
 
 from gateware.learn.pipelined import PipelinedLearner, check_lag, stages_for
 
+from qaccel.backends.amaranth.pipelined_learner import pipelined_walls
 from qaccel.backends.iverilog.pipelined_learner import (TOP, input_default, input_widths,
                                                        parse_pipelined_output, pipelined_plusargs,
                                                        write_pipelined_verilog)
@@ -72,10 +73,12 @@ def pipelined_harness(grid, cfg):
 
 
 @functools.lru_cache(maxsize=16)
-def blank_pipelined_design(rows, cols, n_actions, q_bits, episode_bits, step_bits, stages):
-    """Verilog of the pipelined learner of this geometry, these widths and this depth with empty memories."""
+def blank_pipelined_design(rows, cols, n_actions, q_bits, episode_bits, step_bits, stages, walls=False):
+    """Verilog of the pipelined learner of this geometry, these widths, this depth and (``walls``) the
+    walls form with empty memories."""
     return amaranth_verilog.convert(PipelinedLearner(rows, cols, n_actions, q_bits, episode_bits=episode_bits,
-                                                     step_bits=step_bits, trace=False, stages=stages),
+                                                     step_bits=step_bits, trace=False, stages=stages,
+                                                     walls=walls),
                                     name=TOP, emit_src=False)
 
 
@@ -95,7 +98,8 @@ def learn_pipelined_verilator(grid, cfg, q_init=None, lag=0, workdir=None, load=
         work = Path(workdir or tmp)
         paths = write_pipelined_verilog(grid, cfg, work, q_init, design=not load)
         verilog = (blank_pipelined_design(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, cfg.episode_bits,
-                                          cfg.step_bits, stages_for(lag)) if load else paths["top"].read_text())
+                                          cfg.step_bits, stages_for(lag), pipelined_walls(grid, cfg))
+                   if load else paths["top"].read_text())
         exe = build(verilog, pipelined_harness(grid, cfg), TOP, cache)
         out = run_binary(exe.binary, pipelined_plusargs(grid, cfg, lag, load), work, "verilator")
         return parse_pipelined_output(out, grid, cfg, "verilator pipelined learner")
