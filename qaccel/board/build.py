@@ -77,13 +77,14 @@ BOARDS = {
         # (with 8, 6,645 logic cells at 8x8)
         "plearner": ((None, 4, 16.0),),
     }, "bin", (0, 1), ("red LED (pin 11)", "green LED (pin 37)"), 30),
-    # ECP5: the thesis top 62.5 MHz up to 8x8, 50 MHz up to 16x16, 36 MHz at 32x32
+    # ECP5: the thesis top 62.5 MHz up to 8x8, 50 MHz up to 16x16, 36 MHz at 32x32; the pipelined learner
+    # 35 MHz with 4 actions (41.9 to 58.9 MHz reached up to 64x64), 30 with 8 (33.0 at 32x32)
     **{f"ulx3s-{n}f": BoardSpec(cls, "ecp5", {
         "thesis-1": ((64, None, 62.5), (256, None, 50.0), (None, None, 36.0)),
         "pipelined-1": ((None, None, 62.5),),
         "pipelined-2": ((None, None, 62.5),),
         "learner": ((16, None, 16.0), (None, None, 12.5)),
-        "plearner": ((None, None, 25.0),),
+        "plearner": ((None, 4, 35.0), (None, None, 30.0)),
     }, "bit", (0, 1), ("LED D0 (B2)", "LED D1 (C2)"), brams)
        for n, cls, brams in ((12, ULX3S_12F_Platform, 32), (25, ULX3S_25F_Platform, 56),
                              (45, ULX3S_45F_Platform, 108), (85, ULX3S_85F_Platform, 208))},
