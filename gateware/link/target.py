@@ -39,8 +39,9 @@ LEARN_CONFIG_FIELDS = (("mode", 1), ("sarsa", 1), ("episodes", 4), ("max_steps",
 #: The pipelined learner's LEARN_CONFIG payload (38 bytes): ``lagged`` (0 exact, 1 lagged by its
 #: pipeline's depth, docs/spec.md 9.8), then the classic learner's fields from ``episodes`` on.
 PIPELINED_LEARN_CONFIG_FIELDS = (("lagged", 1),) + LEARN_CONFIG_FIELDS[2:]
-#: INFO's W byte (docs/uart.md): W in bits 0..5; bit 6 set on the pipelined learner's bitstream.
-PIPELINED_FLAG = 0x40
+#: INFO's W byte (docs/uart.md): W in bits 0..5; bit 6 set on the pipelined learner's bitstream, bit 7
+#: on its walls form (docs/spec.md 11.1: 3-bit tiles, and ``r_wall`` (4 bytes) at the end of LEARN_CONFIG).
+PIPELINED_FLAG, WALLS_FLAG = 0x40, 0x80
 #: Fields that must not be 0 (VALUE).
 NONZERO = ("episodes", "max_steps", "seed")
 
@@ -58,8 +59,8 @@ class LinkTarget:
     ``(command, port name, word bits)`` of its memory ports (a write port per WRITE command,
     a read port per READ command: combinational, or synchronous with its address held, which the
     crossing's snapshot allows); ``saturated`` says whether it has that output (STATUS flag bit 4);
-    ``q_bits`` is W (0 for an inference top) and ``pipelined`` marks the pipelined learner: INFO's
-    W byte is ``q_bits | PIPELINED_FLAG`` then.
+    ``q_bits`` is W (0 for an inference top), ``pipelined`` marks the pipelined learner and ``walls``
+    its walls form: INFO's W byte is ``q_bits`` with ``PIPELINED_FLAG`` and ``WALLS_FLAG`` (:attr:`info_byte`).
     """
 
     config: Command
@@ -69,11 +70,12 @@ class LinkTarget:
     saturated: bool
     q_bits: int
     pipelined: bool = False
+    walls: bool = False
 
     @property
     def info_byte(self):
         """INFO's W byte (docs/uart.md)."""
-        return self.q_bits | (PIPELINED_FLAG if self.pipelined else 0)
+        return self.q_bits | (PIPELINED_FLAG if self.pipelined else 0) | (WALLS_FLAG if self.walls else 0)
 
     @property
     def config_bytes(self):
@@ -91,9 +93,10 @@ def target_of(core):
     a ``lagged`` input), else an inference top."""
     if hasattr(core, "q_bits") and hasattr(core, "lagged"):
         row_bits = core.n_actions * core.q_bits
-        return LinkTarget(Command.LEARN_CONFIG, PIPELINED_LEARN_CONFIG_FIELDS,
-                          ((Command.WRITE_ENV, "env_wr", 2), (Command.WRITE_Q, "q_wr", row_bits)),
-                          ((Command.READ_Q, "q_rd", row_bits),), True, core.q_bits, pipelined=True)
+        walls = hasattr(core, "r_wall")
+        return LinkTarget(Command.LEARN_CONFIG, PIPELINED_LEARN_CONFIG_FIELDS + ((("r_wall", 4),) if walls else ()),
+                          ((Command.WRITE_ENV, "env_wr", core.tile_bits), (Command.WRITE_Q, "q_wr", row_bits)),
+                          ((Command.READ_Q, "q_rd", row_bits),), True, core.q_bits, pipelined=True, walls=walls)
     if hasattr(core, "q_bits") and hasattr(core, "policy_rd"):
         row_bits = core.n_actions * core.q_bits
         return LinkTarget(Command.LEARN_CONFIG, LEARN_CONFIG_FIELDS,

@@ -24,6 +24,7 @@ from gateware.link.board import BoardDesign, BoardTop
 
 from ..errors import UserError
 from ..synth.fpga import PRE_SYNTH
+from ..tiles import WALL_TILE_BITS
 from ..tools import require, run_tool
 from .pll import ecp5_pll, ice40_pll
 from .protocol import LinkFigures
@@ -106,9 +107,10 @@ def blocks(family, depth, bits):
 
 
 def learner_blocks(family, image, q_bits):
-    """Block RAMs of the pipelined learner's Q table and environment for ``image``'s map."""
+    """Block RAMs of the pipelined learner's Q table and environment (``image.tile_bits`` wide) for
+    ``image``'s map."""
     depth = image.memmap.depth
-    return blocks(family, depth, image.n_actions * q_bits) + blocks(family, depth, 2)
+    return blocks(family, depth, image.n_actions * q_bits) + blocks(family, depth, image.tile_bits)
 
 
 def check_fits(spec, board, image, q_bits=16):
@@ -233,6 +235,11 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
     spec = check_board(board)
     platform = spec.platform()
     top_name = ("plearner" if learner == "pipelined" else "learner") if learn else f"{arch}-{agents}"
+    walls = image.tile_bits == WALL_TILE_BITS
+    if walls and top_name != "plearner":
+        raise UserError(f"--map {map_name or 'the map'} has walls: the {'classic learner' if learn else 'inference top'}"
+                        "'s board bitstream has no walls form (docs/spec.md 11.1); the pipelined learner's has: "
+                        "--learn --learner pipelined")
     if top_name == "plearner":
         check_fits(spec, board, image, q_bits)
     elif top_name not in spec.clocks:
@@ -249,7 +256,7 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
                          episode_bits=episode_bits, step_bits=step_bits, clk_hz=round(link_hz), divisor=divisor,
                          timeout=max(1, round(timeout_ms * 1e-3 * link_hz)), core_hz=round(clk_hz), env_init=image.env,
                          policy_init=None if learn else image.policy, arch=arch, agents=agents, learn=learn,
-                         learner=learner)
+                         learner=learner, walls=walls)
     word_bits = design.accel.word_bits
     top = BoardTop(design, pll, spec.leds)
     out = Path(out)

@@ -287,9 +287,10 @@ class Board:
         rows = [0] * mm.depth
         for s in range(grid.n_states):
             rows[mm.address(*divmod(s, grid.cols))] = q_row_word(table[s], cfg.q_bits)
-        self.write_memory(Command.WRITE_ENV, env_words(grid), 2)
+        self.write_memory(Command.WRITE_ENV, env_words(grid), 3 if info.walls else 2)
         self.write_memory(Command.WRITE_Q, rows, cfg.n_actions * cfg.q_bits)
-        self.command(Command.LEARN_CONFIG, learn_config_payload(cfg, grid.start, pipelined=info.pipelined))
+        self.command(Command.LEARN_CONFIG, learn_config_payload(cfg, grid.start, pipelined=info.pipelined,
+                                                                walls=info.walls))
         records, status = self.collect(cfg.episodes, window)
         q = np.zeros((grid.n_states, cfg.n_actions), dtype=np.int64)
         policy = [0] * grid.n_states
@@ -324,11 +325,13 @@ BOARD_LAGS = (0, DEFAULT_STAGES)
 
 def check_board_learner(info, grid, cfg):
     """A :class:`~qaccel.errors.UserError` (exit 2) naming the option when the learner bitstream ``info``
-    describes cannot run ``cfg`` on ``grid``: a map with walls, a lag other than 0 (classic) or :data:`BOARD_LAGS`
+    describes cannot run ``cfg`` on ``grid``: a map with walls without the walls form, a lag other than 0
+    (classic) or :data:`BOARD_LAGS`
     (pipelined), and what :func:`qaccel.backends.learners.check_learner` refuses the pipelined learner."""
-    if grid.has_walls:
-        raise UserError(f"--map {grid.name}: a map with walls; the board's learner bitstreams have the 2-bit "
-                        "environment of maps without walls (docs/spec.md 11.1): learn it with qaccel learn")
+    if grid.has_walls and not info.walls:
+        raise UserError(f"--map {grid.name}: a map with walls; this learner bitstream has the 2-bit environment of "
+                        "maps without walls (docs/spec.md 11.1): build qaccel board build --learn --learner "
+                        "pipelined with this map (its walls form)")
     if not info.pipelined:
         if cfg.lag:
             raise UserError(f"--lag {cfg.lag}: the board runs the classic learner, which is exact (lag 0); build "
@@ -338,4 +341,4 @@ def check_board_learner(info, grid, cfg):
     if cfg.lag not in BOARD_LAGS:
         raise UserError(f"--lag {cfg.lag}: the pipelined learner's bitstream runs --lag "
                         f"{' or '.join(map(str, BOARD_LAGS))} (its 3-stage update pipeline, docs/board.md)")
-    check_learner("pipelined", grid, cfg, "board")
+    check_learner("pipelined", grid, cfg, "board (walls form)" if info.walls else "board")

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 from gateware.link.frames import CRC, MAX_PAYLOAD, SYNC, Error
 from gateware.link.host_link import CONFIG_FIELDS, PROTOCOL_VERSION, STATUS_BYTES, Command, Reply, word_bytes
-from gateware.link.target import LEARN_CONFIG_FIELDS, PIPELINED_FLAG, PIPELINED_LEARN_CONFIG_FIELDS
+from gateware.link.target import LEARN_CONFIG_FIELDS, PIPELINED_FLAG, PIPELINED_LEARN_CONFIG_FIELDS, WALLS_FLAG
 
 __all__ = ["SYNC", "CRC", "MAX_PAYLOAD", "Error", "Command", "Reply", "PROTOCOL_VERSION", "crc16", "encode",
            "FrameParser", "Info", "Status", "config_payload", "write_payloads", "LinkFigures",
@@ -103,6 +103,7 @@ class Info:
     q_bits: int = 0               # W of a learner bitstream; 0: an inference top
     core_hz: int = 0              # the accelerator's clock (``clk_hz`` is the link's)
     pipelined: bool = False       # the pipelined learner's bitstream (INFO's W byte, bit 6)
+    walls: bool = False           # ... its walls form (bit 7): 3-bit tiles, r_wall in LEARN_CONFIG
 
     #: Bytes of the INFO payload.
     SIZE = 26
@@ -114,8 +115,8 @@ class Info:
                              f"{cls.SIZE} bytes of version {PROTOCOL_VERSION} (rebuild the bitstream)")
         words = [int.from_bytes(payload[i:i + 4], "little") for i in (8, 12, 16)]
         w = payload[21]
-        return cls(*payload[:8], *words, payload[20], w & ~PIPELINED_FLAG, int.from_bytes(payload[22:26], "little"),
-                   bool(w & PIPELINED_FLAG))
+        return cls(*payload[:8], *words, payload[20], w & ~(PIPELINED_FLAG | WALLS_FLAG),
+                   int.from_bytes(payload[22:26], "little"), bool(w & PIPELINED_FLAG), bool(w & WALLS_FLAG))
 
     @property
     def learner(self):
@@ -212,17 +213,19 @@ class LinkFigures:
         return (out + back) * UART_BITS_PER_BYTE / self.baud
 
 
-def learn_config_payload(cfg, start, mode=0, pipelined=False):
+def learn_config_payload(cfg, start, mode=0, pipelined=False, walls=False):
     """The LEARN_CONFIG payload of ``cfg`` (a :class:`qaccel.learnconfig.LearnConfig`) from ``start``
     (docs/uart.md, "The learner bitstream"): the rewards as W-bit two's complement. ``pipelined``: the
-    pipelined learner's layout, ``lagged`` = 1 when ``cfg.lag`` is not 0 (the host checks the lag first)."""
+    pipelined learner's layout, ``lagged`` = 1 when ``cfg.lag`` is not 0 (the host checks the lag first);
+    ``walls``: its walls form's, R_W (``r_wall``) last."""
     mask = (1 << cfg.q_bits) - 1
     values = {"mode": mode, "sarsa": int(cfg.algo == "sarsa"), "lagged": int(cfg.lag != 0), "episodes": cfg.episodes,
               "max_steps": cfg.max_steps, "start_a": start[0], "start_b": start[1], "alpha": cfg.alpha_q,
               "gamma": cfg.gamma_q, "eps0": cfg.eps0, "eps_min": cfg.eps_min, "decay": cfg.decay_q,
               "r_step": cfg.r_step & mask, "r_obstacle": cfg.r_obstacle & mask, "r_goal": cfg.r_goal & mask,
-              "seed": cfg.seed, "slippery": int(cfg.slippery)}
-    fields = PIPELINED_LEARN_CONFIG_FIELDS if pipelined else LEARN_CONFIG_FIELDS
+              "seed": cfg.seed, "slippery": int(cfg.slippery), "r_wall": cfg.r_wall & mask}
+    fields = (PIPELINED_LEARN_CONFIG_FIELDS + ((("r_wall", 4),) if walls else ()) if pipelined
+              else LEARN_CONFIG_FIELDS)
     return b"".join(int(values[name]).to_bytes(n, "little") for name, n in fields)
 
 

@@ -57,7 +57,9 @@ def add_learn_parser(sub, parser_class):
                        ("--epsilon-decay", "epsilon multiplier per episode (default 0.995)"),
                        ("--epsilon-min", "epsilon floor (default 0.01)"),
                        ("--reward-step", "reward for landing on S/T"), ("--reward-obstacle", "reward for landing on O"),
-                       ("--reward-goal", "reward for landing on E")):
+                       ("--reward-goal", "reward for landing on E"),
+                       ("--reward-wall", "reward for a blocked move (the pipelined learner's walls form; default the "
+                                         "step reward)")):
         r.add_argument(flag, type=float_arg, default=None, help=what)
     r.add_argument("--rewards", choices=tuple(PRESETS), default="thesis", help="reward preset (default thesis)")
     r.add_argument("--q-bits", metavar="W", type=int_arg, default=16, help="width of a Q value (default 16)")
@@ -91,7 +93,8 @@ def run_learn(args):
     if args.port == "sim":
         design = BoardDesign(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
                              step_bits=cfg.step_bits, clk_hz=SIM_CLOCK_HZ, divisor=SIM_DIVISOR,
-                             timeout=SIM_TIMEOUT_CYCLES, learn=True, learner=args.learner or "classic")
+                             timeout=SIM_TIMEOUT_CYCLES, learn=True, learner=args.learner or "classic",
+                             walls=args.learner == "pipelined" and grid.has_walls)
         board = Board(SimSerial(design), timeout=0.05, name="--port sim")
     else:
         if not args.baud > 0:

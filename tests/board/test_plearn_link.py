@@ -6,6 +6,7 @@ link; the records and the Q-table it reads back equal the fixed-point model's, e
 refused by the driver before anything is sent, and by the gateware (LENGTH, VALUE, UNKNOWN) when a
 host sends it anyway."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -23,6 +24,7 @@ from qaccel.learnconfig import LearnConfig, policy_words
 from qaccel.maps import load_map, random_map
 from qaccel.pack import pack
 from qaccel.rewards import PRESETS
+from qaccel.tiles import Tile
 from qaccel.runs.learning import first_learn_difference, learn_on
 
 CLK, DIVISOR, TIMEOUT = 1_000_000, 4, 400
@@ -118,6 +120,52 @@ def test_board_learn_command_with_the_pipelined_learner(capsys):
     assert out["q"] == want.q.tolist() and out["policy"] == list(want.policy)
 
 
+@pytest.mark.parametrize("lag", [0, 3])
+def test_a_map_with_walls_on_the_walls_form_equals_the_model(lag):
+    """The walls form (BoardDesign walls=True: 3-bit tiles, r_wall at the end of a 42-byte LEARN_CONFIG,
+    INFO bit 7): a random wall map with R_W != R_T learns as the model does, exact and lagged; the same
+    map on the form without walls is refused by the driver, naming the map."""
+    grid = random_map(4, 5, np.random.default_rng(8), 0.25, obstacle=Tile.W)
+    assert grid.has_walls
+    cfg = LearnConfig.make(15, 25, rewards=PRESETS["indoor"], seed=7, grid=grid, epsilon_decay=0.9, lag=lag)
+    assert cfg.r_wall != cfg.r_step
+    design = BoardDesign(grid.rows, grid.cols, 4, cfg.q_bits, episode_bits=cfg.episode_bits, step_bits=cfg.step_bits,
+                         clk_hz=CLK, divisor=DIVISOR, timeout=TIMEOUT, learn=True, learner="pipelined", walls=True)
+    board = Board(SimSerial(design), timeout=0.05)
+    info = board.info()
+    assert info.pipelined and info.walls and info.q_bits == cfg.q_bits
+    assert len(learn_config_payload(cfg, grid.start, pipelined=True, walls=True)) == 42
+    got = board.learn(grid, cfg, window=4)
+    want, _ = learn_on("model", grid, cfg)
+    assert first_learn_difference(got, want) is None and (got.q == want.q).all()
+    # blocked moves happen in this run and R_W reaches the learner: another R_W gives another table
+    other, _ = learn_on("model", grid, dataclasses.replace(cfg, r_wall=cfg.r_wall - 3))
+    assert (other.q != want.q).any()
+    plain = BoardDesign(grid.rows, grid.cols, 4, cfg.q_bits, clk_hz=CLK, divisor=DIVISOR, timeout=TIMEOUT,
+                        learn=True, learner="pipelined")
+    with pytest.raises(UserError, match="a map with walls; this learner bitstream has the 2-bit"):
+        Board(SimSerial(plain), timeout=0.05).learn(grid, cfg)
+
+
+def test_board_learn_command_on_a_map_with_walls(tmp_path, capsys):
+    """``qaccel board learn --port sim --learner pipelined`` on a text map with walls simulates the walls
+    form and equals the model, R_W from --reward-wall."""
+    from qaccel.cli import main
+    from qaccel.maps import load_map as load
+
+    path = tmp_path / "walls.txt"
+    path.write_text("STWT\nTTWT\nTTTE\n")
+    argv = ["board", "learn", "--port", "sim", "--learner", "pipelined", "--map", str(path), "--episodes", "8",
+            "--max-steps", "20", "--rewards", "warehouse", "--reward-wall", "-3", "--seed", "5", "--json"]
+    assert main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    grid = load(str(path))
+    assert grid.has_walls
+    cfg = LearnConfig.make(8, 20, rewards=dataclasses.replace(PRESETS["warehouse"], wall=-3), seed=5, grid=grid)
+    want, _ = learn_on("model", grid, cfg)
+    assert out["q"] == want.q.tolist() and out["policy"] == list(want.policy)
+
+
 def test_block_ram_counts_by_hand():
     """The blocks of :func:`qaccel.board.build.blocks`: an iCE40 EBR is 256 x 16 (or 2048 x 2), an ECP5
     DP16KD 1024 x 18 (or 8192 x 2). 4x4 and 8x8 on the iCE40: 4 + 1 (tests/board/test_pipelined_bram.py
@@ -146,6 +194,9 @@ def test_block_ram_counts_by_hand():
     (["--learn", "--learner", "pipelined", "--board", "icebreaker", "--map", "{big}"], "64x64 map"),
     (["--learn", "--learner", "pipelined", "--board", "icebreaker", "--actions", "8"], "--actions 8: the pipelined "
      "learner with 8 actions does not fit the icebreaker's FPGA"),
+    (["--learn", "--board", "ulx3s-25f", "--map", "indoor11x11"], "--map indoor11x11 has walls: the classic "
+     "learner's board bitstream has no walls form"),
+    (["--board", "icebreaker", "--map", "indoor11x11"], "the inference top's board bitstream has no walls form"),
 ])
 def test_board_build_refusals_exit_2(argv, flag, tmp_path, capsys):
     """Refused before any tool runs: --learner without --learn, a map too large for the board's block RAM."""
