@@ -13,60 +13,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gateware.learn.pipelined import stages_for
 from qaccel.backends.amaranth.pipelined_learner import learn_pipelined_amaranth
 from qaccel.learnconfig import LearnConfig, q_range
 from qaccel.maps import load_map, parse_map, random_map
 from qaccel.memmap import MemMap
 from qaccel.runs.learning import first_learn_difference
-from qaccel.tiles import Tile
 from sw.lagged import learn_lagged
 
-
-def expected_cycles(grid, cfg, trace, lag):
-    """(cycles, stalls) of a run with an always-ready consumer, from the model's trace: the pipeline
-    of section 9.9 (P1 .. PS; the interlock in exact mode) stepped cycle by cycle, each episode's
-    end decided in the cycle after its last step, or later: at least two cycles after the last end."""
-    start = grid.state(*grid.start)
-    steps, pos = [], start
-    for t in trace:
-        land = grid.state(t.a, t.b)
-        ends = t.tile in (Tile.O, Tile.E) or t.step == cfg.max_steps
-        steps.append({"s": pos, "land": land, "bump": land == pos, "terminal": t.tile in (Tile.O, Tile.E),
-                      "first": pos == start and (not steps or steps[-1]["ends"]), "ends": ends})
-        pos = start if ends else land
-    pipe = [None] * stages_for(lag)            # P1 .. PS
-    i, cycle, stalls, flush_from = 0, 1, 0, None
-    undecided, last_taken, last_decision = False, None, -10
-    while True:
-        if flush_from is not None and cycle >= flush_from and all(p is None for p in pipe):
-            return cycle + 1, stalls
-        if undecided and cycle >= max(last_taken + 1, last_decision + 2):
-            undecided, last_decision = False, cycle
-            if i == len(steps):
-                flush_from = cycle + 1
-        flushing = flush_from is not None and cycle >= flush_from
-        due = i < len(steps) and not undecided
-        p1 = pipe[0]
-        if lag:
-            take = due
-            moves = take or flushing
-            go1 = moves and p1 is not None
-        else:
-            row = steps[i]["s"] if i < len(steps) else None
-            hazard = any(p is not None and p["s"] == row for p in pipe)
-            go1 = p1 is not None and (p1["terminal"] or p1["bump"]
-                                      or all(p is None or p["s"] != p1["land"] for p in pipe[1:]))
-            take = due and not hazard and (p1 is None or go1)
-            moves = True
-        stalls += i < len(steps) and not take
-        if moves:
-            pipe = [None if go1 else p1, p1 if go1 else None] + pipe[1:-1]
-        if take:
-            pipe[0] = steps[i]
-            undecided, last_taken = steps[i]["ends"], cycle
-            i += 1
-        cycle += 1
+from pipelined_timing import expected_cycles
 
 
 def check(grid, cfg, lag, q_init=None, ready=None):

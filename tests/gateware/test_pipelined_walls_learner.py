@@ -17,8 +17,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gateware.learn.pipelined import stages_for
-from qaccel.actions import action_set
 from qaccel.backends.amaranth.pipelined_learner import learn_pipelined_amaranth
 from qaccel.backends.iverilog.pipelined_learner import learn_pipelined_iverilog
 from qaccel.backends.learners import check_learner
@@ -32,6 +30,8 @@ from qaccel.runs.learning import first_learn_difference, learn_on
 from qaccel.tiles import Tile
 from sw.lagged import learn_lagged
 
+from pipelined_timing import expected_cycles, targets
+
 
 def with_rewards(cfg, **rewards):
     """``cfg`` with the fixed-point rewards given (``r_wall``, ``r_step`` ...) replaced."""
@@ -40,72 +40,6 @@ def with_rewards(cfg, **rewards):
 
 def fixed(cfg, x):
     return int(round(x * 2 ** cfg.q_frac))
-
-
-def targets(grid, cfg, trace):
-    """Per step of the model's trace: (cell the step was taken from, target of the executed move, the
-    move went into a wall). The target is off the grid for an edge bump."""
-    deltas = action_set(cfg.n_actions).deltas
-    out, pos = [], grid.start
-    for t in trace:
-        if t.step == 1:
-            pos = grid.start
-        da, db = deltas[t.executed]
-        target = (pos[0] + da, pos[1] + db)
-        inside = 0 <= target[0] < grid.rows and 0 <= target[1] < grid.cols
-        out.append((pos, target, inside and grid.tiles[target] == Tile.W))
-        pos = (t.a, t.b)
-    return out
-
-
-def expected_cycles(grid, cfg, trace, lag):
-    """(cycles, stalls) of a run with an always-ready consumer, from the model's trace: the pipeline
-    of section 9.9 (P1 .. PS; the interlock in exact mode) stepped cycle by cycle, each episode's end
-    decided in the cycle after its last step (two after it for a move into a wall: the wall cycle
-    comes first), and at least two cycles after the last end. A wall cycle takes no step; P1 holds
-    (lagged: every stage holds)."""
-    start = grid.state(*grid.start)
-    steps = []
-    for t, (pos, _, wall) in zip(trace, targets(grid, cfg, trace)):
-        s, land = grid.state(*pos), grid.state(t.a, t.b)
-        terminal = t.tile in (Tile.O, Tile.E)
-        steps.append({"s": s, "land": land, "bump": land == s, "terminal": terminal, "wall": wall,
-                      "ends": terminal or t.step == cfg.max_steps})
-    assert steps[0]["s"] == start
-    pipe = [None] * stages_for(lag)            # P1 .. PS
-    i, cycle, stalls, flush_from, wall_cycle = 0, 1, 0, None, None
-    undecided, last_taken, last_decision = False, None, -10
-    while True:
-        if flush_from is not None and cycle >= flush_from and all(p is None for p in pipe):
-            return cycle + 1, stalls
-        in_wall = cycle == wall_cycle
-        if undecided and not in_wall and cycle >= max(last_taken + 1, last_decision + 2):
-            undecided, last_decision = False, cycle
-            if i == len(steps):
-                flush_from = cycle + 1
-        flushing = flush_from is not None and cycle >= flush_from
-        due = i < len(steps) and not undecided and not in_wall
-        p1 = pipe[0]
-        if lag:
-            take = due
-            moves = take or flushing
-            go1 = moves and p1 is not None
-        else:
-            row = steps[i]["s"] if i < len(steps) else None
-            hazard = any(p is not None and p["s"] == row for p in pipe)
-            go1 = p1 is not None and not in_wall and (p1["terminal"] or p1["bump"] or all(
-                p is None or p["s"] != p1["land"] for p in pipe[1:]))
-            take = due and not hazard and (p1 is None or go1)
-            moves = True
-        stalls += i < len(steps) and not take
-        if moves:
-            pipe = [None if go1 else p1, p1 if go1 else None] + pipe[1:-1]
-        if take:
-            pipe[0] = steps[i]
-            undecided, last_taken = steps[i]["ends"], cycle
-            wall_cycle = cycle + 1 if steps[i]["wall"] else None
-            i += 1
-        cycle += 1
 
 
 def check(grid, cfg, lag, q_init=None):
