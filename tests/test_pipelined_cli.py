@@ -62,7 +62,6 @@ def test_table_output_names_learner_and_lag(capsys):
     (["--algo", "sarsa", "--lag", "1"], "--lag"),
     (["--lag", "-1"], "--lag"),
     (["--backend", "amaranth", "--learner", "pipelined", "--starts", "random"], "--starts random"),
-    (["--backend", "amaranth", "--learner", "pipelined", "--ties", "random"], "--ties random"),
     (["--backend", "amaranth", "--learner", "pipelined", "--ecc", "parity"], "--ecc parity"),
     (["--backend", "amaranth", "--learner", "pipelined", "--agents", "8"], "--agents 8"),
     (["--backend", "gate", "--learner", "pipelined"], "gate"),

@@ -22,6 +22,7 @@ from gateware.blocks.prng import PRNG
 from gateware.blocks.record_register import drive_record_register
 from gateware.blocks.slip import Slip
 from gateware.learn.epsilon_schedule import EpsilonSchedule
+from gateware.learn.pipelined_ties import add_tie_break, tie_choice
 from gateware.learn.pipelined_walls import drive_wall_registers, wall_cycle
 from gateware.learn.q_update import (drive_bootstrap, drive_diff, drive_difference, drive_new_value,
                                      drive_saturate, drive_step)
@@ -111,6 +112,12 @@ class PipelinedLearner(wiring.Component):
         (``env_wr`` and the environment RAM) and the input ``r_wall``; a move into ``W`` is blocked,
         at the cost of one stall cycle (:mod:`gateware.learn.pipelined_walls`). The trace's ``a``,
         ``b`` of a blocked move are the wall's cell. Default False: the design without walls.
+    random_ties : bool
+        ``--ties random`` (docs/spec.md 11.3), a build parameter only (no run-time input): a step that
+        does not explore takes the j-th maximal action of its row (as the argmax sees it, the forward
+        patch applied) by a :class:`~gateware.learn.tie_break.TieBreak` per candidate
+        (:mod:`gateware.learn.pipelined_ties`); the timing is unchanged. Default False: the lowest
+        code, the design without it.
 
     Members
     -------
@@ -140,7 +147,7 @@ class PipelinedLearner(wiring.Component):
 
     def __init__(self, rows, cols, n_actions, q_bits, *, episode_bits=DEFAULT_COUNTER_BITS,
                  step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None, trace=True, stages=DEFAULT_STAGES,
-                 stand_ins=frozenset(), walls=False):
+                 stand_ins=frozenset(), walls=False, random_ties=False):
         if stages not in STAGES:
             raise ValueError(f"PipelinedLearner stages: expected one of {STAGES}, got {stages!r}")
         self.stages = stages
@@ -161,6 +168,7 @@ class PipelinedLearner(wiring.Component):
         self.env_init, self.q_init = env_init, q_init
         self.has_trace = bool(trace)
         self.walls = bool(walls)
+        self.random_ties = bool(random_ties)
         self.tile_bits = WALL_TILE_BITS if self.walls else TILE_BITS
         self.record_layout = record.layout(episode_bits, step_bits)
         self.row_layout = data.ArrayLayout(signed(q_bits), n_actions)
@@ -220,6 +228,8 @@ class PipelinedLearner(wiring.Component):
             for j in range(n):
                 m.submodules[f"{prefix}slip_{j}"] = k.slips[j]
                 m.submodules[f"{prefix}coord_unit_{j}"] = k.cus[j]
+            if self.random_ties:
+                add_tie_break(m, prefix, k, n, w)
             e.cand.append(k)
         return e
 
@@ -296,14 +306,16 @@ class PipelinedLearner(wiring.Component):
             m.d.comb += [k.amax.row.eq(q.raw), k.amax.fw_value.eq(q.fw_value), k.amax.fw_hit.eq(q.fw_hit)]
         else:
             m.d.comb += k.amax.row.eq(rowv)
+        # the greedy choice: the argmax's winner, or with random ties the tie break of the same row
+        greedy, onehot = tie_choice(m, k, rowv, r) if self.random_ties else (k.amax.argmax, k.amax.onehot)
         m.d.comb += [
-            k.egreedy.r.eq(r), k.egreedy.epsilon.eq(eps), k.egreedy.policy_action.eq(k.amax.argmax),
+            k.egreedy.r.eq(r), k.egreedy.epsilon.eq(eps), k.egreedy.policy_action.eq(greedy),
         ]
-        # the chosen action one-hot: the random one when exploring, else the argmax's winner; it
-        # selects the precomputed move directly (no encoding and decoding on the step's path)
+        # the chosen action one-hot: the random one when exploring, else the greedy one; it selects
+        # the precomputed move directly (no encoding and decoding on the step's path)
         sel = Signal(n)
         rand = r[16:16 + e.abits]
-        m.d.comb += sel.eq(Mux(k.egreedy.explore, Cat(*[rand == j for j in range(n)]), k.amax.onehot))
+        m.d.comb += sel.eq(Mux(k.egreedy.explore, Cat(*[rand == j for j in range(n)]), onehot))
         x, s2, bump = Signal(e.abits), Signal(e.mm.addr_bits), Signal()
         for j in range(n):
             slip, cu = k.slips[j], k.cus[j]

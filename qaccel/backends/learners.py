@@ -10,8 +10,13 @@ from qaccel.errors import UserError
 #: the pipelined one (:class:`gateware.learn.pipelined.PipelinedLearner`, 9.9).
 LEARNERS = ("classic", "pipelined")
 
-#: Where the pipelined learner has no walls form (docs/spec.md 11.1): its board bitstream.
+#: Where the pipelined learner has no walls form (docs/spec.md 11.1): its board bitstream built for a map
+#: without walls (the driver names a walls-form bitstream "board (walls form)").
 NO_WALLS_BACKENDS = ("board",)
+
+#: Where the pipelined learner has no random ties (docs/spec.md 11.3): its board bitstreams (either
+#: form; they are built without the option).
+NO_RANDOM_TIES_BACKENDS = ("board", "board (walls form)")
 
 #: The lags each learner runs on hardware (docs/spec.md 9.8); the model computes every D.
 LEARNER_LAGS = {"classic": (0,), "pipelined": LAGS}
@@ -33,19 +38,21 @@ def check_learner(learner, grid, cfg, backend):
     if learner == "classic":
         return learner
     lacks = [(cfg.algo != "q", f"--algo {cfg.algo}"),
-             (cfg.starts != "fixed", f"--starts {cfg.starts}"), (cfg.ties != "lowest", f"--ties {cfg.ties}"),
-             (cfg.ecc != "none", f"--ecc {cfg.ecc}")]
+             (cfg.starts != "fixed", f"--starts {cfg.starts}"), (cfg.ecc != "none", f"--ecc {cfg.ecc}")]
     for missing, option in lacks:
         if missing:
             raise UserError(f"{option}: the pipelined learner runs Q-learning from the fixed start, with "
                             f"no memory code (docs/spec.md 9.9); use --learner classic")
+    if backend in NO_RANDOM_TIES_BACKENDS and cfg.ties != "lowest":
+        raise UserError(f"--ties {cfg.ties}: the pipelined learner's {backend} design breaks ties by the lowest code "
+                        f"(its bitstream is built without random ties, docs/spec.md 9.9); use --learner classic")
     if backend in NO_WALLS_BACKENDS:
         walls = [(grid.has_walls, f"a map with walls (--map {grid.name})"),
                  (cfg.r_wall != cfg.r_step, "--reward-wall other than the step reward")]
         for missing, option in walls:
             if missing:
-                raise UserError(f"{option}: the pipelined learner's {backend} design has no walls form (it runs maps "
-                                f"without walls); use --learner classic")
+                raise UserError(f"{option}: this pipelined learner's {backend} bitstream has no walls form (it was "
+                                f"built for a map without walls); build it with the map (docs/board.md)")
     return learner
 
 

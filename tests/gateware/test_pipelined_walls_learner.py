@@ -274,7 +274,10 @@ def test_indoor_map_through_learn_on(lag):
 
 
 def test_board_bitstream_still_refuses_walls():
-    """The board's pipelined bitstream has no walls form: walls and --reward-wall are exit 2 there."""
+    """A board bitstream of the pipelined learner built without its walls form ("board"): walls and
+    --reward-wall are exit 2 there; the walls form ("board (walls form)") and the simulators take them."""
+    assert check_learner("pipelined", load_map("indoor11x11"), LearnConfig.make(3, 10, grid=load_map("indoor11x11")),
+                         "board (walls form)") == "pipelined"
     grid = load_map("indoor11x11")
     cfg = LearnConfig.make(3, 10, grid=grid)
     with pytest.raises(UserError, match="a map with walls"):

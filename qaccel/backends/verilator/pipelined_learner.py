@@ -73,12 +73,13 @@ def pipelined_harness(grid, cfg):
 
 
 @functools.lru_cache(maxsize=16)
-def blank_pipelined_design(rows, cols, n_actions, q_bits, episode_bits, step_bits, stages, walls=False):
-    """Verilog of the pipelined learner of this geometry, these widths, this depth and (``walls``) the
-    walls form with empty memories."""
+def blank_pipelined_design(rows, cols, n_actions, q_bits, episode_bits, step_bits, stages, walls=False,
+                           random_ties=False):
+    """Verilog of the pipelined learner of this geometry, these widths, this depth, (``walls``) the
+    walls form and (``random_ties``) random ties, with empty memories."""
     return amaranth_verilog.convert(PipelinedLearner(rows, cols, n_actions, q_bits, episode_bits=episode_bits,
                                                      step_bits=step_bits, trace=False, stages=stages,
-                                                     walls=walls),
+                                                     walls=walls, random_ties=random_ties),
                                     name=TOP, emit_src=False)
 
 
@@ -98,7 +99,8 @@ def learn_pipelined_verilator(grid, cfg, q_init=None, lag=0, workdir=None, load=
         work = Path(workdir or tmp)
         paths = write_pipelined_verilog(grid, cfg, work, q_init, design=not load)
         verilog = (blank_pipelined_design(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, cfg.episode_bits,
-                                          cfg.step_bits, stages_for(lag), pipelined_walls(grid, cfg))
+                                          cfg.step_bits, stages_for(lag), pipelined_walls(grid, cfg),
+                                          cfg.ties == "random")
                    if load else paths["top"].read_text())
         exe = build(verilog, pipelined_harness(grid, cfg), TOP, cache)
         out = run_binary(exe.binary, pipelined_plusargs(grid, cfg, lag, load), work, "verilator")
