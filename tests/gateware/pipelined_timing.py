@@ -1,10 +1,15 @@
 """The pipelined learner's cycle count (docs/spec.md 9.9), stepped cycle by cycle from the fixed-point
 model's trace, for the tests of tests/gateware/test_pipelined_learner.py and
-test_pipelined_walls_learner.py: with walls a move into ``W`` has one wall cycle first."""
+test_pipelined_walls_learner.py (with walls a move into ``W`` has one wall cycle first), and
+:func:`check_run`, a run compared with the model in every respect (the walls and ties tests)."""
 
 from gateware.learn.pipelined import stages_for
 from qaccel.actions import action_set
+from qaccel.backends.amaranth.pipelined_learner import learn_pipelined_amaranth
+from qaccel.memmap import MemMap
+from qaccel.runs.learning import first_learn_difference
 from qaccel.tiles import Tile
+from sw.lagged import learn_lagged
 
 
 def targets(grid, cfg, trace):
@@ -71,3 +76,26 @@ def expected_cycles(grid, cfg, trace, lag):
             wall_cycle = cycle + 1 if steps[i]["wall"] else None
             i += 1
         cycle += 1
+
+
+def check_run(grid, cfg, lag, q_init=None):
+    """Run the model and the gateware (always-ready consumer); assert they agree in every respect --
+    results, writes in step order, the steps (a blocked move's trace cell is the wall's) -- and the
+    cycles follow :func:`expected_cycles`; return (hw result, model result, cycles, stalls, moves into
+    a wall, the hardware's step cycles)."""
+    want_trace, got_trace = [], []
+    want = learn_lagged(grid, cfg, q_init, lag=lag, trace=want_trace)
+    got, cycles = learn_pipelined_amaranth(grid, cfg, q_init, lag=lag, trace=got_trace)
+    diff = first_learn_difference(got, want)
+    assert diff is None, diff
+    mm = MemMap(grid.rows, grid.cols)
+    state = {mm.address(a, b): grid.state(a, b) for a in range(grid.rows) for b in range(grid.cols)}
+    writes = [(state[c.write[0]], c.write[1], c.write[2]) for c in got_trace if c.write]
+    assert writes == [u for t in want_trace for u in t.updates]
+    moves = targets(grid, cfg, want_trace)
+    hw_steps = [(c.episode, c.step, c.a, c.b, c.chosen, c.executed) for c in got_trace if c.step]
+    assert hw_steps == [(t.episode, t.step, *(target if wall else (t.a, t.b)), t.chosen, t.executed)
+                        for t, (_, target, wall) in zip(want_trace, moves)]
+    stalls = sum(c.stall for c in got_trace)
+    assert (cycles, stalls) == expected_cycles(grid, cfg, want_trace, lag)
+    return got, want, cycles, stalls, sum(wall for _, _, wall in moves), [c for c in got_trace if c.step]

@@ -18,7 +18,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipelined_timing import expected_cycles, targets
+from pipelined_timing import check_run
 from test_pipelined_walls_learner import run_cli, with_rewards
 
 from qaccel.actions import action_set
@@ -29,7 +29,6 @@ from qaccel.backends.verilator.pipelined_learner import learn_pipelined_verilato
 from qaccel.errors import UserError
 from qaccel.learnconfig import LearnConfig, q_range
 from qaccel.maps import load_map, parse_map, random_map
-from qaccel.memmap import MemMap
 from qaccel.prng import xorshift32
 from qaccel.runs.learning import first_learn_difference, learn_on
 from qaccel.tiles import Tile
@@ -42,24 +41,10 @@ def ties(cfg):
 
 
 def check(grid, cfg, lag, q_init=None):
-    """Run the model and the gateware (always-ready consumer) with ``cfg``; assert they agree in every
-    respect and the cycles follow :func:`expected_cycles`; return (hw result, model result, hw trace)."""
+    """:func:`pipelined_timing.check_run` of a ``--ties random`` run: (hw result, model result, hw steps)."""
     assert cfg.ties == "random"
-    want_trace, got_trace = [], []
-    want = learn_lagged(grid, cfg, q_init, lag=lag, trace=want_trace)
-    got, cycles = learn_pipelined_amaranth(grid, cfg, q_init, lag=lag, trace=got_trace)
-    diff = first_learn_difference(got, want)
-    assert diff is None, diff
-    mm = MemMap(grid.rows, grid.cols)
-    state = {mm.address(a, b): grid.state(a, b) for a in range(grid.rows) for b in range(grid.cols)}
-    writes = [(state[c.write[0]], c.write[1], c.write[2]) for c in got_trace if c.write]
-    assert writes == [u for t in want_trace for u in t.updates]
-    moves = targets(grid, cfg, want_trace)      # a blocked move's trace cell is the wall's
-    hw_steps = [(c.episode, c.step, c.a, c.b, c.chosen, c.executed) for c in got_trace if c.step]
-    assert hw_steps == [(t.episode, t.step, *(target if wall else (t.a, t.b)), t.chosen, t.executed)
-                        for t, (_, target, wall) in zip(want_trace, moves)]
-    assert (cycles, sum(c.stall for c in got_trace)) == expected_cycles(grid, cfg, want_trace, lag)
-    return got, want, [c for c in got_trace if c.step]
+    got, want, _, _, _, steps = check_run(grid, cfg, lag, q_init)
+    return got, want, steps
 
 
 def draws(seed, count):

@@ -25,12 +25,11 @@ from qaccel.cli import main
 from qaccel.errors import UserError
 from qaccel.learnconfig import LearnConfig, q_range
 from qaccel.maps import load_map, parse_map, random_map
-from qaccel.memmap import MemMap
 from qaccel.runs.learning import first_learn_difference, learn_on
 from qaccel.tiles import Tile
 from sw.lagged import learn_lagged
 
-from pipelined_timing import expected_cycles, targets
+from pipelined_timing import check_run
 
 
 def with_rewards(cfg, **rewards):
@@ -43,24 +42,8 @@ def fixed(cfg, x):
 
 
 def check(grid, cfg, lag, q_init=None):
-    """Run the model and the gateware (always-ready consumer); assert they agree in every respect and
-    the cycles follow :func:`expected_cycles`; return (hw result, model result, cycles, stalls, walls)."""
-    want_trace, got_trace = [], []
-    want = learn_lagged(grid, cfg, q_init, lag=lag, trace=want_trace)
-    got, cycles = learn_pipelined_amaranth(grid, cfg, q_init, lag=lag, trace=got_trace)
-    diff = first_learn_difference(got, want)
-    assert diff is None, diff
-    mm = MemMap(grid.rows, grid.cols)
-    state = {mm.address(a, b): grid.state(a, b) for a in range(grid.rows) for b in range(grid.cols)}
-    writes = [(state[c.write[0]], c.write[1], c.write[2]) for c in got_trace if c.write]
-    assert writes == [u for t in want_trace for u in t.updates]
-    moves = targets(grid, cfg, want_trace)
-    hw_steps = [(c.episode, c.step, c.a, c.b, c.chosen, c.executed) for c in got_trace if c.step]
-    assert hw_steps == [(t.episode, t.step, *(target if wall else (t.a, t.b)), t.chosen, t.executed)
-                        for t, (_, target, wall) in zip(want_trace, moves)]
-    stalls = sum(c.stall for c in got_trace)
-    assert (cycles, stalls) == expected_cycles(grid, cfg, want_trace, lag)
-    return got, want, cycles, stalls, sum(wall for _, _, wall in moves)
+    """:func:`pipelined_timing.check_run`: (hw result, model result, cycles, stalls, walls)."""
+    return check_run(grid, cfg, lag, q_init)[:5]
 
 
 # --- hand-worked maps ------------------------------------------------------------------------------
