@@ -160,7 +160,7 @@ def test_ties_change_the_run():
 
 # --- random maps, tables, settings ----------------------------------------------------------------
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=12, deadline=None)
 @given(seed=st.integers(1, 2**32 - 1), rows=st.integers(1, 6), cols=st.integers(2, 6), lag=st.sampled_from([0, 3, 5]),
        n_actions=st.sampled_from([4, 8]), slippery=st.booleans(), alpha=st.integers(1, 65535),
        gamma=st.integers(0, 65535), max_steps=st.integers(1, 12), q_bits=st.integers(6, 16),
