@@ -243,9 +243,9 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
     if top_name == "plearner":
         check_fits(spec, board, image, q_bits)
     elif top_name not in spec.clocks:
-        raise UserError(f"--learn: the on-chip learner does not fit the {board}'s FPGA with the host link (its "
-                        "Q memory and update lanes need more logic cells than it has, docs/board.md); build it "
-                        "for a ULX3S")
+        raise UserError(f"--learn: the classic learner does not fit the {board}'s FPGA with the host link (its "
+                        "Q memory and update lanes need more logic cells than it has, docs/board.md); give "
+                        "--learner pipelined (its tables in block RAM), or build it for a ULX3S")
     pll, clk_hz = clock_plan(spec, platform, clock_mhz, image.memmap.depth, image.n_actions, top_name)
     link_hz = platform.default_clk_frequency          # the UART and the host link: the board's oscillator
     divisor, baud_error = uart_divisor(link_hz, baud)

@@ -197,6 +197,9 @@ def test_block_ram_counts_by_hand():
     (["--learn", "--board", "ulx3s-25f", "--map", "indoor11x11"], "--map indoor11x11 has walls: the classic "
      "learner's board bitstream has no walls form"),
     (["--board", "icebreaker", "--map", "indoor11x11"], "the inference top's board bitstream has no walls form"),
+    (["--learn", "--board", "icebreaker"], "the classic learner does not fit the icebreaker's FPGA with the host "
+     "link (its Q memory and update lanes need more logic cells than it has, docs/board.md); give --learner "
+     "pipelined"),
 ])
 def test_board_build_refusals_exit_2(argv, flag, tmp_path, capsys):
     """Refused before any tool runs: --learner without --learn, a map too large for the board's block RAM."""
