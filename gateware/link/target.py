@@ -39,6 +39,12 @@ LEARN_CONFIG_FIELDS = (("mode", 1), ("sarsa", 1), ("episodes", 4), ("max_steps",
 #: The pipelined learner's LEARN_CONFIG payload (38 bytes): ``lagged`` (0 exact, 1 lagged by its
 #: pipeline's depth, docs/spec.md 9.8), then the classic learner's fields from ``episodes`` on.
 PIPELINED_LEARN_CONFIG_FIELDS = (("lagged", 1),) + LEARN_CONFIG_FIELDS[2:]
+def pipelined_learn_fields(walls=False):
+    """The pipelined learner's LEARN_CONFIG fields: :data:`PIPELINED_LEARN_CONFIG_FIELDS`, and ``r_wall``
+    (4 bytes) last in its walls form (42 bytes)."""
+    return PIPELINED_LEARN_CONFIG_FIELDS + ((("r_wall", 4),) if walls else ())
+
+
 #: INFO's W byte (docs/uart.md): W in bits 0..5; bit 6 set on the pipelined learner's bitstream, bit 7
 #: on its walls form (docs/spec.md 11.1: 3-bit tiles, and ``r_wall`` (4 bytes) at the end of LEARN_CONFIG).
 PIPELINED_FLAG, WALLS_FLAG = 0x40, 0x80
@@ -94,7 +100,7 @@ def target_of(core):
     if hasattr(core, "q_bits") and hasattr(core, "lagged"):
         row_bits = core.n_actions * core.q_bits
         walls = hasattr(core, "r_wall")
-        return LinkTarget(Command.LEARN_CONFIG, PIPELINED_LEARN_CONFIG_FIELDS + ((("r_wall", 4),) if walls else ()),
+        return LinkTarget(Command.LEARN_CONFIG, pipelined_learn_fields(walls),
                           ((Command.WRITE_ENV, "env_wr", core.tile_bits), (Command.WRITE_Q, "q_wr", row_bits)),
                           ((Command.READ_Q, "q_rd", row_bits),), True, core.q_bits, pipelined=True, walls=walls)
     if hasattr(core, "q_bits") and hasattr(core, "policy_rd"):

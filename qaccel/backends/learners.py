@@ -10,13 +10,17 @@ from qaccel.errors import UserError
 #: the pipelined one (:class:`gateware.learn.pipelined.PipelinedLearner`, 9.9).
 LEARNERS = ("classic", "pipelined")
 
+#: The pipelined learner's board bitstreams as ``check_learner`` names them: built for a map without walls,
+#: and its walls form (docs/board.md).
+BOARD, BOARD_WALLS = "board", "board (walls form)"
+
 #: Where the pipelined learner has no walls form (docs/spec.md 11.1): its board bitstream built for a map
-#: without walls (the driver names a walls-form bitstream "board (walls form)").
-NO_WALLS_BACKENDS = ("board",)
+#: without walls.
+NO_WALLS_BACKENDS = (BOARD,)
 
 #: Where the pipelined learner has no random ties (docs/spec.md 11.3): its board bitstreams (either
 #: form; they are built without the option).
-NO_RANDOM_TIES_BACKENDS = ("board", "board (walls form)")
+NO_RANDOM_TIES_BACKENDS = (BOARD, BOARD_WALLS)
 
 #: The lags each learner runs on hardware (docs/spec.md 9.8); the model computes every D.
 LEARNER_LAGS = {"classic": (0,), "pipelined": LAGS}

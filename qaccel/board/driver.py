@@ -17,12 +17,13 @@ import serial
 
 from gateware.learn.pipelined import DEFAULT_STAGES
 
-from ..backends.learners import check_learner
+from ..backends.learners import BOARD, BOARD_WALLS, check_learner
 from ..errors import UserError
 from ..learnconfig import policy_words
 from ..memmap import MemMap
 from ..pack import env_words
 from ..record import by_agent, decode
+from ..tiles import TILE_BITS, WALL_TILE_BITS
 from .protocol import (Command, Error, FrameParser, Info, Reply, Status, config_payload, encode,
                        learn_config_payload, q_row_values, q_row_word, write_payloads)
 
@@ -287,7 +288,7 @@ class Board:
         rows = [0] * mm.depth
         for s in range(grid.n_states):
             rows[mm.address(*divmod(s, grid.cols))] = q_row_word(table[s], cfg.q_bits)
-        self.write_memory(Command.WRITE_ENV, env_words(grid), 3 if info.walls else 2)
+        self.write_memory(Command.WRITE_ENV, env_words(grid), WALL_TILE_BITS if info.walls else TILE_BITS)
         self.write_memory(Command.WRITE_Q, rows, cfg.n_actions * cfg.q_bits)
         self.command(Command.LEARN_CONFIG, learn_config_payload(cfg, grid.start, pipelined=info.pipelined,
                                                                 walls=info.walls))
@@ -341,4 +342,4 @@ def check_board_learner(info, grid, cfg):
     if cfg.lag not in BOARD_LAGS:
         raise UserError(f"--lag {cfg.lag}: the pipelined learner's bitstream runs --lag "
                         f"{' or '.join(map(str, BOARD_LAGS))} (its 3-stage update pipeline, docs/board.md)")
-    check_learner("pipelined", grid, cfg, "board (walls form)" if info.walls else "board")
+    check_learner("pipelined", grid, cfg, BOARD_WALLS if info.walls else BOARD)

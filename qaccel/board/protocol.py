@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 from gateware.link.frames import CRC, MAX_PAYLOAD, SYNC, Error
 from gateware.link.host_link import CONFIG_FIELDS, PROTOCOL_VERSION, STATUS_BYTES, Command, Reply, word_bytes
-from gateware.link.target import LEARN_CONFIG_FIELDS, PIPELINED_FLAG, PIPELINED_LEARN_CONFIG_FIELDS, WALLS_FLAG
+from gateware.link.target import LEARN_CONFIG_FIELDS, PIPELINED_FLAG, WALLS_FLAG, pipelined_learn_fields
 
 __all__ = ["SYNC", "CRC", "MAX_PAYLOAD", "Error", "Command", "Reply", "PROTOCOL_VERSION", "crc16", "encode",
            "FrameParser", "Info", "Status", "config_payload", "write_payloads", "LinkFigures",
@@ -224,8 +224,7 @@ def learn_config_payload(cfg, start, mode=0, pipelined=False, walls=False):
               "gamma": cfg.gamma_q, "eps0": cfg.eps0, "eps_min": cfg.eps_min, "decay": cfg.decay_q,
               "r_step": cfg.r_step & mask, "r_obstacle": cfg.r_obstacle & mask, "r_goal": cfg.r_goal & mask,
               "seed": cfg.seed, "slippery": int(cfg.slippery), "r_wall": cfg.r_wall & mask}
-    fields = (PIPELINED_LEARN_CONFIG_FIELDS + ((("r_wall", 4),) if walls else ()) if pipelined
-              else LEARN_CONFIG_FIELDS)
+    fields = pipelined_learn_fields(walls) if pipelined else LEARN_CONFIG_FIELDS
     return b"".join(int(values[name]).to_bytes(n, "little") for name, n in fields)
 
 

@@ -99,3 +99,11 @@ def check_run(grid, cfg, lag, q_init=None):
     stalls = sum(c.stall for c in got_trace)
     assert (cycles, stalls) == expected_cycles(grid, cfg, want_trace, lag)
     return got, want, cycles, stalls, sum(wall for _, _, wall in moves), [c for c in got_trace if c.step]
+
+
+def assert_same_run(got, cycles, want_run):
+    """A backend's run (``got``, ``cycles``) equals ``want_run`` = (the model's result, the amaranth run's
+    cycles): results by :func:`~qaccel.runs.learning.first_learn_difference`, and the cycle count."""
+    want, want_cycles = want_run
+    assert first_learn_difference(got, want) is None, first_learn_difference(got, want)
+    assert cycles == want_cycles

@@ -18,13 +18,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipelined_timing import check_run
+from pipelined_timing import assert_same_run, check_run
 from test_pipelined_walls_learner import run_cli, with_rewards
 
 from qaccel.actions import action_set
 from qaccel.backends.amaranth.pipelined_learner import learn_pipelined_amaranth
 from qaccel.backends.iverilog.pipelined_learner import learn_pipelined_iverilog
-from qaccel.backends.learners import check_learner
+from qaccel.backends.learners import BOARD, BOARD_WALLS, check_learner
 from qaccel.backends.verilator.pipelined_learner import learn_pipelined_verilator
 from qaccel.errors import UserError
 from qaccel.learnconfig import LearnConfig, q_range
@@ -219,9 +219,7 @@ def tie_runs():
 def test_iverilog_random_ties(lag, tie_runs, tmp_path):
     grid, cfg, q0 = tie_case()
     got, cycles = learn_pipelined_iverilog(grid, cfg, q0, lag=lag, workdir=tmp_path)
-    want, want_cycles = tie_runs[lag]
-    assert first_learn_difference(got, want) is None, first_learn_difference(got, want)
-    assert cycles == want_cycles
+    assert_same_run(got, cycles, tie_runs[lag])
 
 
 @pytest.mark.parametrize("lag, load", [(0, False), (3, True)])
@@ -229,9 +227,7 @@ def test_verilator_random_ties(lag, load, tie_runs, tmp_path):
     """Inline memories, and the empty design with random ties and the images written through the ports."""
     grid, cfg, q0 = tie_case()
     got, cycles = learn_pipelined_verilator(grid, cfg, q0, lag=lag, load=load, cache=tmp_path / "cache")
-    want, want_cycles = tie_runs[lag]
-    assert first_learn_difference(got, want) is None, first_learn_difference(got, want)
-    assert cycles == want_cycles
+    assert_same_run(got, cycles, tie_runs[lag])
 
 
 @pytest.mark.parametrize("extra", [[], ["--lag", "5", "--map", "indoor11x11"]])
@@ -259,7 +255,7 @@ def test_through_learn_on():
     assert first_learn_difference(got, want) is None, first_learn_difference(got, want)
 
 
-@pytest.mark.parametrize("backend", ["board", "board (walls form)"])
+@pytest.mark.parametrize("backend", [BOARD, BOARD_WALLS])
 def test_board_still_refuses_random_ties(backend):
     """The board's pipelined bitstreams are built without random ties: exit 2 naming the option; the
     simulation backends run it."""

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 
 from qaccel.backends.amaranth.pipelined_learner import learn_pipelined_amaranth
 from qaccel.backends.iverilog.pipelined_learner import learn_pipelined_iverilog
-from qaccel.backends.learners import check_learner
+from qaccel.backends.learners import BOARD, BOARD_WALLS, check_learner
 from qaccel.backends.verilator.pipelined_learner import learn_pipelined_verilator
 from qaccel.cli import main
 from qaccel.errors import UserError
@@ -29,7 +29,7 @@ from qaccel.runs.learning import first_learn_difference, learn_on
 from qaccel.tiles import Tile
 from sw.lagged import learn_lagged
 
-from pipelined_timing import check_run
+from pipelined_timing import assert_same_run, check_run
 
 
 def with_rewards(cfg, **rewards):
@@ -205,9 +205,7 @@ def wall_runs():
 def test_iverilog_wall_map(lag, wall_runs, tmp_path):
     grid, cfg, q0 = wall_case()
     got, cycles = learn_pipelined_iverilog(grid, cfg, q0, lag=lag, workdir=tmp_path)
-    want, want_cycles = wall_runs[lag]
-    assert first_learn_difference(got, want) is None, first_learn_difference(got, want)
-    assert cycles == want_cycles
+    assert_same_run(got, cycles, wall_runs[lag])
     assert "reg [2:0] env_img" in (tmp_path / "tb_plearner.v").read_text()
 
 
@@ -216,9 +214,7 @@ def test_verilator_wall_map(lag, load, wall_runs, tmp_path):
     """Inline memories, and the empty walls design with the 3-bit image written through ``env_wr``."""
     grid, cfg, q0 = wall_case()
     got, cycles = learn_pipelined_verilator(grid, cfg, q0, lag=lag, load=load, cache=tmp_path / "cache")
-    want, want_cycles = wall_runs[lag]
-    assert first_learn_difference(got, want) is None, first_learn_difference(got, want)
-    assert cycles == want_cycles
+    assert_same_run(got, cycles, wall_runs[lag])
 
 
 def run_cli(argv, capsys):
@@ -257,15 +253,15 @@ def test_indoor_map_through_learn_on(lag):
 
 
 def test_board_bitstream_still_refuses_walls():
-    """A board bitstream of the pipelined learner built without its walls form ("board"): walls and
-    --reward-wall are exit 2 there; the walls form ("board (walls form)") and the simulators take them."""
+    """A board bitstream of the pipelined learner built without its walls form (``BOARD``): walls and
+    --reward-wall are exit 2 there; the walls form (``BOARD_WALLS``) and the simulators take them."""
     assert check_learner("pipelined", load_map("indoor11x11"), LearnConfig.make(3, 10, grid=load_map("indoor11x11")),
-                         "board (walls form)") == "pipelined"
+                         BOARD_WALLS) == "pipelined"
     grid = load_map("indoor11x11")
     cfg = LearnConfig.make(3, 10, grid=grid)
     with pytest.raises(UserError, match="a map with walls"):
-        check_learner("pipelined", grid, cfg, "board")
+        check_learner("pipelined", grid, cfg, BOARD)
     thesis = load_map("thesis4x4")
     with pytest.raises(UserError, match="--reward-wall"):
-        check_learner("pipelined", thesis, with_rewards(LearnConfig.make(3, 10), r_wall=-5), "board")
+        check_learner("pipelined", thesis, with_rewards(LearnConfig.make(3, 10), r_wall=-5), BOARD)
     assert check_learner("pipelined", grid, cfg, "amaranth") == "pipelined"
