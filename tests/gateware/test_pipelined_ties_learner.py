@@ -10,7 +10,6 @@ the timing rules. Hand-worked cases check the choices against the draws worked o
 Verilator and ``qaccel learn`` run a tie-rich case too.
 """
 
-import json
 from dataclasses import replace
 
 import numpy as np
@@ -19,7 +18,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipelined_timing import assert_same_run, check_run
-from test_pipelined_walls_learner import run_cli, with_rewards
+from test_pipelined_walls_learner import assert_cli_equals_model, with_rewards
 
 from qaccel.actions import action_set
 from qaccel.backends.amaranth.pipelined_learner import learn_pipelined_amaranth
@@ -236,14 +235,7 @@ def test_cli_ties_random(extra, capsys):
     episodes and flag those of the model run of the same command."""
     argv = ["learn", "--map", "thesis4x4", "--episodes", "40", "--seed", "5", "--slippery", "--ties", "random",
             "--json", *extra]
-    code, out, err = run_cli(argv + ["--backend", "amaranth", "--learner", "pipelined"], capsys)
-    assert code == 0, err
-    got = json.loads(out)
-    code, out, err = run_cli(argv + ["--backend", "model"], capsys)
-    assert code == 0, err
-    want = json.loads(out)
-    assert got["learner"] == "pipelined" and got["q"] == want["q"] and got["episodes"] == want["episodes"]
-    assert got["saturated"] == want["saturated"]
+    assert_cli_equals_model(argv, capsys)
 
 
 def test_through_learn_on():

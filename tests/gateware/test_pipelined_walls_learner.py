@@ -217,6 +217,19 @@ def test_verilator_wall_map(lag, load, wall_runs, tmp_path):
     assert_same_run(got, cycles, wall_runs[lag])
 
 
+def assert_cli_equals_model(argv, capsys):
+    """``qaccel ARGV`` with ``--backend amaranth --learner pipelined`` exits 0 and its JSON's table,
+    episodes and flag are those of the same command with ``--backend model``."""
+    code, out, err = run_cli(argv + ["--backend", "amaranth", "--learner", "pipelined"], capsys)
+    assert code == 0, err
+    got = json.loads(out)
+    code, out, err = run_cli(argv + ["--backend", "model"], capsys)
+    assert code == 0, err
+    want = json.loads(out)
+    assert got["learner"] == "pipelined" and got["q"] == want["q"] and got["episodes"] == want["episodes"]
+    assert got["saturated"] == want["saturated"]
+
+
 def run_cli(argv, capsys):
     try:
         code = main(argv)
@@ -231,14 +244,7 @@ def test_cli_indoor_map(extra, capsys):
     """``qaccel learn --learner pipelined --backend amaranth --map indoor11x11`` (a built-in map with
     walls): exit 0, the JSON's table and episodes those of the model run of the same command."""
     argv = ["learn", "--map", "indoor11x11", "--episodes", "15", "--seed", "3", "--slippery", "--json", *extra]
-    code, out, err = run_cli(argv + ["--backend", "amaranth", "--learner", "pipelined"], capsys)
-    assert code == 0, err
-    got = json.loads(out)
-    code, out, err = run_cli(argv + ["--backend", "model"], capsys)
-    assert code == 0, err
-    want = json.loads(out)
-    assert got["learner"] == "pipelined" and got["q"] == want["q"] and got["episodes"] == want["episodes"]
-    assert got["saturated"] == want["saturated"]
+    assert_cli_equals_model(argv, capsys)
 
 
 @pytest.mark.parametrize("lag", [0, 5])
