@@ -118,6 +118,11 @@ class PipelinedLearner(wiring.Component):
         patch applied) by a :class:`~gateware.learn.tie_break.TieBreak` per candidate
         (:mod:`gateware.learn.pipelined_ties`); the timing is unchanged. Default False: the lowest
         code, the design without it.
+    single_port : bool
+        The single-port form (docs/spec.md 9.9, "The single-port form"; iCE40 SPRAM, which has one
+        port): the Q table's read and write share one address, so a cycle with a write reads no row
+        and the cycle after it is a *port cycle* (no step is taken; lagged, nothing moves; exact, P1
+        waits unless its m needs no row). Default False: the read and the write apart.
 
     Members
     -------
@@ -147,7 +152,7 @@ class PipelinedLearner(wiring.Component):
 
     def __init__(self, rows, cols, n_actions, q_bits, *, episode_bits=DEFAULT_COUNTER_BITS,
                  step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None, trace=True, stages=DEFAULT_STAGES,
-                 stand_ins=frozenset(), walls=False, random_ties=False):
+                 stand_ins=frozenset(), walls=False, random_ties=False, single_port=False):
         if stages not in STAGES:
             raise ValueError(f"PipelinedLearner stages: expected one of {STAGES}, got {stages!r}")
         self.stages = stages
@@ -169,6 +174,9 @@ class PipelinedLearner(wiring.Component):
         self.has_trace = bool(trace)
         self.walls = bool(walls)
         self.random_ties = bool(random_ties)
+        self.single_port = bool(single_port)
+        if self.single_port and "q_ram" in self.stand_ins:
+            raise ValueError("PipelinedLearner: single_port has no q_ram stand-in (an SPRAM is not a macro)")
         self.tile_bits = WALL_TILE_BITS if self.walls else TILE_BITS
         self.record_layout = record.layout(episode_bits, step_bits)
         self.row_layout = data.ArrayLayout(signed(q_bits), n_actions)
@@ -210,7 +218,8 @@ class PipelinedLearner(wiring.Component):
         e = SimpleNamespace(mm=mm, w=w, n=n, abits=self.actions.bits)
         qram = TableRAMStandIn if "q_ram" in self.stand_ins else TableRAM
         env = EnvSRAMStandIn if "env_sram" in self.stand_ins else EnvSRAM
-        m.submodules.q_ram = e.qram = qram(self.rows, self.cols, n, w, self.q_init)
+        port_kw = {"single_port": True} if self.single_port else {}
+        m.submodules.q_ram = e.qram = qram(self.rows, self.cols, n, w, self.q_init, **port_kw)
         wall_kw = {"tile_bits": WALL_TILE_BITS} if self.walls else {}
         m.submodules.env_sram = e.env = env(self.rows, self.cols, self.env_init, sync_read=True, **wall_kw)
         m.submodules.boot_max = e.bmax = RowArgmax(n, w)
@@ -261,6 +270,10 @@ class PipelinedLearner(wiring.Component):
         e.busy = busy
         e.accept = Signal()
         m.d.comb += e.accept.eq(self.start & ~busy)
+        e.row_ok = None                  # single port: the RAM's row is this cycle's (no write last cycle)
+        if self.single_port:
+            e.row_ok = Signal(init=1, name="row_ok")
+            m.d.sync += e.row_ok.eq(~e.qram.wr.en.any())
 
     def _step(self, m, e):
         """The step of this cycle: from the landing cell, or (a new episode) from the start cell. Both
@@ -342,21 +355,23 @@ class PipelinedLearner(wiring.Component):
         lagged = e.cfg["lagged"]
         want = Signal()                  # a step is due and nothing but the interlock holds it
         due = e.running & ~e.flushing & (~e.end_now | e.do_end) & ~(e.do_end & e.last_ep)
-        m.d.comb += want.eq(due if e.wall is None else due & ~e.wall)
+        due = due if e.wall is None else due & ~e.wall
+        m.d.comb += want.eq(due if e.row_ok is None else due & e.row_ok)
         hazard = Signal()                # exact: this step's row has an update in flight
         m.d.comb += hazard.eq(Cat(*[st.valid & (st.s == e.s) for st in e.p]).any())
         landing_clean = Signal()         # exact: no older update of the landing row in flight
         m.d.comb += landing_clean.eq(~Cat(*[st.valid & (st.s == e.land) for st in e.p[1:]]).any())
         p1_ready = Signal()              # exact: P1 has its m
-        ready = e.terminal | e.p1_bump | landing_clean
+        ready = e.terminal | e.p1_bump | (landing_clean if e.row_ok is None else landing_clean & e.row_ok)
         m.d.comb += p1_ready.eq(ready if e.wall is None else ~e.wall & (ready | e.p1_wall))
         go1 = Signal()                   # exact: P1 moves on
         m.d.comb += go1.eq(p1.valid & p1_ready)
         e.take, e.move1, e.move_rest = Signal(), Signal(), Signal()
+        flush = e.flushing if e.row_ok is None else e.flushing & e.row_ok   # lagged: P1's m is a row read
         m.d.comb += [   # lagged: all move with a step (or the flush); exact: P2.. always, P1 once ready
             e.take.eq(Mux(lagged, want, want & ~hazard & (~p1.valid | go1))),
-            e.move_rest.eq(Mux(lagged, want | e.flushing, 1)),
-            e.move1.eq(Mux(lagged, (want | e.flushing) & p1.valid, go1)),
+            e.move_rest.eq(Mux(lagged, want | flush, 1)),
+            e.move1.eq(Mux(lagged, (want | flush) & p1.valid, go1)),
         ]
         e.stall = Signal()
         ends = e.end_now if e.wall is None else e.end_now | (e.wall & e.last_cut)   # the run's last step

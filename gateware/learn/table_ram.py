@@ -7,6 +7,11 @@ from amaranth.lib.wiring import Out
 
 from qaccel.memmap import MemMap
 
+#: The single-port form's memory: its name (the Yosys MEMID by which the FPGA flow drops its initial
+#: contents, :data:`qaccel.synth.fpga.PRE_SYNTH`: SPRAM has none) and its ``ram_style`` (SPRAM).
+SPRAM_NAME = "spram"
+SPRAM_STYLE = "huge"
+
 
 class TableRAM(wiring.Component):
     """``depth`` rows of ``n_actions`` signed W-bit entries, read a row at a time, written an entry
@@ -31,6 +36,12 @@ class TableRAM(wiring.Component):
     init : list of list of int, optional
         Initial rows in address order (default: none, which leaves the memory without initial
         contents, as an SPRAM or an SRAM macro is; the simulator then starts it at zero).
+    single_port : bool
+        One address for the read and the write (docs/spec.md 9.9, "The single-port form"): in a cycle
+        with a write (any bit of ``wr.en``) the memory is addressed at ``wr.addr`` and the row read
+        is lost (``rd.data`` of the next cycle is not the row at ``rd.addr``); otherwise at
+        ``rd.addr``. Yosys maps this memory to iCE40 SPRAM (``SB_SPRAM256KA``, which has one port).
+        Default False: the two ports apart.
 
     Members
     -------
@@ -47,8 +58,9 @@ class TableRAM(wiring.Component):
         is right (the learner reads through ``rd.data`` in the cycle after a host write: its first step).
     """
 
-    def __init__(self, rows, cols, n_actions, q_bits, init=None):
+    def __init__(self, rows, cols, n_actions, q_bits, init=None, *, single_port=False):
         self.memmap = MemMap(rows, cols)
+        self.single_port = bool(single_port)
         self.n_actions, self.q_bits = n_actions, q_bits
         self.layout = data.ArrayLayout(signed(q_bits), n_actions)
         self.init = None if init is None else [[int(v) for v in row] for row in init]
@@ -84,8 +96,9 @@ class TableRAM(wiring.Component):
         address of the previous cycle, before the forward register's patch)."""
         # no_rw_check: a read of the row written at the same edge may return anything in the entries
         # written (the forward register of :meth:`elaborate` replaces each), so Yosys adds no read-first logic
-        m.submodules.mem = mem = memory.Memory(shape=self.layout, depth=self.memmap.depth,
-                                               init=self.init or [], attrs={"no_rw_check": 1})
+        attrs = {"no_rw_check": 1, **({"ram_style": SPRAM_STYLE} if self.single_port else {})}
+        mem = memory.Memory(shape=self.layout, depth=self.memmap.depth, init=self.init or [], attrs=attrs)
+        m.submodules[SPRAM_NAME if self.single_port else "mem"] = mem
         self.memory = mem
         # the read: an asynchronous port and a reset-less register, which Yosys's memory_dff merges into
         # the block RAM's synchronous read port (collisions marked don't-care, as no_rw_check asks; on a
@@ -93,7 +106,11 @@ class TableRAM(wiring.Component):
         rp = mem.read_port(domain="comb")
         wp = mem.write_port(granularity=1)
         raw = Signal(self.layout, reset_less=True, name="rd_reg")
-        m.d.comb += [rp.addr.eq(self.rd.addr),
-                     wp.addr.eq(self.wr.addr), wp.data.eq(self.wr.data), wp.en.eq(self.wr.en)]
+        rd_addr, wr_addr = self.rd.addr, self.wr.addr
+        if self.single_port:             # one address, SPRAM's one port: a write or a read each cycle
+            rd_addr = wr_addr = Signal.like(self.rd.addr, name="port_addr")
+            m.d.comb += rd_addr.eq(Mux(self.wr.en.any(), self.wr.addr, self.rd.addr))
+        m.d.comb += [rp.addr.eq(rd_addr),
+                     wp.addr.eq(wr_addr), wp.data.eq(self.wr.data), wp.en.eq(self.wr.en)]
         m.d.sync += raw.eq(rp.data)
         return raw

@@ -28,12 +28,13 @@ def targets(grid, cfg, trace):
     return out
 
 
-def expected_cycles(grid, cfg, trace, lag):
+def expected_cycles(grid, cfg, trace, lag, single_port=False):
     """(cycles, stalls) of a run with an always-ready consumer, from the model's trace: the pipeline
     of section 9.9 (P1 .. PS; the interlock in exact mode) stepped cycle by cycle, each episode's end
     decided in the cycle after its last step (two after it for a move into a wall: the wall cycle
     comes first), and at least two cycles after the last end. A wall cycle takes no step; P1 holds
-    (lagged: every stage holds)."""
+    (lagged: every stage holds). ``single_port``: the cycle after a write (PS moving on while valid)
+    is a port cycle: no step; lagged, nothing moves; exact, P1 moves only on a terminal tile or a bump."""
     start = grid.state(*grid.start)
     steps = []
     for t, (pos, _, wall) in zip(trace, targets(grid, cfg, trace)):
@@ -45,6 +46,7 @@ def expected_cycles(grid, cfg, trace, lag):
     pipe = [None] * stages_for(lag)            # P1 .. PS
     i, cycle, stalls, flush_from, wall_cycle = 0, 1, 0, None, None
     undecided, last_taken, last_decision = False, None, -10
+    row_ok = True                              # single port: no write in the last cycle
     while True:
         if flush_from is not None and cycle >= flush_from and all(p is None for p in pipe):
             return cycle + 1, stalls
@@ -56,18 +58,20 @@ def expected_cycles(grid, cfg, trace, lag):
         flushing = flush_from is not None and cycle >= flush_from
         due = i < len(steps) and not undecided and not in_wall
         p1 = pipe[0]
+        due = due and row_ok
         if lag:
             take = due
-            moves = take or flushing
+            moves = take or (flushing and row_ok)
             go1 = moves and p1 is not None
         else:
             row = steps[i]["s"] if i < len(steps) else None
             hazard = any(p is not None and p["s"] == row for p in pipe)
-            go1 = p1 is not None and not in_wall and (p1["terminal"] or p1["bump"] or all(
+            go1 = p1 is not None and not in_wall and (p1["terminal"] or p1["bump"] or row_ok and all(
                 p is None or p["s"] != p1["land"] for p in pipe[1:]))
             take = due and not hazard and (p1 is None or go1)
             moves = True
         stalls += i < len(steps) and not take
+        row_ok = not (single_port and moves and pipe[-1] is not None)
         if moves:
             pipe = [None if go1 else p1, p1 if go1 else None] + pipe[1:-1]
         if take:
@@ -78,14 +82,14 @@ def expected_cycles(grid, cfg, trace, lag):
         cycle += 1
 
 
-def check_run(grid, cfg, lag, q_init=None):
-    """Run the model and the gateware (always-ready consumer); assert they agree in every respect --
-    results, writes in step order, the steps (a blocked move's trace cell is the wall's) -- and the
-    cycles follow :func:`expected_cycles`; return (hw result, model result, cycles, stalls, moves into
-    a wall, the hardware's step cycles)."""
+def check_run(grid, cfg, lag, q_init=None, single_port=False):
+    """Run the model and the gateware (always-ready consumer; its single-port form with
+    ``single_port``); assert they agree in every respect -- results, writes in step order, the steps
+    (a blocked move's trace cell is the wall's) -- and the cycles follow :func:`expected_cycles`;
+    return (hw result, model result, cycles, stalls, moves into a wall, the hardware's step cycles)."""
     want_trace, got_trace = [], []
     want = learn_lagged(grid, cfg, q_init, lag=lag, trace=want_trace)
-    got, cycles = learn_pipelined_amaranth(grid, cfg, q_init, lag=lag, trace=got_trace)
+    got, cycles = learn_pipelined_amaranth(grid, cfg, q_init, lag=lag, trace=got_trace, single_port=single_port)
     diff = first_learn_difference(got, want)
     assert diff is None, diff
     mm = MemMap(grid.rows, grid.cols)
@@ -97,7 +101,7 @@ def check_run(grid, cfg, lag, q_init=None):
     assert hw_steps == [(t.episode, t.step, *(target if wall else (t.a, t.b)), t.chosen, t.executed)
                         for t, (_, target, wall) in zip(want_trace, moves)]
     stalls = sum(c.stall for c in got_trace)
-    assert (cycles, stalls) == expected_cycles(grid, cfg, want_trace, lag)
+    assert (cycles, stalls) == expected_cycles(grid, cfg, want_trace, lag, single_port)
     return got, want, cycles, stalls, sum(wall for _, _, wall in moves), [c for c in got_trace if c.step]
 
 

@@ -43,15 +43,15 @@ def pipelined_walls(grid, cfg):
     return grid.has_walls or cfg.r_wall != cfg.r_step
 
 
-def build_pipelined(grid, cfg, q_init=None, trace=False):
+def build_pipelined(grid, cfg, q_init=None, trace=False, single_port=False):
     """The pipelined learner sized for ``grid`` and ``cfg`` (its depth :func:`stages_for` ``cfg.lag``,
-    walls when :func:`pipelined_walls`, random ties with ``cfg.ties`` "random", docs/spec.md 11.3), its
-    memories from the map and ``q_init``."""
+    walls when :func:`pipelined_walls`, random ties with ``cfg.ties`` "random", docs/spec.md 11.3; the
+    single-port form with ``single_port``, 9.9), its memories from the map and ``q_init``."""
     return PipelinedLearner(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
                             step_bits=cfg.step_bits, env_init=env_words(grid),
                             q_init=None if q_init is None else rows_in_address_order(grid, np.asarray(q_init)),
                             trace=trace, stages=stages_for(cfg.lag), walls=pipelined_walls(grid, cfg),
-                            random_ties=cfg.ties == "random")
+                            random_ties=cfg.ties == "random", single_port=single_port)
 
 
 def pipelined_inputs(grid, cfg, lag):
@@ -69,10 +69,11 @@ def pipelined_inputs(grid, cfg, lag):
     return inputs
 
 
-def run_limit(grid, cfg):
+def run_limit(grid, cfg, single_port=False):
     """More cycles than any run can take: every step can stall S cycles, one more with walls (the
-    wall cycle, docs/spec.md 9.9)."""
-    return (max(STAGES) + 1 + int(pipelined_walls(grid, cfg))) * cfg.episodes * cfg.max_steps + 16
+    wall cycle, docs/spec.md 9.9), one more in the single-port form (a port cycle)."""
+    extra = int(pipelined_walls(grid, cfg)) + int(single_port)
+    return (max(STAGES) + 1 + extra) * cfg.episodes * cfg.max_steps + 16
 
 
 async def run_pipelined(ctx, dut, grid, cfg, lag=0, ready=None, trace=None):
@@ -96,7 +97,8 @@ async def run_pipelined(ctx, dut, grid, cfg, lag=0, ready=None, trace=None):
             trace.append(PipelinedCycle(ep, st if tvalid else 0, ta, tb, ch, ex, bool(stall),
                                         (wa, we, wval) if wv else None))
 
-    return await drain_records(ctx, dut, cfg.episodes, ready_fn, run_limit(grid, cfg), "amaranth pipelined learner",
+    limit = run_limit(grid, cfg, dut.single_port)
+    return await drain_records(ctx, dut, cfg.episodes, ready_fn, limit, "amaranth pipelined learner",
                                watched, on_cycle)
 
 
@@ -112,10 +114,11 @@ async def read_back_sync(ctx, dut, grid):
     return q
 
 
-def learn_pipelined_amaranth(grid, cfg, q_init=None, lag=0, ready=None, trace=None, vcd=None):
-    """One learning run on a freshly elaborated pipelined learner: ``(LearnResult, cycles)``."""
+def learn_pipelined_amaranth(grid, cfg, q_init=None, lag=0, ready=None, trace=None, vcd=None, single_port=False):
+    """One learning run on a freshly elaborated pipelined learner (its single-port form with
+    ``single_port``): ``(LearnResult, cycles)``."""
     check_lag(lag)
-    dut = build_pipelined(grid, replace(cfg, lag=lag), q_init, trace=trace is not None)
+    dut = build_pipelined(grid, replace(cfg, lag=lag), q_init, trace=trace is not None, single_port=single_port)
     out = {}
 
     async def testbench(ctx):

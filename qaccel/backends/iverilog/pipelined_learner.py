@@ -60,11 +60,11 @@ def input_default(name):
     return _DEFAULTS.get(name, 0)
 
 
-def pipelined_plusargs(grid, cfg, lag, load=False):
+def pipelined_plusargs(grid, cfg, lag, load=False, single_port=False):
     """The plusargs of the run ``cfg`` (lag ``lag``) on ``grid``: every configuration input (unsigned),
     ``+timeout`` (:func:`~qaccel.backends.amaranth.pipelined_learner.run_limit` cycles) and ``+load``."""
     args = [f"+{name}={value}" for name, value in pipelined_inputs(grid, cfg, lag).items()]
-    return args + [f"+timeout={run_limit(grid, cfg)}"] + (["+load"] if load else [])
+    return args + [f"+timeout={run_limit(grid, cfg, single_port)}"] + (["+load"] if load else [])
 
 
 def pipelined_testbench(grid, cfg):
@@ -126,14 +126,17 @@ module {TB};
         end""", record_fmt, record_args)
 
 
-def pipelined_verilog(grid, cfg, q_init=None):
-    """Amaranth's Verilog of the pipelined learner for ``grid`` and ``cfg`` (map and ``q_init`` inline)."""
-    return amaranth_verilog.convert(build_pipelined(grid, cfg, q_init, trace=False), name=TOP, emit_src=False)
+def pipelined_verilog(grid, cfg, q_init=None, single_port=False):
+    """Amaranth's Verilog of the pipelined learner for ``grid`` and ``cfg`` (map and ``q_init`` inline;
+    its single-port form with ``single_port``)."""
+    return amaranth_verilog.convert(build_pipelined(grid, cfg, q_init, trace=False, single_port=single_port),
+                                    name=TOP, emit_src=False)
 
 
-def write_pipelined_verilog(grid, cfg, outdir, q_init=None, design=True):
-    """Write ``plearner_top.v`` (unless ``design`` is False), ``tb_plearner.v``, ``env.hex`` and
-    ``q.hex`` into ``outdir``; return a dict of their paths (``top``, ``tb``, ``env``, ``q``)."""
+def write_pipelined_verilog(grid, cfg, outdir, q_init=None, design=True, single_port=False):
+    """Write ``plearner_top.v`` (unless ``design`` is False; the single-port form with ``single_port``),
+    ``tb_plearner.v``, ``env.hex`` and ``q.hex`` into ``outdir``; return a dict of their paths (``top``,
+    ``tb``, ``env``, ``q``)."""
     out = Path(outdir)
     try:
         paths = write_images(grid, cfg, out, q_init)
@@ -141,7 +144,7 @@ def write_pipelined_verilog(grid, cfg, outdir, q_init=None, design=True):
         paths["tb"].write_text(pipelined_testbench(grid, cfg))
         if design:
             paths["top"] = out / f"{TOP}.v"
-            paths["top"].write_text(pipelined_verilog(grid, cfg, q_init))
+            paths["top"].write_text(pipelined_verilog(grid, cfg, q_init, single_port))
     except OSError as err:
         raise UserError(f"output directory {outdir}: cannot write the pipelined learner's Verilog "
                         f"({err.strerror})") from None
@@ -154,15 +157,17 @@ def parse_pipelined_output(text, grid, cfg, where):
     return parse_output(text, grid, cfg, where, policy_of=lambda q: policy_words(q, cfg.q_bits))
 
 
-def learn_pipelined_iverilog(grid, cfg, q_init=None, lag=0, workdir=None, load=False):
-    """The pipelined learner's Verilog under Icarus, run ``cfg`` with lag ``lag`` (0, 3 or 5):
-    ``(LearnResult, cycles)``. ``workdir`` keeps the files (default: a temporary folder); ``load``
-    writes the images through the host ports first (over the inline contents, which are the same)."""
+def learn_pipelined_iverilog(grid, cfg, q_init=None, lag=0, workdir=None, load=False, single_port=False):
+    """The pipelined learner's Verilog (its single-port form with ``single_port``) under Icarus, run
+    ``cfg`` with lag ``lag`` (0, 3 or 5): ``(LearnResult, cycles)``. ``workdir`` keeps the files
+    (default: a temporary folder); ``load`` writes the images through the host ports first (over the
+    inline contents, which are the same)."""
     check_lag(lag)
     cfg = replace(cfg, lag=lag)          # the design's depth follows the lag (stages_for)
     with tempfile.TemporaryDirectory(prefix="qaccel-plearn-iverilog-") as tmp:
         work = Path(workdir or tmp)
-        paths = write_pipelined_verilog(grid, cfg, work, q_init)
-        out = run_testbench([paths["tb"].name, paths["top"].name], work, pipelined_plusargs(grid, cfg, lag, load),
+        paths = write_pipelined_verilog(grid, cfg, work, q_init, single_port=single_port)
+        out = run_testbench([paths["tb"].name, paths["top"].name], work,
+                            pipelined_plusargs(grid, cfg, lag, load, single_port),
                             "rtl", tb=TB)
         return parse_pipelined_output(out, grid, cfg, "iverilog pipelined learner")

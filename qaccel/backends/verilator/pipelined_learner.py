@@ -74,19 +74,22 @@ def pipelined_harness(grid, cfg):
 
 @functools.lru_cache(maxsize=16)
 def blank_pipelined_design(rows, cols, n_actions, q_bits, episode_bits, step_bits, stages, walls=False,
-                           random_ties=False):
+                           random_ties=False, single_port=False):
     """Verilog of the pipelined learner of this geometry, these widths, this depth, (``walls``) the
-    walls form and (``random_ties``) random ties, with empty memories."""
+    walls form, (``random_ties``) random ties and (``single_port``) the single-port form, with empty
+    memories."""
     return amaranth_verilog.convert(PipelinedLearner(rows, cols, n_actions, q_bits, episode_bits=episode_bits,
                                                      step_bits=step_bits, trace=False, stages=stages,
-                                                     walls=walls, random_ties=random_ties),
+                                                     walls=walls, random_ties=random_ties,
+                                                     single_port=single_port),
                                     name=TOP, emit_src=False)
 
 
-def learn_pipelined_verilator(grid, cfg, q_init=None, lag=0, workdir=None, load=False, cache=None):
-    """The pipelined learner's Verilog compiled by Verilator, run ``cfg`` with lag ``lag`` (0, 3 or 5; the
-    design's depth :func:`~qaccel.backends.amaranth.pipelined_learner.stages_for` it):
-    ``(LearnResult, cycles)``.
+def learn_pipelined_verilator(grid, cfg, q_init=None, lag=0, workdir=None, load=False, cache=None,
+                              single_port=False):
+    """The pipelined learner's Verilog (its single-port form with ``single_port``) compiled by Verilator,
+    run ``cfg`` with lag ``lag`` (0, 3 or 5; the design's depth
+    :func:`~qaccel.backends.amaranth.pipelined_learner.stages_for` it): ``(LearnResult, cycles)``.
 
     ``workdir`` keeps the run's files (default: a temporary folder); ``load`` writes the map and the
     starting table through the host ports into a design with empty memories, shared by every map of
@@ -97,11 +100,11 @@ def learn_pipelined_verilator(grid, cfg, q_init=None, lag=0, workdir=None, load=
     cfg = replace(cfg, lag=lag)
     with tempfile.TemporaryDirectory(prefix="qaccel-plearn-verilator-") as tmp:
         work = Path(workdir or tmp)
-        paths = write_pipelined_verilog(grid, cfg, work, q_init, design=not load)
+        paths = write_pipelined_verilog(grid, cfg, work, q_init, design=not load, single_port=single_port)
         verilog = (blank_pipelined_design(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, cfg.episode_bits,
                                           cfg.step_bits, stages_for(lag), pipelined_walls(grid, cfg),
-                                          cfg.ties == "random")
+                                          cfg.ties == "random", single_port)
                    if load else paths["top"].read_text())
         exe = build(verilog, pipelined_harness(grid, cfg), TOP, cache)
-        out = run_binary(exe.binary, pipelined_plusargs(grid, cfg, lag, load), work, "verilator")
+        out = run_binary(exe.binary, pipelined_plusargs(grid, cfg, lag, load, single_port), work, "verilator")
         return parse_pipelined_output(out, grid, cfg, "verilator pipelined learner")
