@@ -50,6 +50,8 @@ class BoardDesign(wiring.Component):
         lagged by 3, its tables in block RAM).
     walls : bool
         With ``learner="pipelined"``: its walls form (docs/spec.md 11.1: 3-bit tiles, the ``r_wall`` input).
+    single_port : bool
+        With ``learner="pipelined"``: its single-port form (docs/spec.md 9.9; the Q table in iCE40 SPRAM).
 
     Members
     -------
@@ -63,17 +65,17 @@ class BoardDesign(wiring.Component):
 
     def __init__(self, rows, cols, n_actions, value_bits, *, episode_bits=8, step_bits=8,
                  clk_hz, divisor, timeout, core_hz=None, env_init=None, policy_init=None, arch="pipelined",
-                 agents=1, learn=False, q_init=None, learner="classic", walls=False):
+                 agents=1, learn=False, q_init=None, learner="classic", walls=False, single_port=False):
         self.arch, self.agents, self.learn = arch, agents, learn
         if learner not in ("classic", "pipelined"):
             raise ValueError(f"BoardDesign learner: expected classic or pipelined, got {learner!r}")
         self.learner = learner if learn else None
-        if walls and self.learner != "pipelined":
-            raise ValueError("BoardDesign walls: only the pipelined learner has a walls form on the board")
+        if (walls or single_port) and self.learner != "pipelined":
+            raise ValueError("BoardDesign walls, single_port: only the pipelined learner has these forms on the board")
         if learn and learner == "pipelined":
             self.accel = PipelinedLearner(rows, cols, n_actions, value_bits, episode_bits=episode_bits,
                                           step_bits=step_bits, env_init=env_init, q_init=q_init, trace=False,
-                                          walls=walls)
+                                          walls=walls, single_port=single_port)
         elif learn:       # the on-chip learner, value_bits its W (docs/uart.md, "The learner bitstream")
             self.accel = QLearner(rows, cols, n_actions, value_bits, episode_bits=episode_bits,
                                   step_bits=step_bits, env_init=env_init, q_init=q_init, trace=False)

@@ -52,6 +52,7 @@ class BoardSpec:
     leds: tuple           # ``led`` resource indices showing busy, done
     led_names: tuple      # what the board's silkscreen or manual calls them
     brams: int = 0        # block RAMs of the FPGA (iCE40 EBR SB_RAM40_4K, ECP5 DP16KD), from its data sheet
+    sprams: int = 0       # iCE40 SPRAM blocks (SB_SPRAM256KA, 16,384 x 16 each), from its data sheet
 
     def default_clock_mhz(self, depth, n_actions=4, top="pipelined-1"):
         """The default clock of ``top`` (``thesis-1``, ``pipelined-1``, ``pipelined-2`` or ``learner``)
@@ -75,9 +76,10 @@ BOARDS = {
         "pipelined-1": ((None, 4, 39.75), (256, None, 32.0), (None, None, 27.75)),
         "pipelined-2": ((None, 4, 62.5), (None, None, 54.0)),
         # no "learner": it does not fit the UP5K (docs/board.md); the pipelined learner does with 4 actions
-        # (with 8, 6,645 logic cells at 8x8)
-        "plearner": ((None, 4, 16.0),),
-    }, "bin", (0, 1), ("red LED (pin 11)", "green LED (pin 37)"), 30),
+        # (with 8, 6,645 logic cells at 8x8): 16 MHz (the PLL's least) with its tables in EBR, up to 32x32
+        # (1,024 rows); beyond, its Q table in SPRAM, the 12 MHz board clock (128x128 maze: 15.4 MHz reached)
+        "plearner": ((1024, 4, 16.0), (None, 4, 12.0)),
+    }, "bin", (0, 1), ("red LED (pin 11)", "green LED (pin 37)"), 30, 4),
     # ECP5: the thesis top 62.5 MHz up to 8x8, 50 MHz up to 16x16, 36 MHz at 32x32; the pipelined learner
     # 35 MHz with 4 actions (41.9 to 58.9 MHz reached up to 64x64), 30 with 8 (33.0 at 32x32)
     **{f"ulx3s-{n}f": BoardSpec(cls, "ecp5", {
@@ -113,20 +115,46 @@ def learner_blocks(family, image, q_bits):
     return blocks(family, depth, image.n_actions * q_bits) + blocks(family, depth, image.tile_bits)
 
 
+#: One iCE40 SPRAM (SB_SPRAM256KA): words, bits.
+SPRAM_MODE = (16384, 16)
+
+
+def spram_blocks(depth, bits):
+    """SPRAMs a ``depth`` x ``bits`` memory takes (:data:`SPRAM_MODE`)."""
+    words, width = SPRAM_MODE
+    return -(-bits // width) * -(-depth // words)
+
+
+@dataclass(frozen=True)
+class LearnerMemories:
+    """Where the pipelined learner's memories go on a board: block RAMs, SPRAMs, and whether the Q
+    table is in SPRAM (the learner's single-port form, docs/spec.md 9.9)."""
+
+    brams: int
+    sprams: int
+    single_port: bool
+
+
 def check_fits(spec, board, image, q_bits=16):
-    """A :class:`UserError` (exit 2) when the pipelined learner's memories for ``image``'s map need more
-    block RAM than ``board``'s FPGA has, naming the map, the blocks and the largest board that takes it."""
+    """The :class:`LearnerMemories` of the pipelined learner for ``image``'s map on ``board``: the Q table
+    and the environment in block RAM, or (iCE40) the Q table in SPRAM when block RAM cannot hold it; a
+    :class:`UserError` (exit 2) when neither fits, naming the map and the blocks it needs."""
     if not any(actions is None or image.n_actions <= actions for _, actions, _ in spec.clocks["plearner"]):
         raise UserError(f"--actions {image.n_actions}: the pipelined learner with {image.n_actions} actions does not "
                         f"fit the {board}'s FPGA (docs/board.md: the placement needs more logic cells than it has); "
                         "build it for a ULX3S")
+    depth, row_bits = image.memmap.depth, image.n_actions * q_bits
     need = learner_blocks(spec.family, image, q_bits)
-    if need > spec.brams:
-        mm = image.memmap
-        raise UserError(f"--map: a {mm.rows}x{mm.cols} map's Q table ({mm.depth} rows x {image.n_actions} x "
-                        f"{q_bits} bits) and environment need {need} block RAMs; the {board}'s FPGA has "
-                        f"{spec.brams} (docs/board.md)")
-    return need
+    if need <= spec.brams:
+        return LearnerMemories(need, 0, False)
+    env_blocks, q_sprams = blocks(spec.family, depth, image.tile_bits), spram_blocks(depth, row_bits)
+    if spec.sprams and q_sprams <= spec.sprams and env_blocks <= spec.brams:
+        return LearnerMemories(env_blocks, q_sprams, True)
+    mm = image.memmap
+    spram = (f"; in SPRAM the Q table needs {q_sprams}, the FPGA has {spec.sprams}" if spec.sprams else "")
+    raise UserError(f"--map: a {mm.rows}x{mm.cols} map's Q table ({mm.depth} rows x {image.n_actions} x "
+                    f"{q_bits} bits) and environment need {need} block RAMs; the {board}'s FPGA has "
+                    f"{spec.brams}{spram} (docs/board.md)")
 
 #: The toolchain each family's build script runs: environment variable -> YoWASP tool.
 TOOLCHAIN = {
@@ -177,6 +205,7 @@ class BuildReport:
     leds: dict = field(default_factory=dict)
     pins: dict = field(default_factory=dict)
     critical_path: dict = field(default_factory=dict)   # nextpnr's: {"from", "to"} cells, "block"s they are in
+    sprams: int = 0               # iCE40 SPRAMs used (the pipelined learner's Q table in its single-port form)
 
 
 def check_board(name):
@@ -219,6 +248,12 @@ def uart_divisor(clk_hz, baud):
     return divisor, error
 
 
+def synth_options(spec, learn, single_port):
+    """The platform build's ``synth_opts``: the learners on the iCE40 map their multipliers to DSPs
+    (``-dsp``), and the single-port form its Q table to SPRAM (``-spram``)."""
+    return {"synth_opts": "-dsp" + " -spram" * single_port} if learn and spec.family == "ice40" else {}
+
+
 def _nextpnr_report(out):
     with open(out / "nextpnr_report.json") as f:
         return json.load(f)
@@ -240,8 +275,9 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
         raise UserError(f"--map {map_name or 'the map'} has walls: the {'classic learner' if learn else 'inference top'}"
                         "'s board bitstream has no walls form (docs/spec.md 11.1); the pipelined learner's has: "
                         "--learn --learner pipelined")
+    single_port = False
     if top_name == "plearner":
-        check_fits(spec, board, image, q_bits)
+        single_port = check_fits(spec, board, image, q_bits).single_port
     elif top_name not in spec.clocks:
         raise UserError(f"--learn: the classic learner does not fit the {board}'s FPGA with the host link (its "
                         "Q memory and update lanes need more logic cells than it has, docs/board.md); give "
@@ -256,7 +292,7 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
                          episode_bits=episode_bits, step_bits=step_bits, clk_hz=round(link_hz), divisor=divisor,
                          timeout=max(1, round(timeout_ms * 1e-3 * link_hz)), core_hz=round(clk_hz), env_init=image.env,
                          policy_init=None if learn else image.policy, arch=arch, agents=agents, learn=learn,
-                         learner=learner, walls=walls)
+                         learner=learner, walls=walls, single_port=single_port)
     word_bits = design.accel.word_bits
     top = BoardTop(design, pll, spec.leds)
     out = Path(out)
@@ -267,7 +303,7 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
     try:
         plan = platform.build(top, name=NAME, build_dir=str(out), do_build=False,
                               script_after_read=PRE_SYNTH.get(spec.family, "") + FSM_ONE_HOT,
-                              **({"synth_opts": "-dsp"} if learn and spec.family == "ice40" else {}),
+                              **synth_options(spec, learn, single_port),
                               nextpnr_opts=f"--timing-allow-fail --seed {seed} --report nextpnr_report.json")
     finally:
         if old is None:
@@ -305,8 +341,9 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
         logic_cells=int(util.get(lc, {}).get("used", 0)),
         logic_cells_available=int(rep.get("utilization", {}).get(lc, {}).get("available", 0)),
         brams=int(util.get(ram, {}).get("used", 0)),
+        sprams=int(util.get("ICESTORM_SPRAM", {}).get("used", 0)),
         records_per_second=link.records_per_second,
-        load_seconds={"env": link.load_seconds(mm.depth, 2),
+        load_seconds={"env": link.load_seconds(mm.depth, image.tile_bits),
                       **({"q": link.load_seconds(mm.depth, image.n_actions * q_bits)} if learn else
                          {"policy": link.load_seconds(mm.depth, word_bits)})},
         bitstream=bitstream.name, seconds=round(time.monotonic() - t0, 3),

@@ -177,6 +177,7 @@ def _write_metrics(out, r):
         "qaccel__board__timing_met": bool(r["timing_met"]),
         "qaccel__board__logic_cell__count": r["logic_cells"],
         "qaccel__board__bram__count": r["brams"],
+        "qaccel__board__spram__count": r.get("sprams", 0),
         "qaccel__board__uart__baud": r["baud"],
         "qaccel__board__records_per_second": r["records_per_second"],
         "qaccel__board__load_env__seconds": r["load_seconds"]["env"],

@@ -274,6 +274,8 @@ METRICS = {
     "qaccel__board__logic_cell__count": ("count", "board build: logic cells used (ICESTORM_LC / TRELLIS_COMB)"),
     "qaccel__board__bram__count": ("count", "board build: block RAMs used (the host link's frame buffer and the "
                                             "core's memories)"),
+    "qaccel__board__spram__count": ("count", "board build: iCE40 SPRAMs used (the pipelined learner's Q table "
+                                             "in its single-port form; 0 otherwise)"),
     "qaccel__board__uart__baud": ("baud", "board build: the UART's rate (clock / divisor)"),
     "qaccel__board__records_per_second": ("records/s", "board build: records the UART carries per second "
                                                        "(10 bits a byte, one record frame each)"),

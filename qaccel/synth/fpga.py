@@ -23,6 +23,7 @@ import re
 import time
 from dataclasses import dataclass
 
+from gateware.learn.table_ram import SPRAM_NAME
 from gateware.link.serial_io import SerialIO
 
 from ..errors import UserError
@@ -139,8 +140,12 @@ def check_io_mode(fpga_io):
 #: Yosys commands run before synthesis, per family. On the iCE40 a memory read synchronously (the
 #: pipelined top's, marked ``no_rw_check`` by :func:`gateware.blocks.sram.add_sram`) goes to block RAM
 #: whatever its size: in flip-flops its read mux would sit in the step's loop. The ECP5 keeps
-#: Yosys's choice (LUT RAM for small memories, whose read is faster than a DP16KD's).
-PRE_SYNTH = {"ice40": 'setattr -set ram_style "block" m:* a:no_rw_check %i\n', "ecp5": ""}
+#: Yosys's choice (LUT RAM for small memories, whose read is faster than a DP16KD's). A memory with a
+#: ``ram_style`` of its own keeps it: the pipelined learner's single-port Q table (``"huge"``, SPRAM,
+#: :class:`gateware.learn.table_ram.TableRAM`), whose initial contents are dropped here (an SPRAM has
+#: none, and Yosys maps no memory with initial contents to it; the host writes the table before a run).
+PRE_SYNTH = {"ice40": 'setattr -set ram_style "block" m:* a:no_rw_check %i a:ram_style %d\n'
+                      f'delete t:$meminit_v2 r:MEMID=\\{SPRAM_NAME} %i\n', "ecp5": ""}
 
 
 def fpga_script(dev, top, synth_cmd, core=None, family=None):
@@ -224,10 +229,11 @@ def memory_emulation(log_path):
     return out
 
 
-def memory_libmap_only(component, name, outdir, device, timeout=3600):
+def memory_libmap_only(component, name, outdir, device, timeout=3600, synth_opts=""):
     """Yosys's ``synth_ice40``/``synth_ecp5`` for ``device`` only up to its block RAM mapping (``-run
     :map_ffram``, under ``debug``, with the flow's :data:`PRE_SYNTH`; ports direct, design flattened;
-    no gate mapping, no place and route): seconds where :func:`fpga_flow` takes minutes. Returns a
+    no gate mapping, no place and route; ``synth_opts`` added to the synthesis command, e.g. ``-spram``):
+    seconds where :func:`fpga_flow` takes minutes. Returns a
     :class:`MemoryCheck` (block RAM cells ``SB_RAM40_4K``/``DP16KD``; a memory left to flip-flops is
     still a ``$mem_v2``). Files ``DEV_mem.{il,ys,log}`` and ``DEV_mem_stat.json`` in ``outdir``."""
     check_device(device)
@@ -236,7 +242,7 @@ def memory_libmap_only(component, name, outdir, device, timeout=3600):
     with open(os.path.join(outdir, f"{stem}.il"), "w") as f:
         f.write(convert(component, name))
     script = (f"read_rtlil {stem}.il\nhierarchy -check -top {name}\n{PRE_SYNTH.get(info.family, '')}"
-              f"debug {info.synth} -top {name} -run :map_ffram\ntee -q -o {stem}_stat.json stat -json\n")
+              f"debug {info.synth} -top {name} {synth_opts} -run :map_ffram\ntee -q -o {stem}_stat.json stat -json\n")
     log, _ = run_yosys(f"{stem}.ys", script, outdir, timeout)
     stat = modules(load_json(os.path.join(outdir, f"{stem}_stat.json"))).get(name, {})
     cells = {t: n for t, n in stat.get("num_cells_by_type", {}).items() if t != "$scopeinfo"}

@@ -95,3 +95,20 @@ def test_a_fall_back_is_seen(tmp_path, device):
         assert "SB_RAM40_4K" not in check.cells
     else:                           # LUT RAM (asynchronous read), not block RAM
         assert "DPR16X4" in where["ctl.mem"] and "DP16KD" not in check.cells
+
+
+@pytest.mark.parametrize("n,ebr", [(8, 1), (128, 8)])
+def test_ice40_single_port_q_table_in_spram(n, ebr, tmp_path):
+    """The single-port form (docs/spec.md 9.9) with ``synth_ice40 -spram``, as ``board build`` runs it
+    for a table beyond the EBR: the Q table (``q_ram.spram``, its initial contents dropped by the flow's
+    pre-synthesis commands) in SPRAM, 16,384 x 16 bits each: a 64-bit row is 4 side by side, at 8x8
+    (64 rows) as at 128x128 (16,384 rows, all of them); the environment stays in EBR, 64 x 2 bits in 1
+    and 16,384 x 2 bits in 16,384 / 2,048 = 8."""
+    grid = random_map(n, n, np.random.default_rng(1), 0.1)
+    cfg = LearnConfig.make(10, 100, grid=grid)
+    check = memory_libmap_only(build_pipelined(grid, cfg, single_port=True), TOP, str(tmp_path), "ice40-up5k",
+                               synth_opts="-spram")
+    where = {m.memory: m.mapped_to for m in check.memories}
+    assert where == {f"{TOP}.q_ram.spram": "$__ICE40_SPRAM_", f"{TOP}.env_sram.mem": "$__ICE40_RAM4K_"}
+    assert check.cells.get("SB_SPRAM256KA") == 4 and check.cells.get("SB_RAM40_4K") == ebr
+    assert not [t for t in check.cells if t.startswith("$mem")]

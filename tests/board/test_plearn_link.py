@@ -15,7 +15,7 @@ import pytest
 from gateware.link.board import BoardDesign
 from gateware.link.target import LEARN_CONFIG_FIELDS, PIPELINED_LEARN_CONFIG_FIELDS
 from qaccel.board import Board
-from qaccel.board.build import BOARDS, blocks, check_fits, learner_blocks
+from qaccel.board.build import BOARDS, LearnerMemories, blocks, check_fits, learner_blocks
 from qaccel.board.driver import LinkError
 from qaccel.board.protocol import Command, learn_config_payload
 from qaccel.board.sim_port import SimSerial
@@ -30,11 +30,12 @@ from qaccel.runs.learning import first_learn_difference, learn_on
 CLK, DIVISOR, TIMEOUT = 1_000_000, 4, 400
 
 
-def plearner_board(grid, cfg, ratio=1.0):
-    """The pipelined learner's board design, its accelerator clock ``ratio`` times the link's."""
+def plearner_board(grid, cfg, ratio=1.0, single_port=False):
+    """The pipelined learner's board design, its accelerator clock ``ratio`` times the link's (its
+    single-port form, the iCEBreaker's for a table in SPRAM, with ``single_port``)."""
     design = BoardDesign(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
                          step_bits=cfg.step_bits, clk_hz=CLK, divisor=DIVISOR, timeout=TIMEOUT, learn=True,
-                         learner="pipelined", core_hz=round(CLK * ratio))
+                         learner="pipelined", core_hz=round(CLK * ratio), single_port=single_port)
     return Board(SimSerial(design), timeout=0.05)
 
 
@@ -59,6 +60,20 @@ def test_pipelined_learning_on_the_board_equals_the_model(lag, slippery, n_actio
                                                         seed=99, n_actions=n_actions, grid=grid,
                                                         epsilon_decay=0.9, lag=3 - lag), q_init)
     assert (other.q != want.q).any()
+
+
+@pytest.mark.parametrize("lag", [0])       # lagged: tests/gateware/test_pipelined_single_port.py
+def test_single_port_form_on_the_board_equals_the_model(lag):
+    """The single-port form (docs/spec.md 9.9; the Q table as in SPRAM) behind the link: the host's
+    table written through the one port, the run, the read-back -- all equal to the model's."""
+    grid = random_map(3, 4, np.random.default_rng(7))
+    cfg = LearnConfig.make(10, 20, rewards=PRESETS["warehouse"], slippery=True, seed=21, grid=grid,
+                           epsilon_decay=0.9, lag=lag)
+    q_init = np.random.default_rng(4).integers(-300, 300, size=(grid.n_states, 4))
+    got = plearner_board(grid, cfg, 1.3, single_port=True).learn(grid, cfg, q_init, window=4)
+    want, _ = learn_on("model", grid, cfg, q_init)
+    assert first_learn_difference(got, want) is None and (got.q == want.q).all()
+    assert got.policy == list(want.policy) and got.status.done
 
 
 def test_the_bitstream_says_it_is_the_pipelined_learner_and_refuses_what_it_lacks():
@@ -170,7 +185,10 @@ def test_block_ram_counts_by_hand():
     """The blocks of :func:`qaccel.board.build.blocks`: an iCE40 EBR is 256 x 16 (or 2048 x 2), an ECP5
     DP16KD 1024 x 18 (or 8192 x 2). 4x4 and 8x8 on the iCE40: 4 + 1 (tests/board/test_pipelined_bram.py
     sees Yosys map 8x8 so); 32x32: 4 x 4 + 1 = 17; 64x64: 4 x 16 + 2 = 66, more than the UP5K's 30;
-    ECP5 32x32: 4 + 1; 128x128: 4 x 16 + 2 = 66, more than the 25F's 56, fewer than the 45F's 108."""
+    ECP5 32x32: 4 + 1; 128x128: 4 x 16 + 2 = 66, more than the 25F's 56, fewer than the 45F's 108.
+    Beyond the UP5K's EBR the Q table goes to its 4 SPRAMs of 16,384 x 16 (the single-port form): a row
+    of 4 x 16 bits is 4 SPRAMs side by side up to 16,384 rows (64x64, 128x128; the environment 2 and 8
+    EBR of 2048 x 2), and 256x256 (65,536 rows: 4 x 256 + 32 = 1056 EBR) would need 16."""
     assert blocks("ice40", 16, 64) == 4 and blocks("ice40", 16, 2) == 1
     assert blocks("ice40", 1024, 64) == 16 and blocks("ice40", 4096, 2) == 2
     assert blocks("ecp5", 1024, 64) == 4 and blocks("ecp5", 16384, 64) == 64 and blocks("ecp5", 16384, 2) == 2
@@ -180,18 +198,22 @@ def test_block_ram_counts_by_hand():
         return pack(grid, np.zeros((grid.n_states, 4)), 14)
 
     assert learner_blocks("ice40", image(4), 16) == 5 and learner_blocks("ice40", image(32), 16) == 17
-    assert check_fits(BOARDS["icebreaker"], "icebreaker", image(32)) == 17
-    with pytest.raises(UserError, match="64x64 map.*66 block RAMs.*icebreaker's FPGA has 30"):
-        check_fits(BOARDS["icebreaker"], "icebreaker", image(64))
+    ice = BOARDS["icebreaker"]
+    assert check_fits(ice, "icebreaker", image(32)) == LearnerMemories(17, 0, False)
+    assert check_fits(ice, "icebreaker", image(64)) == LearnerMemories(2, 4, True)
     big = image(128)
-    with pytest.raises(UserError, match="66 block RAMs.*has 56"):
+    assert check_fits(ice, "icebreaker", big) == LearnerMemories(8, 4, True)
+    with pytest.raises(UserError, match="256x256 map.*1056 block RAMs.*icebreaker's FPGA has 30; in SPRAM the Q "
+                                        "table needs 16, the FPGA has 4"):
+        check_fits(ice, "icebreaker", image(256))
+    with pytest.raises(UserError, match="66 block RAMs.*has 56 \\(docs"):
         check_fits(BOARDS["ulx3s-25f"], "ulx3s-25f", big)
-    assert check_fits(BOARDS["ulx3s-45f"], "ulx3s-45f", big) == 66
+    assert check_fits(BOARDS["ulx3s-45f"], "ulx3s-45f", big) == LearnerMemories(66, 0, False)
 
 
 @pytest.mark.parametrize("argv,flag", [
     (["--learner", "pipelined", "--board", "icebreaker"], "--learner pipelined: a learner is built with --learn"),
-    (["--learn", "--learner", "pipelined", "--board", "icebreaker", "--map", "{big}"], "64x64 map"),
+    (["--learn", "--learner", "pipelined", "--board", "icebreaker", "--map", "{big}"], "256x256 map"),
     (["--learn", "--learner", "pipelined", "--board", "icebreaker", "--actions", "8"], "--actions 8: the pipelined "
      "learner with 8 actions does not fit the icebreaker's FPGA"),
     (["--learn", "--board", "ulx3s-25f", "--map", "indoor11x11"], "--map indoor11x11 has walls: the classic "
@@ -206,7 +228,7 @@ def test_board_build_refusals_exit_2(argv, flag, tmp_path, capsys):
     from qaccel.cli import main
 
     big = tmp_path / "big.txt"
-    rows = ["S" + "F" * 63] + ["F" * 64] * 62 + ["F" * 63 + "G"]
+    rows = ["S" + "F" * 255] + ["F" * 256] * 254 + ["F" * 255 + "G"]
     big.write_text("\n".join(rows) + "\n")
     argv = [a.replace("{big}", str(big)) for a in argv]
     if "--map" not in argv:
