@@ -15,6 +15,7 @@ from qaccel.memmap import MemMap
 from qaccel.runconfig import DEFAULT_COUNTER_BITS
 from qaccel.tiles import TILE_BITS, WALL_TILE_BITS, Tile
 
+from gateware.blocks.banks import Banks
 from gateware.blocks.coord_unit import CoordUnit
 from gateware.blocks.env_sram import EnvSRAM
 from gateware.blocks.prng import xorshift32_expr
@@ -118,8 +119,10 @@ class EightLearners(RunSettings, RunQueue, wiring.Component):
         With more than 8 runs, every run's final table, a row per cell in cell order, loaded in the
         drain pass's stage 2 (with 8 runs nothing is drained: read the banks through ``q_rd``).
 
-    After ``elaborate``, ``q_write`` is the Q memory's write port (``addr`` = learner * depth +
-    cell address, one ``en`` bit per entry), a hook for tests that watch the update sequence, and
+    After ``elaborate``, ``q_write`` is the Q banks' write port (``addr`` = learner * depth +
+    cell address, one ``en`` bit per entry), a hook for tests that watch the update sequence,
+    ``q_banks`` the banks (:class:`~gateware.blocks.banks.Banks`: ``rd_a``, ``rd_b`` and
+    ``wr``, the ports of stages 0, 2 and 7), and
     ``registers`` the ring's stage registers and counters (for the formal harness). The rules the
     proofs are about are small methods (``_move_target``, ``_limit_reached``, ...) that a broken
     variant overrides (gateware/formal/eight_broken.py, docs/formal.md).
@@ -254,8 +257,9 @@ class EightLearners(RunSettings, RunQueue, wiring.Component):
         return e
 
     def _memories(self, m, e):
-        """The environment (shared) and the eight Q banks, both read synchronously; the host ports. With
-        walls a copy of the environment (``env_here``, written alike) reads the tile under the agent."""
+        """The environment (shared) and the eight Q banks (:class:`~gateware.blocks.banks.Banks`), both
+        read synchronously; the host ports. With walls a copy of the environment (``env_here``, written
+        alike) reads the tile under the agent."""
         busy, run = e.busy, e.run
         m.submodules.env = env = EnvSRAM(self.rows, self.cols, self.env_init, True, tile_bits=self.tile_bits)
         e.env_here = None
@@ -264,12 +268,11 @@ class EightLearners(RunSettings, RunQueue, wiring.Component):
                                                                 tile_bits=self.tile_bits)
             m.d.comb += [here.wr.addr.eq(self.env_wr.addr), here.wr.data.eq(self.env_wr.data),
                          here.wr.en.eq(self.env_wr.en & ~busy), here.rd.en.eq(run)]
-        m.submodules.qmem = qmem = memory.Memory(shape=self.row_layout, depth=len(self.q_init),
-                                                 init=self.q_init, attrs={"no_rw_check": 1})
-        rd_a = qmem.read_port()
-        rd_b = qmem.read_port()
-        wr = qmem.write_port(granularity=1)
-        self.q_write = wr   # verification hook: the Q write port of the last elaborate (tests watch it)
+        # the banks: a memory per learner, whose ports the two reads and the write of a cycle never share
+        m.submodules.qbanks = banks = Banks(e.mm.addr_bits, self.row_layout, self.q_init, AGENTS)
+        rd_a, rd_b, wr = banks.rd_a, banks.rd_b, banks.wr
+        self.q_banks = banks   # verification hooks of the last elaborate: the banks, and their write port
+        self.q_write = wr      # (addr = learner * depth + cell, as one table's; tests watch it)
         m.d.comb += [env.wr.addr.eq(self.env_wr.addr), env.wr.data.eq(self.env_wr.data),
                      env.wr.en.eq(self.env_wr.en & ~busy),
                      rd_a.en.eq(run | ~busy), rd_b.en.eq(run), env.rd.en.eq(run)]

@@ -65,6 +65,7 @@ FACTORIES = {
     "QTableMemory": lambda: qtable_memory.QTableMemory(3, 5, 4, 9),
     "QLearner": lambda: learner.QLearner(4, 4, 4, 16),
     "EightLearners": lambda: eight_learners.EightLearners(3, 5, 8, 12, episode_bits=9, step_bits=6),
+    "Banks": lambda: importlib.import_module("gateware.blocks.banks").Banks(3, data.ArrayLayout(signed(9), 4), []),
     "PipelinedLearner": lambda: pipelined.PipelinedLearner(3, 5, 8, 12, episode_bits=9, step_bits=6, stages=5),
     "TableRAM": lambda: table_ram.TableRAM(3, 5, 4, 9),
     # the flow's learner sweep: stand-ins for memories that the SRAM macro model makes macros
