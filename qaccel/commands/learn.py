@@ -97,6 +97,10 @@ def add_arguments(p):
     p.add_argument("--learner", choices=LEARNERS, default="classic",
                    help="the single learner on a hardware backend: classic (default, docs/spec.md 9.6) or "
                         "pipelined (its tables in block RAM, docs/spec.md 9.9)")
+    p.add_argument("--single-port", action="store_true",
+                   help="with --learner pipelined on amaranth, iverilog or verilator: its single-port form (docs/spec.md "
+                        "9.9; the Q table as in iCE40 SPRAM, no step in the cycle after a write): the same run, "
+                        "more cycles")
     p.add_argument("--lag", metavar="D", type=int_arg, default=0,
                    help="updates that lag D steps (docs/spec.md 9.8): 0 (exact, default); the model runs any D, "
                         "--learner pipelined 0, 3 or 5 (the depth of its update pipeline)")
@@ -184,7 +188,8 @@ def run(args):
     out = learn_outputs(args)
     with quiet(args.quiet):
         job = learn_job(args.backend, grid, cfg, q_init, agents=args.agents, netlist=args.netlist, runs=args.runs,
-                        check=not args.no_check, learner=args.learner)
+                        check=not args.no_check, learner=args.learner,
+                        single_port=getattr(args, "single_port", False))
     if job.difference:
         print(f"qaccel learn: MISMATCH with the reference model: {job.difference}", file=sys.stderr)
     (print_one if job.agents == 1 else print_agents)(args, grid, cfg, job, out)
@@ -214,6 +219,8 @@ def print_one(args, grid, cfg, job, out):
         obj = as_json(result, cycles, args.backend)
         if args.learner != "classic" or cfg.lag:       # docs/spec.md 9.9
             obj.update(learner=args.learner, lag=cfg.lag)
+        if getattr(args, "single_port", False):
+            obj["single_port"] = True
         if cfg.algo == "double":                        # docs/spec.md 9.10: the two tables beside the mean
             obj.update(q_a=[[int(v) for v in row] for row in result.q_a],
                        q_b=[[int(v) for v in row] for row in result.q_b])
@@ -226,7 +233,8 @@ def print_one(args, grid, cfg, job, out):
           f"success rate {wins / n:.4f} ({wins}/{n}), saturated: {str(bool(result.saturated)).lower()}, "
           f"{result.updates} updates in {result.steps} steps")
     if cycles is not None:
-        print(f"{cycles} clock cycles ({args.backend} backend, {args.learner} learner, lag {cfg.lag}): "
+        form = " (single-port)" if getattr(args, "single_port", False) else ""
+        print(f"{cycles} clock cycles ({args.backend} backend, {args.learner} learner{form}, lag {cfg.lag}): "
               f"{result.steps / cycles:.4f} updates per cycle")
     if result.ecc is not None:
         e = result.ecc

@@ -9,16 +9,28 @@ from qaccel.runs.eight import check_agents, eight_job
 from qaccel.runs.learning import LearnJob, first_learn_difference, learn_on
 
 
-def learn_job(backend, grid, cfg, q_init=None, agents=1, netlist=None, runs=None, check=True, learner="classic"):
+#: The backends that run the pipelined learner's single-port form (its RTL).
+SINGLE_PORT_BACKENDS = ("amaranth", "iverilog", "verilator")
+
+
+def learn_job(backend, grid, cfg, q_init=None, agents=1, netlist=None, runs=None, check=True, learner="classic",
+              single_port=False):
     """``qaccel learn``: the checked LearnConfig ``cfg`` on ``grid`` from ``q_init`` (integers, or None)
     on ``backend`` with ``agents`` learners (1, or 8: a job of ``runs`` runs, default 8), the gate
     backend on the flat netlist ``netlist`` (None: synthesised first), the single learner ``learner``
-    (:data:`qaccel.backends.learners.LEARNERS`); unless ``check`` is False a hardware backend is compared
+    (:data:`qaccel.backends.learners.LEARNERS`; the pipelined one in its single-port form with
+    ``single_port``, docs/spec.md 9.9); unless ``check`` is False a hardware backend is compared
     with the model. A :class:`LearnJob`; a combination the run does not do is a
     :class:`~qaccel.errors.UserError` naming the flag (exit 2)."""
     check_agents(agents, cfg, backend, runs, q_init)
     if learner not in LEARNERS:
         raise UserError(f"--learner {learner}: expected one of {', '.join(LEARNERS)}")
+    if single_port and (learner != "pipelined" or agents != 1):
+        raise UserError("--single-port: a form of the pipelined learner (docs/spec.md 9.9); give --learner pipelined "
+                        "and --agents 1")
+    if single_port and backend not in SINGLE_PORT_BACKENDS:
+        raise UserError(f"--single-port with --backend {backend}: the form is the RTL's; give --backend "
+                        f"{', '.join(SINGLE_PORT_BACKENDS[:-1])} or {SINGLE_PORT_BACKENDS[-1]}")
     if agents != 1:
         if learner != "classic":
             raise UserError(f"--learner {learner} with --agents {agents}: the eight learners are one design "
@@ -29,6 +41,8 @@ def learn_job(backend, grid, cfg, q_init=None, agents=1, netlist=None, runs=None
     if cfg.ecc != "none" and backend == "model":
         raise UserError(f"--ecc {cfg.ecc}: the model has no memories to protect; give a hardware --backend")
     options = {"learner": learner}
+    if single_port:
+        options["single_port"] = True
     if netlist is not None:
         if backend != "gate":
             raise UserError(f"--netlist {netlist}: only with --backend gate")

@@ -11,6 +11,8 @@ open map has a count worked out by hand below. A design that takes a step in a p
 row that is not the landing cell's, and the comparison with the model fails (the last test shows it).
 """
 
+import json
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -118,3 +120,38 @@ def test_icarus_and_verilator_run_the_single_port_form(backend):
         else:
             got = learn_pipelined_verilator(grid, cfg, q0, lag=lag, load=True, single_port=True)
         assert_same_run(*got, (want, cycles))
+
+
+def test_cli_single_port(capsys):
+    """``qaccel learn --learner pipelined --single-port --lag 3 --json`` on Verilator: the model's table
+    and episodes (the command's own check passes, exit 0), ``"single_port": true``, and the cycles of
+    the Amaranth simulation of the same form (more than the two-port form's)."""
+    from qaccel.backends.amaranth.pipelined_learner import learn_pipelined_amaranth
+    from qaccel.cli import main
+
+    argv = ["learn", "--map", "thesis4x4", "--episodes", "20", "--max-steps", "30", "--seed", "4", "--slippery",
+            "--learner", "pipelined", "--lag", "3", "--json"]
+    assert main(argv + ["--single-port", "--backend", "verilator"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert main(argv + ["--backend", "model"]) == 0
+    want = json.loads(capsys.readouterr().out)
+    assert got["single_port"] is True and "single_port" not in want
+    assert got["q"] == want["q"] and got["episodes"] == want["episodes"]
+    grid = load_map("thesis4x4")
+    cfg = LearnConfig.make(20, 30, seed=4, slippery=True, grid=grid)
+    assert got["cycles"] == learn_pipelined_amaranth(grid, cfg, lag=3, single_port=True)[1]
+    assert got["cycles"] > learn_pipelined_amaranth(grid, cfg, lag=3)[1]
+
+
+@pytest.mark.parametrize("extra,needle", [
+    (["--backend", "amaranth"], "--single-port: a form of the pipelined learner"),
+    (["--backend", "amaranth", "--learner", "pipelined", "--agents", "8"], "give --learner pipelined and --agents 1"),
+    (["--learner", "pipelined"], "--single-port with --backend model: the form is the RTL's; give --backend "
+                                 "amaranth, iverilog or verilator"),
+])
+def test_cli_single_port_refusals_exit_2(extra, needle, capsys):
+    from qaccel.cli import main
+
+    assert main(["learn", "--map", "thesis4x4", "--episodes", "2", "--single-port", *extra]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err
