@@ -20,6 +20,7 @@ from qaccel.backends.amaranth.eight import build as build_eight
 from qaccel.report.metrics import metrics_from_learner_synth, write_metrics
 from qaccel.prng import agent_seed
 from qaccel.report.flow import learner_synth_markdown, write_json
+from qaccel.report import sram as sram_report
 from qaccel.runconfig import RunConfig
 from qaccel.record import success_rate
 from qaccel.runs.inference import run_model
@@ -33,16 +34,22 @@ def greedy_successes(grid, tables, run):
 
 def synthesize_eight(grid, cfg, outdir, liberty=None, fpga=None, clock_ns=None, title=None):
     """Synthesise the eight-learner top sized for ``grid`` and ``cfg`` (module ``eight_top``) into
-    ``outdir``; write ``report.json``, ``report.md`` and ``metrics.json`` there; return the
-    :class:`~qaccel.synth.SynthReport`."""
+    ``outdir``; write ``report.json``, ``report.md``, ``metrics.json`` and ``sram_macros.json`` (its
+    memories as SRAM macros, apart from the cell area: :func:`qaccel.report.sram.eight_section`)
+    there; return the :class:`~qaccel.synth.SynthReport`."""
     outdir = Path(outdir)
-    rep = synthesize(build_eight(grid, cfg), EIGHT_TOP, outdir, liberty=liberty, fpga=fpga, clock_ns=clock_ns,
+    design = build_eight(grid, cfg)
+    rep = synthesize(design, EIGHT_TOP, outdir, liberty=liberty, fpga=fpga, clock_ns=clock_ns,
                      generic_abc_script=FAST_GENERIC_ABC_SCRIPT)
     write_json(outdir / "report.json", rep)
     title = title or (f"qaccel synth --learn --agents {AGENTS}: {grid.name} ({grid.rows}x{grid.cols}, "
                       f"{cfg.n_actions} actions, W = {cfg.q_bits}), {EIGHT_TOP}")
-    (outdir / "report.md").write_text(learner_synth_markdown(rep, title, agents=AGENTS) + "\n")
-    write_metrics(outdir / "metrics.json", {**metrics_from_learner_synth(rep), "qaccel__learn__agents": AGENTS})
+    macros = sram_report.eight_section(rep, grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, design.tile_bits)
+    write_json(outdir / "sram_macros.json", macros)
+    sections = sram_report.markdown(macros, sram_report.EIGHT_WORDING)
+    (outdir / "report.md").write_text(learner_synth_markdown(rep, title, agents=AGENTS, sections=sections) + "\n")
+    write_metrics(outdir / "metrics.json", {**metrics_from_learner_synth(rep), "qaccel__learn__agents": AGENTS,
+                                            **sram_report.metrics(macros, "qaccel__eight__")})
     return rep
 
 

@@ -350,9 +350,9 @@ def learner_synth_markdown(syn, title, agents=1, sections=(), learner="classic")
             f"- The eight-learner top (`EightLearners`, docs/spec.md section 9.7): {agents} independent "
             "learners (Q-learning or SARSA) in an eight-stage register ring, each a step every eighth cycle, together one exact "
             "update per cycle; `qaccel flow` measures updates per cycle on a hardware run.",
-            f"- The Q memory ({agents} banks of one row of n_actions W-bit values per cell, two synchronous "
-            "reads, one entry write per cycle) is flip-flops and multiplexers: there is no SRAM macro in this "
-            "flow."]
+            f"- The Q banks ({agents} memories, one per learner, each a row read and an entry write a cycle) "
+            "are synthesised as flip-flops; the section above models them as SRAM macros, apart from the cells "
+            "(docs/sram.md)."]
     return "\n".join([f"# {title}", ""] + synthesis_sections(syn) + list(sections) + ["## Notes", ""] + notes + [
         "- Areas are OSU018 cell areas without placement, wires or pads; Fmax is OpenSTA at the typical "
         "corner with an ideal clock and no wire load.", ""] + toolchain.markdown())

@@ -254,6 +254,18 @@ METRICS = {
     "qaccel__eight__verilator__seconds": ("s", "wall time of its hardware learning run (Verilator)"),
     "qaccel__eight__policy_success": ("fraction", "the best of the job's learned tables, 10,000 slippery "
                                                    "episodes on the inference hardware"),
+    # its memories as GF180MCU SRAM macros (qaccel synth --learn --agents 8; docs/sram.md): apart from the
+    # cell area, never added to it
+    "qaccel__eight__macro__area": ("um^2", "SRAM macro model's area of its memories that are macros (0: none)"),
+    "qaccel__eight__macro__count": ("count", "macros of that model"),
+    "qaccel__eight__macro__fmax__mhz": ("MHz", "the top's clock the macros allow: 1 / (2 Tcyc) for the 1R1W Q "
+                                                "banks, 1 / Tcyc for the environment (null: no macro)"),
+    "qaccel__eight__macro__read__ns": ("ns", "the macros' clock to Q (null: no macro)"),
+    "qaccel__eight__macro__read__pj": ("pJ", "energy of one read of every macro memory's word"),
+    "qaccel__eight__macro__write__pj": ("pJ", "energy of one write of every macro memory's word"),
+    "qaccel__eight__memory__area": ("um^2", "OSU018 cell area of its memory blocks (qbanks, env[, env_here])"),
+    "qaccel__eight__ff_memory__area": ("um^2", "of which the memories that stay flip-flops under the model"),
+    "qaccel__eight__logic__area": ("um^2", "OSU018 cell area without the memory blocks"),
     "qaccel__dynamic__target": ("fraction", "dynamic environment: the success over a sliding window of "
                                             "1,000 episodes to reach"),
     "qaccel__dynamic__best_success": ("fraction", "best success of any greedy table on the second map "

@@ -46,8 +46,9 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
+from gateware.learn.eight import AGENTS
 from qaccel.memmap import MemMap
-from qaccel.tiles import TILE_BITS
+from qaccel.tiles import TILE_BITS, WALL_TILE_BITS
 
 #: The published figures (docs/sram.md): the macros' dimensions, AC characteristics and power at
 #: every corner of their datasheets, each section with the file it was copied from.
@@ -226,12 +227,37 @@ def learner_memories(rows, cols, n_actions, q_bits, tile_bits=TILE_BITS, corner=
     (:class:`qaccel.memmap.MemMap`): the Q table (block ``q_ram``, one row of n_actions x W bits per
     address), 1R1W (a row read and an entry written every cycle), and the environment (``env_sram``),
     1RW (read every cycle; written by the host only while the learner is idle)."""
+    depth = _depth(rows, cols, n_actions, q_bits, tile_bits)
+    return [memory("Q table", "q_ram", depth, n_actions * q_bits, "1R1W", corner),
+            memory("environment", "env_sram", depth, tile_bits, "1RW", corner)]
+
+
+def _depth(rows, cols, n_actions, q_bits, tile_bits):
+    """The memory map's depth of a ``rows`` x ``cols`` grid, after checking every size is a positive
+    whole number (ValueError naming the one that is not)."""
     for value, what in ((rows, "rows"), (cols, "cols"), (n_actions, "n_actions"), (q_bits, "q_bits"),
                         (tile_bits, "tile_bits")):
         _positive(value, what)
-    depth = MemMap(rows, cols).depth
-    return [memory("Q table", "q_ram", depth, n_actions * q_bits, "1R1W", corner),
-            memory("environment", "env_sram", depth, tile_bits, "1RW", corner)]
+    return MemMap(rows, cols).depth
+
+
+def eight_memories(rows, cols, n_actions, q_bits, tile_bits=TILE_BITS, corner=CORNER):
+    """The memories of the eight-learner top (:class:`gateware.learn.eight.EightLearners`, docs/spec.md
+    9.7) for a ``rows`` x ``cols`` grid, ``n_actions`` actions, W = ``q_bits`` and ``tile_bits``-bit
+    environment words, without synthesis: its :data:`~gateware.learn.eight.AGENTS` (8) Q banks
+    (:class:`gateware.blocks.banks.Banks`), one per learner, each its own memory of the memory map's
+    depth (``2 ** addr_bits`` rows of n_actions x W bits), 1R1W (read at most once and written at most
+    once a cycle), all eight in the one synthesis block ``qbanks`` (with their read registers and read
+    multiplexers); and the environment (block ``env``), 1RW (read while the top runs, written by the
+    host only while it is idle). With walls (``tile_bits`` 3, :data:`qaccel.tiles.WALL_TILE_BITS`:
+    the top's words are 3 bits exactly when the map has walls) also the environment's copy that reads
+    the tile under the agent (block ``env_here``), 1RW."""
+    depth = _depth(rows, cols, n_actions, q_bits, tile_bits)
+    out = [memory(f"Q bank {k}", "qbanks", depth, n_actions * q_bits, "1R1W", corner) for k in range(AGENTS)]
+    out.append(memory("environment", "env", depth, tile_bits, "1RW", corner))
+    if tile_bits == WALL_TILE_BITS:
+        out.append(memory("environment copy (walls)", "env_here", depth, tile_bits, "1RW", corner))
+    return out
 
 
 @dataclass(frozen=True)
