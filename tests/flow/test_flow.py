@@ -186,9 +186,9 @@ def test_sweep_layout_skips_large_configurations_and_says_why(tmp_path, monkeypa
     from qaccel.flow import sweep
     from qaccel.layout.result import LayoutCheckFailed
     monkeypatch.setattr(sweep, "layout_problems", lambda res: ["DRC: 1 errors, first planted"])
-    limit = 2500    # the 4x4 thesis top has about 1,400 cells, the 8x8 about 3,000 (checked below)
-    with pytest.raises(LayoutCheckFailed, match=r"sweep 4x4/4 thesis: layout DRC: 1 errors, first planted .*--allow-drc"):
-        sweep.run_sweep(tmp_path / "lay", configs=[(4, 4, 4), (8, 8, 4)], fpga=(), tops=(("thesis", 1),),
+    limit = 1200    # the 2x2 thesis top has about 1,000 cells, the 4x4 about 1,400 (checked below)
+    with pytest.raises(LayoutCheckFailed, match=r"sweep 2x2/4 thesis: layout DRC: 1 errors, first planted .*--allow-drc"):
+        sweep.run_sweep(tmp_path / "lay", configs=[(2, 2, 4), (4, 4, 4)], fpga=(), tops=(("thesis", 1),),
                         layout=True, layout_max_cells=limit)
     assert LayoutCheckFailed.exit_status == 1
     small, big = json.loads((tmp_path / "lay" / "sweep.json").read_text())
@@ -196,11 +196,11 @@ def test_sweep_layout_skips_large_configurations_and_says_why(tmp_path, monkeypa
     assert small["layout"]["magic__drc_error__count"] == 0 and small["layout"]["design__lvs_error__count"] == 0
     assert small["layout"]["problems"] == ["DRC: 1 errors, first planted"]
     assert 0 < small["layout"]["qaccel__route__fmax__mhz"] <= 1.02 * small["fmax_mhz"]
-    metrics = json.loads((tmp_path / "lay" / "4x4_4" / "metrics.json").read_text())
+    metrics = json.loads((tmp_path / "lay" / "2x2_4" / "metrics.json").read_text())
     assert metrics["qaccel__route__fmax__mhz"] == small["layout"]["qaccel__route__fmax__mhz"]
     assert big["layout"] == {"skipped": f"{big['cells']:,} cells, above the layout limit of {limit:,} "
                                         "(place and route would take over an hour; --layout-max-cells raises it)"}
-    assert not (tmp_path / "lay" / "8x8_4" / "layout").exists()
+    assert not (tmp_path / "lay" / "4x4_4" / "layout").exists()
     md = (tmp_path / "lay" / "sweep.md").read_text()
     assert "## Place and route" in md and f"skipped: {big['cells']:,} cells" in md
 
