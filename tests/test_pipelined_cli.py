@@ -61,7 +61,6 @@ def test_table_output_names_learner_and_lag(capsys):
     (["--backend", "amaranth", "--learner", "pipelined", "--algo", "sarsa"], "--algo sarsa"),
     (["--algo", "sarsa", "--lag", "1"], "--lag"),
     (["--lag", "-1"], "--lag"),
-    (["--backend", "amaranth", "--learner", "pipelined", "--starts", "random"], "--starts random"),
     (["--backend", "amaranth", "--learner", "pipelined", "--ecc", "parity"], "--ecc parity"),
     (["--backend", "amaranth", "--learner", "pipelined", "--agents", "8"], "--agents 8"),
     (["--backend", "gate", "--learner", "pipelined"], "gate"),

@@ -18,6 +18,7 @@ from qaccel.tiles import TILE_BITS, WALL_TILE_BITS, Tile
 from gateware.blocks.coord_unit import CoordUnit
 from gateware.blocks.env_sram import EnvSRAM
 from gateware.blocks.epsilon_greedy import EpsilonGreedy
+from gateware.blocks.pipelined_starts import add_start_draws, drive_start_draws
 from gateware.blocks.prng import PRNG
 from gateware.blocks.record_register import drive_record_register
 from gateware.blocks.slip import Slip
@@ -118,6 +119,9 @@ class PipelinedLearner(wiring.Component):
         patch applied) by a :class:`~gateware.learn.tie_break.TieBreak` per candidate
         (:mod:`gateware.learn.pipelined_ties`); the timing is unchanged. Default False: the lowest
         code, the design without it.
+    random_starts : bool
+        ``--starts random`` (docs/spec.md 11.2) with the input ``random_starts`` (``In(1)``, latched at ``start``):
+        draws before each episode's first step (:mod:`gateware.blocks.pipelined_starts`). Default False.
     single_port : bool
         The single-port form (docs/spec.md 9.9, "The single-port form"; iCE40 SPRAM, which has one
         port): the Q table's read and write share one address, so a cycle with a write reads no row
@@ -152,7 +156,7 @@ class PipelinedLearner(wiring.Component):
 
     def __init__(self, rows, cols, n_actions, q_bits, *, episode_bits=DEFAULT_COUNTER_BITS,
                  step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None, trace=True, stages=DEFAULT_STAGES,
-                 stand_ins=frozenset(), walls=False, random_ties=False, single_port=False):
+                 stand_ins=frozenset(), walls=False, random_ties=False, single_port=False, random_starts=False):
         if stages not in STAGES:
             raise ValueError(f"PipelinedLearner stages: expected one of {STAGES}, got {stages!r}")
         self.stages = stages
@@ -174,7 +178,7 @@ class PipelinedLearner(wiring.Component):
         self.has_trace = bool(trace)
         self.walls = bool(walls)
         self.random_ties = bool(random_ties)
-        self.single_port = bool(single_port)
+        self.single_port, self.exploring_starts = bool(single_port), bool(random_starts)   # random_starts: the port
         if self.single_port and "q_ram" in self.stand_ins:
             raise ValueError("PipelinedLearner: single_port has no q_ram stand-in (an SPRAM is not a macro)")
         self.tile_bits = WALL_TILE_BITS if self.walls else TILE_BITS
@@ -196,6 +200,7 @@ class PipelinedLearner(wiring.Component):
         }
         if self.walls:
             members["r_wall"] = In(q_bits)
+        members.update({"random_starts": In(1)} if self.exploring_starts else {})
         if self.has_trace:
             members["trace"] = Out(pipelined_trace_signature(mm, n_actions, q_bits, episode_bits, step_bits))
         super().__init__(members)
@@ -204,6 +209,8 @@ class PipelinedLearner(wiring.Component):
         m = Module()
         e = self._blocks(m)
         self._registers(m, e)
+        if self.exploring_starts:
+            add_start_draws(m, e, self.rows, self.cols, self.q_bits)
         self._step(m, e)
         self._episode_end(m, e)
         self._interlock(m, e)
@@ -211,6 +218,8 @@ class PipelinedLearner(wiring.Component):
         self._control(m, e)
         self._memories(m, e)
         self._outputs(m, e)
+        if self.exploring_starts:
+            drive_start_draws(m, e, self.random_starts)
         return m
 
     def _blocks(self, m):
@@ -356,6 +365,7 @@ class PipelinedLearner(wiring.Component):
         want = Signal()                  # a step is due and nothing but the interlock holds it
         due = e.running & ~e.flushing & (~e.end_now | e.do_end) & ~(e.do_end & e.last_ep)
         due = due if e.wall is None else due & ~e.wall
+        due = due & ~e.draw_block if self.exploring_starts else due
         m.d.comb += want.eq(due if e.row_ok is None else due & e.row_ok)
         hazard = Signal()                # exact: this step's row has an update in flight
         m.d.comb += hazard.eq(Cat(*[st.valid & (st.s == e.s) for st in e.p]).any())
@@ -390,6 +400,7 @@ class PipelinedLearner(wiring.Component):
             m1.eq(Mux(e.terminal, 0, Mux(~cfg["lagged"] & bumped, e.p1_rmax, e.bmax.max))),
             rho.eq((by_tile if e.wall is None else Mux(bumped, cfg["r_wall"], by_tile)).as_signed()),
         ]
+        e.m1, e.rho = m1, rho            # P1's m and reward (exploring starts hold them, lagged)
         gamma, alpha = Signal(signed(FRACTION_BITS + 1)), Signal(signed(FRACTION_BITS + 1))
         m.d.comb += [gamma.eq(cfg["gamma"]), alpha.eq(cfg["alpha"])]
         e.new, e.clamped = Signal(signed(w)), Signal()

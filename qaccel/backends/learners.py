@@ -22,6 +22,10 @@ NO_WALLS_BACKENDS = (BOARD,)
 #: form; they are built without the option).
 NO_RANDOM_TIES_BACKENDS = (BOARD, BOARD_WALLS)
 
+#: Where the pipelined learner has no exploring starts (docs/spec.md 11.2): its board bitstreams (either
+#: form; they are built without the option).
+NO_RANDOM_STARTS_BACKENDS = (BOARD, BOARD_WALLS)
+
 #: The lags each learner runs on hardware (docs/spec.md 9.8); the model computes every D.
 LEARNER_LAGS = {"classic": (0,), "pipelined": LAGS}
 
@@ -41,12 +45,15 @@ def check_learner(learner, grid, cfg, backend):
         return check_double(learner, grid, cfg, backend)
     if learner == "classic":
         return learner
-    lacks = [(cfg.algo != "q", f"--algo {cfg.algo}"),
-             (cfg.starts != "fixed", f"--starts {cfg.starts}"), (cfg.ecc != "none", f"--ecc {cfg.ecc}")]
+    lacks = [(cfg.algo != "q", f"--algo {cfg.algo}"), (cfg.ecc != "none", f"--ecc {cfg.ecc}")]
     for missing, option in lacks:
         if missing:
-            raise UserError(f"{option}: the pipelined learner runs Q-learning from the fixed start, with "
-                            f"no memory code (docs/spec.md 9.9); use --learner classic")
+            raise UserError(f"{option}: the pipelined learner runs Q-learning with no memory code "
+                            f"(docs/spec.md 9.9); use --learner classic")
+    if backend in NO_RANDOM_STARTS_BACKENDS and cfg.starts != "fixed":
+        raise UserError(f"--starts {cfg.starts}: the pipelined learner's {backend} design starts every episode at "
+                        f"the map's start (its bitstream is built without exploring starts, docs/spec.md 9.9); "
+                        f"--backend amaranth, iverilog or verilator runs it")
     if backend in NO_RANDOM_TIES_BACKENDS and cfg.ties != "lowest":
         raise UserError(f"--ties {cfg.ties}: the pipelined learner's {backend} design breaks ties by the lowest code "
                         f"(its bitstream is built without random ties, docs/spec.md 9.9); use --learner classic")

@@ -18,7 +18,7 @@ from gateware.learn.pipelined import STAGES, PipelinedLearner, check_lag, stages
 from sw.learn import LearnResult
 
 from qaccel.backends.amaranth.inference import ready_function, run_simulation
-from qaccel.backends.amaranth.learner import drain_records, rows_in_address_order
+from qaccel.backends.amaranth.learner import drain_records, episode_draws, rows_in_address_order, start_cell
 from qaccel.learnconfig import policy_words
 from qaccel.memmap import MemMap
 from qaccel.pack import env_words
@@ -45,20 +45,23 @@ def pipelined_walls(grid, cfg):
 
 def build_pipelined(grid, cfg, q_init=None, trace=False, single_port=False):
     """The pipelined learner sized for ``grid`` and ``cfg`` (its depth :func:`stages_for` ``cfg.lag``,
-    walls when :func:`pipelined_walls`, random ties with ``cfg.ties`` "random", docs/spec.md 11.3; the
-    single-port form with ``single_port``, 9.9), its memories from the map and ``q_init``."""
+    walls when :func:`pipelined_walls`, random ties with ``cfg.ties`` "random", docs/spec.md 11.3, exploring
+    starts with ``cfg.starts`` "random", 11.2; the single-port form with ``single_port``, 9.9), its memories
+    from the map and ``q_init``."""
     return PipelinedLearner(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
                             step_bits=cfg.step_bits, env_init=env_words(grid),
                             q_init=None if q_init is None else rows_in_address_order(grid, np.asarray(q_init)),
                             trace=trace, stages=stages_for(cfg.lag), walls=pipelined_walls(grid, cfg),
-                            random_ties=cfg.ties == "random", single_port=single_port)
+                            random_ties=cfg.ties == "random", single_port=single_port,
+                            random_starts=cfg.starts == "random")
 
 
 def pipelined_inputs(grid, cfg, lag):
     """The configuration inputs of a run (name -> unsigned value), the rewards in two's complement;
-    ``r_wall`` last, only for the walls form (:func:`pipelined_walls`)."""
+    ``r_wall`` only for the walls form (:func:`pipelined_walls`), then ``random_starts`` = 1 only with
+    exploring starts (``start_a``, ``start_b`` are then the fallback cell, the first free one: 11.2)."""
     mask = (1 << cfg.q_bits) - 1
-    a, b = grid.start
+    a, b = start_cell(grid, cfg)
     inputs = {"episodes": cfg.episodes, "max_steps": cfg.max_steps, "start_a": a, "start_b": b,
               "alpha": cfg.alpha_q, "gamma": cfg.gamma_q, "eps0": cfg.eps0, "eps_min": cfg.eps_min,
               "decay": cfg.decay_q, "r_step": cfg.r_step & mask, "r_obstacle": cfg.r_obstacle & mask,
@@ -66,14 +69,18 @@ def pipelined_inputs(grid, cfg, lag):
               "lagged": int(lag != 0)}
     if pipelined_walls(grid, cfg):
         inputs["r_wall"] = cfg.r_wall & mask
+    if cfg.starts == "random":
+        inputs["random_starts"] = 1
     return inputs
 
 
 def run_limit(grid, cfg, single_port=False):
     """More cycles than any run can take: every step can stall S cycles, one more with walls (the
-    wall cycle, docs/spec.md 9.9), one more in the single-port form (a port cycle)."""
+    wall cycle, docs/spec.md 9.9), one more in the single-port form (a port cycle); with exploring
+    starts an episode's draws (16 at most, 11.2) and S + 1 cycles before its first draw."""
     extra = int(pipelined_walls(grid, cfg)) + int(single_port)
-    return (max(STAGES) + 1 + extra) * cfg.episodes * cfg.max_steps + 16
+    draws = episode_draws(cfg) and episode_draws(cfg) + max(STAGES) + 1 + int(single_port)
+    return (max(STAGES) + 1 + extra) * cfg.episodes * cfg.max_steps + draws * cfg.episodes + 16
 
 
 async def run_pipelined(ctx, dut, grid, cfg, lag=0, ready=None, trace=None):

@@ -43,7 +43,7 @@ _DEFAULTS = {"episodes": 1, "max_steps": 1, "seed": 1}
 def input_widths(grid, cfg):
     """The width of every configuration input of the learner for ``grid`` and ``cfg`` (name -> bits),
     in the order of :func:`~qaccel.backends.amaranth.pipelined_learner.pipelined_inputs` (``r_wall``
-    with walls)."""
+    with walls, ``random_starts`` with exploring starts)."""
     mm = MemMap(grid.rows, grid.cols)
     w = cfg.q_bits
     widths = {"episodes": cfg.episode_bits, "max_steps": cfg.step_bits, "start_a": mm.row_bits,
@@ -52,6 +52,8 @@ def input_widths(grid, cfg):
               "seed": 32, "slippery": 1, "lagged": 1}
     if pipelined_walls(grid, cfg):
         widths["r_wall"] = w
+    if cfg.starts == "random":
+        widths["random_starts"] = 1
     return widths
 
 
