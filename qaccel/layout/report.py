@@ -74,7 +74,7 @@ def _power(res):
         return f"| {label} | " + " | ".join(f"{getattr(p, key):.4f}" for p in res.power) + f" | {ref} |"
 
     out += [row("internal", "internal_mw", ""), row("switching", "switching_mw", ""),
-            f"| **core dynamic** (internal + switching) | " + " | ".join(
+            "| **core dynamic** (internal + switching) | " + " | ".join(
                 f"**{p.internal_mw + p.switching_mw:.4f}**" for p in res.power) + f" | {t36['core_dynamic']} |",
             row("leakage (core static)", "leakage_mw", t36["core_static"]),
             row("**core total**", "total_mw", ""),
@@ -84,7 +84,7 @@ def _power(res):
             + f" | {t36['total']} |",
             "| energy per step, pJ | " + " | ".join(_f(p.energy_per_step_pj, 2) for p in res.power) + " | |", "",
             "Of the core total, flip-flops: " + ", ".join(f"{p.sequential_mw:.3f} mW" for p in res.power) + "; "
-            f"of that, their clock pins alone (OpenSTA at activity 0, the routed clock's slews): "
+            "of that, their clock pins alone (OpenSTA at activity 0, the routed clock's slews): "
             + ", ".join(f"{p.clock_pins_mw:.3f} mW" for p in res.power) + ". That part is paid every cycle "
             "whatever the data does: a floor of a design that keeps its memories in flip-flops and clocks them "
             "all (no clock gating), " + _floor_note(res.power, t36) + " "

@@ -60,9 +60,9 @@ def eight_markdown(e, one_fmax_mhz=None, one_cycles=None, one_steps=None):
            f"a step every eighth cycle, the eight together one exact update per cycle; a learner's update is "
            f"written in its pass's last cycle and its next pass reads the table in the cycle after, so nothing "
            f"is forwarded and nothing stalls.", "",
-           f"Each learner is a section 9 run with its own seed and its own Q bank; a learner whose run is over "
-           f"drains its bank (one pass per cell, the table leaves through the `tables` stream) and takes the next "
-           f"waiting run, so that the ring stays busy while the runs differ in length.", "",
+           "Each learner is a section 9 run with its own seed and its own Q bank; a learner whose run is over "
+           "drains its bank (one pass per cell, the table leaves through the `tables` stream) and takes the next "
+           "waiting run, so that the ring stays busy while the runs differ in length.", "",
            f"Job: **{e.runs} runs** of {e.episodes:,} slippery episodes each (the thesis training run, Table 3.4, "
            f"run j seeded agent_seed({e.seeds[0]}, j)), on the {e.backend} backend: records and Q-tables of all "
            f"{e.runs} **" + ("equal to the model" if e.equal_to_model else f"NOT equal to the model: {e.difference}")

@@ -103,7 +103,7 @@ def test_stale_row_would_differ():
     cfg = LearnConfig(**{**cfg.as_dict(), "r_step": -fixed(cfg, 0.25)})
     from qaccel.learnconfig import update_value
     q = [fixed(cfg, 1.0), -fixed(cfg, 1.0), fixed(cfg, 1.0), -fixed(cfg, 1.0)]
-    stale, fresh = list(q), list(q)
+    stale = list(q)
     stale_choices, prev_row = [], list(q)
     for _ in range(20):                                          # a one-cycle-late read of the row
         c = prev_row.index(max(prev_row))

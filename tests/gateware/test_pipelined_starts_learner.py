@@ -11,7 +11,6 @@ trace implies) before its first step. Hand-worked maps check the draws against t
 worked out here, and cycle counts by hand; Icarus, Verilator and ``qaccel learn`` run it too.
 """
 
-import json
 from dataclasses import replace
 from types import SimpleNamespace
 
@@ -21,7 +20,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipelined_timing import assert_same_run, check_run, episode_starts
-from test_pipelined_walls_learner import run_cli, with_rewards
+from test_pipelined_walls_learner import assert_cli_equals_model, with_rewards
 
 from qaccel.backends.amaranth.inference import run_simulation
 from qaccel.backends.amaranth.pipelined_learner import (build_pipelined, learn_pipelined_amaranth,
@@ -218,14 +217,7 @@ def test_cli_equals_the_model(extra, capsys):
     command on ``--backend model`` (table, episodes, flag)."""
     argv = ["learn", "--map", "thesis4x4", "--episodes", "15", "--seed", "3", "--slippery", "--json",
             "--starts", "random", *extra]
-    code, out, err = run_cli(argv + ["--backend", "amaranth", "--learner", "pipelined"], capsys)
-    assert code == 0, err
-    got = json.loads(out)
-    code, out, err = run_cli(argv + ["--backend", "model"], capsys)
-    assert code == 0, err
-    want = json.loads(out)
-    assert got["learner"] == "pipelined" and got["q"] == want["q"] and got["episodes"] == want["episodes"]
-    assert got["saturated"] == want["saturated"]
+    assert_cli_equals_model(argv, capsys)
 
 
 @pytest.mark.parametrize("backend", [BOARD, BOARD_WALLS])
