@@ -27,7 +27,7 @@ from amaranth.hdl import Cat, Mux, Signal, signed
 
 from qaccel.prng import START_DRAWS
 
-from gateware.blocks.start_draw import StartDraw
+from gateware.blocks.start_draw import StartDraw, is_free
 
 
 def add_start_draws(m, e, rows, cols, q_bits):
@@ -57,7 +57,7 @@ def drive_start_draws(m, e, random_starts):
     p1_ok = ~p1.valid | Mux(cfg["lagged"], lagged_ok, e.move1)
     row_loaded = 1 if row_ok is None else ~e.run_first | row_ok   # the fallback's row is read at the start
     m.d.comb += [
-        free.eq(e.tile[1:] == 0),   # S or T (W is 0b100)
+        free.eq(is_free(e.tile)),
         resolved.eq(e.probe & (free | last_draw)),
         e.fallback.eq(e.probe & ~free & last_draw),
         e.draw_block.eq(rs & (e.do_end | e.drawing & ~resolved)),

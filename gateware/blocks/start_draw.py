@@ -5,6 +5,16 @@ from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
 from qaccel.memmap import MemMap
+from qaccel.tiles import FREE
+
+# S and T, the free tiles, are the codes 0b(0)00 and 0b(0)01: the only ones whose bits above bit 0 are 0
+assert sorted(int(t) for t in FREE) == [0, 1]
+
+
+def is_free(tile):
+    """1 when the tile code ``tile`` (2 bits, or 3 with walls) is free, ``S`` or ``T`` (:data:`qaccel.tiles.FREE`):
+    the exploring starts' test of a drawn cell (docs/spec.md 11.2)."""
+    return tile[1:] == 0
 
 
 class StartDraw(wiring.Component):

@@ -25,6 +25,7 @@ from gateware.learn.row_argmax import RowArgmax
 from gateware.learn.run_settings import RunSettings
 from gateware.learn.tie_break import TieBreak
 from gateware.blocks.slip import drive_slipped_action
+from gateware.blocks.start_draw import is_free
 
 #: Learners in the ring: one per pipeline stage (docs/spec.md section 9.7).
 AGENTS = 8
@@ -421,7 +422,7 @@ class EightLearners(RunSettings, RunQueue, wiring.Component):
         if self.with_walls:
             self._load(m, e, e.p[4], target=landing)
         if self.with_random_starts:
-            self._load(m, e, e.p[4], free=raw[1:] == 0)     # S or T
+            self._load(m, e, e.p[4], free=is_free(raw))
 
     def _stage_4(self, m, e):
         """Stage 4: m, gamma_q * m as two partial products, rho - q_old."""

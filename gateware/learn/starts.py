@@ -8,6 +8,8 @@ from amaranth.hdl import Cat, Mux, Signal
 from qaccel.prng import START_DRAWS
 from qaccel.tiles import TILE_BITS, Tile
 
+from gateware.blocks.start_draw import is_free
+
 
 class WallsAndStarts:
     """The section 11 methods of :class:`QLearner` (``e`` the namespace of its signals)."""
@@ -86,7 +88,7 @@ class WallsAndStarts:
         ``l_mrow``), so L is empty afterwards."""
         sd, data, cfg = e.sd, e.env.rd.data, e.cfg
         m.d.sync += e.l_valid.eq(0)
-        with m.If(data[1:] == 0):       # S (0b00) or T (0b01)
+        with m.If(is_free(data)):
             m.d.sync += [e.a.eq(sd.a), e.b.eq(sd.b), e.drawing.eq(0)]
             if self.walls:
                 m.d.sync += e.cur_tile.eq(data[:TILE_BITS])

@@ -33,6 +33,8 @@ from amaranth.hdl import Cat, Mux, Signal
 
 from qaccel.prng import START_DRAWS
 
+from gateware.blocks.start_draw import is_free
+
 #: Width of the draw counter (draws 0 .. START_DRAWS - 1 of an episode).
 DRAW_BITS = (START_DRAWS - 1).bit_length()
 
@@ -77,7 +79,7 @@ def drive_move_and_read(m, top, blk, s):
         m.d.comb += sd.r.eq(blk.prng.next)
         addr = Mux(s.drawing, Cat(sd.b, sd.a), addr)
         s.free = Signal(name="free")
-        m.d.comb += s.free.eq(rd[1:] == 0)                  # S 0b(0)00 or T 0b(0)01
+        m.d.comb += s.free.eq(is_free(rd))
     m.d.comb += env.rd.addr.eq(addr)
 
 

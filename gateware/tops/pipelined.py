@@ -12,7 +12,7 @@ from qaccel.tiles import TILE_BITS, WALL_TILE_BITS, Tile
 from gateware.ecc.status import drive_ecc_status, drive_episode_mark
 from gateware.blocks.record_register import drive_record_register
 from gateware.blocks.slip import drive_slipped_action
-from gateware.blocks.start_draw import StartDraw
+from gateware.blocks.start_draw import StartDraw, is_free
 from gateware.tops.thesis import QAccelerator, drive_write_ports_and_status
 
 #: The names of :attr:`PipelinedAccelerator.registers`: those of the thesis top and the pipeline's own.
@@ -261,7 +261,7 @@ class PipelinedAccelerator(QAccelerator, TopOptions):
         s.from_start, s.draw_next = s.ends, None
         if not self.has_random_starts:
             return
-        free = s.tile[1:] == 0                            # S or T
+        free = is_free(s.tile)
         begin = Signal(name="draw_begin")                 # the episode's first draw: at its start
         m.d.comb += begin.eq(s.cfg_random & ((s.fresh & ~s.drawing) | s.ends))
         s.fallback = Signal(name="draw_fallback")         # the 16th draw is not free either
