@@ -121,15 +121,17 @@ def expected_cycles(grid, cfg, trace, lag, single_port=False):
         cycle += 1
 
 
-def check_run(grid, cfg, lag, q_init=None, single_port=False):
-    """Run the model and the gateware (always-ready consumer; its single-port form with
-    ``single_port``); assert they agree in every respect -- results, writes in step order, the steps
-    (a blocked move's trace cell is the wall's) -- and the cycles follow :func:`expected_cycles`;
-    return (hw result, model result, cycles, stalls, moves into a wall, the hardware's step cycles)."""
+def check_run(grid, cfg, lag, q_init=None, single_port=False, ready=None):
+    """Run the model and the gateware (its single-port form with ``single_port``; the consumer
+    ``ready``, default always ready); assert they agree in every respect -- results, writes in step
+    order, the steps (a blocked move's trace cell is the wall's) -- and, with an always-ready consumer,
+    the cycles follow :func:`expected_cycles`; return (hw result, model result, cycles, stalls, moves
+    into a wall, the hardware's step cycles)."""
     want_trace, got_trace = [], []
     want = learn_lagged(grid, cfg, q_init, lag=lag, trace=want_trace)
     starts, _ = episode_starts(grid, cfg, want_trace)
-    got, cycles = learn_pipelined_amaranth(grid, cfg, q_init, lag=lag, trace=got_trace, single_port=single_port)
+    got, cycles = learn_pipelined_amaranth(grid, cfg, q_init, lag=lag, ready=ready, trace=got_trace,
+                                           single_port=single_port)
     diff = first_learn_difference(got, want)
     assert diff is None, diff
     mm = MemMap(grid.rows, grid.cols)
@@ -141,7 +143,8 @@ def check_run(grid, cfg, lag, q_init=None, single_port=False):
     assert hw_steps == [(t.episode, t.step, *(target if wall else (t.a, t.b)), t.chosen, t.executed)
                         for t, (_, target, wall) in zip(want_trace, moves)]
     stalls = sum(c.stall for c in got_trace)
-    assert (cycles, stalls) == expected_cycles(grid, cfg, want_trace, lag, single_port)
+    if ready is None:
+        assert (cycles, stalls) == expected_cycles(grid, cfg, want_trace, lag, single_port)
     return got, want, cycles, stalls, sum(wall for _, _, wall in moves), [c for c in got_trace if c.step]
 
 

@@ -13,37 +13,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from qaccel.backends.amaranth.pipelined_learner import learn_pipelined_amaranth
 from qaccel.learnconfig import LearnConfig, q_range
 from qaccel.maps import load_map, parse_map, random_map
-from qaccel.memmap import MemMap
-from qaccel.runs.learning import first_learn_difference
 from sw.lagged import learn_lagged
 
-from pipelined_timing import expected_cycles
+from pipelined_timing import check_run
 
 
 def check(grid, cfg, lag, q_init=None, ready=None):
-    """Run the model and the gateware; assert they agree in every respect; return (hw, model, cycles, stalls)."""
-    want_trace, got_trace = [], []
-    want = learn_lagged(grid, cfg, q_init, lag=lag, trace=want_trace)
-    got, cycles = learn_pipelined_amaranth(grid, cfg, q_init, lag=lag, ready=ready, trace=got_trace)
-    diff = first_learn_difference(got, want)
-    assert diff is None, diff
-    mm = MemMap(grid.rows, grid.cols)
-    state = {mm.address(a, b): grid.state(a, b) for a in range(grid.rows) for b in range(grid.cols)}
-    writes = [(state[c.write[0]], c.write[1], c.write[2]) for c in got_trace if c.write]
-    updates = [u for t in want_trace for u in t.updates]
-    if lag == 0:
-        assert writes == updates
-    else:   # lagged: the same values, written in step order
-        assert writes == updates
-    hw_steps = [(c.episode, c.step, c.a, c.b, c.chosen, c.executed) for c in got_trace if c.step]
-    assert hw_steps == [(t.episode, t.step, t.a, t.b, t.chosen, t.executed) for t in want_trace]
-    stalls = sum(c.stall for c in got_trace)
-    if ready is None:
-        assert (cycles, stalls) == expected_cycles(grid, cfg, want_trace, lag)
-    return got, want, cycles, stalls
+    """:func:`pipelined_timing.check_run` (the consumer ``ready``): (hw, model, cycles, stalls)."""
+    return check_run(grid, cfg, lag, q_init, ready=ready)[:4]
 
 
 def fixed(cfg, x):
