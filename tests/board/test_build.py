@@ -184,14 +184,18 @@ def test_run_on_the_simulated_board_equals_the_model(tmp_path, capsys, thesis_q)
 
 @pytest.mark.slow
 def test_ulx3s_learner_bitstream_met_timing(tmp_path):
-    """``--learn`` on the ULX3S-25F at thesis4x4 (the smallest case, about 1.5 minutes): the learner's
-    bitstream exists and comes from a run that met its default clock, by nextpnr's own report; INFO's
-    sizes are the learner's (checked through the report's word bits: A + W)."""
-    assert main(["board", "build", "--board", "ulx3s-25f", "--map", "thesis4x4", "--learn", "-o", str(tmp_path)]) == 0
-    rep = json.loads((tmp_path / "report.json").read_text())
+    """``--learn`` (the classic learner) on the ULX3S-25F for a 2x2 map (the learner's logic is the same at
+    every size, its Q table in flip-flops; about a minute, thesis4x4 about 1.5): the learner's bitstream exists
+    and comes from a run that met its default clock, by nextpnr's own report; INFO's sizes are the learner's
+    (checked through the report's word bits: A + W)."""
+    tiny = tmp_path / "tiny.txt"
+    tiny.write_text("SF\nFE\n")
+    out = tmp_path / "out"
+    assert main(["board", "build", "--board", "ulx3s-25f", "--map", str(tiny), "--learn", "-o", str(out)]) == 0
+    rep = json.loads((out / "report.json").read_text())
     assert rep["arch"] == "learner" and rep["timing_met"] and rep["word_bits"] == 2 + 16
     assert rep["clock_mhz"] == pytest.approx(15.625) and rep["fmax_mhz"] >= rep["clock_mhz"]
-    nextpnr = json.loads((tmp_path / "nextpnr_report.json").read_text())
+    nextpnr = json.loads((out / "nextpnr_report.json").read_text())
     assert all(c["achieved"] >= c["constraint"] for c in nextpnr["fmax"].values())
-    assert (tmp_path / "qaccel_board.bit").stat().st_size > 100_000
-    assert "qaccel__board__load_q__seconds" in json.loads((tmp_path / "metrics.json").read_text())
+    assert (out / "qaccel_board.bit").stat().st_size > 100_000
+    assert "qaccel__board__load_q__seconds" in json.loads((out / "metrics.json").read_text())

@@ -167,62 +167,44 @@ def test_sweep_writes_table_and_plot(tmp_path):
     assert "![area, Fmax and throughput" in (tmp_path / "sweep.md").read_text()
 
 
-def test_sweep_in_parallel_equals_in_order(tmp_path):
-    """--jobs: configurations run at once in a process pool give the rows one by one gives, in order."""
-    from qaccel.flow.sweep import run_sweep
-    configs = [(2, 2, 4), (3, 3, 8)]
-    run_sweep(tmp_path / "one", configs=configs, fpga=(), tops=(("thesis", 1),))
-    run_sweep(tmp_path / "two", configs=configs, fpga=(), tops=(("thesis", 1),), jobs=2)
-    one, two = (json.loads((tmp_path / d / "sweep.json").read_text()) for d in ("one", "two"))
-    assert [(r["rows"], r["cols"], r["actions"]) for r in two] == [c for c in configs]
-    assert two == one      # every figure: synthesis and OpenSTA are deterministic
-
-
-def test_sweep_layout_skips_large_configurations_and_says_why(tmp_path, monkeypatch):
-    """--layout in the sweep: a configuration within the cell limit is placed, routed and checked
-    (DRC and LVS clean, a post-route Fmax below the pre-route one); one above it is skipped with the
-    reason, in sweep.json and sweep.md. A layout finding (planted here: the checker's verdict
-    replaced) fails the sweep with exit status 1 after the files are written."""
+def test_sweep_layout_finding_fails_the_sweep_after_the_files(tmp_path, monkeypatch):
+    """A layout finding (here the layout stage's result replaced by one with a DRC error: the real
+    layout of a sweep, clean, and the skip of a large configuration are
+    tests/flow/test_sweep_executor.py's) fails the sweep with exit status 1 after sweep.json and sweep.md
+    are written, naming the configuration and the finding; --allow-drc accepts it."""
+    from types import SimpleNamespace
     from qaccel.flow import sweep
     from qaccel.layout.result import LayoutCheckFailed
-    monkeypatch.setattr(sweep, "layout_problems", lambda res: ["DRC: 1 errors, first planted"])
-    limit = 1200    # the 2x2 thesis top has about 1,000 cells, the 4x4 about 1,400 (checked below)
+    found = SimpleNamespace(drc=SimpleNamespace(errors=1, first="planted"), lvs=SimpleNamespace(errors=0, first=None))
+    figures = {k: i + 1.0 for i, k in enumerate(sweep.LAYOUT_FIGURES)}
+    monkeypatch.setattr(sweep, "layout_stage", lambda rep, outdir, title: (found, figures))
     with pytest.raises(LayoutCheckFailed, match=r"sweep 2x2/4 thesis: layout DRC: 1 errors, first planted .*--allow-drc"):
-        sweep.run_sweep(tmp_path / "lay", configs=[(2, 2, 4), (4, 4, 4)], fpga=(), tops=(("thesis", 1),),
-                        layout=True, layout_max_cells=limit)
+        sweep.run_sweep(tmp_path / "lay", configs=[(2, 2, 4)], fpga=(), tops=(("thesis", 1),), layout=True)
     assert LayoutCheckFailed.exit_status == 1
-    small, big = json.loads((tmp_path / "lay" / "sweep.json").read_text())
-    assert small["cells"] <= limit < big["cells"]
-    assert small["layout"]["magic__drc_error__count"] == 0 and small["layout"]["design__lvs_error__count"] == 0
-    assert small["layout"]["problems"] == ["DRC: 1 errors, first planted"]
-    assert 0 < small["layout"]["qaccel__route__fmax__mhz"] <= 1.02 * small["fmax_mhz"]
-    metrics = json.loads((tmp_path / "lay" / "2x2_4" / "metrics.json").read_text())
-    assert metrics["qaccel__route__fmax__mhz"] == small["layout"]["qaccel__route__fmax__mhz"]
-    assert big["layout"] == {"skipped": f"{big['cells']:,} cells, above the layout limit of {limit:,} "
-                                        "(place and route would take over an hour; --layout-max-cells raises it)"}
-    assert not (tmp_path / "lay" / "4x4_4" / "layout").exists()
-    md = (tmp_path / "lay" / "sweep.md").read_text()
-    assert "## Place and route" in md and f"skipped: {big['cells']:,} cells" in md
+    [row] = json.loads((tmp_path / "lay" / "sweep.json").read_text())
+    assert row["layout"] == {**figures, "problems": ["DRC: 1 errors, first planted"]}
+    assert "## Place and route" in (tmp_path / "lay" / "sweep.md").read_text()
+    sweep.run_sweep(tmp_path / "ok", configs=[(2, 2, 4)], fpga=(), tops=(("thesis", 1),), layout=True, allow_drc=True)
 
 
 def test_sweep_both_tops_and_block_ram(tmp_path):
     """The sweep reports both tops; the pipelined one's memories are iCE40 block RAM, and its
     Verilog equals the model under Icarus too."""
     from qaccel.flow.sweep import run_sweep
-    text = run_sweep(tmp_path, configs=[(4, 4, 4)], fpga=("ice40-up5k",))
+    text = run_sweep(tmp_path, configs=[(2, 2, 4)], fpga=("ice40-up5k",))
     rows = json.loads((tmp_path / "sweep.json").read_text())
     assert [(r["arch"], r["agents"]) for r in rows] == [("thesis", 1), ("pipelined", 1), ("pipelined", 2)]
     assert all(r["verilog_equals_model"] for r in rows)
     thesis, pipelined, two = (r["devices"][0] for r in rows)
     assert thesis["brams"] == 0 and pipelined["brams"] == 2 and pipelined["fmax_mhz"] > 0 and two["brams"] == 2
-    assert "| 16 | 4x4 | 4 | pipelined x2 |" in text
-    metrics = json.loads((tmp_path / "4x4_4_pipelined" / "metrics.json").read_text())
+    assert "| 4 | 2x2 | 4 | pipelined x2 |" in text
+    metrics = json.loads((tmp_path / "2x2_4_pipelined" / "metrics.json").read_text())
     assert metrics["fpga__ice40_up5k__bram__count"] == 2
-    assert "| 16 | 4x4 | 4 | pipelined |" in text
+    assert "| 4 | 2x2 | 4 | pipelined |" in text
     drawn = json.loads((tmp_path / "sweep.plot.json").read_text())["series"]    # every top drawn (issue 15)
-    assert drawn["fmax"]["pipelined top, 4 actions"] == [[16, rows[1]["fmax_mhz"]]]
-    assert drawn["fpga_fmax"]["ice40-up5k, pipelined top, 4 actions"] == [[16, pipelined["fmax_mhz"]]]
-    assert drawn["fpga_fmax"]["ice40-up5k, pipelined x2 top, 4 actions"] == [[16, two["fmax_mhz"]]]
+    assert drawn["fmax"]["pipelined top, 4 actions"] == [[4, rows[1]["fmax_mhz"]]]
+    assert drawn["fpga_fmax"]["ice40-up5k, pipelined top, 4 actions"] == [[4, pipelined["fmax_mhz"]]]
+    assert drawn["fpga_fmax"]["ice40-up5k, pipelined x2 top, 4 actions"] == [[4, two["fmax_mhz"]]]
 
 
 def test_flow_bad_arguments_exit_2(capsys, tmp_path):
@@ -312,8 +294,8 @@ def test_sweep_reports_a_disagreeing_verilog(tmp_path, monkeypatch):
 
 def test_sweep_learner_rows_flip_flops_and_macro(tmp_path, monkeypatch):
     """The learner's row per configuration: a small Q memory synthesised as flip-flops (its block
-    measured), a larger one a macro whose modelled area is reported apart from the cell area.
-    W = 4 here (the sweep's W = 16 learner takes minutes to synthesise)."""
+    measured), a larger one a macro whose modelled area is reported apart from the cell area, and the
+    pipelined learner's section after the rows. W = 4 here (the sweep's W = 16 learner takes minutes to synthesise)."""
     from qaccel.flow import sweep
     monkeypatch.setattr(sweep, "LEARNER_Q_BITS", 4)
     text = sweep.run_sweep(tmp_path, configs=[(2, 2, 4), (3, 3, 4)], fpga=(), learner=True, ff_bits=100,
@@ -333,4 +315,11 @@ def test_sweep_learner_rows_flip_flops_and_macro(tmp_path, monkeypatch):
     metrics = json.loads((tmp_path / "3x3_4" / "synth_learn" / "metrics.json").read_text())
     assert metrics["qaccel__learn__fmax__mhz"] == big["fmax_mhz"] == rep["timing"]["fmax_mhz"]
     assert "macro (model)" in text and "flip-flops (measured)" in text and "240 µm² per bit" in text
-    assert "## The on-chip learner" in (tmp_path / "sweep.md").read_text()
+    md = (tmp_path / "sweep.md").read_text()
+    assert "## The on-chip learner" in md
+    # the pipelined learner's own section (qaccel.flow.learner_sweep), here of side 4 only, apart from the rows
+    assert "pipelined" not in json.dumps(small) + json.dumps(big)
+    [p] = json.loads((tmp_path / "learner_sweep" / "learner_sweep.json").read_text())
+    assert p["states"] == 16 and p["stand_ins"] == [] and p["ff_memory_um2"] > 0 and p["macro_count"] == 0
+    assert p["clock_mhz"] == p["fmax_mhz"]      # no macro: the logic's clock
+    assert "## The pipelined learner, 16 to 16 states" in md and "| 16 | 4x4 | 4 |" in md and "| 16 | 4x4 | 4 |" in text

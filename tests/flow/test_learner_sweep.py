@@ -3,7 +3,8 @@
 the learner's logic (side 8 with and without the Q table's stand-in: the logic outside the memory block
 agrees, the stand-in is a small fraction of the flip-flop table), a 256x256 point synthesises with both
 memories as stand-ins and its macros are the SRAM model's, the default learner's Verilog is unchanged,
-the table has one row per side, metrics.json holds the points, and run_sweep appends the section.
+the table has one row per side and metrics.json holds the points (run_sweep's section: tests/flow/test_flow.py,
+test_sweep_learner_rows_flip_flops_and_macro).
 Synthesis only (OSU018, OpenSTA); no tool is skipped when missing (as in CI)."""
 
 import hashlib
@@ -118,18 +119,3 @@ def test_the_files_have_a_row_per_side(swept):
     assert m["qaccel__lsweep__point__1__updates_per_second"] == pytest.approx(points[1].updates_per_second)
     assert m["units"]["qaccel__lsweep__point__1__logic__area"] == "um^2"
 
-
-def test_run_sweep_appends_the_learner_section(tmp_path, monkeypatch):
-    """run_sweep with learner=True: the thesis rows as before (W = 4 for the classic learner, as
-    tests/flow/test_flow.py does) and the pipelined learner's section, here of side 4 only."""
-    from qaccel.flow import sweep
-    monkeypatch.setattr(sweep, "LEARNER_Q_BITS", 4)
-    text = sweep.run_sweep(tmp_path, configs=[(2, 2, 4)], fpga=(), learner=True, tops=(("thesis", 1),),
-                           learner_sides=(4,))
-    [row] = json.loads((tmp_path / "sweep.json").read_text())
-    assert row["learner"]["q_memory"] == "flip-flops" and "pipelined" not in json.dumps(row)
-    [p] = json.loads((tmp_path / "learner_sweep" / "learner_sweep.json").read_text())
-    assert p["states"] == 16 and p["stand_ins"] == [] and p["ff_memory_um2"] > 0 and p["macro_count"] == 0
-    assert p["clock_mhz"] == p["fmax_mhz"]      # no macro: the logic's clock
-    md = (tmp_path / "sweep.md").read_text()
-    assert "## The pipelined learner, 16 to 16 states" in md and "| 16 | 4x4 | 4 |" in md and "| 16 | 4x4 | 4 |" in text

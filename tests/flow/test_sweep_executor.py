@@ -2,7 +2,8 @@
 Dask cluster or on a running one (``--scheduler``: a `dask scheduler` and a `dask worker` started as
 processes, the fixture of tests/test_executor.py) give sweep.json and sweep.md as one after the other in
 this process; a configuration that fails is named, the others still finish and their rows are in
-sweep.json; ``--scheduler`` without ``--sweep`` and beside ``--jobs`` is refused (exit 2). No tool is
+sweep.json; a layout runs inside a worker, and a configuration above the cell limit is skipped with the
+reason; ``--scheduler`` without ``--sweep`` and beside ``--jobs`` is refused (exit 2). No tool is
 skipped when missing (as in CI)."""
 
 import json
@@ -56,16 +57,25 @@ def test_a_failing_configuration_is_named_and_the_others_finish(tmp_path, in_ord
     assert not (tmp_path / "sweep.md").exists()
 
 
-def test_layout_runs_inside_a_worker(tmp_path):
+def test_layout_runs_inside_a_worker_and_skips_large_configurations(tmp_path):
     """A Dask worker is a daemonic process: the layout tools (GrayWolf, qrouter, Magic, Netgen) are
-    subprocesses, which it may start."""
-    run_sweep(tmp_path, configs=[(2, 2, 4)], fpga=(), tops=THESIS, layout=True, jobs=2)
-    [row], md = outputs(tmp_path)
-    lay = row["layout"]
+    subprocesses, which it may start. A configuration within the cell limit is placed, routed and checked
+    (DRC and LVS clean, a post-route Fmax no more than 2 % above the pre-route one); one above it is
+    skipped with the reason, in sweep.json and sweep.md."""
+    limit = 1200    # the 2x2 thesis top has about 1,000 cells, the 4x4 about 1,400 (checked below)
+    run_sweep(tmp_path, configs=[(2, 2, 4), (4, 4, 4)], fpga=(), tops=THESIS, layout=True, jobs=2,
+              layout_max_cells=limit)
+    (small, big), md = outputs(tmp_path)
+    assert small["cells"] <= limit < big["cells"]
+    lay = small["layout"]
     assert lay["problems"] == [] and lay["magic__drc_error__count"] == 0 and lay["design__lvs_error__count"] == 0
+    assert 0 < lay["qaccel__route__fmax__mhz"] <= 1.02 * small["fmax_mhz"]
     assert json.loads((tmp_path / "2x2_4" / "metrics.json").read_text())["qaccel__route__fmax__mhz"] == \
-        lay["qaccel__route__fmax__mhz"] > 0
-    assert "## Place and route" in md
+        lay["qaccel__route__fmax__mhz"]
+    assert big["layout"] == {"skipped": f"{big['cells']:,} cells, above the layout limit of {limit:,} "
+                                        "(place and route would take over an hour; --layout-max-cells raises it)"}
+    assert not (tmp_path / "4x4_4" / "layout").exists()
+    assert "## Place and route" in md and f"skipped: {big['cells']:,} cells" in md
 
 
 def test_scheduler_flag_checks(capsys, tmp_path):
