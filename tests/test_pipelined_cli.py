@@ -58,7 +58,7 @@ def test_table_output_names_learner_and_lag(capsys):
 @pytest.mark.parametrize("extra, named", [
     (["--backend", "amaranth", "--learner", "pipelined", "--lag", "2"], "--lag 2"),
     (["--backend", "amaranth", "--lag", "3"], "--lag 3"),
-    (["--backend", "amaranth", "--learner", "pipelined", "--algo", "sarsa"], "--algo sarsa"),
+    (["--backend", "amaranth", "--learner", "pipelined", "--algo", "sarsa", "--lag", "3"], "--lag 3"),
     (["--algo", "sarsa", "--lag", "1"], "--lag"),
     (["--lag", "-1"], "--lag"),
     (["--backend", "amaranth", "--learner", "pipelined", "--ecc", "parity"], "--ecc parity"),

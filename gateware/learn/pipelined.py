@@ -18,7 +18,9 @@ from qaccel.tiles import TILE_BITS, WALL_TILE_BITS, Tile
 from gateware.blocks.coord_unit import CoordUnit
 from gateware.blocks.env_sram import EnvSRAM
 from gateware.blocks.epsilon_greedy import EpsilonGreedy
+from gateware.blocks.pipelined_sarsa import drive_sarsa, sarsa_bootstrap, sarsa_hazard, sarsa_p1_ready
 from gateware.blocks.pipelined_starts import add_start_draws, drive_start_draws
+from gateware.blocks.pipelined_trace import pipelined_trace_signature
 from gateware.blocks.prng import PRNG
 from gateware.blocks.record_register import drive_record_register
 from gateware.blocks.slip import Slip
@@ -53,17 +55,6 @@ def check_lag(lag):
 
 #: What P2 .. PS hold, by depth (P1 holds the step's state, action, Q[s][c], the row's max, the bump).
 STAGE_DATA = {3: [(), ("m", "rho"), ("diff",)], 5: [(), ("m", "rho"), ("boot", "rho"), ("diff",), ("step",)]}
-
-
-def pipelined_trace_signature(mm, n_actions, q_bits, episode_bits, step_bits):
-    """The per-cycle debug outputs of :class:`PipelinedLearner` (all ``Out``)."""
-    abits = action_set(n_actions).bits
-    return wiring.Signature({
-        "valid": Out(1), "episode": Out(episode_bits), "step": Out(step_bits),
-        "a": Out(mm.row_bits), "b": Out(mm.col_bits), "chosen": Out(abits), "executed": Out(abits),
-        "stall": Out(1),
-        "w_valid": Out(1), "w_addr": Out(mm.addr_bits), "w_entry": Out(abits), "w_value": Out(signed(q_bits)),
-    })
 
 
 class PipelinedLearner(wiring.Component):
@@ -127,12 +118,15 @@ class PipelinedLearner(wiring.Component):
         port): the Q table's read and write share one address, so a cycle with a write reads no row
         and the cycle after it is a *port cycle* (no step is taken; lagged, nothing moves; exact, P1
         waits unless its m needs no row). Default False: the read and the write apart.
+    sarsa : bool
+        SARSA (``--algo sarsa``, docs/spec.md 9.9 "SARSA"), exact only (``lagged`` ignored), a build parameter
+        (:mod:`gateware.blocks.pipelined_sarsa`). Default False: Q-learning, the design without it.
 
     Members
     -------
     episodes, max_steps, start_a, start_b, seed, slippery, alpha, gamma, eps0, eps_min, decay,
     r_step, r_obstacle, r_goal, start, busy, done, wr_ignored, saturated, env_wr, q_wr, results :
-        As for :class:`~gateware.learn.learner.QLearner` (learning only: no ``mode``, no ``sarsa``).
+        As for :class:`~gateware.learn.learner.QLearner` (learning only: no ``mode``; SARSA is the parameter ``sarsa``).
     lagged : ``In(1)``
         0 exact, 1 lagged (D = S); latched at ``start``.
     r_wall : ``In(W)``, only with ``walls``
@@ -156,7 +150,8 @@ class PipelinedLearner(wiring.Component):
 
     def __init__(self, rows, cols, n_actions, q_bits, *, episode_bits=DEFAULT_COUNTER_BITS,
                  step_bits=DEFAULT_COUNTER_BITS, env_init=None, q_init=None, trace=True, stages=DEFAULT_STAGES,
-                 stand_ins=frozenset(), walls=False, random_ties=False, single_port=False, random_starts=False):
+                 stand_ins=frozenset(), walls=False, random_ties=False, single_port=False, random_starts=False,
+                 sarsa=False):
         if stages not in STAGES:
             raise ValueError(f"PipelinedLearner stages: expected one of {STAGES}, got {stages!r}")
         self.stages = stages
@@ -177,7 +172,7 @@ class PipelinedLearner(wiring.Component):
         self.env_init, self.q_init = env_init, q_init
         self.has_trace = bool(trace)
         self.walls = bool(walls)
-        self.random_ties = bool(random_ties)
+        self.random_ties, self.sarsa = bool(random_ties), bool(sarsa)
         self.single_port, self.exploring_starts = bool(single_port), bool(random_starts)   # random_starts: the port
         if self.single_port and "q_ram" in self.stand_ins:
             raise ValueError("PipelinedLearner: single_port has no q_ram stand-in (an SPRAM is not a macro)")
@@ -220,6 +215,8 @@ class PipelinedLearner(wiring.Component):
         self._outputs(m, e)
         if self.exploring_starts:
             drive_start_draws(m, e, self.random_starts)
+        if self.sarsa:
+            drive_sarsa(m, e)
         return m
 
     def _blocks(self, m):
@@ -368,12 +365,14 @@ class PipelinedLearner(wiring.Component):
         due = due & ~e.draw_block if self.exploring_starts else due
         m.d.comb += want.eq(due if e.row_ok is None else due & e.row_ok)
         hazard = Signal()                # exact: this step's row has an update in flight
-        m.d.comb += hazard.eq(Cat(*[st.valid & (st.s == e.s) for st in e.p]).any())
+        in_flight = sarsa_hazard(m, e) if self.sarsa else Cat(*[st.valid & (st.s == e.s) for st in e.p]).any()
+        m.d.comb += hazard.eq(in_flight)
         landing_clean = Signal()         # exact: no older update of the landing row in flight
         m.d.comb += landing_clean.eq(~Cat(*[st.valid & (st.s == e.land) for st in e.p[1:]]).any())
         p1_ready = Signal()              # exact: P1 has its m
         ready = e.terminal | e.p1_bump | (landing_clean if e.row_ok is None else landing_clean & e.row_ok)
-        m.d.comb += p1_ready.eq(ready if e.wall is None else ~e.wall & (ready | e.p1_wall))
+        ready = ready if e.wall is None else ~e.wall & (ready | e.p1_wall)
+        m.d.comb += p1_ready.eq(sarsa_p1_ready(m, e, want & ~hazard, landing_clean) if self.sarsa else ready)
         go1 = Signal()                   # exact: P1 moves on
         m.d.comb += go1.eq(p1.valid & p1_ready)
         e.take, e.move1, e.move_rest = Signal(), Signal(), Signal()
@@ -397,7 +396,8 @@ class PipelinedLearner(wiring.Component):
                       Mux(e.tile == int(Tile.O), cfg["r_obstacle"], cfg["r_step"]))
         m.d.comb += [
             e.bmax.row.eq(e.ram_row),
-            m1.eq(Mux(e.terminal, 0, Mux(~cfg["lagged"] & bumped, e.p1_rmax, e.bmax.max))),
+            m1.eq(sarsa_bootstrap(e) if self.sarsa else
+                  Mux(e.terminal, 0, Mux(~cfg["lagged"] & bumped, e.p1_rmax, e.bmax.max))),
             rho.eq((by_tile if e.wall is None else Mux(bumped, cfg["r_wall"], by_tile)).as_signed()),
         ]
         e.m1, e.rho = m1, rho            # P1's m and reward (exploring starts hold them, lagged)

@@ -45,11 +45,16 @@ def check_learner(learner, grid, cfg, backend):
         return check_double(learner, grid, cfg, backend)
     if learner == "classic":
         return learner
-    lacks = [(cfg.algo != "q", f"--algo {cfg.algo}"), (cfg.ecc != "none", f"--ecc {cfg.ecc}")]
-    for missing, option in lacks:
+    board = backend in (BOARD, BOARD_WALLS)
+    lacks = [(cfg.algo not in ("q", "sarsa"), f"--algo {cfg.algo}: the pipelined learner runs Q-learning and SARSA "
+              f"(docs/spec.md 9.9); use --learner classic"),
+             (cfg.algo == "sarsa" and board, f"--algo sarsa: this pipelined learner's {backend} bitstream runs "
+              f"Q-learning (built without SARSA, docs/spec.md 9.9); --backend amaranth, iverilog or verilator runs it"),
+             (cfg.ecc != "none", f"--ecc {cfg.ecc}: the pipelined learner has no memory code (docs/spec.md 9.9); "
+              f"use --learner classic")]
+    for missing, message in lacks:
         if missing:
-            raise UserError(f"{option}: the pipelined learner runs Q-learning with no memory code "
-                            f"(docs/spec.md 9.9); use --learner classic")
+            raise UserError(message)
     if backend in NO_RANDOM_STARTS_BACKENDS and cfg.starts != "fixed":
         raise UserError(f"--starts {cfg.starts}: the pipelined learner's {backend} design starts every episode at "
                         f"the map's start (its bitstream is built without exploring starts, docs/spec.md 9.9); "

@@ -63,14 +63,19 @@ def expected_cycles(grid, cfg, trace, lag, single_port=False):
     Exploring starts (``cfg.starts`` "random", :func:`episode_starts`): an episode's draws, one a cycle,
     from cycle 1 or its previous end's decision, the first one once P1 needs no row (exact: P1 empty or
     moving on; lagged: not in a port cycle unless terminal), no step taken; the first step is due in the
-    cycle after the last draw. A draw cycle is not a stall; a cycle where the first draw waits is."""
+    cycle after the last draw. A draw cycle is not a stall; a cycle where the first draw waits is.
+    SARSA (``cfg.algo`` "sarsa", exact; section 9.9 "SARSA"): a step's hazard skips P1 when P1's update is
+    pending (neither terminal nor cut); P1 waits while a later stage holds its entry (s, c); a pending P1
+    moves exactly with the next step; a cut one once its landing row is clean (bump or not)."""
     starts, draws = episode_starts(grid, cfg, trace)
     steps = []
     for t, (pos, _, wall) in zip(trace, targets(grid, cfg, trace, starts)):
         s, land = grid.state(*pos), grid.state(t.a, t.b)
         terminal = t.tile in (Tile.O, Tile.E)
+        cut = not terminal and t.step == cfg.max_steps
         steps.append({"s": s, "land": land, "bump": land == s, "terminal": terminal, "wall": wall,
-                      "ends": terminal or t.step == cfg.max_steps, "episode": t.episode})
+                      "ends": terminal or cut, "episode": t.episode, "c": t.chosen, "cut": cut,
+                      "pending": cfg.algo == "sarsa" and not (terminal or cut)})
     assert steps[0]["s"] == grid.state(*starts[0])
     pipe = [None] * stages_for(lag)            # P1 .. PS
     i, cycle, stalls, flush_from, wall_cycle = 0, 1, 0, None, None
@@ -91,8 +96,17 @@ def expected_cycles(grid, cfg, trace, lag, single_port=False):
         due = i < len(steps) and not undecided and not in_wall
         p1 = pipe[0]
         due = due and row_ok and not (drawing and left)
-        exact_go1 = p1 is not None and not in_wall and (p1["terminal"] or p1["bump"] or row_ok and all(
-            p is None or p["s"] != p1["land"] for p in pipe[1:]))
+        clean = p1 is not None and row_ok and all(p is None or p["s"] != p1["land"] for p in pipe[1:])
+        exact_go1 = p1 is not None and not in_wall and (p1["terminal"] or p1["bump"] or clean)
+        row = steps[i]["s"] if i < len(steps) else None
+        if cfg.algo == "sarsa":                # section 9.9, "SARSA"
+            hazard = any(p is not None and p["s"] == row for p in pipe[1:]) or (
+                p1 is not None and p1["s"] == row and not p1["pending"])
+            same = p1 is not None and any(p is not None and (p["s"], p["c"]) == (p1["s"], p1["c"]) for p in pipe[1:])
+            exact_go1 = p1 is not None and not in_wall and not same and (
+                p1["terminal"] or (clean if p1["cut"] else due and not hazard))
+        else:
+            hazard = any(p is not None and p["s"] == row for p in pipe)
         # exploring starts: a draw is due; it is addressed once P1 needs no row
         draw = drawing and left and (p1 is None or (p1["terminal"] or row_ok if lag else exact_go1))
         if lag:
@@ -100,8 +114,6 @@ def expected_cycles(grid, cfg, trace, lag, single_port=False):
             moves = take or (flushing and row_ok)
             go1 = moves and p1 is not None
         else:
-            row = steps[i]["s"] if i < len(steps) else None
-            hazard = any(p is not None and p["s"] == row for p in pipe)
             go1 = exact_go1
             take = due and not hazard and (p1 is None or go1)
             moves = True

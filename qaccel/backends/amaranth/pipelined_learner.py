@@ -46,14 +46,14 @@ def pipelined_walls(grid, cfg):
 def build_pipelined(grid, cfg, q_init=None, trace=False, single_port=False):
     """The pipelined learner sized for ``grid`` and ``cfg`` (its depth :func:`stages_for` ``cfg.lag``,
     walls when :func:`pipelined_walls`, random ties with ``cfg.ties`` "random", docs/spec.md 11.3, exploring
-    starts with ``cfg.starts`` "random", 11.2; the single-port form with ``single_port``, 9.9), its memories
-    from the map and ``q_init``."""
+    starts with ``cfg.starts`` "random", 11.2; SARSA with ``cfg.algo`` "sarsa", 9.9; the single-port form
+    with ``single_port``, 9.9), its memories from the map and ``q_init``."""
     return PipelinedLearner(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
                             step_bits=cfg.step_bits, env_init=env_words(grid),
                             q_init=None if q_init is None else rows_in_address_order(grid, np.asarray(q_init)),
                             trace=trace, stages=stages_for(cfg.lag), walls=pipelined_walls(grid, cfg),
                             random_ties=cfg.ties == "random", single_port=single_port,
-                            random_starts=cfg.starts == "random")
+                            random_starts=cfg.starts == "random", sarsa=cfg.algo == "sarsa")
 
 
 def pipelined_inputs(grid, cfg, lag):

@@ -74,14 +74,15 @@ def pipelined_harness(grid, cfg):
 
 @functools.lru_cache(maxsize=16)
 def blank_pipelined_design(rows, cols, n_actions, q_bits, episode_bits, step_bits, stages, walls=False,
-                           random_ties=False, single_port=False, random_starts=False):
+                           random_ties=False, single_port=False, random_starts=False, sarsa=False):
     """Verilog of the pipelined learner of this geometry, these widths, this depth, (``walls``) the
-    walls form, (``random_ties``) random ties, (``single_port``) the single-port form and
-    (``random_starts``) exploring starts, with empty memories."""
+    walls form, (``random_ties``) random ties, (``single_port``) the single-port form,
+    (``random_starts``) exploring starts and (``sarsa``) SARSA, with empty memories."""
     return amaranth_verilog.convert(PipelinedLearner(rows, cols, n_actions, q_bits, episode_bits=episode_bits,
                                                      step_bits=step_bits, trace=False, stages=stages,
                                                      walls=walls, random_ties=random_ties,
-                                                     single_port=single_port, random_starts=random_starts),
+                                                     single_port=single_port, random_starts=random_starts,
+                                                     sarsa=sarsa),
                                     name=TOP, emit_src=False)
 
 
@@ -103,7 +104,8 @@ def learn_pipelined_verilator(grid, cfg, q_init=None, lag=0, workdir=None, load=
         paths = write_pipelined_verilog(grid, cfg, work, q_init, design=not load, single_port=single_port)
         verilog = (blank_pipelined_design(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, cfg.episode_bits,
                                           cfg.step_bits, stages_for(lag), pipelined_walls(grid, cfg),
-                                          cfg.ties == "random", single_port, cfg.starts == "random")
+                                          cfg.ties == "random", single_port, cfg.starts == "random",
+                                          cfg.algo == "sarsa")
                    if load else paths["top"].read_text())
         exe = build(verilog, pipelined_harness(grid, cfg), TOP, cache)
         out = run_binary(exe.binary, pipelined_plusargs(grid, cfg, lag, load, single_port), work, "verilator")
