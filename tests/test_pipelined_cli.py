@@ -63,7 +63,6 @@ def test_table_output_names_learner_and_lag(capsys):
     (["--lag", "-1"], "--lag"),
     (["--backend", "amaranth", "--learner", "pipelined", "--ecc", "parity"], "--ecc parity"),
     (["--backend", "amaranth", "--learner", "pipelined", "--agents", "8"], "--agents 8"),
-    (["--backend", "gate", "--learner", "pipelined"], "gate"),
     (["--backend", "amaranth", "--learner", "fast"], "--learner"),
 ])
 def test_refused(extra, named, capsys):

@@ -98,9 +98,9 @@ def add_arguments(p):
                    help="the single learner on a hardware backend: classic (default, docs/spec.md 9.6) or "
                         "pipelined (its tables in block RAM, docs/spec.md 9.9)")
     p.add_argument("--single-port", action="store_true",
-                   help="with --learner pipelined on amaranth, iverilog or verilator: its single-port form (docs/spec.md "
-                        "9.9; the Q table as in iCE40 SPRAM, no step in the cycle after a write): the same run, "
-                        "more cycles")
+                   help="with --learner pipelined on amaranth, iverilog, verilator or gate: its single-port form "
+                        "(docs/spec.md 9.9; the Q table as in iCE40 SPRAM, no step in the cycle after a write): the "
+                        "same run, more cycles")
     p.add_argument("--lag", metavar="D", type=int_arg, default=0,
                    help="updates that lag D steps (docs/spec.md 9.8): 0 (exact, default); the model runs any D, "
                         "--learner pipelined 0, 3 or 5 (the depth of its update pipeline)")

@@ -9,8 +9,8 @@ from qaccel.runs.eight import check_agents, eight_job
 from qaccel.runs.learning import LearnJob, first_learn_difference, learn_on
 
 
-#: The backends that run the pipelined learner's single-port form (its RTL).
-SINGLE_PORT_BACKENDS = ("amaranth", "iverilog", "verilator")
+#: The backends that run the pipelined learner's single-port form (its RTL, and its netlist on gate).
+SINGLE_PORT_BACKENDS = ("amaranth", "iverilog", "verilator", "gate")
 
 
 def learn_job(backend, grid, cfg, q_init=None, agents=1, netlist=None, runs=None, check=True, learner="classic",
@@ -29,7 +29,8 @@ def learn_job(backend, grid, cfg, q_init=None, agents=1, netlist=None, runs=None
         raise UserError("--single-port: a form of the pipelined learner (docs/spec.md 9.9); give --learner pipelined "
                         "and --agents 1")
     if single_port and backend not in SINGLE_PORT_BACKENDS:
-        raise UserError(f"--single-port with --backend {backend}: the form is the RTL's; give --backend "
+        raise UserError(f"--single-port with --backend {backend}: a form of the learner's design (docs/spec.md "
+                        f"9.9); give --backend "
                         f"{', '.join(SINGLE_PORT_BACKENDS[:-1])} or {SINGLE_PORT_BACKENDS[-1]}")
     if agents != 1:
         if learner != "classic":

@@ -146,8 +146,8 @@ def test_cli_single_port(capsys):
 @pytest.mark.parametrize("extra,needle", [
     (["--backend", "amaranth"], "--single-port: a form of the pipelined learner"),
     (["--backend", "amaranth", "--learner", "pipelined", "--agents", "8"], "give --learner pipelined and --agents 1"),
-    (["--learner", "pipelined"], "--single-port with --backend model: the form is the RTL's; give --backend "
-                                 "amaranth, iverilog or verilator"),
+    (["--learner", "pipelined"], "--single-port with --backend model: a form of the learner's design (docs/spec.md "
+                                 "9.9); give --backend amaranth, iverilog, verilator or gate"),
 ])
 def test_cli_single_port_refusals_exit_2(extra, needle, capsys):
     from qaccel.cli import main

@@ -3,6 +3,7 @@ cell models, under Icarus Verilog."""
 
 import tempfile
 from contextlib import contextmanager
+from functools import partial
 from pathlib import Path
 
 from gateware.learn.eight import AGENTS
@@ -16,8 +17,8 @@ from qaccel.backends.iverilog.paths import paths_gate, paths_iverilog
 from qaccel.backends.tops import INFERENCE_FEATURES, run_start
 from qaccel.backends.learners import check_learner
 from qaccel.backends.iverilog.double import learn_double_iverilog
+from qaccel.backends.iverilog.pipelined_gate import learn_pipelined_gate, pipelined_netlist
 from qaccel.backends.iverilog.pipelined_learner import learn_pipelined_iverilog
-from qaccel.errors import UserError
 
 
 class IverilogBackend(Backend):
@@ -72,11 +73,16 @@ class GateBackend(Backend):
         return paths_gate(image, run, starts, netlist=netlist, liberty=liberty, **options)
 
     def learn(self, grid, cfg, q_init=None, netlist=None, liberty=None, learner="classic", **options):
-        if check_learner(learner, grid, cfg, self.name) != "classic":
-            raise UserError("--learner pipelined: the gate backend simulates the classic learner's netlist only; "
-                            "use --backend iverilog or verilator")
+        """The classic learner's netlist (:func:`learn_gate`) or the pipelined one's
+        (:func:`learn_pipelined_gate`, lag ``cfg.lag``, its single-port form with ``single_port=True``),
+        ``netlist=`` or synthesised first for the run (``liberty``: the synthesis's)."""
+        learner = check_learner(learner, grid, cfg, self.name)
+        if learner == "pipelined":
+            run = partial(learn_pipelined_gate, lag=cfg.lag)
+            make = partial(pipelined_netlist, lag=cfg.lag, single_port=options.get("single_port", False))
+        else:
+            run, make = learn_gate, learner_netlist
         if netlist is not None:
-            return learn_gate(grid, cfg, q_init=q_init, netlist=netlist, **options)
+            return run(grid, cfg, q_init=q_init, netlist=netlist, **options)
         with _synth_dir(options.get("workdir"), "qaccel-learn-gate-synth-") as where:
-            return learn_gate(grid, cfg, q_init=q_init, netlist=learner_netlist(grid, cfg, where, liberty=liberty),
-                              **options)
+            return run(grid, cfg, q_init=q_init, netlist=make(grid, cfg, where, liberty=liberty), **options)
