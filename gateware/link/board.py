@@ -8,7 +8,7 @@ vendors' (``SB_PLL40_2_PAD`` on the iCE40: port A the oscillator, port B the PLL
 ``EHXPLLL`` on the ECP5); :mod:`qaccel.board.pll` chooses their dividers.
 """
 
-from amaranth.hdl import ClockDomain, ClockSignal, DomainRenamer, Elaboratable, Instance, Module, Signal
+from amaranth.hdl import ClockDomain, ClockSignal, DomainRenamer, Elaboratable, Instance, Module, Mux, Signal
 from amaranth.lib import io, wiring
 from amaranth.lib.cdc import ResetSynchronizer
 from amaranth.lib.wiring import In, Out
@@ -52,6 +52,9 @@ class BoardDesign(wiring.Component):
         With ``learner="pipelined"``: its walls form (docs/spec.md 11.1: 3-bit tiles, the ``r_wall`` input).
     single_port : bool
         With ``learner="pipelined"``: its single-port form (docs/spec.md 9.9; the Q table in iCE40 SPRAM).
+    random_ties, random_starts : bool
+        With ``learner="pipelined"``: built with random ties (docs/spec.md 11.3) and exploring starts (11.2,
+        the ``random_starts`` input in LEARN_CONFIG); INFO says so (docs/uart.md).
 
     Members
     -------
@@ -65,17 +68,20 @@ class BoardDesign(wiring.Component):
 
     def __init__(self, rows, cols, n_actions, value_bits, *, episode_bits=8, step_bits=8,
                  clk_hz, divisor, timeout, core_hz=None, env_init=None, policy_init=None, arch="pipelined",
-                 agents=1, learn=False, q_init=None, learner="classic", walls=False, single_port=False):
+                 agents=1, learn=False, q_init=None, learner="classic", walls=False, single_port=False,
+                 random_ties=False, random_starts=False):
         self.arch, self.agents, self.learn = arch, agents, learn
         if learner not in ("classic", "pipelined"):
             raise ValueError(f"BoardDesign learner: expected classic or pipelined, got {learner!r}")
         self.learner = learner if learn else None
-        if (walls or single_port) and self.learner != "pipelined":
-            raise ValueError("BoardDesign walls, single_port: only the pipelined learner has these forms on the board")
+        if (walls or single_port or random_ties or random_starts) and self.learner != "pipelined":
+            raise ValueError("BoardDesign walls, single_port, random_ties, random_starts: only the pipelined "
+                             "learner has these forms on the board")
         if learn and learner == "pipelined":
             self.accel = PipelinedLearner(rows, cols, n_actions, value_bits, episode_bits=episode_bits,
                                           step_bits=step_bits, env_init=env_init, q_init=q_init, trace=False,
-                                          walls=walls, single_port=single_port)
+                                          walls=walls, single_port=single_port, random_ties=random_ties,
+                                          random_starts=random_starts)
         elif learn:       # the on-chip learner, value_bits its W (docs/uart.md, "The learner bitstream")
             self.accel = QLearner(rows, cols, n_actions, value_bits, episode_bits=episode_bits,
                                   step_bits=step_bits, env_init=env_init, q_init=q_init, trace=False)
@@ -115,8 +121,10 @@ class BoardTop(Elaboratable):
     ----------
     design : BoardDesign
         Its ``link`` domain runs at the board clock, ``sync`` at ``pll.out_hz``.
-    pll : :class:`qaccel.board.pll.Ice40Pll` or :class:`qaccel.board.pll.Ecp5Pll`, or None
-        The PLL settings; None runs ``sync`` straight from the board clock too.
+    pll : :class:`qaccel.board.pll.Ice40Pll`, :class:`~qaccel.board.pll.Ecp5Pll` or
+          :class:`~qaccel.board.pll.ClockDivider`, or None
+        The PLL settings, or the divider of the board clock in the fabric (``sync`` at ``pll.out_hz``, the
+        board clock divided by ``pll.n``); None runs ``sync`` straight from the board clock too.
     leds : (int, int)
         Indices of the ``led`` resources showing ``busy`` and ``done``.
 
@@ -138,6 +146,17 @@ class BoardTop(Elaboratable):
             clk = platform.request(clk_name, dir="-")
             m.submodules.clk_buf = buf = io.Buffer("i", clk)
             m.d.comb += [ClockSignal("sync").eq(buf.i), ClockSignal("link").eq(buf.i), locked.eq(1)]
+        elif self.pll.family == "divider":      # the board clock divided by n in the fabric (below the PLL's least)
+            clk = platform.request(clk_name, dir="-")
+            m.submodules.clk_buf = buf = io.Buffer("i", clk)
+            count = Signal(range(self.pll.n), reset_less=True)
+            # a register's output, which nextpnr promotes to a global buffer; kept under its own name, which the
+            # clock constraint names (the clock net's other names, the domain's and its users', are merged away)
+            divided = Signal(reset_less=True, attrs={"keep": 1})
+            m.d.comb += [ClockSignal("link").eq(buf.i), ClockSignal("sync").eq(divided), locked.eq(1)]
+            m.d.link += [count.eq(Mux(count == self.pll.n - 1, 0, count + 1)),
+                         divided.eq(count < self.pll.n // 2)]
+            platform.add_clock_constraint(divided, self.pll.out_hz)
         elif self.pll.family == "ice40":
             clk = platform.request(clk_name, dir="-")
             p = self.pll

@@ -30,11 +30,14 @@ def info_payload(accel, clk_hz, divisor, timeout, core_hz=None):
     """The INFO reply's bytes: version, rows, cols, actions, policy word bits, episode bits,
     step bits, record bytes, then the link's clock in Hz, the UART divisor and the frame time-out
     in link cycles (each 4 bytes, little-endian), then the number of agents and W (1 byte each;
-    W 0 for an inference top, bit 6 set on the pipelined learner), then the accelerator's clock in Hz (4 bytes; ``clk_hz`` if None)."""
+    W 0 for an inference top, bit 6 set on the pipelined learner, bit 7 on its walls form; the agents
+    byte's bits 6 and 7 the pipelined learner's random ties and exploring starts), then the accelerator's
+    clock in Hz (4 bytes; ``clk_hz`` if None)."""
     head = [PROTOCOL_VERSION, accel.rows, accel.cols, accel.n_actions, accel.word_bits,
             accel.episode_bits, accel.step_bits, record_bytes(accel)]
+    target = target_of(accel)
     return (bytes(head) + b"".join(int(v).to_bytes(4, "little") for v in (clk_hz, divisor, timeout))
-            + bytes([getattr(accel, "agents", 1), target_of(accel).info_byte])
+            + bytes([target.agents_byte(getattr(accel, "agents", 1)), target.info_byte])
             + int(clk_hz if core_hz is None else core_hz).to_bytes(4, "little"))
 
 

@@ -39,15 +39,21 @@ LEARN_CONFIG_FIELDS = (("mode", 1), ("sarsa", 1), ("episodes", 4), ("max_steps",
 #: The pipelined learner's LEARN_CONFIG payload (38 bytes): ``lagged`` (0 exact, 1 lagged by its
 #: pipeline's depth, docs/spec.md 9.8), then the classic learner's fields from ``episodes`` on.
 PIPELINED_LEARN_CONFIG_FIELDS = (("lagged", 1),) + LEARN_CONFIG_FIELDS[2:]
-def pipelined_learn_fields(walls=False):
-    """The pipelined learner's LEARN_CONFIG fields: :data:`PIPELINED_LEARN_CONFIG_FIELDS`, and ``r_wall``
-    (4 bytes) last in its walls form (42 bytes)."""
-    return PIPELINED_LEARN_CONFIG_FIELDS + ((("r_wall", 4),) if walls else ())
+def pipelined_learn_fields(walls=False, random_starts=False):
+    """The pipelined learner's LEARN_CONFIG fields: :data:`PIPELINED_LEARN_CONFIG_FIELDS`, then ``r_wall``
+    (4 bytes) in its walls form (42 bytes), then ``random_starts`` (1 byte: 0 or 1) when it is built with
+    exploring starts (docs/spec.md 11.2; ``start_a``/``start_b`` are then the fallback cell)."""
+    return (PIPELINED_LEARN_CONFIG_FIELDS + ((("r_wall", 4),) if walls else ())
+            + ((("random_starts", 1),) if random_starts else ()))
 
 
 #: INFO's W byte (docs/uart.md): W in bits 0..5; bit 6 set on the pipelined learner's bitstream, bit 7
 #: on its walls form (docs/spec.md 11.1: 3-bit tiles, and ``r_wall`` (4 bytes) at the end of LEARN_CONFIG).
 PIPELINED_FLAG, WALLS_FLAG = 0x40, 0x80
+#: INFO's agents byte (docs/uart.md): the agents in bits 0..5; bit 6 set on a pipelined learner built with
+#: random ties (docs/spec.md 11.3), bit 7 on one built with exploring starts (11.2: ``random_starts`` (1 byte)
+#: at the end of LEARN_CONFIG).
+RANDOM_TIES_FLAG, RANDOM_STARTS_FLAG = 0x40, 0x80
 #: Fields that must not be 0 (VALUE).
 NONZERO = ("episodes", "max_steps", "seed")
 
@@ -66,7 +72,9 @@ class LinkTarget:
     a read port per READ command: combinational, or synchronous with its address held, which the
     crossing's snapshot allows); ``saturated`` says whether it has that output (STATUS flag bit 4);
     ``q_bits`` is W (0 for an inference top), ``pipelined`` marks the pipelined learner and ``walls``
-    its walls form: INFO's W byte is ``q_bits`` with ``PIPELINED_FLAG`` and ``WALLS_FLAG`` (:attr:`info_byte`).
+    its walls form: INFO's W byte is ``q_bits`` with ``PIPELINED_FLAG`` and ``WALLS_FLAG`` (:attr:`info_byte`);
+    ``random_ties`` and ``random_starts`` its build options, INFO's agents byte's ``RANDOM_TIES_FLAG`` and
+    ``RANDOM_STARTS_FLAG`` (:meth:`agents_byte`).
     """
 
     config: Command
@@ -77,11 +85,18 @@ class LinkTarget:
     q_bits: int
     pipelined: bool = False
     walls: bool = False
+    random_ties: bool = False
+    random_starts: bool = False
 
     @property
     def info_byte(self):
         """INFO's W byte (docs/uart.md)."""
         return self.q_bits | (PIPELINED_FLAG if self.pipelined else 0) | (WALLS_FLAG if self.walls else 0)
+
+    def agents_byte(self, agents):
+        """INFO's agents byte (docs/uart.md) for ``agents`` agents."""
+        return (agents | (RANDOM_TIES_FLAG if self.random_ties else 0)
+                | (RANDOM_STARTS_FLAG if self.random_starts else 0))
 
     @property
     def config_bytes(self):
@@ -96,13 +111,15 @@ class LinkTarget:
 
 def target_of(core):
     """The :class:`LinkTarget` of ``core``: a learner if it has a Q write port (the pipelined one if it has
-    a ``lagged`` input), else an inference top."""
+    a ``lagged`` input; its options from its ``r_wall`` and ``random_starts`` inputs and ``random_ties``),
+    else an inference top."""
     if hasattr(core, "q_bits") and hasattr(core, "lagged"):
         row_bits = core.n_actions * core.q_bits
-        walls = hasattr(core, "r_wall")
-        return LinkTarget(Command.LEARN_CONFIG, pipelined_learn_fields(walls),
+        walls, starts = hasattr(core, "r_wall"), hasattr(core, "random_starts")
+        return LinkTarget(Command.LEARN_CONFIG, pipelined_learn_fields(walls, starts),
                           ((Command.WRITE_ENV, "env_wr", core.tile_bits), (Command.WRITE_Q, "q_wr", row_bits)),
-                          ((Command.READ_Q, "q_rd", row_bits),), True, core.q_bits, pipelined=True, walls=walls)
+                          ((Command.READ_Q, "q_rd", row_bits),), True, core.q_bits, pipelined=True, walls=walls,
+                          random_ties=core.random_ties, random_starts=starts)
     if hasattr(core, "q_bits") and hasattr(core, "policy_rd"):
         row_bits = core.n_actions * core.q_bits
         return LinkTarget(Command.LEARN_CONFIG, LEARN_CONFIG_FIELDS,

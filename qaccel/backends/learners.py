@@ -18,13 +18,39 @@ BOARD, BOARD_WALLS = "board", "board (walls form)"
 #: without walls.
 NO_WALLS_BACKENDS = (BOARD,)
 
-#: Where the pipelined learner has no random ties (docs/spec.md 11.3): its board bitstreams (either
-#: form; they are built without the option).
-NO_RANDOM_TIES_BACKENDS = (BOARD, BOARD_WALLS)
 
-#: Where the pipelined learner has no exploring starts (docs/spec.md 11.2): its board bitstreams (either
-#: form; they are built without the option).
-NO_RANDOM_STARTS_BACKENDS = (BOARD, BOARD_WALLS)
+class BoardBitstream(str):
+    """``check_learner``'s ``backend`` for a pipelined learner's board bitstream: its name (:data:`BOARD` or
+    :data:`BOARD_WALLS`) with the build options its INFO reply reports (docs/uart.md): ``random_ties``
+    (docs/spec.md 11.3) and ``random_starts`` (11.2). The plain names are a bitstream built without them."""
+
+    def __new__(cls, name, random_ties=False, random_starts=False):
+        self = super().__new__(cls, name)
+        self.random_ties, self.random_starts = bool(random_ties), bool(random_starts)
+        return self
+
+
+#: How a bitstream is built with the options (docs/board.md).
+BOARD_BUILD = "qaccel board build --learn --learner pipelined"
+
+
+def check_board_options(backend, cfg):
+    """Refuse (exit 2, naming the flag and the build) a run ``cfg`` the board bitstream ``backend`` (a
+    :class:`BoardBitstream` or a plain name: built without options) was not built for: ``--starts random``
+    without exploring starts, ``--ties random`` without random ties, and ``--ties lowest`` with them (a
+    build parameter, no run-time input)."""
+    ties, starts = getattr(backend, "random_ties", False), getattr(backend, "random_starts", False)
+    if cfg.starts != "fixed" and not starts:
+        raise UserError(f"--starts {cfg.starts}: this pipelined learner's {backend} bitstream was built without "
+                        f"exploring starts (every episode from the map's start, docs/spec.md 11.2): build it with "
+                        f"{BOARD_BUILD} --starts random (docs/board.md); --backend amaranth, iverilog or verilator "
+                        f"runs it")
+    if (cfg.ties == "random") != ties:
+        raise UserError(f"--ties {cfg.ties}: this pipelined learner's {backend} bitstream was built "
+                        + (f"without random ties (the lowest code, docs/spec.md 11.3): build it with {BOARD_BUILD} "
+                           "--ties random (docs/board.md)" if not ties else
+                           "with random ties (a build option, docs/spec.md 11.3): give --ties random, or build it "
+                           "without (docs/board.md)"))
 
 #: The lags each learner runs on hardware (docs/spec.md 9.8); the model computes every D.
 LEARNER_LAGS = {"classic": (0,), "pipelined": LAGS}
@@ -55,13 +81,8 @@ def check_learner(learner, grid, cfg, backend):
     for missing, message in lacks:
         if missing:
             raise UserError(message)
-    if backend in NO_RANDOM_STARTS_BACKENDS and cfg.starts != "fixed":
-        raise UserError(f"--starts {cfg.starts}: the pipelined learner's {backend} design starts every episode at "
-                        f"the map's start (its bitstream is built without exploring starts, docs/spec.md 9.9); "
-                        f"--backend amaranth, iverilog or verilator runs it")
-    if backend in NO_RANDOM_TIES_BACKENDS and cfg.ties != "lowest":
-        raise UserError(f"--ties {cfg.ties}: the pipelined learner's {backend} design breaks ties by the lowest code "
-                        f"(its bitstream is built without random ties, docs/spec.md 9.9); use --learner classic")
+    if backend in (BOARD, BOARD_WALLS):
+        check_board_options(backend, cfg)
     if backend in NO_WALLS_BACKENDS:
         walls = [(grid.has_walls, f"a map with walls (--map {grid.name})"),
                  (cfg.r_wall != cfg.r_step, "--reward-wall other than the step reward")]

@@ -23,10 +23,12 @@ from amaranth_boards.ulx3s import ULX3S_12F_Platform, ULX3S_25F_Platform, ULX3S_
 from gateware.link.board import BoardDesign, BoardTop
 
 from ..errors import UserError
+from ..learnconfig import TIES
+from ..maps import STARTS
 from ..synth.fpga import PRE_SYNTH
 from ..tiles import WALL_TILE_BITS
 from ..tools import require, run_tool
-from .pll import ecp5_pll, ice40_pll
+from .pll import ICE40_OUT_MHZ, clock_divider, ecp5_pll, ice40_pll
 from .protocol import LinkFigures
 
 #: The design's name in the build folder (``qaccel_board.bin`` / ``.bit``, ``.tim``, ...).
@@ -55,7 +57,8 @@ class BoardSpec:
     sprams: int = 0       # iCE40 SPRAM blocks (SB_SPRAM256KA, 16,384 x 16 each), from its data sheet
 
     def default_clock_mhz(self, depth, n_actions=4, top="pipelined-1"):
-        """The default clock of ``top`` (``thesis-1``, ``pipelined-1``, ``pipelined-2`` or ``learner``)
+        """The default clock of ``top`` (``thesis-1``, ``pipelined-1``, ``pipelined-2``, ``learner``, ``plearner``
+        or ``plearner-ties``, the pipelined learner built with random ties)
         for memories of ``depth`` words and ``n_actions`` actions: the first entry of ``clocks`` that
         takes them, chosen from the measured builds of docs/board.md."""
         for most, actions, mhz in self.clocks[top]:
@@ -79,6 +82,9 @@ BOARDS = {
         # (with 8, 6,645 logic cells at 8x8): 16 MHz (the PLL's least) with its tables in EBR, up to 32x32
         # (1,024 rows); beyond, its Q table in SPRAM, the 12 MHz board clock (128x128 maze: 15.4 MHz reached)
         "plearner": ((1024, 4, 16.0), (None, 4, 12.0)),
+        # built with random ties (--ties random), 9.4 to 9.5 MHz reached at 4x4 and 32x32 (docs/board.md): the
+        # board clock divided by 2 in the fabric, below the PLL's least
+        "plearner-ties": ((None, 4, 6.0),),
     }, "bin", (0, 1), ("red LED (pin 11)", "green LED (pin 37)"), 30, 4),
     # ECP5: the thesis top 62.5 MHz up to 8x8, 50 MHz up to 16x16, 36 MHz at 32x32; the pipelined learner
     # 35 MHz with 4 actions (41.9 to 58.9 MHz reached up to 64x64), 30 with 8 (33.0 at 32x32)
@@ -88,6 +94,8 @@ BOARDS = {
         "pipelined-2": ((None, None, 62.5),),
         "learner": ((16, None, 16.0), (None, None, 12.5)),
         "plearner": ((None, 4, 35.0), (None, None, 30.0)),
+        # with random ties: 22.3 MHz reached at 32x32 with 4 actions (27.4 at 4x4), docs/board.md
+        "plearner-ties": ((None, 4, 20.0), (None, None, 16.0)),
     }, "bit", (0, 1), ("LED D0 (B2)", "LED D1 (C2)"), brams)
        for n, cls, brams in ((12, ULX3S_12F_Platform, 32), (25, ULX3S_25F_Platform, 56),
                              (45, ULX3S_45F_Platform, 108), (85, ULX3S_85F_Platform, 208))},
@@ -206,6 +214,22 @@ class BuildReport:
     pins: dict = field(default_factory=dict)
     critical_path: dict = field(default_factory=dict)   # nextpnr's: {"from", "to"} cells, "block"s they are in
     sprams: int = 0               # iCE40 SPRAMs used (the pipelined learner's Q table in its single-port form)
+    ties: str = "lowest"          # the pipelined learner's build options (``--ties``, ``--starts``)
+    starts: str = "fixed"
+
+
+def check_options(top_name, ties, starts):
+    """``(random_ties, random_starts)`` of the build options ``ties`` and ``starts`` for the top ``top_name``
+    (:func:`build_board`'s); a :class:`UserError` (exit 2) naming the flag when a value is unknown or the top
+    is not the pipelined learner (``plearner``), the only one built with them. The choices are ``qaccel
+    learn``'s (:data:`TIES`, :data:`STARTS`), the default first."""
+    for flag, value, choices in (("--ties", ties, TIES), ("--starts", starts, STARTS)):
+        if value not in choices:
+            raise UserError(f"{flag} {value}: expected one of {', '.join(choices)}")
+        if value != choices[0] and top_name != "plearner":
+            raise UserError(f"{flag} {value}: only the pipelined learner's bitstream is built with it (docs/board.md); "
+                            "give --learn --learner pipelined")
+    return ties == "random", starts == "random"
 
 
 def check_board(name):
@@ -224,13 +248,17 @@ def toolchain_env(family):
 
 def clock_plan(spec, platform, clock_mhz, depth, n_actions=4, top="pipelined-1"):
     """``(pll or None, clock in Hz)`` for ``clock_mhz`` (None: the board's default for ``top`` and
-    memories of ``depth`` words, ``n_actions`` actions)."""
+    memories of ``depth`` words, ``n_actions`` actions). On the iCE40 a clock below both the PLL's least
+    and the board's is the board's divided in the fabric (:func:`qaccel.board.pll.clock_divider`)."""
     board_hz = platform.default_clk_frequency
     want = spec.default_clock_mhz(depth, n_actions, top) if clock_mhz is None else clock_mhz
     if not 0 < want < 1000:
         raise UserError(f"--clock-mhz {want}: expected a frequency in MHz")
     if abs(want * 1e6 - board_hz) < 1:
         return None, board_hz
+    if spec.family == "ice40" and want * 1e6 < board_hz and want < ICE40_OUT_MHZ[0]:
+        divider = clock_divider(board_hz, want * 1e6)
+        return divider, divider.out_hz
     pll = (ice40_pll if spec.family == "ice40" else ecp5_pll)(board_hz, want * 1e6)
     return pll, pll.out_hz
 
@@ -259,44 +287,10 @@ def _nextpnr_report(out):
         return json.load(f)
 
 
-def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=None, baud=DEFAULT_BAUD,
-                timeout_ms=DEFAULT_TIMEOUT_MS, map_name="", seed=1, timeout=3600, arch="pipelined", agents=1,
-                learn=False, q_bits=16, learner="classic"):
-    """Build the bitstream of ``image`` (a :class:`qaccel.pack.Image`: the memories' initial
-    contents and the sizes) for ``board`` into ``out``; return the :class:`BuildReport`
-    (also written to ``out/report.json``). Raises :class:`TimingFailed` when timing is not met.
-    ``learn`` builds the on-chip learner with W = ``q_bits`` instead (its Q memory starts at 0): the
-    ``learner`` ``"classic"`` or ``"pipelined"`` (:class:`gateware.learn.pipelined.PipelinedLearner`)."""
-    spec = check_board(board)
-    platform = spec.platform()
-    top_name = ("plearner" if learner == "pipelined" else "learner") if learn else f"{arch}-{agents}"
-    walls = image.tile_bits == WALL_TILE_BITS
-    if walls and top_name != "plearner":
-        raise UserError(f"--map {map_name or 'the map'} has walls: the {'classic learner' if learn else 'inference top'}"
-                        "'s board bitstream has no walls form (docs/spec.md 11.1); the pipelined learner's has: "
-                        "--learn --learner pipelined")
-    single_port = False
-    if top_name == "plearner":
-        single_port = check_fits(spec, board, image, q_bits).single_port
-    elif top_name not in spec.clocks:
-        raise UserError(f"--learn: the classic learner does not fit the {board}'s FPGA with the host link (its "
-                        "Q memory and update lanes need more logic cells than it has, docs/board.md); give "
-                        "--learner pipelined (its tables in block RAM), or build it for a ULX3S")
-    pll, clk_hz = clock_plan(spec, platform, clock_mhz, image.memmap.depth, image.n_actions, top_name)
-    link_hz = platform.default_clk_frequency          # the UART and the host link: the board's oscillator
-    divisor, baud_error = uart_divisor(link_hz, baud)
-    if not 0 < timeout_ms <= 10_000:
-        raise UserError(f"--frame-timeout-ms {timeout_ms}: expected 0 < ms <= 10000")
-    mm = image.memmap
-    design = BoardDesign(mm.rows, mm.cols, image.n_actions, q_bits if learn else image.value_bits,
-                         episode_bits=episode_bits, step_bits=step_bits, clk_hz=round(link_hz), divisor=divisor,
-                         timeout=max(1, round(timeout_ms * 1e-3 * link_hz)), core_hz=round(clk_hz), env_init=image.env,
-                         policy_init=None if learn else image.policy, arch=arch, agents=agents, learn=learn,
-                         learner=learner, walls=walls, single_port=single_port)
-    word_bits = design.accel.word_bits
-    top = BoardTop(design, pll, spec.leds)
-    out = Path(out)
-    t0 = time.monotonic()
+def _run_build(spec, platform, top, out, learn, single_port, seed, timeout):
+    """Write the platform's build files for ``top`` into ``out`` (the ice40/ECP5 pre-synthesis commands,
+    :func:`synth_options`, nextpnr's report) and run its script (Yosys, nextpnr, the packer; log
+    ``out/build.log``)."""
     env = toolchain_env(spec.family)
     old = os.environ.get("AMARANTH_USE_YOSYS")
     os.environ["AMARANTH_USE_YOSYS"] = "builtin"      # the debug Verilog, written while preparing
@@ -312,6 +306,52 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
             os.environ["AMARANTH_USE_YOSYS"] = old
     plan.extract(str(out))
     run_tool(["sh", f"build_{NAME}.sh"], cwd=out, log_path=out / "build.log", timeout=timeout, env=env)
+
+
+def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=None, baud=DEFAULT_BAUD,
+                timeout_ms=DEFAULT_TIMEOUT_MS, map_name="", seed=1, timeout=3600, arch="pipelined", agents=1,
+                learn=False, q_bits=16, learner="classic", ties="lowest", starts="fixed"):
+    """Build the bitstream of ``image`` (a :class:`qaccel.pack.Image`: the memories' initial
+    contents and the sizes) for ``board`` into ``out``; return the :class:`BuildReport`
+    (also written to ``out/report.json``). Raises :class:`TimingFailed` when timing is not met.
+    ``learn`` builds the on-chip learner with W = ``q_bits`` instead (its Q memory starts at 0): the
+    ``learner`` ``"classic"`` or ``"pipelined"`` (:class:`gateware.learn.pipelined.PipelinedLearner`),
+    the latter with random ties (``ties`` ``"random"``, docs/spec.md 11.3) and exploring starts
+    (``starts`` ``"random"``, 11.2) as :func:`check_options` allows."""
+    spec = check_board(board)
+    platform = spec.platform()
+    top_name = ("plearner" if learner == "pipelined" else "learner") if learn else f"{arch}-{agents}"
+    random_ties, random_starts = check_options(top_name, ties, starts)
+    walls = image.tile_bits == WALL_TILE_BITS
+    if walls and top_name != "plearner":
+        raise UserError(f"--map {map_name or 'the map'} has walls: the {'classic learner' if learn else 'inference top'}"
+                        "'s board bitstream has no walls form (docs/spec.md 11.1); the pipelined learner's has: "
+                        "--learn --learner pipelined")
+    single_port = False
+    if top_name == "plearner":
+        single_port = check_fits(spec, board, image, q_bits).single_port
+    elif top_name not in spec.clocks:
+        raise UserError(f"--learn: the classic learner does not fit the {board}'s FPGA with the host link (its "
+                        "Q memory and update lanes need more logic cells than it has, docs/board.md); give "
+                        "--learner pipelined (its tables in block RAM), or build it for a ULX3S")
+    clocks = "plearner-ties" if random_ties else top_name      # the default clock's entry in spec.clocks
+    pll, clk_hz = clock_plan(spec, platform, clock_mhz, image.memmap.depth, image.n_actions, clocks)
+    link_hz = platform.default_clk_frequency          # the UART and the host link: the board's oscillator
+    divisor, baud_error = uart_divisor(link_hz, baud)
+    if not 0 < timeout_ms <= 10_000:
+        raise UserError(f"--frame-timeout-ms {timeout_ms}: expected 0 < ms <= 10000")
+    mm = image.memmap
+    design = BoardDesign(mm.rows, mm.cols, image.n_actions, q_bits if learn else image.value_bits,
+                         episode_bits=episode_bits, step_bits=step_bits, clk_hz=round(link_hz), divisor=divisor,
+                         timeout=max(1, round(timeout_ms * 1e-3 * link_hz)), core_hz=round(clk_hz), env_init=image.env,
+                         policy_init=None if learn else image.policy, arch=arch, agents=agents, learn=learn,
+                         learner=learner, walls=walls, single_port=single_port, random_ties=random_ties,
+                         random_starts=random_starts)
+    word_bits = design.accel.word_bits
+    top = BoardTop(design, pll, spec.leds)
+    out = Path(out)
+    t0 = time.monotonic()
+    _run_build(spec, platform, top, out, learn, single_port, seed, timeout)
     rep = _nextpnr_report(out)
     fmax = rep.get("fmax", {})
     if not fmax:
@@ -348,7 +388,7 @@ def build_board(board, image, out, *, episode_bits=8, step_bits=8, clock_mhz=Non
                          {"policy": link.load_seconds(mm.depth, word_bits)})},
         bitstream=bitstream.name, seconds=round(time.monotonic() - t0, 3),
         leds={"busy": spec.led_names[0], "done": spec.led_names[1]},
-        pins=uart_pins(platform), critical_path=critical_path(rep, core_clock))
+        pins=uart_pins(platform), critical_path=critical_path(rep, core_clock), ties=ties, starts=starts)
     (out / "report.json").write_text(json.dumps(asdict(report), indent=1) + "\n")
     if not met:
         if link_achieved < link_hz / 1e6:

@@ -17,7 +17,8 @@ import serial
 
 from gateware.learn.pipelined import DEFAULT_STAGES
 
-from ..backends.learners import BOARD, BOARD_WALLS, check_learner
+from ..backends.amaranth.learner import start_cell
+from ..backends.learners import BOARD, BOARD_BUILD, BOARD_WALLS, BoardBitstream, check_learner
 from ..errors import UserError
 from ..learnconfig import policy_words
 from ..memmap import MemMap
@@ -290,8 +291,8 @@ class Board:
             rows[mm.address(*divmod(s, grid.cols))] = q_row_word(table[s], cfg.q_bits)
         self.write_memory(Command.WRITE_ENV, env_words(grid), WALL_TILE_BITS if info.walls else TILE_BITS)
         self.write_memory(Command.WRITE_Q, rows, cfg.n_actions * cfg.q_bits)
-        self.command(Command.LEARN_CONFIG, learn_config_payload(cfg, grid.start, pipelined=info.pipelined,
-                                                                walls=info.walls))
+        self.command(Command.LEARN_CONFIG, learn_config_payload(cfg, start_cell(grid, cfg), pipelined=info.pipelined,
+                                                                walls=info.walls, random_starts=info.random_starts))
         records, status = self.collect(cfg.episodes, window)
         q = np.zeros((grid.n_states, cfg.n_actions), dtype=np.int64)
         policy = [0] * grid.n_states
@@ -328,7 +329,10 @@ def check_board_learner(info, grid, cfg):
     """A :class:`~qaccel.errors.UserError` (exit 2) naming the option when the learner bitstream ``info``
     describes cannot run ``cfg`` on ``grid``: a map with walls without the walls form, a lag other than 0
     (classic) or :data:`BOARD_LAGS`
-    (pipelined), and what :func:`qaccel.backends.learners.check_learner` refuses the pipelined learner."""
+    (pipelined), random ties or exploring starts on the classic learner's, and what
+    :func:`qaccel.backends.learners.check_learner` refuses the pipelined learner's bitstream of the
+    options ``info`` reports (:class:`~qaccel.backends.learners.BoardBitstream`; an INFO-like ``info``
+    without them is a bitstream built without)."""
     if grid.has_walls and not info.walls:
         raise UserError(f"--map {grid.name}: a map with walls; this learner bitstream has the 2-bit environment of "
                         "maps without walls (docs/spec.md 11.1): build qaccel board build --learn --learner "
@@ -338,8 +342,14 @@ def check_board_learner(info, grid, cfg):
             raise UserError(f"--lag {cfg.lag}: the board runs the classic learner, which is exact (lag 0); build "
                             "qaccel board build --learn --learner pipelined for --lag "
                             f"{BOARD_LAGS[1]} (docs/board.md)")
+        for flag, value, plain in (("--ties", cfg.ties, "lowest"), ("--starts", cfg.starts, "fixed")):
+            if value != plain:
+                raise UserError(f"{flag} {value}: the board runs the classic learner, built without it; build "
+                                f"{BOARD_BUILD} {flag} {value} (docs/board.md)")
         return
     if cfg.lag not in BOARD_LAGS:
         raise UserError(f"--lag {cfg.lag}: the pipelined learner's bitstream runs --lag "
                         f"{' or '.join(map(str, BOARD_LAGS))} (its 3-stage update pipeline, docs/board.md)")
-    check_learner("pipelined", grid, cfg, BOARD_WALLS if info.walls else BOARD)
+    check_learner("pipelined", grid, cfg, BoardBitstream(BOARD_WALLS if info.walls else BOARD,
+                                                         getattr(info, "random_ties", False),
+                                                         getattr(info, "random_starts", False)))

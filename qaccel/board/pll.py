@@ -6,6 +6,7 @@ The searches are those of the vendors' open calculators, ``icepll`` (IceStorm) a
 are in Hz here (the tools take MHz).
 """
 
+import math
 from dataclasses import dataclass
 
 from ..errors import UserError
@@ -50,6 +51,24 @@ class Ecp5Pll:
         return (self.clkop_div - 1) // 2
 
 
+@dataclass(frozen=True)
+class ClockDivider:
+    """The accelerator's clock divided from the board's in the fabric, for clocks below the iCE40 PLL's
+    least (16 MHz): out = in / ``n``, a counter's output (high for ``n // 2`` of its ``n`` cycles) that
+    nextpnr puts on a global buffer (:class:`gateware.link.board.BoardTop`)."""
+
+    in_hz: float
+    out_hz: float
+    n: int
+    family = "divider"
+
+
+def clock_divider(in_hz, want_hz):
+    """The :class:`ClockDivider` of the fastest clock ``in_hz / n`` (n >= 2) not above ``want_hz``."""
+    n = max(2, math.ceil(in_hz / want_hz - 1e-9))
+    return ClockDivider(in_hz, in_hz / n, n)
+
+
 def _filter_range(pfd_mhz):
     for limit, value in ((17, 1), (26, 2), (44, 3), (66, 4), (101, 5)):
         if pfd_mhz < limit:
@@ -66,7 +85,8 @@ def ice40_pll(in_hz, want_hz):
     fin, want = in_hz / MHZ, want_hz / MHZ
     if not ICE40_OUT_MHZ[0] <= want <= ICE40_OUT_MHZ[1]:
         raise UserError(f"--clock-mhz {want:g}: the iCE40 PLL makes {ICE40_OUT_MHZ[0]} to {ICE40_OUT_MHZ[1]} MHz "
-                        f"(the board clock {fin:g} MHz needs no PLL: give --clock-mhz {fin:g})")
+                        f"(the board clock {fin:g} MHz needs no PLL: give --clock-mhz {fin:g}, or less for it "
+                        "divided in the fabric)")
     best = None
     for divr in range(16):
         pfd = fin / (divr + 1)

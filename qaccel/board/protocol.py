@@ -9,7 +9,8 @@ from dataclasses import dataclass
 
 from gateware.link.frames import CRC, MAX_PAYLOAD, SYNC, Error
 from gateware.link.host_link import CONFIG_FIELDS, PROTOCOL_VERSION, STATUS_BYTES, Command, Reply, word_bytes
-from gateware.link.target import LEARN_CONFIG_FIELDS, PIPELINED_FLAG, WALLS_FLAG, pipelined_learn_fields
+from gateware.link.target import (LEARN_CONFIG_FIELDS, PIPELINED_FLAG, RANDOM_STARTS_FLAG, RANDOM_TIES_FLAG,
+                                  WALLS_FLAG, pipelined_learn_fields)
 
 __all__ = ["SYNC", "CRC", "MAX_PAYLOAD", "Error", "Command", "Reply", "PROTOCOL_VERSION", "crc16", "encode",
            "FrameParser", "Info", "Status", "config_payload", "write_payloads", "LinkFigures",
@@ -104,6 +105,8 @@ class Info:
     core_hz: int = 0              # the accelerator's clock (``clk_hz`` is the link's)
     pipelined: bool = False       # the pipelined learner's bitstream (INFO's W byte, bit 6)
     walls: bool = False           # ... its walls form (bit 7): 3-bit tiles, r_wall in LEARN_CONFIG
+    random_ties: bool = False     # ... built with random ties (the agents byte, bit 6)
+    random_starts: bool = False   # ... with exploring starts (bit 7): random_starts last in LEARN_CONFIG
 
     #: Bytes of the INFO payload.
     SIZE = 26
@@ -114,9 +117,11 @@ class Info:
             raise ValueError(f"INFO reply of {len(payload)} bytes, version {payload[:1].hex() or '-'}: expected "
                              f"{cls.SIZE} bytes of version {PROTOCOL_VERSION} (rebuild the bitstream)")
         words = [int.from_bytes(payload[i:i + 4], "little") for i in (8, 12, 16)]
-        w = payload[21]
-        return cls(*payload[:8], *words, payload[20], w & ~(PIPELINED_FLAG | WALLS_FLAG),
-                   int.from_bytes(payload[22:26], "little"), bool(w & PIPELINED_FLAG), bool(w & WALLS_FLAG))
+        agents, w = payload[20], payload[21]
+        return cls(*payload[:8], *words, agents & ~(RANDOM_TIES_FLAG | RANDOM_STARTS_FLAG),
+                   w & ~(PIPELINED_FLAG | WALLS_FLAG), int.from_bytes(payload[22:26], "little"),
+                   bool(w & PIPELINED_FLAG), bool(w & WALLS_FLAG), bool(agents & RANDOM_TIES_FLAG),
+                   bool(agents & RANDOM_STARTS_FLAG))
 
     @property
     def learner(self):
@@ -213,18 +218,21 @@ class LinkFigures:
         return (out + back) * UART_BITS_PER_BYTE / self.baud
 
 
-def learn_config_payload(cfg, start, mode=0, pipelined=False, walls=False):
+def learn_config_payload(cfg, start, mode=0, pipelined=False, walls=False, random_starts=False):
     """The LEARN_CONFIG payload of ``cfg`` (a :class:`qaccel.learnconfig.LearnConfig`) from ``start``
     (docs/uart.md, "The learner bitstream"): the rewards as W-bit two's complement. ``pipelined``: the
     pipelined learner's layout, ``lagged`` = 1 when ``cfg.lag`` is not 0 (the host checks the lag first);
-    ``walls``: its walls form's, R_W (``r_wall``) last."""
+    ``walls``: its walls form's, R_W (``r_wall``) after the classic fields; ``random_starts``: a bitstream
+    built with exploring starts, the field ``random_starts`` last (1 with ``cfg.starts`` "random", when
+    ``start`` is the fallback cell, :func:`qaccel.backends.amaranth.learner.start_cell`)."""
     mask = (1 << cfg.q_bits) - 1
     values = {"mode": mode, "sarsa": int(cfg.algo == "sarsa"), "lagged": int(cfg.lag != 0), "episodes": cfg.episodes,
               "max_steps": cfg.max_steps, "start_a": start[0], "start_b": start[1], "alpha": cfg.alpha_q,
               "gamma": cfg.gamma_q, "eps0": cfg.eps0, "eps_min": cfg.eps_min, "decay": cfg.decay_q,
               "r_step": cfg.r_step & mask, "r_obstacle": cfg.r_obstacle & mask, "r_goal": cfg.r_goal & mask,
-              "seed": cfg.seed, "slippery": int(cfg.slippery), "r_wall": cfg.r_wall & mask}
-    fields = pipelined_learn_fields(walls) if pipelined else LEARN_CONFIG_FIELDS
+              "seed": cfg.seed, "slippery": int(cfg.slippery), "r_wall": cfg.r_wall & mask,
+              "random_starts": int(cfg.starts == "random")}
+    fields = pipelined_learn_fields(walls, random_starts) if pipelined else LEARN_CONFIG_FIELDS
     return b"".join(int(values[name]).to_bytes(n, "little") for name, n in fields)
 
 

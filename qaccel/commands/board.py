@@ -14,7 +14,8 @@ from ..board.build import BOARDS, DEFAULT_BAUD, DEFAULT_TIMEOUT_MS, build_board
 from ..board.driver import WINDOW, Board
 from ..board.sim_port import SimSerial
 from ..errors import UserError
-from ..maps import build_name
+from ..learnconfig import TIES
+from ..maps import STARTS, build_name
 from qaccel.report.metrics import write_metrics
 from ..pack import pack, saturation_warning
 from ..record import as_dicts
@@ -61,6 +62,14 @@ def add_arguments(p):
     b.add_argument("--learner", choices=("classic", "pipelined"), default="classic",
                    help="with --learn: the classic learner (default; ULX3S only) or the pipelined one (its tables "
                         "in block RAM, exact or --lag 3; docs/board.md)")
+    b.add_argument("--ties", choices=TIES, default=TIES[0],
+                   help="with --learn --learner pipelined: random builds the learner with random ties (docs/spec.md "
+                        "section 11.3), which qaccel board learn --ties random then runs (and --ties lowest not); "
+                        "default lowest")
+    b.add_argument("--starts", choices=STARTS, default=STARTS[0],
+                   help="with --learn --learner pipelined: random builds the learner with exploring starts "
+                        "(docs/spec.md section 11.2), which qaccel board learn then runs with --starts random or "
+                        "fixed; default fixed")
     b.add_argument("--seed", type=int_arg, default=1, help="nextpnr placement seed (default 1)")
     b.add_argument("-o", "--out", metavar="DIR", help="output directory (default build/NAME/board_BOARD)")
     add_quiet(b)
@@ -139,7 +148,7 @@ def run_build(args):
             rep = build_board(args.board, image, out, episode_bits=args.episode_bits, step_bits=args.step_bits,
                               clock_mhz=args.clock_mhz, baud=args.baud, timeout_ms=args.frame_timeout_ms,
                               map_name=grid.name, seed=args.seed, arch=arch, agents=agents, learn=args.learn,
-                              q_bits=args.q_bits, learner=args.learner)
+                              q_bits=args.q_bits, learner=args.learner, ties=args.ties, starts=args.starts)
     except UserError as err:
         if (out / "report.json").is_file():
             _write_metrics(out, json.loads((out / "report.json").read_text()))
@@ -155,11 +164,14 @@ def print_build(rep, out):
     u = rep.utilization
     print(f"{rep.board} ({rep.device}): {rep.logic_cells} of {rep.logic_cells_available} logic cells, "
           f"{rep.brams} block RAMs; " + ", ".join(f"{k} {v['used']}/{v['available']}" for k, v in sorted(u.items())))
-    pll = "board clock, no PLL" if rep.pll is None else f"PLL from {rep.board_clock_mhz:g} MHz"
+    pll = ("board clock, no PLL" if rep.pll is None else
+           f"the board's {rep.board_clock_mhz:g} MHz divided by {rep.pll['n']} in the fabric" if "n" in rep.pll else
+           f"PLL from {rep.board_clock_mhz:g} MHz")
     print(f"accelerator clock {rep.clock_mhz:.3f} MHz ({pll}); achieved Fmax {rep.fmax_mhz:.2f} MHz: timing met"
           + (" (critical path: {} -> {})".format(*rep.critical_path["blocks"]) if rep.critical_path else ""))
     print(f"host link clock {rep.board_clock_mhz:g} MHz (the board's); achieved Fmax {rep.link_fmax_mhz:.2f} MHz")
-    print(f"top: {rep.arch}, {rep.agents} agent(s)")
+    print(f"top: {rep.arch}, {rep.agents} agent(s)" + (f"; --ties {rep.ties}, --starts {rep.starts}"
+                                                       if rep.arch == "plearner" else ""))
     print(f"UART {rep.baud:.0f} baud (divisor {rep.divisor}, {rep.baud_error:+.2%}): {rep.records_per_second:.0f} "
           f"records/s; loading " + ", ".join(f"the {'Q-table' if k == 'q' else k} {v * 1e3:.1f} ms"
                                              for k, v in rep.load_seconds.items()) + " (wire time)")

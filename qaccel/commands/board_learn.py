@@ -16,6 +16,7 @@ from gateware.link.board import BoardDesign
 from ..board.driver import WINDOW, Board
 from ..board.sim_port import SimSerial
 from ..errors import UserError
+from ..learnconfig import TIES
 from qaccel.runs.learning import as_json, first_learn_difference, learn_on
 from qaccel.report.table import format_records
 from ..rewards import PRESETS
@@ -48,7 +49,7 @@ def add_learn_parser(sub, parser_class):
                        description="load the map (and a starting table), learn on the board, read back the Q-table "
                                    "and policy, and compare them and the records with the fixed-point model")
     add_port(r, "the learner board design")
-    add_map(r)
+    add_map(r, starts=True)
     r.add_argument("--episodes", metavar="N", type=int_arg, required=True, help="episodes to learn")
     r.add_argument("--max-steps", metavar="L", type=int_arg, default=None, help="step limit (default as qaccel learn)")
     r.add_argument("--algo", choices=("q", "sarsa"), default="q", help="q (Q-learning, default) or sarsa")
@@ -62,6 +63,9 @@ def add_learn_parser(sub, parser_class):
                                          "step reward)")):
         r.add_argument(flag, type=float_arg, default=None, help=what)
     r.add_argument("--rewards", choices=tuple(PRESETS), default="thesis", help="reward preset (default thesis)")
+    r.add_argument("--ties", choices=TIES, default="lowest",
+                   help="a greedy tie: lowest (default) or random (docs/spec.md section 11.3); random on a pipelined "
+                        "learner's bitstream built with --ties random only, and lowest only on one built without")
     r.add_argument("--q-bits", metavar="W", type=int_arg, default=16, help="width of a Q value (default 16)")
     r.add_argument("--q-frac", metavar="F", type=int_arg, default=None, help="fraction bits (default as qaccel learn)")
     r.add_argument("--qtable-init", metavar="Q.npy", help="start from this float table instead of zeros")
@@ -86,6 +90,16 @@ def add_learn_parser(sub, parser_class):
     r.set_defaults(_board=run_learn, ecc="none")
 
 
+def sim_options(learner, grid, cfg):
+    """The forms of the pipelined learner ``--port sim`` simulates for the run ``cfg`` on ``grid``, as
+    ``qaccel board build`` would build them (``BoardDesign``'s ``walls``, ``random_ties``, ``random_starts``):
+    the walls form for a map with walls, random ties and exploring starts when the run asks for them; none
+    for the classic learner, whose bitstream has none of them."""
+    if learner != "pipelined":
+        return {}
+    return {"walls": grid.has_walls, "random_ties": cfg.ties == "random", "random_starts": cfg.starts == "random"}
+
+
 def run_learn(args):
     grid = get_map(args)
     check_link_options(args)
@@ -94,7 +108,7 @@ def run_learn(args):
         design = BoardDesign(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
                              step_bits=cfg.step_bits, clk_hz=SIM_CLOCK_HZ, divisor=SIM_DIVISOR,
                              timeout=SIM_TIMEOUT_CYCLES, learn=True, learner=args.learner or "classic",
-                             walls=args.learner == "pipelined" and grid.has_walls)
+                             **sim_options(args.learner, grid, cfg))
         board = Board(SimSerial(design), timeout=0.05, name="--port sim")
     else:
         if not args.baud > 0:

@@ -134,7 +134,7 @@ def test_timing_failure_exits_1_and_sets_the_bitstream_aside(tmp_path, capsys):
 @pytest.mark.parametrize("argv,flag", [
     (["build", "--board", "nosuch", "--map", "thesis4x4"], "--board"),
     (["build", "--board", "icebreaker", "--map", "no/such/map.txt"], "no/such/map.txt"),
-    (["build", "--board", "icebreaker", "--map", "thesis4x4", "--clock-mhz", "5"], "--clock-mhz"),
+    (["build", "--board", "icebreaker", "--map", "thesis4x4", "--clock-mhz", "14"], "--clock-mhz"),
     (["build", "--board", "icebreaker", "--map", "thesis4x4", "--baud", "30000000"], "--baud"),
     (["build", "--board", "icebreaker", "--map", "thesis4x4", "--frame-timeout-ms", "0"], "--frame-timeout-ms"),
     (["build", "--board", "icebreaker", "--map", "thesis4x4", "--learn"], "--learn"),
