@@ -57,7 +57,8 @@ def test_table_output_names_learner_and_lag(capsys):
 
 @pytest.mark.parametrize("extra, named", [
     (["--backend", "amaranth", "--learner", "pipelined", "--lag", "2"], "--lag 2"),
-    (["--backend", "amaranth", "--lag", "3"], "--lag 3"),
+    (["--backend", "amaranth", "--learner", "classic", "--lag", "3"], "--lag 3"),
+    (["--backend", "amaranth", "--lag", "4"], "--lag 4"),
     (["--backend", "amaranth", "--learner", "pipelined", "--algo", "sarsa", "--lag", "3"], "--lag 3"),
     (["--algo", "sarsa", "--lag", "1"], "--lag"),
     (["--lag", "-1"], "--lag"),
@@ -87,3 +88,23 @@ def test_synth_pipelined_learner(tmp_path, capsys):
     assert report["asic"]["blocks"]["q_ram"]["flip_flops"] >= 16 * 4 * 16
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["qaccel__learn__fmax__mhz"] > 0
+
+
+@pytest.mark.parametrize("extra, learner", [([], "pipelined"), (["--lag", "3"], "pipelined"),
+                                            (["--ecc", "parity"], "classic"), (["--algo", "double"], "classic")])
+def test_the_default_learner(extra, learner, capsys):
+    """No ``--learner`` (docs/spec.md 9.9): the pipelined learner wherever it runs the run, else the classic
+    one (a memory code; ``--algo double``, the classic learner's double form); either way the run equals
+    the model's."""
+    argv = ["learn", "--map", "thesis4x4", "--episodes", "30", "--slippery", "--seed", "2", "--json"] + extra
+    code, out, err = run(argv + ["--backend", "amaranth"], capsys)
+    assert code == 0, err
+    got = json.loads(out)
+    code, out, err = run([a for a in argv if a not in ("--ecc", "parity")], capsys)   # the model has no code
+    assert code == 0, err
+    want = json.loads(out)
+    assert got["q"] == want["q"] and [{k: v for k, v in e.items() if k != "ecc_error"} for e in got["episodes"]] \
+        == want["episodes"]
+    assert got.get("learner", "classic") == learner
+    code, out, _ = run([a for a in argv if a != "--json"] + ["--backend", "amaranth", "--rows", "0"], capsys)
+    assert code == 0 and f"{learner} learner" in out

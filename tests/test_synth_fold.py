@@ -6,6 +6,7 @@ is tests/gateware/test_learner.py::test_constant_hyperparameters_give_the_same_r
 import pytest
 
 from gateware.learn.learner import QLearner
+from gateware.learn.pipelined import PipelinedLearner
 from qaccel.backends.amaranth.learner import build
 from qaccel.cli import main
 from qaccel.learnconfig import LearnConfig
@@ -33,8 +34,13 @@ def test_fold_reaches_the_design_with_the_quantised_values(monkeypatch, tmp_path
     # without --fold: run-time inputs
     seen.clear()
     with pytest.raises(SystemExit):
-        main(["synth", "--learn", "--map", "thesis4x4", "-o", str(tmp_path / "r")])
+        main(["synth", "--learn", "--learner", "classic", "--map", "thesis4x4", "-o", str(tmp_path / "r")])
     assert seen["design"].hyper is None
+    # without --learner either: the pipelined learner, the default (docs/spec.md 9.9)
+    seen.clear()
+    with pytest.raises(SystemExit):
+        main(["synth", "--learn", "--map", "thesis4x4", "-o", str(tmp_path / "p")])
+    assert isinstance(seen["design"], PipelinedLearner)
     assert build(load_map("thesis4x4"), want, constant_hyper=True).hyper == design.hyper
 
 

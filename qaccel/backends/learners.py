@@ -114,3 +114,19 @@ def check_double(learner, grid, cfg, backend):
         raise UserError(f"--ecc {cfg.ecc} with --algo double: the double learner's memories have no code "
                         f"(docs/spec.md 9.10)")
     return learner
+
+
+def choose_learner(grid, cfg, backend):
+    """The single learner a hardware run uses when ``--learner`` is not given (docs/spec.md 9.9): the
+    pipelined one when it runs ``cfg`` on ``grid`` on ``backend`` (:func:`check_learner`), else the classic
+    one (a memory code, ``--algo double``); a run neither runs raises the pipelined learner's
+    :class:`~qaccel.errors.UserError` (the classic one's for ``--algo double``, its own form)."""
+    if cfg.algo == "double":
+        return check_learner("classic", grid, cfg, backend)
+    try:
+        return check_learner("pipelined", grid, cfg, backend)
+    except UserError as why:
+        try:
+            return check_learner("classic", grid, cfg, backend)
+        except UserError:
+            raise why from None

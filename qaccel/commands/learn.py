@@ -94,9 +94,10 @@ def add_arguments(p):
                    help="with --agents 8: a job of N runs, 8..255 (default 8); run j is seeded from --seed "
                         "and j, and a learner whose run is over takes the next waiting run (docs/spec.md "
                         "section 9.7)")
-    p.add_argument("--learner", choices=LEARNERS, default="classic",
-                   help="the single learner on a hardware backend: classic (default, docs/spec.md 9.6) or "
-                        "pipelined (its tables in block RAM, docs/spec.md 9.9)")
+    p.add_argument("--learner", choices=LEARNERS, default=None,
+                   help="the single learner on a hardware backend: pipelined (its tables in block RAM, "
+                        "docs/spec.md 9.9) or classic (9.6); default: the pipelined one wherever it runs the "
+                        "run, else the classic one (--ecc, --algo double)")
     p.add_argument("--single-port", action="store_true",
                    help="with --learner pipelined on amaranth, iverilog, verilator or gate: its single-port form "
                         "(docs/spec.md 9.9; the Q table as in iCE40 SPRAM, no step in the cycle after a write): the "
@@ -217,8 +218,8 @@ def print_one(args, grid, cfg, job, out):
         return
     if args.json:
         obj = as_json(result, cycles, args.backend)
-        if args.learner != "classic" or cfg.lag:       # docs/spec.md 9.9
-            obj.update(learner=args.learner, lag=cfg.lag)
+        if job.learner not in (None, "classic") or cfg.lag:       # docs/spec.md 9.9
+            obj.update(learner=job.learner, lag=cfg.lag)
         if getattr(args, "single_port", False):
             obj["single_port"] = True
         if cfg.algo == "double":                        # docs/spec.md 9.10: the two tables beside the mean
@@ -234,7 +235,7 @@ def print_one(args, grid, cfg, job, out):
           f"{result.updates} updates in {result.steps} steps")
     if cycles is not None:
         form = " (single-port)" if getattr(args, "single_port", False) else ""
-        print(f"{cycles} clock cycles ({args.backend} backend, {args.learner} learner{form}, lag {cfg.lag}): "
+        print(f"{cycles} clock cycles ({args.backend} backend, {job.learner} learner{form}, lag {cfg.lag}): "
               f"{result.steps / cycles:.4f} updates per cycle")
     if result.ecc is not None:
         e = result.ecc

@@ -14,7 +14,7 @@ from ..errors import FieldError, UserError
 from qaccel.flow.eight import EIGHT_TOP, synthesize_eight
 from qaccel.runs.eight import AGENTS
 from qaccel.flow.learn import PIPELINED_TOP, synthesize_learner
-from qaccel.backends.learners import LEARNERS, check_learner
+from qaccel.backends.learners import LEARNERS, check_learner, choose_learner
 from gateware.learn.pipelined import DEFAULT_STAGES, stages_for
 from qaccel.backends.iverilog.learner import TOP as LEARNER_TOP
 from ..learnconfig import DEFAULT_Q_BITS, MAX_Q_BITS, MIN_Q_BITS, TIES, LearnConfig
@@ -51,9 +51,11 @@ def add_arguments(p):
                    help=f"episode counter width (default {DEFAULT_COUNTER_BITS})")
     p.add_argument("--step-bits", type=int_arg, default=DEFAULT_COUNTER_BITS,
                    help=f"step counter width (default {DEFAULT_COUNTER_BITS})")
-    p.add_argument("--learner", choices=LEARNERS, default="classic",
-                   help="--learn: the classic learner (default) or the pipelined one (docs/spec.md 9.9; module "
-                        "plearner_top, build/NAME/synth_learn_pipelined)")
+    p.add_argument("--learner", choices=LEARNERS, default=None,
+                   help="--learn: the pipelined learner (docs/spec.md 9.9; module plearner_top, "
+                        "build/NAME/synth_learn_pipelined) or the classic one (qlearner_top, build/NAME/synth_learn); "
+                        "default: the pipelined one wherever it has the run's options, else the classic one (--ecc, "
+                        "--fold)")
     p.add_argument("--lag", metavar="D", type=int_arg, default=0,
                    help="--learn --learner pipelined: 0 or 3 (the 3-stage design, default) or 5 (the 5-stage one; "
                         "docs/spec.md 9.9)")
@@ -161,10 +163,13 @@ def run_learn(args, grid):
     if args.arch != "thesis":
         raise UserError(f"--arch {args.arch}: not used with --learn (give --agents 8 for the eight learners)")
     eight = args.agents == AGENTS
-    pipelined = args.learner == "pipelined"
+    learner = args.learner
+    if learner is None:     # docs/spec.md 9.9: the pipelined learner unless the run needs the classic one
+        learner = "classic" if eight or args.fold is not None else choose_learner(grid, cfg, "synth")
+    pipelined = learner == "pipelined"
     if pipelined and eight:
         raise UserError(f"--learner pipelined with --agents {args.agents}: the eight learners are one design")
-    check_learner(args.learner, grid, cfg, "synth")
+    check_learner(learner, grid, cfg, "synth")
     stages = stages_for(cfg.lag)
     if args.fold is not None and (eight or pipelined):
         raise UserError(f"--fold with {'--agents 8' if eight else '--learner pipelined'}: only the classic "
@@ -177,7 +182,7 @@ def run_learn(args, grid):
             rep = synthesize_eight(grid, cfg, out, liberty=args.liberty, fpga=args.fpga, clock_ns=args.clock_ns)
         else:
             rep = synthesize_learner(grid, cfg, out, liberty=args.liberty, fpga=args.fpga, clock_ns=args.clock_ns,
-                                     learner=args.learner, constant_hyper=args.fold is not None)
+                                     learner=learner, constant_hyper=args.fold is not None)
     if args.quiet:
         return 0
     top = EIGHT_TOP if eight else PIPELINED_TOP if pipelined else LEARNER_TOP
@@ -199,7 +204,7 @@ def run(args):
     grid = get_map(args)
     if args.learn:
         return run_learn(args, grid)
-    if args.learner != "classic" or args.lag:
+    if args.learner is not None or args.lag:
         raise UserError(f"--learner {args.learner} --lag {args.lag}: only with --learn")
     if args.q_bits is not None:
         raise UserError(f"--q-bits {args.q_bits}: only with --learn (the inference policy word's value width "

@@ -32,7 +32,9 @@ class LearnJob:
 
     ``results``: one :class:`sw.learn.LearnResult` (``agents`` 1) or one per run of the eight-learner
     job; ``cycles`` from start to done (None for the model); ``checked``: compared with the model;
-    ``difference``: the first difference from the model's run, or None (equal, or not compared).
+    ``difference``: the first difference from the model's run, or None (equal, or not compared);
+    ``learner``: the single learner that ran (:data:`qaccel.backends.learners.LEARNERS`; None for the model
+    unless one was named, and for the eight learners).
     """
 
     backend: str
@@ -41,6 +43,7 @@ class LearnJob:
     cycles: object
     checked: bool
     difference: str = None
+    learner: str = None
 
     @property
     def result(self):

@@ -49,8 +49,8 @@ def tiny(tmp_path_factory):
 
 def test_synth_learn_writes_the_learner_report(tiny, tmp_path, capsys):
     out = tmp_path / "s"
-    assert main(["synth", "--learn", "--map", str(tiny["map"]), "--q-bits", "4", "--episode-bits", "11",
-                 "--step-bits", "4", "-o", str(out)]) == 0
+    assert main(["synth", "--learn", "--learner", "classic", "--map", str(tiny["map"]), "--q-bits", "4",
+                 "--episode-bits", "11", "--step-bits", "4", "-o", str(out)]) == 0
     text = capsys.readouterr().out
     assert "qlearner_top" in text and "q_memory" in text and "Fmax" in text
     rep = json.loads((out / "report.json").read_text())
@@ -271,7 +271,7 @@ def test_background_returns_the_result_or_raises_the_error(tmp_path):
 def test_learn_command_takes_the_learners_netlist(tiny, capsys, tmp_path):
     netlist = str(tiny["synth"].netlist)
     base = ["learn", "--map", str(tiny["map"]), "--episodes", "5", "--max-steps", "12", "--q-bits", "4",
-            "--episode-bits", "11", "--step-bits", "4", "--slippery", "--seed", "3"]
+            "--episode-bits", "11", "--step-bits", "4", "--slippery", "--seed", "3", "--learner", "classic"]
     assert main(base + ["--backend", "gate", "--netlist", netlist, "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["backend"] == "gate" and len(out["episodes"]) == 5 and out["cycles"] > 0

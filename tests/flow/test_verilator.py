@@ -16,6 +16,7 @@ from qaccel.backends.verilator import build as vl
 from qaccel.errors import UserError
 from qaccel.backends.verilator.learner import learn_verilator
 from qaccel.backends.iverilog.learner import learn_iverilog
+from qaccel.backends.iverilog.pipelined_learner import learn_pipelined_iverilog
 from qaccel.learnconfig import LearnConfig, q_range
 from qaccel.runs.learning import first_learn_difference
 from qaccel.maps import load_map, random_map
@@ -105,13 +106,18 @@ def test_cli_sim_and_learn(cache, tmp_path, capsys, monkeypatch, thesis_q):
     assert hw["cycles"] == sum(r["steps"] for r in sw["episodes"]) + 2
 
     args = ["learn", "--map", "thesis4x4", "--episodes", "200", "--slippery", "--seed", "5", "--json"]
-    assert main(args + ["--backend", "verilator"]) == 0  # exit 1 on any difference from the model
-    hw = json.loads(capsys.readouterr().out)
+    cfg = LearnConfig.make(200, 100, slippery=True, seed=5)
     assert main(args) == 0
     sw = json.loads(capsys.readouterr().out)
-    assert {k: v for k, v in hw.items() if k not in ("cycles", "backend")} == \
-           {k: v for k, v in sw.items() if k not in ("cycles", "backend")}
-    assert hw["cycles"] == learn_iverilog(load_map("thesis4x4"), LearnConfig.make(200, 100, slippery=True, seed=5))[1]
+    # no --learner: the pipelined learner (docs/spec.md 9.9), the run's cycles those of its Icarus run
+    for learner, cycles in ((None, learn_pipelined_iverilog), ("classic", learn_iverilog)):
+        named = [] if learner is None else ["--learner", learner]
+        assert main(args + ["--backend", "verilator"] + named) == 0  # exit 1 on any difference from the model
+        hw = json.loads(capsys.readouterr().out)
+        assert {k: v for k, v in hw.items() if k not in ("cycles", "backend", "learner", "lag")} == \
+               {k: v for k, v in sw.items() if k not in ("cycles", "backend")}
+        assert hw.get("learner", "classic") == (learner or "pipelined")
+        assert hw["cycles"] == cycles(load_map("thesis4x4"), cfg)[1]
 
 
 # One geometry, W and counter widths: one executable for every map, table and algorithm.

@@ -144,7 +144,7 @@ def test_cli_single_port(capsys):
 
 
 @pytest.mark.parametrize("extra,needle", [
-    (["--backend", "amaranth"], "--single-port: a form of the pipelined learner"),
+    (["--backend", "amaranth", "--learner", "classic"], "--single-port: a form of the pipelined learner"),
     (["--backend", "amaranth", "--learner", "pipelined", "--agents", "8"], "give --learner pipelined and --agents 1"),
     (["--learner", "pipelined"], "--single-port with --backend model: a form of the learner's design (docs/spec.md "
                                  "9.9); give --backend amaranth, iverilog, verilator or gate"),
