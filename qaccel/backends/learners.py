@@ -106,7 +106,7 @@ def check_double(learner, grid, cfg, backend):
     if backend not in DOUBLE_BACKENDS:
         raise UserError(f"--algo double on --backend {backend}: the double learner runs on "
                         f"{', '.join(DOUBLE_BACKENDS)} and the model (docs/spec.md 9.10); the gate backend "
-                        f"simulates the classic learner's netlist only")
+                        f"simulates the classic and pipelined learners' netlists, not the double learner's")
     if cfg.starts != "fixed":
         raise UserError(f"--starts {cfg.starts} with --algo double: the double learner starts every episode at the "
                         f"map's start (docs/spec.md 9.10); the model (--backend model) runs exploring starts")
