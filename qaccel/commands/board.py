@@ -59,9 +59,9 @@ def add_arguments(p):
     b.add_argument("--learn", action="store_true",
                    help="the on-chip learner instead of an inference top (docs/uart.md; qaccel board learn)")
     b.add_argument("--q-bits", metavar="W", type=int_arg, default=16, help="with --learn: Q value width (default 16)")
-    b.add_argument("--learner", choices=("classic", "pipelined"), default="classic",
-                   help="with --learn: the classic learner (default; ULX3S only) or the pipelined one (its tables "
-                        "in block RAM, exact or --lag 3; docs/board.md)")
+    b.add_argument("--learner", choices=("classic", "pipelined"), default=None,
+                   help="with --learn: the pipelined learner (default, docs/spec.md 9.9: its tables in block RAM, "
+                        "exact or --lag 3; docs/board.md) or the classic one (ULX3S only)")
     b.add_argument("--ties", choices=TIES, default=TIES[0],
                    help="with --learn --learner pipelined: random builds the learner with random ties (docs/spec.md "
                         "section 11.3), which qaccel board learn --ties random then runs (and --ties lowest not); "
@@ -132,7 +132,7 @@ def run_build(args):
         q = np.zeros((grid.n_states, args.actions or 4))
     RunConfig.make(1, 1, episode_bits=args.episode_bits, step_bits=args.step_bits)   # checks the widths
     arch, agents = board_top(args)
-    if args.learner != "classic" and not args.learn:
+    if args.learner is not None and not args.learn:
         raise UserError(f"--learner {args.learner}: a learner is built with --learn")
     if args.learn and not 2 <= args.q_bits <= 32:
         raise UserError(f"--q-bits {args.q_bits}: expected 2..32")
@@ -148,7 +148,8 @@ def run_build(args):
             rep = build_board(args.board, image, out, episode_bits=args.episode_bits, step_bits=args.step_bits,
                               clock_mhz=args.clock_mhz, baud=args.baud, timeout_ms=args.frame_timeout_ms,
                               map_name=grid.name, seed=args.seed, arch=arch, agents=agents, learn=args.learn,
-                              q_bits=args.q_bits, learner=args.learner, ties=args.ties, starts=args.starts)
+                              q_bits=args.q_bits, learner=args.learner or "pipelined", ties=args.ties,
+                              starts=args.starts)
     except UserError as err:
         if (out / "report.json").is_file():
             _write_metrics(out, json.loads((out / "report.json").read_text()))

@@ -81,8 +81,8 @@ def add_learn_parser(sub, parser_class):
                    help="updates a read may miss (docs/spec.md 9.8): 0 (exact, default), or 3 on the pipelined "
                         "learner's bitstream")
     r.add_argument("--learner", choices=("classic", "pipelined"), default=None,
-                   help="the learner: with --port sim the design simulated (default classic); on a board its "
-                        "bitstream's, which INFO names (given, it must match)")
+                   help="the learner: with --port sim the design simulated (default pipelined, classic for "
+                        "SARSA); on a board its bitstream's, which INFO names (given, it must match)")
     r.add_argument("--json", action="store_true",
                    help='print {"episodes", "q", "policy", "saturated", "cycles", "backend": "board"}')
     r.add_argument("--no-check", action="store_true", help="do not compare with the fixed-point model")
@@ -105,10 +105,13 @@ def run_learn(args):
     check_link_options(args)
     cfg, q_init = config_and_table(args, grid)
     if args.port == "sim":
+        # the default: the pipelined learner's bitstream (docs/spec.md 9.9), the classic one's for SARSA, which
+        # the pipelined learner's bitstream is built without
+        learner = args.learner or ("classic" if cfg.algo == "sarsa" else "pipelined")
         design = BoardDesign(grid.rows, grid.cols, cfg.n_actions, cfg.q_bits, episode_bits=cfg.episode_bits,
                              step_bits=cfg.step_bits, clk_hz=SIM_CLOCK_HZ, divisor=SIM_DIVISOR,
-                             timeout=SIM_TIMEOUT_CYCLES, learn=True, learner=args.learner or "classic",
-                             **sim_options(args.learner, grid, cfg))
+                             timeout=SIM_TIMEOUT_CYCLES, learn=True, learner=learner,
+                             **sim_options(learner, grid, cfg))
         board = Board(SimSerial(design), timeout=0.05, name="--port sim")
     else:
         if not args.baud > 0:

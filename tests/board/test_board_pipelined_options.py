@@ -184,7 +184,8 @@ def test_board_learn_command_with_both_options(capsys):
 
 @pytest.mark.parametrize("argv,flag", [
     (["--ties", "random"], "--ties random: only the pipelined learner's bitstream is built with it"),
-    (["--learn", "--board", "ulx3s-25f", "--starts", "random"], "--starts random: only the pipelined learner's"),
+    (["--learn", "--learner", "classic", "--board", "ulx3s-25f", "--starts", "random"],
+     "--starts random: only the pipelined learner's"),
 ])
 def test_board_build_refuses_the_options_elsewhere(argv, flag, tmp_path, capsys):
     """The options on an inference top or the classic learner: exit 2 naming the flag, before any tool

@@ -137,7 +137,7 @@ def test_timing_failure_exits_1_and_sets_the_bitstream_aside(tmp_path, capsys):
     (["build", "--board", "icebreaker", "--map", "thesis4x4", "--clock-mhz", "14"], "--clock-mhz"),
     (["build", "--board", "icebreaker", "--map", "thesis4x4", "--baud", "30000000"], "--baud"),
     (["build", "--board", "icebreaker", "--map", "thesis4x4", "--frame-timeout-ms", "0"], "--frame-timeout-ms"),
-    (["build", "--board", "icebreaker", "--map", "thesis4x4", "--learn"], "--learn"),
+    (["build", "--board", "icebreaker", "--map", "thesis4x4", "--learn", "--learner", "classic"], "--learn"),
     (["build", "--board", "icebreaker", "--map", "thesis4x4", "--arch", "thesis", "--agents", "2"], "--agents"),
     (["build", "--board", "ulx3s-25f", "--map", "thesis4x4", "--learn", "--q-bits", "40"], "--q-bits"),
     (["run", "--port", "/dev/no-such-qaccel-port", "--map", "thesis4x4", "--qtable", "Q", "--episodes", "1",
@@ -191,7 +191,8 @@ def test_ulx3s_learner_bitstream_met_timing(tmp_path):
     tiny = tmp_path / "tiny.txt"
     tiny.write_text("SF\nFE\n")
     out = tmp_path / "out"
-    assert main(["board", "build", "--board", "ulx3s-25f", "--map", str(tiny), "--learn", "-o", str(out)]) == 0
+    assert main(["board", "build", "--board", "ulx3s-25f", "--map", str(tiny), "--learn", "--learner", "classic",
+                 "-o", str(out)]) == 0
     rep = json.loads((out / "report.json").read_text())
     assert rep["arch"] == "learner" and rep["timing_met"] and rep["word_bits"] == 2 + 16
     assert rep["clock_mhz"] == pytest.approx(15.625) and rep["fmax_mhz"] >= rep["clock_mhz"]

@@ -216,10 +216,11 @@ def test_block_ram_counts_by_hand():
     (["--learn", "--learner", "pipelined", "--board", "icebreaker", "--map", "{big}"], "256x256 map"),
     (["--learn", "--learner", "pipelined", "--board", "icebreaker", "--actions", "8"], "--actions 8: the pipelined "
      "learner with 8 actions does not fit the icebreaker's FPGA"),
-    (["--learn", "--board", "ulx3s-25f", "--map", "indoor11x11"], "--map indoor11x11 has walls: the classic "
+    (["--learn", "--learner", "classic", "--board", "ulx3s-25f", "--map", "indoor11x11"], "--map indoor11x11 has "
+     "walls: the classic "
      "learner's board bitstream has no walls form"),
     (["--board", "icebreaker", "--map", "indoor11x11"], "the inference top's board bitstream has no walls form"),
-    (["--learn", "--board", "icebreaker"], "the classic learner does not fit the icebreaker's FPGA with the host "
+    (["--learn", "--learner", "classic", "--board", "icebreaker"], "the classic learner does not fit the icebreaker's FPGA with the host "
      "link (its Q memory and update lanes need more logic cells than it has, docs/board.md); give --learner "
      "pipelined"),
 ])

@@ -16,12 +16,12 @@ import pytest
 
 from qaccel.backends.iverilog.pipelined_gate import pipelined_netlist
 from qaccel.backends.iverilog.pipelined_learner import learn_pipelined_iverilog
-from qaccel.cli import main
 from qaccel.errors import UserError
 from qaccel.learnconfig import LearnConfig
 from qaccel.maps import load_map, parse_map
 from qaccel.rewards import Rewards
 from qaccel.runs.learning import first_learn_difference, learn_on
+from test_map_cli import status as run_cli
 
 GRID = load_map("thesis4x4")
 WALL_MAP = "STTW\nTWOT\nTTTE"
@@ -123,16 +123,6 @@ def test_single_port_sarsa(tmp_path):
     cfg = config(algo="sarsa")
     got, cycles = learn_on("gate", GRID, cfg, learner="pipelined", single_port=True, workdir=tmp_path)
     assert_equals_model_and_rtl(got, cycles, GRID, cfg, single_port=True)
-
-
-def run_cli(argv, capsys):
-    """``qaccel ARGV``: (exit status, stdout, stderr)."""
-    try:
-        code = main(argv)
-    except SystemExit as exc:
-        code = exc.code
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def test_cli_equals_model(exact, capsys):
