@@ -20,6 +20,10 @@ module                     holds
                            :class:`EightHarness`
 :mod:`.eight_broken`       the eight-learner top's broken subclasses and
                            :data:`EIGHT_MUTATIONS`
+:mod:`.pipelined_harness`  the pipelined learner's properties, instance sizes
+                           and :class:`PipelinedHarness`
+:mod:`.pipelined_broken`   the pipelined learner's broken subclasses and
+                           :data:`PIPELINED_MUTATIONS`
 =========================  ===================================================
 
 The harnesses build the real tops through their public verification hooks

@@ -36,13 +36,16 @@ from gateware.formal import (DEFAULT_CONFIG, DEFAULT_MUTATION, LEARNER_DEFAULT_C
 from gateware.formal.broken import mutation_name
 from gateware.formal.eight_harness import (EIGHT_DEFAULT_CONFIG, EIGHT_DEFAULT_MUTATION, EIGHT_PROPERTIES,
                                               EightHarness)
+from gateware.formal.pipelined_broken import PIPELINED_DEFAULT_MUTATION, pipelined_mutation_name
+from gateware.formal.pipelined_harness import (PIPELINED_DEFAULT_CONFIG, PIPELINED_PROPERTIES, PipelinedHarness,
+                                               pipelined_property_name)
 
 from qaccel.errors import UserError
 from qaccel.tools import require, run_tool
 
 __all__ = ["FormalError", "PROVE_DEPTH", "REFUTE_DEPTH", "SBY_TOOLS", "MODES", "sby_script",
            "write_files", "prove", "write_learner_files", "prove_learner", "EIGHT_DEPTH", "EIGHT_DEPTHS",
-           "prove_eight",
+           "prove_eight", "write_pipelined_files", "prove_pipelined",
            "run_sby", "failed_asserts"]
 
 
@@ -251,6 +254,37 @@ def prove_eight(prop, workdir, broken=False, *, config=None, depth=None, mode="b
     name = "eight_" + ("_".join(props) if len(props) < len(EIGHT_PROPERTIES) else "all") \
         + (f"_{mutation}" if mutation else "") + (f"_{mode}" if mode != "bmc" else "") + f"_{config.name}"
     path = _write(harness, workdir, name, mode, depth, timeout, norom=True)
+    return run_sby(name, path, harness, timeout, exe)
+
+
+def write_pipelined_files(prop, workdir, broken=False, *, config=None, depth=None, mode=None, helpers=None,
+                          timeout=600):
+    """Write ``<name>.il`` and ``<name>.sby`` for one check of the pipelined learner into ``workdir``;
+    return ``(name, sby_path, harness)``. Arguments as for :func:`prove_pipelined`."""
+    props, mutation, helpers, mode, depth = _plan(prop, broken, depth, mode, helpers, pipelined_property_name,
+                                                  PIPELINED_DEFAULT_MUTATION, pipelined_mutation_name)
+    config = config or PIPELINED_DEFAULT_CONFIG
+    harness = PipelinedHarness(props, config, mutation, helpers, covers=mode == "cover")
+    name = "pipelined_" + ("_".join(props) if len(props) < len(PIPELINED_PROPERTIES) else "all") \
+        + (f"_{mutation}" if mutation else "") + (f"_{mode}" if mode != "prove" else "") + f"_{config.name}"
+    return name, _write(harness, workdir, name, mode, depth, timeout, norom=True), harness
+
+
+def prove_pipelined(prop, workdir, broken=False, *, config=None, depth=None, mode=None, helpers=None,
+                    timeout=600):
+    """Check one property of the pipelined learner (or several) with yowasp-sby in ``workdir``.
+
+    As :func:`prove_learner`, for :class:`gateware.learn.pipelined.PipelinedLearner`: ``prop`` names of
+    :data:`gateware.formal.pipelined_harness.PIPELINED_PROPERTIES`; ``broken`` True is the first
+    property's :data:`~gateware.formal.pipelined_broken.PIPELINED_DEFAULT_MUTATION`, a string a key of
+    :data:`~gateware.formal.pipelined_broken.PIPELINED_MUTATIONS`; ``config`` a
+    :class:`~gateware.formal.pipelined_harness.PipelinedFormalConfig` (default
+    :data:`~gateware.formal.pipelined_harness.PIPELINED_DEFAULT_CONFIG`). Returns ``(passed, log)``;
+    raises as :func:`prove` does.
+    """
+    exe = {tool: require(tool) for tool in SBY_TOOLS}
+    name, path, harness = write_pipelined_files(prop, workdir, broken, config=config, depth=depth, mode=mode,
+                                                helpers=helpers, timeout=timeout)
     return run_sby(name, path, harness, timeout, exe)
 
 

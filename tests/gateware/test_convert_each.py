@@ -39,7 +39,7 @@ from gateware.blocks import start_draw
 from gateware.link import serial_io
 from gateware.link import uart
 from gateware.blocks import wide_counter
-from gateware.formal import broken, learner_broken
+from gateware.formal import broken, learner_broken, pipelined_broken
 
 #: class name -> a function building a representative instance.
 FACTORIES = {
@@ -101,6 +101,8 @@ FACTORIES = {
     "NoFloorEpsilonSchedule": lambda: learner_broken.NoFloorEpsilonSchedule(),
     "WrappingQUpdate": lambda: learner_broken.WrappingQUpdate(16),
     "NarrowQUpdate": lambda: learner_broken.NarrowQUpdate(16),
+    # ... and of the pipelined learner's (gateware/formal/pipelined_broken.py).
+    "NoFloorTwoCycleSchedule": lambda: pipelined_broken.NoFloorTwoCycleSchedule(two_cycle=True),
 }
 
 
