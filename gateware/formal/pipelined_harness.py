@@ -67,7 +67,7 @@ from amaranth.hdl import Assume, Cat, Const, Fragment, Module, Signal
 
 from qaccel.learnconfig import FRACTION_BITS
 
-from .learner_harness import LearnerHarness, _Checks, free_inputs
+from .learner_harness import LearnerFormalConfig, LearnerHarness, _Checks, free_inputs
 from .pipelined_broken import pipelined_class_for, pipelined_mutation_name
 
 __all__ = ["PIPELINED_PROPERTIES", "pipelined_property_name",
@@ -89,22 +89,15 @@ def pipelined_property_name(p):
 
 
 @dataclass(frozen=True)
-class PipelinedFormalConfig:
-    """The pipelined learner instance a check is about: ``rows`` x ``cols`` grid, ``n_actions``
-    (4 or 8), W = ``q_bits``, the counter widths and S = ``stages`` (3; ``write_order`` needs 3)."""
+class PipelinedFormalConfig(LearnerFormalConfig):
+    """The pipelined learner instance a check is about: :class:`LearnerFormalConfig`'s grid, actions, W and
+    counter widths, and S = ``stages`` (3; ``write_order`` needs 3)."""
 
-    rows: int = 2
-    cols: int = 3
-    n_actions: int = 4
-    q_bits: int = 4
-    episode_bits: int = 3
-    step_bits: int = 3
     stages: int = 3
 
     @property
     def name(self):
-        return (f"{self.rows}x{self.cols}_a{self.n_actions}_w{self.q_bits}"
-                f"_e{self.episode_bits}_s{self.step_bits}_p{self.stages}")
+        return f"{super().name}_p{self.stages}"
 
 
 #: The default instance: 2x3 grid, 4 actions, W = 4, 3-bit counters, 3 stages.
