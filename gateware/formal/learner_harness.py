@@ -256,20 +256,27 @@ class LearnerHarness(_Describe, Elaboratable):
             m.d.comb += dut.results.ready.eq(ready)
         return inp
 
-    def _assumptions(self, m, inp):
-        """The legal configuration, assumed at an accepted start, and the run's configuration
-        latched by the harness (``s.w``): the namespace ``s`` of the signals the checks use."""
-        cfg, dut = self.config, self.dut
+    def _accept_and_latch(self, m, inp, latched):
+        """``(accept, w, w_started)``: an accepted start (``start`` while not busy), at which the legal
+        configuration is assumed, and the inputs ``latched`` held by the harness from then on (``w``)."""
+        cfg = self.config
         accept = Signal()
-        m.d.comb += accept.eq(inp["start"] & ~dut.busy)
+        m.d.comb += accept.eq(inp["start"] & ~self.dut.busy)
         legal = ((inp["episodes"] >= 1) & (inp["max_steps"] >= 1) & (inp["start_a"] < cfg.rows)
                  & (inp["start_b"] < cfg.cols) & (inp["seed"] != 0))
         m.d.comb += Assume(~accept | legal, "legal configuration at start")
-        latched = ("episodes", "max_steps", "start_a", "start_b", "mode", "alpha", "gamma", "eps_min", "decay")
         w = {name: Signal.like(inp[name], name=f"w_{name}") for name in latched}
         w_started = Signal()
         with m.If(accept):
             m.d.sync += [w_started.eq(1)] + [w[name].eq(inp[name]) for name in latched]
+        return accept, w, w_started
+
+    def _assumptions(self, m, inp):
+        """The legal configuration, assumed at an accepted start, and the run's configuration
+        latched by the harness (``s.w``): the namespace ``s`` of the signals the checks use."""
+        dut = self.dut
+        accept, w, w_started = self._accept_and_latch(
+            m, inp, ("episodes", "max_steps", "start_a", "start_b", "mode", "alpha", "gamma", "eps_min", "decay"))
         blk = dut.instances
         return SimpleNamespace(inp=inp, ready=inp["results_ready"], accept=accept, w=w, w_started=w_started,
                                w_learn=~w["mode"], reg=dut.registers, blk=blk, sc=blk["step_counter"],

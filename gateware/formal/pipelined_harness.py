@@ -63,7 +63,7 @@ No statement of the learner is changed.
 from dataclasses import dataclass
 from types import SimpleNamespace
 
-from amaranth.hdl import Assume, Cat, Const, Fragment, Module, Signal
+from amaranth.hdl import Cat, Const, Fragment, Module, Signal
 
 from qaccel.learnconfig import FRACTION_BITS
 
@@ -170,18 +170,10 @@ class PipelinedHarness(LearnerHarness):
     def _assumptions(self, m, inp):
         """The legal configuration at an accepted start; the run's configuration latched by the
         harness (``s.w``); the namespace ``s`` the (reused) checks of the classic harness read."""
-        cfg, dut = self.config, self.dut
+        dut = self.dut
         e = dut.probe
-        accept = Signal()
-        m.d.comb += accept.eq(inp["start"] & ~dut.busy)
-        legal = ((inp["episodes"] >= 1) & (inp["max_steps"] >= 1) & (inp["start_a"] < cfg.rows)
-                 & (inp["start_b"] < cfg.cols) & (inp["seed"] != 0))
-        m.d.comb += Assume(~accept | legal, "legal configuration at start")
-        latched = ("episodes", "max_steps", "start_a", "start_b", "alpha", "gamma", "eps_min", "decay", "lagged")
-        w = {name: Signal.like(inp[name], name=f"w_{name}") for name in latched}
-        w_started = Signal()
-        with m.If(accept):
-            m.d.sync += [w_started.eq(1)] + [w[name].eq(inp[name]) for name in latched]
+        accept, w, w_started = self._accept_and_latch(
+            m, inp, ("episodes", "max_steps", "start_a", "start_b", "alpha", "gamma", "eps_min", "decay", "lagged"))
         cb = e.mm.col_bits
         return SimpleNamespace(inp=inp, ready=inp["results_ready"], accept=accept, w=w, w_started=w_started,
                                w_learn=Const(1), e=e, reg={"a": e.land[cb:], "b": e.land[:cb]},

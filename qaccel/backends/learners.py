@@ -19,27 +19,17 @@ BOARD, BOARD_WALLS = "board", "board (walls form)"
 NO_WALLS_BACKENDS = (BOARD,)
 
 
-class BoardBitstream(str):
-    """``check_learner``'s ``backend`` for a pipelined learner's board bitstream: its name (:data:`BOARD` or
-    :data:`BOARD_WALLS`) with the build options its INFO reply reports (docs/uart.md): ``random_ties``
-    (docs/spec.md 11.3) and ``random_starts`` (11.2). The plain names are a bitstream built without them."""
-
-    def __new__(cls, name, random_ties=False, random_starts=False):
-        self = super().__new__(cls, name)
-        self.random_ties, self.random_starts = bool(random_ties), bool(random_starts)
-        return self
-
-
 #: How a bitstream is built with the options (docs/board.md).
 BOARD_BUILD = "qaccel board build --learn --learner pipelined"
 
 
-def check_board_options(backend, cfg):
-    """Refuse (exit 2, naming the flag and the build) a run ``cfg`` the board bitstream ``backend`` (a
-    :class:`BoardBitstream` or a plain name: built without options) was not built for: ``--starts random``
-    without exploring starts, ``--ties random`` without random ties, and ``--ties lowest`` with them (a
-    build parameter, no run-time input)."""
-    ties, starts = getattr(backend, "random_ties", False), getattr(backend, "random_starts", False)
+def check_board_options(backend, cfg, bitstream=None):
+    """Refuse (exit 2, naming the flag and the build) a run ``cfg`` the board bitstream ``backend`` (its name)
+    was not built for, by the build options ``bitstream`` reports (its INFO reply, docs/uart.md:
+    ``random_ties``, docs/spec.md 11.3, and ``random_starts``, 11.2; None, or an INFO without them: built
+    without): ``--starts random`` without exploring starts, ``--ties random`` without random ties, and
+    ``--ties lowest`` with them (a build parameter, no run-time input)."""
+    ties, starts = getattr(bitstream, "random_ties", False), getattr(bitstream, "random_starts", False)
     if cfg.starts != "fixed" and not starts:
         raise UserError(f"--starts {cfg.starts}: this pipelined learner's {backend} bitstream was built without "
                         f"exploring starts (every episode from the map's start, docs/spec.md 11.2): build it with "
@@ -56,9 +46,10 @@ def check_board_options(backend, cfg):
 LEARNER_LAGS = {"classic": (0,), "pipelined": LAGS}
 
 
-def check_learner(learner, grid, cfg, backend):
-    """``learner`` when the run ``cfg`` on ``grid`` is one it runs on ``backend`` (a name); else a
-    :class:`~qaccel.errors.UserError` naming the option it lacks."""
+def check_learner(learner, grid, cfg, backend, bitstream=None):
+    """``learner`` when the run ``cfg`` on ``grid`` is one it runs on ``backend`` (a name; on a board,
+    :data:`BOARD` or :data:`BOARD_WALLS` with ``bitstream`` its INFO reply, :func:`check_board_options`);
+    else a :class:`~qaccel.errors.UserError` naming the option it lacks."""
     if learner not in LEARNERS:
         raise UserError(f"--learner {learner}: expected one of {', '.join(LEARNERS)}")
     lags = LEARNER_LAGS[learner]
@@ -81,8 +72,8 @@ def check_learner(learner, grid, cfg, backend):
     for missing, message in lacks:
         if missing:
             raise UserError(message)
-    if backend in (BOARD, BOARD_WALLS):
-        check_board_options(backend, cfg)
+    if board:
+        check_board_options(backend, cfg, bitstream)
     if backend in NO_WALLS_BACKENDS:
         walls = [(grid.has_walls, f"a map with walls (--map {grid.name})"),
                  (cfg.r_wall != cfg.r_step, "--reward-wall other than the step reward")]

@@ -18,7 +18,7 @@ import serial
 from gateware.learn.pipelined import DEFAULT_STAGES
 
 from ..backends.amaranth.learner import start_cell
-from ..backends.learners import BOARD, BOARD_BUILD, BOARD_WALLS, BoardBitstream, check_learner
+from ..backends.learners import BOARD, BOARD_BUILD, BOARD_WALLS, check_learner
 from ..errors import UserError
 from ..learnconfig import policy_words
 from ..memmap import MemMap
@@ -331,7 +331,7 @@ def check_board_learner(info, grid, cfg):
     (classic) or :data:`BOARD_LAGS`
     (pipelined), random ties or exploring starts on the classic learner's, and what
     :func:`qaccel.backends.learners.check_learner` refuses the pipelined learner's bitstream of the
-    options ``info`` reports (:class:`~qaccel.backends.learners.BoardBitstream`; an INFO-like ``info``
+    options ``info`` reports (:func:`~qaccel.backends.learners.check_board_options`; an INFO-like ``info``
     without them is a bitstream built without)."""
     if grid.has_walls and not info.walls:
         raise UserError(f"--map {grid.name}: a map with walls; this learner bitstream has the 2-bit environment of "
@@ -350,6 +350,4 @@ def check_board_learner(info, grid, cfg):
     if cfg.lag not in BOARD_LAGS:
         raise UserError(f"--lag {cfg.lag}: the pipelined learner's bitstream runs --lag "
                         f"{' or '.join(map(str, BOARD_LAGS))} (its 3-stage update pipeline, docs/board.md)")
-    check_learner("pipelined", grid, cfg, BoardBitstream(BOARD_WALLS if info.walls else BOARD,
-                                                         getattr(info, "random_ties", False),
-                                                         getattr(info, "random_starts", False)))
+    check_learner("pipelined", grid, cfg, BOARD_WALLS if info.walls else BOARD, info)
